@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>formation_controller</name>
+  <version>0.1.0</version>
+  <description>Distributed formation-tracking controller for unicycle robots with wheel dynamics and limited communication ranges (K. D. Do's bump-function law), its scenario files and the centralized reference simulation.</description>
+  <maintainer email="formation@example.org">Formation control project</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>reference_generator</exec_depend>
+  <exec_depend>robot_sim_node</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
