@@ -1,0 +1,185 @@
+"""Files a trial leaves behind: ``samples.csv``, ``metrics.json``, ``provenance.json``.
+
+``samples.csv`` is the common ground for comparing runs (centralized against
+distributed, one commit against another), so it is written to round-trip exactly.
+Nothing here imports rclpy or ROS message types.
+"""
+
+import csv
+import datetime
+import importlib.metadata
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .metrics import SAMPLE_COLUMNS, sample_rows
+from .trace import Trace
+
+#: Where git is asked for the project commit: the checkout this module lives in.
+_SOURCE_DIR = Path(__file__).resolve().parent
+
+_PROJECT_PACKAGES = ('formation_controller', 'robot_sim_node', 'reference_generator')
+# rclpy is looked up by both names: the ros-jazzy-rclpy wheel is what the venv pins,
+# while the rclpy metadata it ships carries the upstream package.xml version.
+_DEPENDENCIES = ('numpy', 'matplotlib', 'PyYAML', 'rclpy', 'ros-jazzy-rclpy')
+
+
+def write_samples_csv(trace: Trace, path) -> None:
+    """Write ``samples.csv``: one row per robot per sampled period.
+
+    Columns are :data:`~.metrics.SAMPLE_COLUMNS` (``t,id,x,y,yaw,v,w,x_ref,y_ref``), SI
+    units, yaw wrapped to (-pi, pi]. Floats are written with ``repr``, the shortest
+    text that reads back as the same double, so the file round-trips exactly.
+
+    Parameters
+    ----------
+    trace : Trace
+        The trial; sampled as :func:`~.metrics.sample_indices` says.
+    path : str or Path
+        File to write (overwritten).
+
+    Raises
+    ------
+    ValueError
+        If a sampled value is not finite.
+    """
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream, lineterminator='\n')
+        writer.writerow(SAMPLE_COLUMNS)
+        for row in sample_rows(trace):
+            writer.writerow([repr(row[name]) for name in SAMPLE_COLUMNS])
+
+
+def read_samples_csv(path) -> dict[int, dict[str, np.ndarray]]:
+    """Read a ``samples.csv`` back, grouped by robot.
+
+    Parameters
+    ----------
+    path : str or Path
+        File written by :func:`write_samples_csv`.
+
+    Returns
+    -------
+    dict
+        ``{robot_id: {column: ndarray}}`` for every column but ``id``, rows in file
+        order (ascending time).
+
+    Raises
+    ------
+    ValueError
+        If the header is not exactly the expected one.
+    """
+    with open(path, newline='', encoding='utf-8') as stream:
+        reader = csv.reader(stream)
+        header = tuple(next(reader, ()))
+        if header != SAMPLE_COLUMNS:
+            raise ValueError(f'{path}: header {",".join(header)!r} is not '
+                             f'{",".join(SAMPLE_COLUMNS)!r}')
+        columns = {}
+        for line in reader:
+            values = dict(zip(header, line))
+            robot = columns.setdefault(int(values['id']), {name: [] for name in header if name != 'id'})
+            for name, column in robot.items():
+                column.append(float(values[name]))
+    return {robot_id: {name: np.array(column, dtype=float) for name, column in robot.items()}
+            for robot_id, robot in columns.items()}
+
+
+def write_metrics_json(metrics: dict, path) -> None:
+    """Write ``metrics.json`` (indent 2, sorted keys, NaN refused).
+
+    Parameters
+    ----------
+    metrics : dict
+        As returned by :func:`~.metrics.compute_metrics`.
+    path : str or Path
+        File to write (overwritten).
+
+    Raises
+    ------
+    ValueError
+        If a value is NaN or infinite: the outputs must never carry one.
+    """
+    _write_json(metrics, path)
+
+
+def write_provenance(path, *, command_line, mode: str, extra: dict | None = None) -> dict:
+    """Write ``provenance.json``: what produced a result, where and when.
+
+    Parameters
+    ----------
+    path : str or Path
+        File to write (overwritten).
+    command_line : str or sequence of str
+        The command that was run (e.g. ``sys.argv``); a sequence is recorded
+        shell-quoted so it can be pasted back into a shell.
+    mode : str
+        How the trial was run, e.g. ``'centralized'`` or ``'distributed'``.
+    extra : dict, optional
+        More entries (scenario name, seed, ...), merged at the top level; they win
+        over the standard ones of the same name.
+
+    Returns
+    -------
+    dict
+        What was written. Keys: ``commit`` (git HEAD of this checkout, or None),
+        ``dirty`` (uncommitted changes, or None outside git), ``packages`` and
+        ``versions`` (distribution name to version, None when not installed),
+        ``python``, ``machine`` (``node``, ``platform``, ``cpu_count``),
+        ``timestamp_utc`` (ISO 8601), ``command_line``, ``mode``, then ``extra``.
+    """
+    if not isinstance(command_line, str):
+        command_line = shlex.join(str(word) for word in command_line)
+    commit, dirty = _git_state(_SOURCE_DIR)
+    record = {
+        'commit': commit,
+        'dirty': dirty,
+        'packages': {name: _version(name) for name in _PROJECT_PACKAGES},
+        'versions': {name: _version(name) for name in _DEPENDENCIES},
+        'python': sys.version,
+        'machine': {
+            'node': platform.node(),
+            'platform': platform.platform(),
+            'cpu_count': os.cpu_count(),
+        },
+        'timestamp_utc': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
+        'command_line': command_line,
+        'mode': mode,
+    }
+    record.update(extra or {})
+    _write_json(record, path)
+    return record
+
+
+def _write_json(content: dict, path) -> None:
+    text = json.dumps(content, indent=2, sort_keys=True, allow_nan=False)
+    Path(path).write_text(text + '\n', encoding='utf-8')
+
+
+def _version(distribution: str) -> str | None:
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def _git_state(directory: Path) -> tuple[str | None, bool | None]:
+    """HEAD commit and dirty flag of the git checkout holding ``directory``."""
+    def git(*args):
+        return subprocess.run(['git', *args], cwd=directory, capture_output=True,
+                              text=True, timeout=10, check=True).stdout
+
+    try:
+        commit = git('rev-parse', 'HEAD').strip()
+        dirty = bool(git('status', '--porcelain').strip())
+    except (OSError, subprocess.SubprocessError):
+        # No git, or not a checkout (an installed copy, an unpacked archive).
+        return None, None
+    return commit, dirty

@@ -1,0 +1,377 @@
+"""True wheel-level dynamics of one differential-drive robot, eq. (1)-(3) of the paper.
+
+This is the plant, not the controller's model: it integrates the wheel speeds under
+``M omega_dot = -C(phi_dot) omega - D omega + tau`` with the full damping matrix ``D``,
+so a robot with ``d11 != d22`` is a real mismatch for the adaptive law (design note,
+sections 1 and 2). It imports nothing from ROS, so the simulator node only steps it
+and the physics can be tested and reused on its own.
+
+The step uses scalar ``math`` only: it runs many times per control period per robot,
+and plain IEEE double arithmetic gives the same bits in every process that calls it.
+"""
+
+import math
+from dataclasses import dataclass
+
+_POSITIVE_FIELDS = ('r', 'b', 'mc', 'mw')
+_NON_NEGATIVE_FIELDS = ('a', 'Ic', 'Iw', 'Im', 'd11', 'd22')
+
+
+class PhysicsError(ValueError):
+    """Invalid physical parameters or step arguments.
+
+    Also raised by :meth:`RobotPhysics.step` when an integration step would leave the
+    state non-finite, so a diverging simulation stops instead of carrying NaN.
+    """
+
+
+def _real(name, value):
+    """Return ``value`` as a float (possibly inf or NaN), or raise PhysicsError naming ``name``."""
+    # float() would also accept True and '0.3'; neither is a measured quantity.
+    if isinstance(value, (bool, str, bytes)):
+        raise PhysicsError(f'{name} must be a real number, got {value!r}')
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise PhysicsError(f'{name} must be a real number, got {value!r}') from None
+    return number
+
+
+def _finite(name, value):
+    """Return ``value`` as a finite float, or raise PhysicsError naming ``name``."""
+    number = _real(name, value)
+    if not math.isfinite(number):
+        raise PhysicsError(f'{name} must be finite, got {value!r}')
+    return number
+
+
+@dataclass(frozen=True)
+class PhysicalParams:
+    """Physical parameters of one robot (design note, section 1).
+
+    Parameters
+    ----------
+    r : float
+        Wheel radius [m], > 0.
+    b : float
+        HALF the distance between the wheels [m], > 0.
+    a : float
+        Distance from the axle midpoint P0 to the centre of mass [m], >= 0.
+    mc : float
+        Mass of the body without wheels and motors [kg], > 0.
+    mw : float
+        Mass of one wheel with its motor [kg], > 0.
+    Ic : float
+        Moment of inertia of the body about the vertical axis through the centre
+        of mass [kg m^2], >= 0.
+    Iw : float
+        Moment of inertia of one wheel with its motor about the wheel axis
+        [kg m^2], >= 0.
+    Im : float
+        Moment of inertia of one wheel with its motor about a wheel diameter
+        [kg m^2], >= 0.
+    d11, d22 : float
+        Damping of the right and the left wheel [N m s], >= 0.
+
+    Raises
+    ------
+    PhysicsError
+        If a field is not a finite real number, violates its sign constraint, or
+        the parameters give a derived quantity that is not finite or an ``Mbar``
+        that is not positive definite. The message names the field.
+    """
+
+    r: float
+    b: float
+    a: float
+    mc: float
+    mw: float
+    Ic: float
+    Iw: float
+    Im: float
+    d11: float
+    d22: float
+
+    def __post_init__(self):
+        for name in _POSITIVE_FIELDS + _NON_NEGATIVE_FIELDS:
+            value = _finite(name, getattr(self, name))
+            if name in _POSITIVE_FIELDS and not value > 0.0:
+                raise PhysicsError(f'{name} must be > 0, got {value!r}')
+            if name in _NON_NEGATIVE_FIELDS and not value >= 0.0:
+                raise PhysicsError(f'{name} must be >= 0, got {value!r}')
+            # Normalised to float so every later expression is plain double arithmetic.
+            object.__setattr__(self, name, value)
+        (_, dbar_12), (dbar_21, _) = self.dbar()
+        derived = (('m', self.m), ('I', self.I), ('c', self.c), ('m11', self.m11),
+                   ('m12', self.m12), ('c / b', self.c / self.b), ('Dbar_12', dbar_12),
+                   ('Dbar_21', dbar_21))
+        for name, value in derived:
+            if not math.isfinite(value):
+                raise PhysicsError(f'derived {name} is not finite: parameters too extreme')
+        # In exact arithmetic the sign constraints above already make Mbar positive
+        # definite; in floating point an extreme r or b can underflow or overflow it,
+        # and the step divides by both diagonal entries.
+        mbar_v, mbar_w = self.mbar()
+        if not (mbar_v > 0.0 and math.isfinite(mbar_v)):
+            raise PhysicsError(
+                f'Mbar is not positive definite: m11 + m12 = {mbar_v!r} (from r, mc, mw, Iw)')
+        if not (mbar_w > 0.0 and math.isfinite(mbar_w)):
+            raise PhysicsError(
+                f'Mbar is not positive definite: m11 - m12 = {mbar_w!r} '
+                '(from r, b, a, mc, mw, Ic, Im, Iw)')
+
+    @property
+    def m(self) -> float:
+        """Total mass ``mc + 2 mw`` [kg]."""
+        return self.mc + 2.0 * self.mw
+
+    @property
+    def I(self) -> float:  # noqa: E743  (the paper's symbol)
+        """Total moment of inertia about P0, ``mc a^2 + 2 mw b^2 + Ic + 2 Im`` [kg m^2]."""
+        return (self.mc * self.a * self.a + 2.0 * self.mw * self.b * self.b
+                + self.Ic + 2.0 * self.Im)
+
+    @property
+    def c(self) -> float:
+        """Coriolis coefficient ``r^2 mc a / (2 b)``."""
+        return self.r * self.r * self.mc * self.a / (2.0 * self.b)
+
+    @property
+    def m11(self) -> float:
+        """Diagonal of M, ``r^2 (m b^2 + I) / (4 b^2) + Iw``."""
+        return 0.25 * self.r * self.r * (self.m + self._inertia_per_b2()) + self.Iw
+
+    @property
+    def m12(self) -> float:
+        """Off-diagonal of M, ``r^2 (m b^2 - I) / (4 b^2)``."""
+        return 0.25 * self.r * self.r * (self.m - self._inertia_per_b2())
+
+    def _inertia_per_b2(self):
+        # I / b^2 as (I / b) / b: b * b can underflow to zero where b itself does not.
+        return self.I / self.b / self.b
+
+    def mbar(self) -> tuple[float, float]:
+        """Diagonal of ``Mbar = B^-1 M B``.
+
+        Returns
+        -------
+        tuple of float
+            ``(m11 + m12, m11 - m12)``, the entries for ``v`` and for ``w``.
+        """
+        return (self.m11 + self.m12, self.m11 - self.m12)
+
+    def dbar(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Full ``Dbar = B^-1 D B`` with ``B = (1/r) [[1, b], [1, -b]]``.
+
+        Returns
+        -------
+        tuple of tuple of float
+            Rows of the 2x2 matrix. Its diagonal is ``(d11 + d22) / 2``; the
+            off-diagonals ``b (d11 - d22) / 2`` and ``(d11 - d22) / (2 b)`` vanish
+            only when ``d11 == d22``.
+        """
+        # Halved before adding so that d11 + d22 cannot overflow (halving a normal float is exact).
+        mean = 0.5 * self.d11 + 0.5 * self.d22
+        half_gap = 0.5 * self.d11 - 0.5 * self.d22
+        return ((mean, self.b * half_gap), (half_gap / self.b, mean))
+
+    def true_theta(self) -> tuple[float, ...]:
+        """Theta of eq. (36) as the controller's model sees it.
+
+        Returns
+        -------
+        tuple of float
+            ``(b c, Dbar_11, m11 + m12, c / b, Dbar_22, m11 - m12)`` with
+            ``Dbar = B^-1 D B``. The model (36) has no place for the off-diagonals
+            of ``Dbar``, so when ``d11 != d22`` this is the best the estimate can
+            reach, not an exact fit.
+        """
+        (dbar_11, _), (_, dbar_22) = self.dbar()
+        mbar_v, mbar_w = self.mbar()
+        return (self.b * self.c, dbar_11, mbar_v, self.c / self.b, dbar_22, mbar_w)
+
+
+@dataclass
+class WheelState:
+    """Mutable state of one robot.
+
+    Attributes
+    ----------
+    x, y : float
+        Position of the axle midpoint P0 in the world frame [m].
+    phi : float
+        Heading [rad], real-valued: integrated and never wrapped, because the
+        controller's heading error must stay continuous.
+    omega_right : float
+        Speed of wheel 1 [rad/s], the one whose speed is ``(v + b w) / r``
+        (the right wheel under REP-103, where ``w > 0`` turns left).
+    omega_left : float
+        Speed of wheel 2 [rad/s], ``(v - b w) / r``.
+    """
+
+    x: float
+    y: float
+    phi: float
+    omega_right: float
+    omega_left: float
+
+
+class RobotPhysics:
+    """One robot's wheel-level dynamics, stepped with held wheel torques.
+
+    The integrated state is ``[x, y, phi, omega_right, omega_left]`` under::
+
+        eta_dot = J(phi) omega,  J = (r/2) [[cos phi, cos phi], [sin phi, sin phi], [1/b, -1/b]]
+        M omega_dot = -C(phi_dot) omega - D omega + tau
+
+    Parameters
+    ----------
+    params : PhysicalParams
+        The robot's true parameters.
+    x, y, phi : float
+        Initial pose [m, m, rad]; ``phi`` is kept as given (not wrapped).
+    v, w : float, optional
+        Initial forward speed [m/s] and yaw rate [rad/s], converted to wheel speeds.
+    torque_limit : float or None, optional
+        Actuator limit [N m]: each commanded wheel torque is clipped to
+        ``[-torque_limit, torque_limit]``. ``None`` (and ``math.inf``) means no limit.
+
+    Attributes
+    ----------
+    state : WheelState
+        Current state; :meth:`step` replaces its fields in place.
+    torque_limit_hits : int
+        Number of (step, wheel) pairs whose commanded torque was clipped.
+
+    Raises
+    ------
+    PhysicsError
+        If ``params`` is not a PhysicalParams, an initial value is not finite, or
+        ``torque_limit`` is not ``None`` or a positive number.
+    """
+
+    def __init__(self, params: PhysicalParams, x: float, y: float, phi: float,
+                 v: float = 0.0, w: float = 0.0, torque_limit: float | None = None):
+        if not isinstance(params, PhysicalParams):
+            raise PhysicsError(f'params must be a PhysicalParams, got {type(params).__name__}')
+        x, y, phi, v, w = (_finite(name, value) for name, value in
+                           (('x', x), ('y', y), ('phi', phi), ('v', v), ('w', w)))
+        if torque_limit is not None:
+            torque_limit = _real('torque_limit', torque_limit)
+            if not torque_limit > 0.0:
+                raise PhysicsError(f'torque_limit must be > 0 or None, got {torque_limit!r}')
+        self._params = params
+        self._torque_limit = torque_limit
+        self.state = WheelState(x, y, phi, (v + params.b * w) / params.r,
+                                (v - params.b * w) / params.r)
+        self.torque_limit_hits = 0
+        # Cached because the derived values are properties and the step is hot;
+        # params is frozen and read-only here, so the cache cannot go stale.
+        self._half_r = 0.5 * params.r
+        self._yaw_gain = params.r / (2.0 * params.b)
+        self._c = params.c
+        self._d11 = params.d11
+        self._d22 = params.d22
+        self._mbar_v, self._mbar_w = params.mbar()
+
+    @property
+    def params(self) -> PhysicalParams:
+        """The robot's true physical parameters (read-only)."""
+        return self._params
+
+    @property
+    def torque_limit(self) -> float | None:
+        """Wheel torque limit [N m], or ``None`` for none (read-only)."""
+        return self._torque_limit
+
+    @property
+    def v(self) -> float:
+        """Forward speed of P0, ``r (omega_right + omega_left) / 2`` [m/s]."""
+        return self._half_r * (self.state.omega_right + self.state.omega_left)
+
+    @property
+    def w(self) -> float:
+        """Yaw rate, ``r (omega_right - omega_left) / (2 b)`` [rad/s], > 0 turning left."""
+        return self._yaw_gain * (self.state.omega_right - self.state.omega_left)
+
+    def _rates(self, phi, w1, w2, tau1, tau2):
+        """Time derivative of ``[x, y, phi, omega_right, omega_left]``."""
+        phi_dot = self._yaw_gain * (w1 - w2)
+        f1 = tau1 - self._c * phi_dot * w2 - self._d11 * w1
+        f2 = tau2 + self._c * phi_dot * w1 - self._d22 * w2
+        # M = [[m11, m12], [m12, m11]] decouples into the sum and the difference of
+        # the wheel accelerations, with pivots m11 + m12 and m11 - m12 (Mbar).
+        sum_dot = (f1 + f2) / self._mbar_v
+        diff_dot = (f1 - f2) / self._mbar_w
+        speed_sum = self._half_r * (w1 + w2)
+        return (speed_sum * math.cos(phi), speed_sum * math.sin(phi), phi_dot,
+                0.5 * (sum_dot + diff_dot), 0.5 * (sum_dot - diff_dot))
+
+    def step(self, tau_right: float, tau_left: float, dt: float, substeps: int) -> None:
+        """Advance by ``dt`` with the wheel torques held constant.
+
+        This is the zero-order hold of one control period, integrated with
+        ``substeps`` classic RK4 steps of ``dt / substeps``.
+
+        Parameters
+        ----------
+        tau_right, tau_left : float
+            Commanded torques of wheel 1 (right) and wheel 2 (left) [N m]; clipped
+            to ``+-torque_limit`` first, each clipped wheel adding one to
+            :attr:`torque_limit_hits`.
+        dt : float
+            Duration [s], finite and > 0.
+        substeps : int
+            Number of RK4 steps, >= 1.
+
+        Raises
+        ------
+        PhysicsError
+            If a torque or ``dt`` is not finite, ``dt <= 0``, ``substeps`` is not an
+            integer >= 1, or the integration would make the state non-finite. The
+            state and the hit count are then left as they were.
+        """
+        tau1 = _finite('tau_right', tau_right)
+        tau2 = _finite('tau_left', tau_left)
+        dt = _finite('dt', dt)
+        if not dt > 0.0:
+            raise PhysicsError(f'dt must be > 0, got {dt!r}')
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
+        hits = 0
+        limit = self._torque_limit
+        if limit is not None:
+            if abs(tau1) > limit:
+                tau1 = math.copysign(limit, tau1)
+                hits += 1
+            if abs(tau2) > limit:
+                tau2 = math.copysign(limit, tau2)
+                hits += 1
+
+        h = dt / substeps
+        half_h = 0.5 * h
+        sixth_h = h / 6.0
+        s = self.state
+        x, y, phi, w1, w2 = s.x, s.y, s.phi, s.omega_right, s.omega_left
+        rates = self._rates
+        # x and y do not feed back into the rates, so only phi and the wheel speeds
+        # need the intermediate RK4 stages.
+        for _ in range(substeps):
+            ax, ay, ap, a1, a2 = rates(phi, w1, w2, tau1, tau2)
+            bx, by, bp, b1, b2 = rates(phi + half_h * ap, w1 + half_h * a1, w2 + half_h * a2,
+                                       tau1, tau2)
+            cx, cy, cp, c1, c2 = rates(phi + half_h * bp, w1 + half_h * b1, w2 + half_h * b2,
+                                       tau1, tau2)
+            ex, ey, ep, e1, e2 = rates(phi + h * cp, w1 + h * c1, w2 + h * c2, tau1, tau2)
+            x += sixth_h * (ax + 2.0 * (bx + cx) + ex)
+            y += sixth_h * (ay + 2.0 * (by + cy) + ey)
+            phi += sixth_h * (ap + 2.0 * (bp + cp) + ep)
+            w1 += sixth_h * (a1 + 2.0 * (b1 + c1) + e1)
+            w2 += sixth_h * (a2 + 2.0 * (b2 + c2) + e2)
+
+        if not all(map(math.isfinite, (x, y, phi, w1, w2))):
+            raise PhysicsError(
+                f'integration diverged: state became non-finite over dt = {dt!r} with '
+                f'tau_right = {tau1!r}, tau_left = {tau2!r} (state left unchanged)')
+        s.x, s.y, s.phi, s.omega_right, s.omega_left = x, y, phi, w1, w2
+        self.torque_limit_hits += hits
