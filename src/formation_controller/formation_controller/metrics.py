@@ -91,25 +91,6 @@ def pairwise_clearance(trace: Trace) -> tuple[list[tuple[int, int]], np.ndarray]
     return pairs, distance - radii
 
 
-def min_clearance_per_period(trace: Trace) -> np.ndarray:
-    """Smallest pairwise clearance at each period (NaN for one robot).
-
-    Parameters
-    ----------
-    trace : Trace
-        The trial.
-
-    Returns
-    -------
-    ndarray, shape (K,)
-        Minimum over pairs of the clearance [m].
-    """
-    _, clearance = pairwise_clearance(trace)
-    if clearance.shape[1] == 0:
-        return np.full(len(trace.t), np.nan)
-    return clearance.min(axis=1)
-
-
 def sample_indices(trace: Trace) -> np.ndarray:
     """Periods that go into ``samples.csv``.
 

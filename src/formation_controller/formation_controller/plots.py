@@ -14,8 +14,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
-from .metrics import (CONVERGENCE_THRESHOLD_M, heading_errors, min_clearance_per_period,
-                      position_errors)
+from .metrics import (CONVERGENCE_THRESHOLD_M, convergence_time, heading_errors,
+                      pairwise_clearance, position_errors)
 from .trace import Trace
 
 #: Points per line above which time series are thinned for plotting.
@@ -26,8 +26,6 @@ THETA_LABELS = ('b c', 'd11 (Dbar_11)', 'm11+m12', 'c/b', 'd22 (Dbar_22)', 'm11-
 
 #: Intermediate instants (besides start and end) at which paths.png draws safety circles.
 _CIRCLE_INSTANTS = 3
-
-_DPI = 110
 
 
 def write_plots(trace: Trace, out_dir) -> list[Path]:
@@ -140,14 +138,19 @@ def _errors(trace: Trace) -> Figure:
         top.plot(t, position[:, n], color=_color(n), lw=1.0)
         bottom.plot(t, heading[:, n], color=_color(n), lw=1.0)
     top.axhline(CONVERGENCE_THRESHOLD_M, color='k', ls='--', lw=1.0)
+    extra = [Line2D([], [], color='k', ls='--', lw=1.0,
+                    label=f'convergence threshold {CONVERGENCE_THRESHOLD_M:g} m')]
+    converged = convergence_time(trace.t, position_errors(trace), CONVERGENCE_THRESHOLD_M)
+    if converged is not None:
+        for axes in (top, bottom):
+            axes.axvline(converged, color='k', ls=':', lw=1.0)
+        extra.append(Line2D([], [], color='k', ls=':', lw=1.0, label=f'converged at {converged:.3g} s'))
     # Exact zeros (a robot on its reference) are dropped rather than breaking the log axis.
     top.set_yscale('log', nonpositive='mask')
     bottom.set_yscale('log', nonpositive='mask')
     _finish(top, '', '|q_i - q_id| [m]', 'Position error')
     _finish(bottom, 'time [s]', '|wrap(yaw_i - phi_od)| [rad]', 'Heading error')
-    threshold = Line2D([], [], color='k', ls='--', lw=1.0,
-                       label=f'convergence threshold {CONVERGENCE_THRESHOLD_M:g} m')
-    _robot_legend(figure, trace, [threshold])
+    _robot_legend(figure, trace, extra)
     return figure
 
 
@@ -158,7 +161,8 @@ def _clearance(trace: Trace) -> Figure:
     if len(trace.robot_ids) < 2:
         axes.text(0.5, 0.5, 'one robot: no pair', transform=axes.transAxes, ha='center', va='center')
         return figure
-    clearance = min_clearance_per_period(trace)
+    pairs, by_pair = pairwise_clearance(trace)
+    clearance = by_pair.min(axis=1)
     # Thin by the minimum over each block, not by striding, so no close pass is skipped.
     keep = _thin(len(trace.t))
     blocks = np.minimum.reduceat(clearance, keep)
@@ -170,8 +174,9 @@ def _clearance(trace: Trace) -> Figure:
     axes.axhspan(bottom - margin, 0.0, color='red', alpha=0.12, label='collision (clearance <= 0)')
     axes.set_ylim(bottom - margin, top + margin)
     k = int(np.nanargmin(clearance))
+    first, second = pairs[int(np.nanargmin(by_pair[k]))]
     axes.plot(trace.t[k], clearance[k], marker='v', color='red', ls='',
-              label=f'minimum {clearance[k]:.3g} m at t = {trace.t[k]:.3g} s')
+              label=f'minimum {clearance[k]:.3g} m, robots {first} and {second}, t = {trace.t[k]:.3g} s')
     axes.legend(loc='best', fontsize='small')
     return figure
 
@@ -215,11 +220,11 @@ def _parameters(trace: Trace) -> Figure:
 def _torques(trace: Trace) -> Figure:
     figure = Figure(figsize=(10, 7), layout='constrained')
     grid = figure.subplots(2, 1, sharex=True)
-    keep = _thin(len(trace.t))
-    t = trace.t[keep]
+    # Not thinned: the velocity loop acts within a few periods, and striding would
+    # skip its torque spikes (Agg draws 15000-point lines fast enough).
     for wheel, (axes, name) in enumerate(zip(grid, ('right', 'left'))):
         for n in range(len(trace.robot_ids)):
-            axes.plot(t, trace.torque[keep, n, wheel], color=_color(n), lw=1.0)
+            axes.plot(trace.t, trace.torque[:, n, wheel], color=_color(n), lw=1.0)
         _finish(axes, 'time [s]' if wheel == 1 else '', 'torque [N m]', f'{name.capitalize()} wheel torque (commanded, before any limit)')
     _robot_legend(figure, trace)
     return figure

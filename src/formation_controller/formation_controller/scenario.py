@@ -47,6 +47,7 @@ import yaml
 from reference_generator.trajectories import Trajectory, TrajectoryError, from_config
 from robot_sim_node.physics import PhysicalParams, PhysicsError
 
+from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
 
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
@@ -72,31 +73,6 @@ class ScenarioError(ValueError):
     The message names the offending key or the violated condition (with its
     equation number in the paper) and the robots involved.
     """
-
-
-@dataclass(frozen=True)
-class ControllerGains:
-    """Gains of the control law (38), the same for every robot.
-
-    Attributes
-    ----------
-    k0 : float
-        Gain of the bounded position feedback (24); (26) bounds it from above.
-    k_phi : float
-        Heading-error gain k_i of alpha_w (33).
-    L_diag : tuple of float
-        Diagonal of L_i, the velocity-error gain (38), for (v, w).
-    gamma_diag : tuple of float
-        Diagonal of Gamma_i, the adaptation gain (38), one per entry of Theta.
-    p : int
-        Order of the bump function of (12)-(13), at least 3.
-    """
-
-    k0: float
-    k_phi: float
-    L_diag: tuple[float, float]
-    gamma_diag: tuple[float, ...]
-    p: int
 
 
 @dataclass(frozen=True)

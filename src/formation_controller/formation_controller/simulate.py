@@ -1,0 +1,81 @@
+"""``simulate SCENARIO --out DIR``: the centralized simulation of one scenario.
+
+Writes ``metrics.json``, ``samples.csv``, the PNG plots, a copy of the scenario and
+``provenance.json`` to DIR. Exit status: 0 for a trial without collision or
+divergence, 1 when it collided or diverged (the outputs are still written, up to
+where it stopped), 2 for a scenario that cannot be run.
+"""
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from formation_controller.metrics import compute_metrics
+from formation_controller.outputs import write_metrics_json, write_provenance, write_samples_csv
+from formation_controller.plots import write_plots
+from formation_controller.scenario import ScenarioError, load_scenario
+from formation_controller.simulation import simulate
+
+
+def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None):
+    """Write every output file of a trial to ``out_dir`` and return its metrics."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics = compute_metrics(trace)
+    write_metrics_json(metrics, out_dir / 'metrics.json')
+    write_samples_csv(trace, out_dir / 'samples.csv')
+    shutil.copyfile(scenario_path, out_dir / 'scenario.yaml')
+    write_provenance(out_dir / 'provenance.json', command_line=command_line, mode=mode,
+                     extra=extra)
+    write_plots(trace, out_dir)
+    return metrics
+
+
+def _seconds(value):
+    return 'never' if value is None else f'{value:.2f} s'
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(
+        prog='simulate', description='Centralized simulation of a formation scenario.')
+    parser.add_argument('scenario', type=Path, help='scenario YAML file')
+    parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    args = parser.parse_args(argv)
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as err:
+        print(f'simulate: {err}', file=sys.stderr)
+        return 2
+
+    def progress(t, clearance, error):
+        print(f'  t = {t:7.1f} s   min clearance {clearance:7.3f} m   '
+              f'max tracking error {error:7.3f} m', file=sys.stderr, flush=True)
+
+    print(f'simulate: {scenario.name}: {len(scenario.robots)} robots, {scenario.duration_s:g} s '
+          f'at {scenario.control_period_s * 1e3:g} ms', file=sys.stderr)
+    start = time.perf_counter()
+    trace = simulate(scenario, progress=None if args.quiet else progress)
+    wall = time.perf_counter() - start
+    metrics = write_trial_outputs(
+        trace, args.scenario, args.out, command_line=[parser.prog, *sys.argv[1:]],
+        mode='centralized', extra={'wall_time_s': wall})
+    print(f'simulate: {trace.t[-1]:.1f} s simulated in {wall:.1f} s wall; '
+          f'min clearance {metrics["min_clearance_m"]:.3f} m, '
+          f'final position error {metrics["final_position_error_m"]:.3g} m, '
+          f'convergence time {_seconds(metrics["convergence_time_s"])}', file=sys.stderr)
+    print(f'simulate: metrics, samples and plots in {args.out}', file=sys.stderr)
+    if metrics['diverged']:
+        print(f'simulate: DIVERGED: {metrics["diverged"]}', file=sys.stderr)
+        return 1
+    if metrics['collisions']:
+        print(f'simulate: {metrics["collisions"]} COLLISION samples', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

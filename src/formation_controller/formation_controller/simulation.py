@@ -1,0 +1,186 @@
+"""Centralized simulation: every robot in one process, exact synchronous information.
+
+Each control period ``k`` (time ``k * control_period_s``, from the integer) runs
+the same per-robot code the distributed nodes run: phase 1 for every robot from
+the states it hears, phase 2 from its neighbours' phase-1 terms, then each robot's
+true wheel-level physics integrated over the period under the held torque. A robot
+hears another while the true distance is within the receiver's communication
+radius; neighbours are taken in ascending id order.
+"""
+
+import math
+
+import numpy as np
+
+from formation_controller.bump import Bump
+from formation_controller.law import NeighbourState, RobotController, RobotState
+from formation_controller.trace import Trace
+from robot_sim_node.physics import PhysicsError, RobotPhysics
+
+
+class SimulationDiverged(Exception):
+    """Raised inside :func:`simulate` to end a run early; carries the report."""
+
+    def __init__(self, robot, t_s, reason):
+        super().__init__(f'robot {robot} at t = {t_s:.3f} s: {reason}')
+        self.report = {'robot': robot, 't_s': t_s, 'reason': reason}
+
+
+def make_controllers(scenario):
+    """One :class:`RobotController` per robot of ``scenario``, in id order."""
+    return [RobotController(spec.id, spec.offset, scenario.controller, spec.physical.r,
+                            spec.physical.b, spec.theta_hat0) for spec in scenario.robots]
+
+
+def hears(receiver_comm_radius, dx, dy):
+    """Whether a robot at offset ``(dx, dy)`` [m] is within the receiver's radius."""
+    return math.hypot(dx, dy) <= receiver_comm_radius
+
+
+def simulate(scenario, progress=None, progress_every_s=10.0):
+    """Run ``scenario`` to its end, or until it diverges.
+
+    Parameters
+    ----------
+    scenario : formation_controller.scenario.Scenario
+    progress : callable, optional
+        Called as ``progress(t_s, min_clearance_m, max_position_error_m)`` every
+        ``progress_every_s`` of trial time.
+    progress_every_s : float
+
+    Returns
+    -------
+    Trace
+        Every period recorded; ``diverged`` is set when the run stopped early (a
+        non-finite or physically absurd value, or two robots within ``a_ij``).
+        No recorded value is ever NaN.
+    """
+    specs = scenario.robots
+    n_rob = len(specs)
+    n_rows = scenario.n_periods + 1
+    dt = scenario.control_period_s
+    substeps = scenario.substeps
+    controllers = make_controllers(scenario)
+    bump = Bump(scenario.controller.p)
+    plants = [RobotPhysics(spec.physical, *spec.initial_pose, torque_limit=spec.torque_limit)
+              for spec in specs]
+    mbar = [spec.physical.mbar() for spec in specs]
+    theta_true = np.array([spec.physical.true_theta() for spec in specs])
+    inv_gamma = [1.0 / g for g in scenario.controller.gamma_diag]
+    radius = np.array([spec.safety_radius for spec in specs])
+    pair_ab = {(a.id, b.id): scenario.pair(a.id, b.id) for a in specs for b in specs if a.id != b.id}
+    limits = scenario.divergence
+
+    shape = (n_rows, n_rob)
+    rec = {name: np.zeros(shape) for name in
+           ('x', 'y', 'yaw', 'v', 'w', 'x_ref', 'y_ref', 'phi_e')}
+    heading_ref = np.zeros(n_rows)
+    lyapunov = np.zeros(n_rows)
+    theta_hat = np.zeros((n_rows, n_rob, 6))
+    torque = np.zeros((n_rows, n_rob, 2))
+    progress_every = max(1, round(progress_every_s / dt))
+
+    diverged = None
+    rows = 0
+    for k in range(n_rows):
+        t = k * dt
+        try:
+            lyap, row = _period(scenario, t, specs, controllers, bump, plants, pair_ab,
+                                mbar, theta_true, inv_gamma)
+        except SimulationDiverged as stop:
+            diverged = stop.report
+            break
+        ref, states, locals_, outs, used = row
+        for n, (st, loc) in enumerate(zip(states, locals_)):
+            rec['x'][k, n] = st.x
+            rec['y'][k, n] = st.y
+            rec['yaw'][k, n] = st.phi
+            rec['v'][k, n] = st.v
+            rec['w'][k, n] = st.w
+            rec['x_ref'][k, n] = ref.x + specs[n].offset[0]
+            rec['y_ref'][k, n] = ref.y + specs[n].offset[1]
+            rec['phi_e'][k, n] = loc.phi_e
+            theta_hat[k, n] = used[n]
+            torque[k, n] = (outs[n].tau_right, outs[n].tau_left)
+        heading_ref[k] = ref.phi
+        lyapunov[k] = lyap
+        rows = k + 1
+        if progress is not None and k % progress_every == 0:
+            progress(t, *_progress_figures(rec, k, radius))
+        if k == n_rows - 1:
+            break
+        try:
+            _advance(plants, outs, specs, dt, substeps, limits, (k + 1) * dt)
+        except SimulationDiverged as stop:
+            diverged = stop.report
+            break
+
+    return Trace(
+        robot_ids=tuple(spec.id for spec in specs), safety_radius=radius,
+        t=np.arange(rows) * dt,
+        **{name: values[:rows] for name, values in rec.items()},
+        heading_ref=heading_ref[:rows], theta_hat=theta_hat[:rows], theta_true=theta_true,
+        torque=torque[:rows], lyapunov=lyapunov[:rows],
+        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
+        torque_limit_hits=np.array([plant.torque_limit_hits for plant in plants]),
+        sample_every=scenario.sample_every, diverged=diverged)
+
+
+def _period(scenario, t, specs, controllers, bump, plants, pair_ab, mbar, theta_true, inv_gamma):
+    """Both phases for every robot at time ``t``; returns phi_II and the row."""
+    ref = scenario.reference.sample(t)
+    states = [RobotState(p.state.x, p.state.y, p.state.phi, p.v, p.w) for p in plants]
+    locals_ = []
+    for spec, ctrl, me in zip(specs, controllers, states):
+        neighbours = []
+        for other, st in zip(specs, states):
+            if other.id != spec.id and hears(spec.comm_radius, me.x - st.x, me.y - st.y):
+                pc = pair_ab[spec.id, other.id]
+                neighbours.append(NeighbourState(other.id, st.x, st.y, st.phi, st.v, st.w,
+                                                 pc.a, pc.b))
+        try:
+            locals_.append(ctrl.phase1(me, ref, neighbours))
+        except ArithmeticError as err:
+            raise SimulationDiverged(spec.id, t, f'safety violation: {err}') from None
+    by_id = {loc.shared.id: loc.shared for loc in locals_}
+    outs = []
+    used = []
+    lyap = 0.0
+    for n, (ctrl, loc) in enumerate(zip(controllers, locals_)):
+        out, theta_used = ctrl.phase2(loc, [by_id[p.id] for p in loc.pairs], scenario.control_period_s)
+        if not (math.isfinite(out.tau_right) and math.isfinite(out.tau_left)):
+            raise SimulationDiverged(specs[n].id, t, 'non-finite torque command')
+        outs.append(out)
+        used.append(theta_used)
+        ve, we = out.varpi_e
+        lyap += (loc.goal + 0.5 * loc.beta_sum + 0.5 * loc.phi_e ** 2
+                 + 0.5 * (mbar[n][0] * ve * ve + mbar[n][1] * we * we)
+                 + 0.5 * sum((th - hat) ** 2 * ig
+                             for th, hat, ig in zip(theta_true[n], theta_used, inv_gamma)))
+    return lyap, (ref, states, locals_, outs, used)
+
+
+def _advance(plants, outs, specs, dt, substeps, limits, t_next):
+    for spec, plant, out in zip(specs, plants, outs):
+        try:
+            plant.step(out.tau_right, out.tau_left, dt, substeps)
+        except PhysicsError as err:
+            raise SimulationDiverged(spec.id, t_next, str(err)) from None
+        if not abs(plant.v) <= limits.max_speed_mps:
+            raise SimulationDiverged(
+                spec.id, t_next, f'speed {plant.v:.4g} m/s beyond {limits.max_speed_mps} m/s')
+        if not abs(plant.w) <= limits.max_yaw_rate_radps:
+            raise SimulationDiverged(
+                spec.id, t_next,
+                f'yaw rate {plant.w:.4g} rad/s beyond {limits.max_yaw_rate_radps} rad/s')
+
+
+def _progress_figures(rec, k, radius):
+    x = rec['x'][k]
+    y = rec['y'][k]
+    clearance = math.inf
+    for i in range(len(x)):
+        for j in range(i + 1, len(x)):
+            clearance = min(clearance, math.hypot(x[i] - x[j], y[i] - y[j]) - radius[i] - radius[j])
+    error = float(np.max(np.hypot(x - rec['x_ref'][k], y - rec['y_ref'][k])))
+    return clearance, error

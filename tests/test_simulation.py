@@ -1,0 +1,181 @@
+"""Closed-loop behaviour of the centralized simulation: the Lyapunov function of the
+paper, collision avoidance, convergence, divergence detection and the CLI."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from formation_controller.metrics import compute_metrics
+from formation_controller.scenario import load_scenario, parse_scenario
+from formation_controller.simulation import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / 'scenarios'
+
+
+def scenario_data(name):
+    return yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())
+
+
+def run(data):
+    return simulate(parse_scenario(data))
+
+
+@pytest.mark.slow
+def test_swap4_lyapunov_never_rises_at_1ms():
+    """phi_II of (37) with the true Theta, over the close interaction and the dwell."""
+    data = scenario_data('swap4')
+    data.update(control_period_s=0.001, duration_s=30.0)
+    trace = run(data)
+    assert trace.diverged is None and trace.lyapunov_applies
+    rises = np.diff(trace.lyapunov)
+    print(f'\n1 ms: phi_II(0) = {trace.lyapunov[0]:.6g}, largest rise {rises.max():.3g} '
+          f'({rises.max() / trace.lyapunov[0]:.3g} of phi_II(0)), '
+          f'phi_II(30 s) = {trace.lyapunov[-1]:.6g}')
+    assert rises.max() <= 1e-6 * trace.lyapunov[0]
+    # It does real work: the potential dissipates, not merely stays put.
+    assert trace.lyapunov[-1] < 0.5 * trace.lyapunov[0]
+
+
+@pytest.mark.slow
+def test_swap4_swaps_without_collision_and_converges():
+    trace = run(scenario_data('swap4'))
+    metrics = compute_metrics(trace)
+    print(f'\n10 ms: largest rise of phi_II {metrics["lyapunov_max_increase"]:.4g} '
+          f'({metrics["lyapunov_max_increase_relative"]:.3g} of phi_II(0)); '
+          f'min clearance {metrics["min_clearance_m"]:.3f} m; '
+          f'convergence {metrics["convergence_time_s"]} s')
+    assert metrics['diverged'] is False
+    assert metrics['collisions'] == 0
+    assert metrics['min_clearance_m'] > 0.5
+    assert metrics['final_position_error_m'] < 0.1
+    assert metrics['final_heading_error_rad'] < 0.05
+    assert metrics['convergence_time_s'] is not None
+    # They really did swap: every robot ends in its own slot, which is where the
+    # diagonally opposite robot started.
+    start = np.column_stack([trace.x[0], trace.y[0]])
+    end_error = np.hypot(trace.x[-1] - trace.x_ref[-1], trace.y[-1] - trace.y_ref[-1])
+    assert np.all(end_error < 0.1)
+    slots0 = np.column_stack([trace.x_ref[0], trace.y_ref[0]])
+    assert np.allclose(slots0, start[[2, 3, 0, 1]])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('name', ['line6_sine', 'wedge8_figure_eight'])
+def test_shipped_scenarios_converge_without_collision(name):
+    trace = run(scenario_data(name))
+    metrics = compute_metrics(trace)
+    print(f'\n{name}: min clearance {metrics["min_clearance_m"]:.3f} m, final error '
+          f'{metrics["final_position_error_m"]:.3g} m, convergence {metrics["convergence_time_s"]} s')
+    assert metrics['diverged'] is False
+    assert metrics['collisions'] == 0
+    assert metrics['final_position_error_m'] < 0.1
+    assert metrics['final_heading_error_rad'] < 0.05
+
+
+def test_wedge8_mismatch_flags_lyapunov():
+    data = scenario_data('wedge8_figure_eight')
+    data['duration_s'] = 1.0
+    trace = run(data)
+    assert trace.lyapunov_applies is False
+    # Robots 2, 5, 7 have d11 != d22: their true Theta uses the diagonal of B^-1 D B.
+    col = trace.robot_ids.index(2)
+    assert trace.theta_true[col][1] == trace.theta_true[col][4] == pytest.approx(4.0)
+
+
+def test_runs_are_bit_for_bit_repeatable():
+    data = scenario_data('swap4')
+    data['duration_s'] = 3.0
+    first, second = run(data), run(data)
+    for name in ('x', 'y', 'yaw', 'v', 'w', 'phi_e', 'theta_hat', 'torque', 'lyapunov'):
+        assert np.array_equal(getattr(first, name), getattr(second, name)), name
+
+
+def test_time_is_period_index_times_period():
+    data = scenario_data('swap4')
+    data.update(duration_s=2.0, control_period_s=0.003, sample_period_s=0.3)
+    data['duration_s'] = 2.4
+    trace = run(data)
+    assert np.array_equal(trace.t, np.arange(801) * 0.003)
+
+
+def test_far_start_diverges_with_a_clear_report_and_no_nan():
+    """The design note's case: 8 robots 18 m from their slots, sampled at 10 ms."""
+    data = scenario_data('wedge8_figure_eight')
+    for robot in data['robots']:
+        robot['initial_pose'][0] -= 18.0
+    trace = run(data)
+    assert trace.diverged is not None
+    assert trace.diverged['robot'] in trace.robot_ids
+    assert trace.diverged['t_s'] < 1.0
+    assert 'beyond' in trace.diverged['reason']
+    for name in ('x', 'y', 'yaw', 'v', 'w', 'theta_hat', 'torque', 'lyapunov'):
+        assert np.all(np.isfinite(getattr(trace, name))), name
+    metrics = compute_metrics(trace)
+    assert metrics['diverged'] == trace.diverged
+    json.dumps(metrics, allow_nan=False)
+
+
+def test_torque_limit_clips_and_counts():
+    data = scenario_data('swap4')
+    data['duration_s'] = 2.0
+    data['robot_defaults']['torque_limit_nm'] = 0.5
+    limited = run(data)
+    assert np.all(limited.torque_limit_hits > 0)
+    assert compute_metrics(limited)['torque_limit_hits'] == int(limited.torque_limit_hits.sum())
+    # The commanded torque is recorded before the limit; the motion felt the limit.
+    assert np.abs(limited.torque).max() > 0.5
+    data['robot_defaults']['torque_limit_nm'] = None
+    free = run(data)
+    assert np.all(free.torque_limit_hits == 0)
+    assert not np.allclose(free.v, limited.v)
+
+
+def test_one_robot_alone_tracks():
+    data = scenario_data('swap4')
+    data['robots'] = [data['robots'][0]]
+    data['duration_s'] = 120.0
+    metrics = compute_metrics(run(data))
+    assert metrics['min_clearance_m'] is None
+    assert metrics['final_position_error_m'] < 0.1
+
+
+def test_simulate_command_writes_every_output(tmp_path):
+    data = scenario_data('swap4')
+    data['duration_s'] = 1.0
+    scenario = tmp_path / 'short.yaml'
+    scenario.write_text(yaml.safe_dump(data))
+    out = tmp_path / 'out'
+    result = subprocess.run(
+        [sys.executable, '-m', 'formation_controller.simulate', str(scenario), '--out', str(out),
+         '--quiet'], capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode == 0, result.stderr
+    for name in ('metrics.json', 'samples.csv', 'scenario.yaml', 'provenance.json', 'paths.png',
+                 'errors.png', 'clearance.png', 'lyapunov.png', 'parameters.png', 'torques.png'):
+        assert (out / name).stat().st_size > 0, name
+    lines = (out / 'samples.csv').read_text().splitlines()
+    assert lines[0] == 't,id,x,y,yaw,v,w,x_ref,y_ref'
+    assert len(lines) == 1 + 4 * 11
+    provenance = json.loads((out / 'provenance.json').read_text())
+    assert provenance['mode'] == 'centralized'
+    assert load_scenario(out / 'scenario.yaml').name == 'swap4'
+
+
+def test_simulate_command_refuses_bad_scenario_in_one_line(tmp_path):
+    data = scenario_data('swap4')
+    data['controller']['k0'] = 1.5
+    scenario = tmp_path / 'bad.yaml'
+    scenario.write_text(yaml.safe_dump(data))
+    result = subprocess.run(
+        [sys.executable, '-m', 'formation_controller.simulate', str(scenario), '--out',
+         str(tmp_path / 'out')], capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 2
+    assert '(26)' in result.stderr
+    assert 'Traceback' not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
