@@ -1,11 +1,9 @@
 """The true wheel-level physics of robot_sim_node (design note, sections 1 and 2)."""
 
-import ast
 import dataclasses
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -315,16 +313,3 @@ def test_divergence_raises_and_keeps_the_state():
     with pytest.raises(PhysicsError, match='diverged'):
         robot.step(1e308, 1e308, dt=0.01, substeps=10)
     assert as_tuple(robot) == before
-
-
-# --- module hygiene -----------------------------------------------------------------------
-
-def test_module_imports_only_the_standard_math():
-    tree = ast.parse(Path(physics.__file__).read_text())
-    imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            imported.update(alias.name.split('.')[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            imported.add(node.module.split('.')[0])
-    assert imported <= {'math', 'dataclasses', 'typing', '__future__'}

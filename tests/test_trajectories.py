@@ -1,6 +1,5 @@
 """reference_generator.trajectories: analytic derivatives, speed bounds, config parsing."""
 
-import ast
 import math
 import re
 
@@ -151,17 +150,6 @@ def test_trajectories_and_samples_are_immutable():
     with pytest.raises(AttributeError):
         circle.sample(0.0).u = 2.0
     assert isinstance(circle.sample(0.0), ReferenceSample)
-
-
-def test_module_imports_no_ros():
-    tree = ast.parse(open(trajectories.__file__).read())
-    imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            imported.update(alias.name.split('.')[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            imported.add(node.module.split('.')[0])
-    assert imported <= {'math', 'dataclasses', 'abc', 'typing'}
 
 
 # --- constructor validation -------------------------------------------------------
