@@ -23,6 +23,9 @@ setup(
     entry_points={
         'console_scripts': [
             'simulate = formation_controller.simulate:main',
+            'formation_controller = formation_controller.node:main',
+            'trial = formation_controller.runner:main',
+            'params = formation_controller.params:main',
         ],
     },
 )

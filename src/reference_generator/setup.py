@@ -21,6 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'reference_generator = reference_generator.node:main',
         ],
     },
 )

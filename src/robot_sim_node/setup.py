@@ -21,6 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'robot_sim = robot_sim_node.sim_node:main',
+            'range_relay = robot_sim_node.relay_node:main',
+            'lockstep_clock = robot_sim_node.clock_node:main',
         ],
     },
 )

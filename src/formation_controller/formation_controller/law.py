@@ -480,6 +480,23 @@ def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
         kappa=(k_x, k_y), varpi_e=(ve, we))
 
 
+def known_lyapunov_share(local):
+    """Robot ``i``'s share of phi_II (37) that needs no true parameter:
+    ``gamma_i + beta_i / 2 + phi_e_i^2 / 2``."""
+    return local.goal + 0.5 * local.beta_sum + 0.5 * local.phi_e ** 2
+
+
+def stopping_torques(state, gains, wheel_radius, half_axle):
+    """Wheel torques that drive ``v`` and ``w`` to zero: ``B (-L varpi)``.
+
+    The velocity loop of (38) with zero virtual controls and no model terms: the
+    documented safe action of a controller that cannot run the law.
+    """
+    u1 = -gains.L_diag[0] * state.v
+    u2 = -gains.L_diag[1] * state.w
+    return (u1 + half_axle * u2) / wheel_radius, (u1 - half_axle * u2) / wheel_radius
+
+
 class RobotController:
     """One robot's controller: the two phases plus the state they carry over.
 

@@ -45,7 +45,7 @@ from types import MappingProxyType
 
 import yaml
 from reference_generator.trajectories import Trajectory, TrajectoryError, from_config
-from robot_sim_node.physics import PhysicalParams, PhysicsError
+from robot_sim_node.physics import PhysicalParams, PhysicsError, substeps_for
 
 from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
@@ -191,8 +191,7 @@ class Scenario:
     @property
     def substeps(self):
         """int: RK4 substeps per control period, so none exceeds ``integration_step_s``."""
-        # The slack keeps 0.01 / 0.001 = 10.000000000000002 from becoming 11.
-        return math.ceil(self.control_period_s / self.integration_step_s - _WHOLE_TOLERANCE)
+        return substeps_for(self.control_period_s, self.integration_step_s)
 
     def robot(self, robot_id):
         """Return the robot with id ``robot_id``.

@@ -5,7 +5,8 @@ the same per-robot code the distributed nodes run: phase 1 for every robot from
 the states it hears, phase 2 from its neighbours' phase-1 terms, then each robot's
 true wheel-level physics integrated over the period under the held torque. A robot
 hears another while the true distance is within the receiver's communication
-radius; neighbours are taken in ascending id order.
+radius; neighbours are taken in ascending id order. Each controller sees its heading
+as the distributed controllers do, through the quaternion of its odometry.
 """
 
 import math
@@ -13,8 +14,10 @@ import math
 import numpy as np
 
 from formation_controller.bump import Bump
-from formation_controller.law import NeighbourState, RobotController, RobotState
+from formation_controller.law import (
+    NeighbourState, RobotController, RobotState, known_lyapunov_share)
 from formation_controller.trace import Trace
+from robot_sim_node.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 
 
@@ -94,7 +97,7 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
         for n, (st, loc) in enumerate(zip(states, locals_)):
             rec['x'][k, n] = st.x
             rec['y'][k, n] = st.y
-            rec['yaw'][k, n] = st.phi
+            rec['yaw'][k, n] = plants[n].state.phi
             rec['v'][k, n] = st.v
             rec['w'][k, n] = st.w
             rec['x_ref'][k, n] = ref.x + specs[n].offset[0]
@@ -129,7 +132,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
 def _period(scenario, t, specs, controllers, bump, plants, pair_ab, mbar, theta_true, inv_gamma):
     """Both phases for every robot at time ``t``; returns phi_II and the row."""
     ref = scenario.reference.sample(t)
-    states = [RobotState(p.state.x, p.state.y, p.state.phi, p.v, p.w) for p in plants]
+    states = [RobotState(p.state.x, p.state.y, measured_yaw(p.state.phi), p.v, p.w)
+              for p in plants]
     locals_ = []
     for spec, ctrl, me in zip(specs, controllers, states):
         neighbours = []
@@ -152,12 +156,17 @@ def _period(scenario, t, specs, controllers, bump, plants, pair_ab, mbar, theta_
             raise SimulationDiverged(specs[n].id, t, 'non-finite torque command')
         outs.append(out)
         used.append(theta_used)
-        ve, we = out.varpi_e
-        lyap += (loc.goal + 0.5 * loc.beta_sum + 0.5 * loc.phi_e ** 2
-                 + 0.5 * (mbar[n][0] * ve * ve + mbar[n][1] * we * we)
-                 + 0.5 * sum((th - hat) ** 2 * ig
-                             for th, hat, ig in zip(theta_true[n], theta_used, inv_gamma)))
+        lyap += robot_lyapunov(known_lyapunov_share(loc), out.varpi_e, theta_used, mbar[n],
+                               theta_true[n], inv_gamma)
     return lyap, (ref, states, locals_, outs, used)
+
+
+def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma):
+    """Robot ``i``'s term of phi_II (37): its known share plus
+    ``(varpi_e^T Mbar varpi_e + Theta_tilde^T Gamma^-1 Theta_tilde) / 2`` with the true values."""
+    ve, we = varpi_e
+    return (known_share + 0.5 * (mbar[0] * ve * ve + mbar[1] * we * we)
+            + 0.5 * sum((th - hat) ** 2 * ig for th, hat, ig in zip(theta_true, theta_hat, inv_gamma)))
 
 
 def _advance(plants, outs, specs, dt, substeps, limits, t_next):

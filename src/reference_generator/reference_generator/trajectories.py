@@ -426,3 +426,7 @@ def from_config(config: Mapping) -> Trajectory:
         return cls(*args)
     except TrajectoryError as exc:
         raise TrajectoryError(f'reference (type {kind}): {exc}') from exc
+
+
+#: The keys of each trajectory type's configuration besides ``type``.
+CONFIG_KEYS = {kind: tuple(key for key, _ in schema) for kind, (_, schema) in _CONFIG_SCHEMA.items()}

@@ -375,3 +375,9 @@ class RobotPhysics:
                 f'tau_right = {tau1!r}, tau_left = {tau2!r} (state left unchanged)')
         s.x, s.y, s.phi, s.omega_right, s.omega_left = x, y, phi, w1, w2
         self.torque_limit_hits += hits
+
+
+def substeps_for(period, max_step):
+    """RK4 substeps per control ``period`` so that none is longer than ``max_step``."""
+    # The slack keeps 0.01 / 0.001 = 10.000000000000002 from becoming 11.
+    return max(1, math.ceil(period / max_step - 1e-9))

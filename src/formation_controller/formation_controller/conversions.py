@@ -1,0 +1,88 @@
+"""Message <-> value conversions of the formation controller.
+
+Its radio messages are record arrays (see :mod:`reference_generator.conversions`):
+
+- ``radio/neighbour_states`` (from the range relay, one record per neighbour heard,
+  ascending id): :data:`robot_sim_node.conversions.STATE_FIELDS`, each neighbour's
+  odometry at time ``t``;
+- ``radio/broadcast`` (one record) and ``radio/neighbour_broadcasts`` (relayed):
+  :data:`BROADCAST_FIELDS`, the robot's state, its own reference ``q_id`` and the
+  phase-1 terms of the law at time ``t`` (:class:`formation_controller.law.SharedTerms`);
+- ``internals``: :data:`INTERNAL_FIELDS`, one record per control instant.
+"""
+
+from reference_generator.conversions import RecordError, pack_records, unpack_records
+from robot_sim_node.conversions import STATE_FIELDS
+
+from formation_controller.law import RobotState, SharedTerms
+
+BROADCAST_FIELDS = ('t', 'id', 'x', 'y', 'phi', 'v', 'w', 'x_ref', 'y_ref', 'omega_x', 'omega_y',
+                    'omega_dot_x', 'omega_dot_y', 'alpha_phi', 'alpha_v', 'alpha_v_dot',
+                    'phi_e_a_omega_x', 'phi_e_a_omega_y')
+INTERNAL_FIELDS = (
+    't', 'phi_e', 'alpha_phi', 'alpha_v', 'alpha_v_dot', 'alpha_w', 'alpha_w_dot',
+    'omega_x', 'omega_y', 'omega_dot_x', 'omega_dot_y', 'kappa_x', 'kappa_y', 'v_e', 'w_e',
+    'goal', 'beta_sum', 'lyapunov_share', 'tau_right', 'tau_left',
+    'theta_hat_0', 'theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'theta_hat_4', 'theta_hat_5',
+    'neighbours_heard')
+
+
+def states_from_msg(msg):
+    """``[(t, id, RobotState)]`` of a state message.
+
+    Raises
+    ------
+    RecordError
+        On a wrong layout, a non-finite value or a non-integer id.
+    """
+    out = []
+    for t, rid, x, y, phi, v, w in unpack_records(msg, STATE_FIELDS):
+        out.append((t, _robot_id(rid), RobotState(x, y, phi, v, w)))
+    return out
+
+
+def broadcast_msg(t, state, reference, shared):
+    """A robot's broadcast of time ``t``: its RobotState, ``(x_ref, y_ref)`` and SharedTerms."""
+    s = shared
+    return pack_records(BROADCAST_FIELDS, [(
+        t, s.id, state.x, state.y, state.phi, state.v, state.w, *reference, *s.omega,
+        *s.omega_dot, s.alpha_phi, s.alpha_v, s.alpha_v_dot, *s.phi_e_a_omega)])
+
+
+def broadcasts_from_msg(msg):
+    """``[(t, RobotState, (x_ref, y_ref), SharedTerms)]`` of a broadcast message.
+
+    Raises
+    ------
+    RecordError
+        On a wrong layout, a non-finite value or a non-integer id.
+    """
+    out = []
+    for (t, rid, x, y, phi, v, w, xr, yr, ox, oy, odx, ody, aphi, av, avd, pex,
+         pey) in unpack_records(msg, BROADCAST_FIELDS):
+        out.append((t, RobotState(x, y, phi, v, w), (xr, yr),
+                    SharedTerms(_robot_id(rid), (ox, oy), (odx, ody), aphi, av, avd, (pex, pey))))
+    return out
+
+
+def internals_msg(t, local, out, theta_hat_used, lyapunov_share):
+    """One record of the controller's internals at time ``t``."""
+    sh = local.shared
+    return pack_records(INTERNAL_FIELDS, [(
+        t, local.phi_e, sh.alpha_phi, sh.alpha_v, sh.alpha_v_dot, out.alpha_w, out.alpha_w_dot,
+        *sh.omega, *sh.omega_dot, *out.kappa, *out.varpi_e, local.goal, local.beta_sum,
+        lyapunov_share, out.tau_right, out.tau_left, *theta_hat_used, len(local.pairs))])
+
+
+def internals_from_msg(msg):
+    """The internals record of ``msg`` as a dict keyed by :data:`INTERNAL_FIELDS`."""
+    rows = unpack_records(msg, INTERNAL_FIELDS)
+    if len(rows) != 1:
+        raise RecordError(f'an internals message holds one record, got {len(rows)}')
+    return dict(zip(INTERNAL_FIELDS, rows[0]))
+
+
+def _robot_id(value):
+    if value != int(value) or value < 0:
+        raise RecordError(f'robot id {value} is not a non-negative integer')
+    return int(value)

@@ -1,0 +1,250 @@
+"""``formation_controller``: one robot's controller node.
+
+Inputs (in the robot's namespace unless absolute): ``odom`` (its own state),
+``/reference`` (the common reference), ``radio/neighbour_states`` and
+``radio/neighbour_broadcasts`` (what the range relay lets it hear). Outputs:
+``radio/broadcast`` (its state, reference and phase-1 terms), ``cmd_wheel_torque``
+(wheel torques for its dynamics node) and ``internals`` (everything worth analysing).
+
+One control instant runs the two phases of :mod:`formation_controller.law`:
+
+- lockstep: phase 1 runs once the robot has its own state, the reference and its
+  neighbours' states of period k; phase 2 once their broadcasts of period k have
+  arrived. Nothing stale is ever used, and the result is that of the centralized
+  simulation bit for bit.
+- realtime: a timer runs both phases with the latest of everything; each
+  neighbour's state and terms come from its latest relayed broadcast, so they hold
+  for the same instant (up to a period or two old).
+
+If the law cannot run (a neighbour within a_ij), the controller commands the
+torques that bring v and w to zero (:func:`formation_controller.law.stopping_torques`)
+and says so once per episode.
+"""
+
+import sys
+
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from formation_controller import conversions
+from formation_controller.law import (
+    ControllerGains, LawError, NeighbourState, RobotController, RobotState, known_lyapunov_share,
+    stopping_torques)
+from reference_generator.conversions import RecordError, reference_from_msg
+from reference_generator.node_support import (
+    EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
+from robot_sim_node import conversions as sim_conversions
+
+
+class FormationControllerNode(ProjectNode):
+    """Lifecycle node around :class:`formation_controller.law.RobotController`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('formation_controller', **kwargs)
+        self._timer = None
+        self._stopped_reason = None
+        self._violation = None
+
+    def configure(self):
+        p = declare(self, [
+            Param('robot_id', 0, 'robot id', low=0),
+            Param('offset_m', [0.0, 0.0], 'formation offset l_i [m]', length=2),
+            Param('wheel_radius_m', 0.15, 'wheel radius r [m]', low=0.0, positive=True),
+            Param('half_axle_m', 0.75, 'half the wheel separation b [m]', low=0.0, positive=True),
+            Param('gains.k0', 0.9, 'position gain k0 < 1 / (2 u_od_max)', low=0.0, positive=True),
+            Param('gains.k_phi', 1.0, 'heading gain k_i', low=0.0, positive=True),
+            Param('gains.L_diag', [20.0, 20.0], 'diagonal of L_i', low=0.0, positive=True, length=2),
+            Param('gains.gamma_diag', [2.0] * 6, 'diagonal of Gamma_i', low=0.0, positive=True,
+                  length=6),
+            Param('gains.p', 3, 'bump function order p >= 3', low=3),
+            Param('theta_hat0', [0.0] * 6, 'initial estimate of Theta', length=6),
+            Param('pairs.ids', [-1], 'ids of the robots this one may interact with'),
+            Param('pairs.a_m', [0.0], 'a_ij for each of pairs.ids [m]', low=0.0),
+            Param('pairs.b_m', [0.0], 'b_ij for each of pairs.ids [m]', low=0.0),
+        ])
+        ids = [int(j) for j in p['pairs.ids'] if j != -1]
+        if not len(ids) == len(p['pairs.a_m']) == len(p['pairs.b_m']) and ids:
+            raise ParameterError('pairs.ids, pairs.a_m and pairs.b_m must have the same length')
+        self._pairs = {}
+        for j, a, b in zip(ids, p['pairs.a_m'], p['pairs.b_m']):
+            if not 0.0 < a < b:
+                raise ParameterError(f'pair with robot {j}: need 0 < a_ij < b_ij, got {a}, {b}')
+            self._pairs[j] = (a, b)
+        try:
+            self._gains = ControllerGains(p['gains.k0'], p['gains.k_phi'], tuple(p['gains.L_diag']),
+                                          tuple(p['gains.gamma_diag']), p['gains.p'])
+            self._ctrl = RobotController(p['robot_id'], tuple(p['offset_m']), self._gains,
+                                         p['wheel_radius_m'], p['half_axle_m'], p['theta_hat0'])
+        except LawError as err:
+            raise ParameterError(str(err)) from None
+        self._id = p['robot_id']
+        self._own = {}
+        self._ref = {}
+        self._heard_states = {}
+        self._heard_broadcasts = {}
+        self._k = 0
+        self._local = None
+        self._pub_broadcast = self.publisher(Float64MultiArray, 'radio/broadcast', EXCHANGE_QOS)
+        self._pub_cmd = self.publisher(JointState, 'cmd_wheel_torque', EXCHANGE_QOS)
+        self._pub_internals = self.publisher(Float64MultiArray, 'internals', EXCHANGE_QOS)
+        self.subscribe(Odometry, 'odom', self._on_odom, EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, 'radio/neighbour_states', self._on_states,
+                                 EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, 'radio/neighbour_broadcasts', self._on_broadcasts,
+                       EXCHANGE_QOS)
+
+    def activate(self):
+        if self.mode == 'realtime':
+            self._timer = self.create_timer(self.period, self._step_realtime)
+
+    def deactivate(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+
+    # Callbacks only store what arrived, keyed by period in lockstep.
+
+    def _store(self, store, t, value):
+        if self.mode == 'lockstep':
+            k = self.period_index(t)
+            if k >= self._k:
+                store[k] = value
+                self._step_lockstep()
+        else:
+            store['latest'] = value
+
+    def _on_odom(self, msg):
+        t, x, y, yaw, v, w = sim_conversions.planar_state(msg)
+        self._store(self._own, t, RobotState(x, y, yaw, v, w))
+
+    def _on_reference(self, msg):
+        try:
+            ref = reference_from_msg(msg)
+        except RecordError as err:
+            self.get_logger().error(f'/reference refused: {err}', throttle_duration_sec=1.0)
+            return
+        self._store(self._ref, ref.t, ref)
+
+    def _on_states(self, msg):
+        self._on_bundle(msg, conversions.states_from_msg, self._heard_states, 'neighbour_states')
+
+    def _on_broadcasts(self, msg):
+        self._on_bundle(msg, conversions.broadcasts_from_msg, self._heard_broadcasts,
+                        'neighbour_broadcasts')
+
+    def _on_bundle(self, msg, parse, store, name):
+        try:
+            records = parse(msg)
+        except RecordError as err:
+            self.get_logger().error(f'radio/{name} refused: {err}', throttle_duration_sec=1.0)
+            return
+        # In lockstep the relay completes a round only once this robot's own record
+        # of the current period is in, so a bundle always belongs to the current
+        # period, even when its records are older (a delayed link) or absent (an
+        # empty bundle: nobody heard this period).
+        if self.mode == 'lockstep':
+            store[self._k] = records
+            self._step_lockstep()
+        else:
+            store['latest'] = records
+
+    # The law.
+
+    def _neighbours(self, records):
+        out = []
+        for _, j, st in records:
+            if j in self._pairs:
+                a, b = self._pairs[j]
+                out.append(NeighbourState(j, st.x, st.y, st.phi, st.v, st.w, a, b))
+            else:
+                self.get_logger().warning(f'heard robot {j}, which has no pair constants: ignored',
+                                          throttle_duration_sec=5.0)
+        return out
+
+    def _step_lockstep(self):
+        """Advance the current period as far as what has arrived allows."""
+        k = self._k
+        t = k * self.period
+        if not self._pub_cmd.is_activated:
+            return
+        own, ref = self._own.get(k), self._ref.get(k)
+        if own is None or ref is None:
+            return
+        if self._local is None:
+            if k not in self._heard_states:
+                return
+            self._local = self._phase1(t, own, ref, self._neighbours(self._heard_states[k]))
+        if k not in self._heard_broadcasts:
+            return
+        self._phase2(t, own, {s.id: s for *_, s in self._heard_broadcasts[k]})
+        for store in (self._own, self._ref, self._heard_states, self._heard_broadcasts):
+            store.pop(k, None)
+        self._k = k + 1
+        self._local = None
+        # The next period's own state may already be here.
+        self._step_lockstep()
+
+    def _step_realtime(self):
+        own, ref = self._own.get('latest'), self._ref.get('latest')
+        if own is None or ref is None:
+            return
+        # Each neighbour's state and terms are taken from the same broadcast, so
+        # they hold for the same instant even when that instant is a period old.
+        heard = self._heard_broadcasts.get('latest', ())
+        states = [(t, shared.id, state) for t, state, _, shared in heard]
+        self._local = self._phase1(ref.t, own, ref, self._neighbours(states))
+        self._phase2(ref.t, own, {shared.id: shared for *_, shared in heard})
+        self._local = None
+
+    def _phase1(self, t, own, ref, neighbours):
+        try:
+            local = self._ctrl.phase1(own, ref, neighbours)
+            self._violation = None
+        except ArithmeticError as err:
+            # The law cannot run; the robot stops (phase 2), but still broadcasts
+            # the terms it has without neighbours so the others' exchange goes on.
+            self._violation = f'safety violation: {err}'
+            local = self._ctrl.phase1(own, ref, [])
+        lx, ly = self._ctrl.offset
+        self._pub_broadcast.publish(
+            conversions.broadcast_msg(t, own, (ref.x + lx, ref.y + ly), local.shared))
+        return local
+
+    def _phase2(self, t, own, terms):
+        local = self._local
+        if self._violation is not None:
+            self._stop(t, own, self._violation)
+            return
+        try:
+            out, used = self._ctrl.phase2(local, [terms[pr.id] for pr in local.pairs], self.period)
+        except KeyError as err:
+            self._stop(t, own, f'no terms from neighbour {err.args[0]} this period')
+            return
+        except LawError as err:
+            self._stop(t, own, str(err))
+            return
+        if self._stopped_reason is not None:
+            self.get_logger().info('law running again')
+            self._stopped_reason = None
+        self._pub_cmd.publish(sim_conversions.wheel_command(t, out.tau_right, out.tau_left))
+        self._pub_internals.publish(conversions.internals_msg(t, local, out, used,
+                                                              known_lyapunov_share(local)))
+
+    def _stop(self, t, own, reason):
+        if reason != self._stopped_reason:
+            self.get_logger().error(f't = {t:.3f} s: {reason}; commanding v, w -> 0')
+            self._stopped_reason = reason
+        tau_right, tau_left = stopping_torques(own, self._gains, self._ctrl.wheel_radius,
+                                               self._ctrl.half_axle)
+        self._pub_cmd.publish(sim_conversions.wheel_command(t, tau_right, tau_left))
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_controller formation_controller``."""
+    return run_node(FormationControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

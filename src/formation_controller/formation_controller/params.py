@@ -1,0 +1,130 @@
+"""ROS parameters of every node of a trial, generated from a scenario file.
+
+The runner writes them to ``params.yaml`` for the nodes it starts; users start nodes
+by hand with the same file (``--ros-args --params-file params.yaml``). Keys are
+fully qualified (``/robot_1/formation_controller``): a bare node name is ignored for a
+node in a namespace.
+
+    python -m formation_controller.params SCENARIO [--mode lockstep|realtime] [--out FILE]
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+import yaml
+
+from formation_controller.scenario import ScenarioError, load_scenario
+
+MODES = ('lockstep', 'realtime')
+
+
+def robot_namespace(robot_id):
+    """``/robot_<id>``: the namespace of every node and topic of one robot."""
+    return f'/robot_{robot_id}'
+
+
+def node_params(scenario, mode='lockstep', relay=None):
+    """``{fully qualified node name: {parameter: value}}`` for one trial.
+
+    Parameters
+    ----------
+    scenario : formation_controller.scenario.Scenario
+    mode : {'lockstep', 'realtime'}
+        Lockstep runs every node on ``/clock`` (``use_sim_time``).
+    relay : dict, optional
+        Extra parameters of the range relay (delay, loss, seed).
+
+    Raises
+    ------
+    ValueError
+        For an unknown mode.
+    """
+    if mode not in MODES:
+        raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
+    common = {'mode': mode, 'use_sim_time': mode == 'lockstep',
+              'control_period_s': scenario.control_period_s}
+    ids = [spec.id for spec in scenario.robots]
+    trajectory = {f'trajectory.{key}': _plain(value)
+                  for key, value in scenario.reference_config.items()}
+    out = {
+        '/reference_generator': {**common, **trajectory},
+        '/range_relay': {**common, 'robot_ids': ids,
+                         'comm_radii_m': [spec.comm_radius for spec in scenario.robots],
+                         **(relay or {})},
+    }
+    if mode == 'lockstep':
+        out['/lockstep_clock'] = {**common, 'robot_ids': ids, 'n_periods': scenario.n_periods}
+    gains = scenario.controller
+    for spec in scenario.robots:
+        ns = robot_namespace(spec.id)
+        phys = spec.physical
+        out[f'{ns}/robot_sim'] = {
+            **common, 'robot_id': spec.id, 'integration_step_s': scenario.integration_step_s,
+            'initial_pose': list(spec.initial_pose),
+            'torque_limit_nm': spec.torque_limit or 0.0,
+            **{f'physical.{name}': getattr(phys, name)
+               for name in ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')},
+        }
+        others = [o for o in scenario.robots if o.id != spec.id]
+        # An empty list has no parameter type: a robot alone keeps the default [-1].
+        pairs = {'pairs.ids': [o.id for o in others],
+                 'pairs.a_m': [scenario.pair(spec.id, o.id).a for o in others],
+                 'pairs.b_m': [scenario.pair(spec.id, o.id).b for o in others]} if others else {}
+        out[f'{ns}/formation_controller'] = {
+            **common, 'robot_id': spec.id, 'offset_m': list(spec.offset),
+            'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
+            'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi, 'gains.L_diag': list(gains.L_diag),
+            'gains.gamma_diag': list(gains.gamma_diag), 'gains.p': gains.p,
+            'theta_hat0': list(spec.theta_hat0), **pairs,
+        }
+    return out
+
+
+def params_file_content(scenario, mode='lockstep', relay=None):
+    """The params file of :func:`node_params`, in the ``ros__parameters`` form."""
+    return {name: {'ros__parameters': values}
+            for name, values in node_params(scenario, mode, relay).items()}
+
+
+class _NoAliasDumper(yaml.SafeDumper):
+    # rcl's params-file parser knows no YAML anchors.
+    def ignore_aliases(self, data):
+        return True
+
+
+def dump_params(content, stream=None):
+    """YAML text of a params-file ``content`` (written to ``stream`` if given)."""
+    return yaml.dump(content, stream, Dumper=_NoAliasDumper, sort_keys=False)
+
+
+def write_params_file(scenario, path, mode='lockstep', relay=None):
+    """Write the params file for ``scenario`` to ``path``."""
+    Path(path).write_text(dump_params(params_file_content(scenario, mode, relay)))
+
+
+def _plain(value):
+    return [float(v) for v in value] if isinstance(value, (list, tuple)) else value
+
+
+def main(argv=None):
+    """Command-line entry point: print or write the params file of a scenario."""
+    parser = argparse.ArgumentParser(prog='params', description=__doc__.splitlines()[0])
+    parser.add_argument('scenario', type=Path)
+    parser.add_argument('--mode', choices=MODES, default='lockstep')
+    parser.add_argument('--out', type=Path, help='file to write (default: standard output)')
+    args = parser.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as err:
+        print(f'params: {err}', file=sys.stderr)
+        return 2
+    if args.out:
+        write_params_file(scenario, args.out, args.mode)
+    else:
+        dump_params(params_file_content(scenario, args.mode), sys.stdout)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,513 @@
+"""``trial SCENARIO --out DIR [--realtime]``: one distributed trial, end to end.
+
+Starts every node of the trial as its own process, the way ``ros2 run`` starts it
+(the reference generator, the range relay, each robot's dynamics node and controller,
+and in lockstep the clock owner), with the parameters generated from the scenario.
+It configures them, waits until every topic has the publishers and subscribers it
+needs, activates them (the reference generator and the clock last, so the trial's
+time starts only when everything is active), records what the nodes publish, prints
+a progress line, stops every process, and writes the same outputs as the centralized
+simulation, computed from what the nodes published.
+
+Exit status: 0 for a clean trial; 1 for a collision or divergence; 2 for a scenario
+that cannot be run; 3 when a node could not start or be configured, a process died,
+or the lockstep exchange stalled; 130 when interrupted.
+"""
+
+import argparse
+import ctypes
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from ament_index_python.packages import get_package_prefix
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from formation_controller.conversions import internals_from_msg
+from formation_controller.params import robot_namespace, write_params_file
+from formation_controller.scenario import ScenarioError, load_scenario
+from formation_controller.simulate import write_trial_outputs
+from formation_controller.simulation import robot_lyapunov
+from formation_controller.trace import Trace
+from reference_generator.conversions import RecordError, reference_from_msg
+from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_subscription
+from robot_sim_node.conversions import planar_state
+
+EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+_PR_SET_PDEATHSIG = 1
+
+
+class TrialFailure(Exception):
+    """The trial could not run to its end; the message says which node and why."""
+
+
+def _die_with_parent():
+    # Runs in the child before exec: if the runner dies, even by SIGKILL, the
+    # kernel sends the child SIGTERM, so no node outlives its trial.
+    ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+class NodeProcess:
+    """One node of the trial, started as ``ros2 run`` would start it."""
+
+    def __init__(self, package, executable, name, namespace=''):
+        self.package = package
+        self.executable = executable
+        self.fqn = f'{namespace}/{name}'
+        self.namespace = namespace
+        self.popen = None
+        self.log_path = None
+
+    def start(self, params_file, env, log_dir):
+        command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
+                                self.executable), '--ros-args', '--params-file', str(params_file)]
+        if self.namespace:
+            command += ['-r', f'__ns:={self.namespace}']
+        self.log_path = log_dir / (self.fqn.strip('/').replace('/', '.') + '.log')
+        with open(self.log_path, 'w') as log:
+            self.popen = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                          stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+
+
+def trial_nodes(scenario, mode):
+    """The processes of a trial, in start order."""
+    nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
+             NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
+    for spec in scenario.robots:
+        ns = robot_namespace(spec.id)
+        nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
+                  NodeProcess('formation_controller', 'formation_controller',
+                              'formation_controller', ns)]
+    if mode == 'lockstep':
+        nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
+    return nodes
+
+
+def expected_endpoints(scenario, mode):
+    """``(topic, publishers, subscribers)`` every trial needs before it may start."""
+    lockstep = mode == 'lockstep'
+    out = [('/reference', 1, len(scenario.robots) + 1)]
+    if lockstep:
+        out.append(('/clock', 1, len(scenario.robots) + 1))
+    for spec in scenario.robots:
+        ns = robot_namespace(spec.id)
+        out += [(f'{ns}/odom', 1, 3 + lockstep), (f'{ns}/cmd_wheel_torque', 1, 1),
+                (f'{ns}/radio/broadcast', 1, 1), (f'{ns}/radio/neighbour_states', 1, 1),
+                (f'{ns}/radio/neighbour_broadcasts', 1, 1), (f'{ns}/internals', 1, 1)]
+    return out
+
+
+class Recorder:
+    """What the runner hears of the trial, kept per control period."""
+
+    def __init__(self, node, scenario, mode):
+        self.scenario = scenario
+        self.mode = mode
+        self.ids = [spec.id for spec in scenario.robots]
+        self.period = scenario.control_period_s
+        self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
+        self.internals = defaultdict(dict)   # period -> {id: dict}
+        self.reference = {}                  # period -> ReferenceSample
+        self.latest = {'odom': {}, 'internals': {}, 'reference': None}
+        self.problems = []
+        for rid in self.ids:
+            ns = robot_namespace(rid)
+            quiet_subscription(node, Odometry, f'{ns}/odom',
+                                     lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+            quiet_subscription(node, Float64MultiArray, f'{ns}/internals',
+                                     lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
+        quiet_subscription(node, Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
+
+    def _k(self, t):
+        return round(t / self.period)
+
+    def _on_odom(self, rid, msg):
+        t, *state = planar_state(msg)
+        self.latest['odom'][rid] = tuple(state)
+        self.odom[self._k(t)][rid] = tuple(state)
+
+    def _on_internals(self, rid, msg):
+        try:
+            record = internals_from_msg(msg)
+        except RecordError as err:
+            self.problems.append(f'robot {rid} internals: {err}')
+            return
+        self.latest['internals'][rid] = record
+        self.internals[self._k(record['t'])][rid] = record
+
+    def _on_reference(self, msg):
+        ref = reference_from_msg(msg)
+        self.latest['reference'] = ref
+        self.reference[self._k(ref.t)] = ref
+
+    def complete(self, k):
+        """Whether everything of lockstep period ``k`` has been heard."""
+        return (k in self.reference and len(self.odom.get(k, ())) == len(self.ids)
+                and len(self.internals.get(k, ())) == len(self.ids))
+
+    def missing(self, k):
+        """Who has not been heard of for period ``k``, for a stall report."""
+        out = [] if k in self.reference else ['/reference']
+        out += [f'{robot_namespace(r)}/odom' for r in self.ids if r not in self.odom.get(k, {})]
+        out += [f'{robot_namespace(r)}/internals' for r in self.ids
+                if r not in self.internals.get(k, {})]
+        return out
+
+    def sample_latest(self, k):
+        """Realtime: file the latest of everything as row ``k``."""
+        lat = self.latest
+        if lat['reference'] is None or len(lat['odom']) < len(self.ids) or \
+                len(lat['internals']) < len(self.ids):
+            return False
+        self.reference[k] = lat['reference']
+        self.odom[k] = dict(lat['odom'])
+        self.internals[k] = dict(lat['internals'])
+        return True
+
+
+def build_trace(recorder, rows, diverged=None):
+    """A :class:`Trace` of the first ``rows`` complete periods of ``recorder``."""
+    sc = recorder.scenario
+    specs = sc.robots
+    n = len(specs)
+    shape = (rows, n)
+    arrays = {name: np.zeros(shape) for name in ('x', 'y', 'yaw', 'v', 'w', 'x_ref', 'y_ref', 'phi_e')}
+    theta_hat = np.zeros((rows, n, 6))
+    torque = np.zeros((rows, n, 2))
+    heading_ref = np.zeros(rows)
+    lyapunov = np.zeros(rows)
+    mbar = [spec.physical.mbar() for spec in specs]
+    theta_true = np.array([spec.physical.true_theta() for spec in specs])
+    inv_gamma = [1.0 / g for g in sc.controller.gamma_diag]
+    hits = np.zeros(n, dtype=int)
+    for k in range(rows):
+        ref = recorder.reference[k]
+        heading_ref[k] = ref.phi
+        for c, spec in enumerate(specs):
+            x, y, yaw, v, w = recorder.odom[k][spec.id]
+            rec = recorder.internals[k][spec.id]
+            arrays['x'][k, c], arrays['y'][k, c], arrays['yaw'][k, c] = x, y, yaw
+            arrays['v'][k, c], arrays['w'][k, c] = v, w
+            arrays['x_ref'][k, c] = ref.x + spec.offset[0]
+            arrays['y_ref'][k, c] = ref.y + spec.offset[1]
+            arrays['phi_e'][k, c] = rec['phi_e']
+            used = [rec[f'theta_hat_{m}'] for m in range(6)]
+            theta_hat[k, c] = used
+            torque[k, c] = (rec['tau_right'], rec['tau_left'])
+            if spec.torque_limit is not None:
+                hits[c] += sum(abs(tau) > spec.torque_limit for tau in torque[k, c])
+            lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']), used,
+                                          mbar[c], theta_true[c], inv_gamma)
+    arrays['yaw'] = np.unwrap(arrays['yaw'], axis=0)
+    return Trace(
+        robot_ids=tuple(spec.id for spec in specs),
+        safety_radius=np.array([spec.safety_radius for spec in specs]),
+        t=np.arange(rows) * sc.control_period_s, **arrays, heading_ref=heading_ref,
+        theta_hat=theta_hat, theta_true=theta_true, torque=torque, lyapunov=lyapunov,
+        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
+        torque_limit_hits=hits, sample_every=sc.sample_every, diverged=diverged)
+
+
+class TrialRunner:
+    """Runs one trial; see the module docstring.
+
+    Parameters
+    ----------
+    scenario_path : Path
+    out_dir : Path
+    mode : {'lockstep', 'realtime'}
+    relay : dict, optional
+        Range-relay parameters (delay_s, loss_probability, seed).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the trial; default: ``ROS_DOMAIN_ID`` if set, else one
+        drawn for this trial, so parallel trials on one machine do not meet.
+    network : bool
+        Open discovery to other machines (default: localhost only).
+    stall_timeout_s : float
+        Lockstep: wall seconds without a complete period before the trial ends.
+    """
+
+    def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
+                 network=False, stall_timeout_s=30.0, progress=True):
+        self.scenario_path = Path(scenario_path)
+        self.scenario = load_scenario(self.scenario_path)
+        self.out_dir = Path(out_dir)
+        self.mode = mode
+        self.relay = dict(relay or {})
+        env_domain = os.environ.get('ROS_DOMAIN_ID')
+        self.domain_id = domain_id if domain_id is not None else (
+            int(env_domain) if env_domain else random.Random().randrange(1, 101))
+        self.network = network
+        self.stall_timeout_s = stall_timeout_s
+        self.progress = progress
+        self.nodes = trial_nodes(self.scenario, mode)
+
+    def _say(self, text):
+        print(f'trial: {text}', file=sys.stderr, flush=True)
+
+    def _environment(self):
+        env = dict(os.environ)
+        env['ROS_DOMAIN_ID'] = str(self.domain_id)
+        if self.network:
+            env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
+        else:
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env.pop('ROS_LOCALHOST_ONLY', None)
+        return env
+
+    def run(self, command_line=None):
+        """Run the trial to its end; return the exit status."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        log_dir = self.out_dir / 'logs'
+        log_dir.mkdir(exist_ok=True)
+        params_file = self.out_dir / 'params.yaml'
+        write_params_file(self.scenario, params_file, self.mode, self.relay)
+        env = self._environment()
+        os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID',)})
+        if not self.network:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
+                  f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}')
+        rclpy.init()
+        node = Node('trial_runner')
+        self._executor = make_executor()
+        self._executor.add_node(node)
+        status = EXIT_FAILURE
+        diverged = None
+        rows = 0
+        start_wall = time.monotonic()
+        try:
+            for proc in self.nodes:
+                proc.start(params_file, env, log_dir)
+            recorder = Recorder(node, self.scenario, self.mode)
+            self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', self.nodes)
+            self._wait_for_discovery(node)
+            # Everything that reacts to time first, then what starts it: the
+            # reference generator, then (lockstep) the clock, whose t = 0 tick the
+            # others must not miss.
+            starters = ('reference_generator', 'lockstep_clock')
+            groups = [[p for p in self.nodes if p.executable not in starters]]
+            groups += [[p for p in self.nodes if p.executable == name] for name in starters]
+            for group in groups:
+                if group:
+                    self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
+            start_wall = time.monotonic()
+            rows, diverged = self._monitor(node, recorder)
+            status = EXIT_UNSAFE if diverged else EXIT_OK
+        except TrialFailure as err:
+            self._say(f'FAILED: {err}')
+            status = EXIT_FAILURE
+        except KeyboardInterrupt:
+            self._say('interrupted')
+            status = EXIT_INTERRUPTED
+        finally:
+            wall = time.monotonic() - start_wall
+            status = self._stop_all(status)
+            self._executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        if rows > 0:
+            trace = build_trace(recorder, rows, diverged)
+            metrics = write_trial_outputs(
+                trace, self.scenario_path, self.out_dir,
+                command_line=command_line or ['trial'], mode=self.mode,
+                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
+                       'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
+                       'processes': len(self.nodes)})
+            self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
+                      f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
+                      f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
+                      f'{_fmt(metrics["convergence_time_s"], "s")}')
+            self._say(f'metrics, samples and plots in {self.out_dir}')
+            if metrics['collisions'] and status == EXIT_OK:
+                self._say(f'{metrics["collisions"]} COLLISION samples')
+                status = EXIT_UNSAFE
+        return status
+
+    def _transition_all(self, node, transition, label, procs, timeout=30.0):
+        clients = {}
+        for proc in procs:
+            clients[proc] = node.create_client(ChangeState, f'{proc.fqn}/change_state')
+        deadline = time.monotonic() + timeout
+        for proc, client in clients.items():
+            while not client.wait_for_service(timeout_sec=0.2):
+                self._check_processes()
+                if time.monotonic() > deadline:
+                    raise TrialFailure(f'{proc.fqn} offers no lifecycle service (log: {proc.log_path})')
+        futures = {}
+        for proc, client in clients.items():
+            request = ChangeState.Request()
+            request.transition.id = transition
+            futures[proc] = client.call_async(request)
+        for proc, future in futures.items():
+            rclpy.spin_until_future_complete(node, future, executor=self._executor,
+                                             timeout_sec=max(0.1, deadline - time.monotonic()))
+            if not future.done() or not future.result().success:
+                raise TrialFailure(f'{proc.fqn} refused to {label} (log: {proc.log_path}):\n'
+                                   + _tail(proc.log_path))
+        for client in clients.values():
+            node.destroy_client(client)
+
+    def _wait_for_discovery(self, node, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        needed = expected_endpoints(self.scenario, self.mode)
+        while True:
+            short = [(topic, pubs, subs) for topic, pubs, subs in needed
+                     if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
+            if not short:
+                break
+            self._check_processes()
+            if time.monotonic() > deadline:
+                lines = ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
+                                  f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short)
+                raise TrialFailure(f'discovery incomplete after {timeout:g} s: {lines}')
+            self._executor.spin_once(timeout_sec=0.1)
+        # The runner sees the graph; give the other participants a moment to match
+        # the same endpoints before the first reliable message goes out.
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            self._executor.spin_once(timeout_sec=0.1)
+
+    def _check_processes(self):
+        for proc in self.nodes:
+            code = proc.popen.poll()
+            if code is not None:
+                raise TrialFailure(f'process {proc.fqn} exited with code {code} '
+                                   f'(log: {proc.log_path}):\n' + _tail(proc.log_path))
+
+    def _monitor(self, node, recorder):
+        sc = self.scenario
+        n_rows = sc.n_periods + 1
+        every = max(1, round(10.0 / sc.control_period_s))
+        limits = sc.divergence
+        rows = 0
+        printed = -1
+        last_progress = time.monotonic()
+        start = time.monotonic()
+        next_sample = start
+        while rows < n_rows:
+            self._executor.spin_once(timeout_sec=0.02)
+            self._check_processes()
+            if self.mode == 'lockstep':
+                while rows < n_rows and recorder.complete(rows):
+                    rows += 1
+                    last_progress = time.monotonic()
+                if time.monotonic() - last_progress > self.stall_timeout_s:
+                    raise TrialFailure(f'lockstep stalled at t = {rows * sc.control_period_s:.3f} s: '
+                                       f'nothing from {", ".join(recorder.missing(rows))} for '
+                                       f'{self.stall_timeout_s:g} s')
+            else:
+                now = time.monotonic()
+                while now >= next_sample and rows < n_rows:
+                    if recorder.sample_latest(rows):
+                        rows += 1
+                    next_sample += sc.control_period_s
+            shown = (rows - 1) // every * every
+            if self.progress and rows and shown > printed:
+                printed = shown
+                self._progress(recorder, shown, time.monotonic() - start)
+            diverged = _divergence(recorder, rows - 1, limits) if rows else None
+            if diverged:
+                self._say(f'DIVERGED: robot {diverged["robot"]} at t = {diverged["t_s"]:.3f} s: '
+                          f'{diverged["reason"]}')
+                return rows, diverged
+        return rows, None
+
+    def _progress(self, recorder, k, wall):
+        x = {rid: recorder.odom[k][rid] for rid in recorder.ids}
+        ref = recorder.reference[k]
+        specs = self.scenario.robots
+        error = max(math.hypot(x[s.id][0] - ref.x - s.offset[0], x[s.id][1] - ref.y - s.offset[1])
+                    for s in specs)
+        clearance = min((math.hypot(x[a.id][0] - x[b.id][0], x[a.id][1] - x[b.id][1])
+                         - a.safety_radius - b.safety_radius
+                         for i, a in enumerate(specs) for b in specs[i + 1:]), default=math.inf)
+        t = k * self.scenario.control_period_s
+        self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
+                  f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
+
+    def _stop_all(self, status, timeout=10.0):
+        started = [proc for proc in self.nodes if proc.popen is not None]
+        alive = {proc for proc in started if proc.popen.poll() is None}
+        for proc in alive:
+            proc.popen.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for proc in started:
+            try:
+                proc.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.popen.kill()
+                proc.popen.wait()
+            if proc in alive and proc.popen.returncode != 0:
+                self._say(f'process {proc.fqn} ended with code {proc.popen.returncode} '
+                          f'(log: {proc.log_path})')
+                status = status or EXIT_FAILURE
+        return status
+
+
+def _divergence(recorder, k, limits):
+    for rid, (x, y, yaw, v, w) in recorder.odom[k].items():
+        if not all(math.isfinite(value) for value in (x, y, yaw, v, w)):
+            return {'robot': rid, 't_s': k * recorder.period, 'reason': 'non-finite state'}
+        if abs(v) > limits.max_speed_mps:
+            return {'robot': rid, 't_s': k * recorder.period,
+                    'reason': f'speed {v:.4g} m/s beyond {limits.max_speed_mps} m/s'}
+        if abs(w) > limits.max_yaw_rate_radps:
+            return {'robot': rid, 't_s': k * recorder.period,
+                    'reason': f'yaw rate {w:.4g} rad/s beyond {limits.max_yaw_rate_radps} rad/s'}
+    return None
+
+
+def _fmt(value, unit):
+    return 'none' if value is None else f'{value:.3f} {unit}'
+
+
+def _tail(path, lines=15):
+    try:
+        return ''.join(Path(path).read_text(errors='replace').splitlines(True)[-lines:])
+    except OSError:
+        return ''
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog='trial', description='Run one distributed formation trial.')
+    parser.add_argument('scenario', type=Path)
+    parser.add_argument('--out', type=Path, required=True)
+    parser.add_argument('--realtime', action='store_true',
+                        help='wall-clock timers instead of lockstep sim time')
+    parser.add_argument('--delay-s', type=float, default=0.0, help='radio delay of every link [s]')
+    parser.add_argument('--loss', type=float, default=0.0, help='radio loss probability per link')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the radio loss draws')
+    parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: drawn per trial)')
+    parser.add_argument('--network', action='store_true',
+                        help='discover across machines (default: this machine only)')
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    args = parser.parse_args(argv)
+    try:
+        runner = TrialRunner(args.scenario, args.out, 'realtime' if args.realtime else 'lockstep',
+                             relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
+                                    'seed': args.seed},
+                             domain_id=args.domain_id, network=args.network,
+                             progress=not args.quiet)
+    except ScenarioError as err:
+        print(f'trial: {err}', file=sys.stderr)
+        return EXIT_SCENARIO
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    return runner.run(command_line=['trial', *(argv if argv is not None else sys.argv[1:])])
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""``reference_generator``: broadcasts the common reference trajectory on ``/reference``.
+
+Each message is one record of :data:`reference_generator.conversions.REFERENCE_FIELDS`:
+q_od, its derivatives up to jerk, phi_od, u_od and their first two derivatives at
+trial time ``t``. Lockstep: one sample per ``/clock`` tick, at ``t = k * period``
+computed from the period index. Realtime: a timer samples at ``now - start``, trial
+time starting when the node is activated.
+"""
+
+import math
+import sys
+
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+
+from reference_generator.conversions import reference_to_msg
+from reference_generator.node_support import (
+    CLOCK_QOS, EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
+from reference_generator.trajectories import CONFIG_KEYS, TrajectoryError, from_config
+
+_VECTOR_KEYS = {'center_m', 'start_m', 'velocity_mps'}
+_UNSET = math.nan
+
+
+class ReferenceGeneratorNode(ProjectNode):
+    """Lifecycle node sampling one :class:`reference_generator.trajectories.Trajectory`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('reference_generator', **kwargs)
+        self._timer = None
+        self._start_ns = None
+
+    def configure(self):
+        keys = sorted({key for kind_keys in CONFIG_KEYS.values() for key in kind_keys})
+        p = declare(self, [
+            Param('trajectory.type', 'circle', f'one of {sorted(CONFIG_KEYS)}'),
+            Param('publish_period_s', 0.0,
+                  'realtime: period of the samples [s]; 0 = the control period', low=0.0),
+            *(Param(f'trajectory.{key}', [_UNSET, _UNSET] if key in _VECTOR_KEYS else _UNSET,
+                    f'trajectory parameter {key} (only those of the chosen type are set)',
+                    finite=False)
+              for key in keys),
+        ])
+        kind = p['trajectory.type']
+        config = {'type': kind}
+        for key in keys:
+            value = self.get_parameter(f'trajectory.{key}').value
+            is_set = not all(math.isnan(v) for v in (value if key in _VECTOR_KEYS else [value]))
+            if is_set:
+                config[key] = list(value) if key in _VECTOR_KEYS else value
+        try:
+            self._trajectory = from_config(config)
+        except TrajectoryError as err:
+            raise ParameterError(str(err)) from None
+        self._publish_period = p['publish_period_s'] or self.period
+        self._pub = self.publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+        if self.mode == 'lockstep':
+            self.subscribe(Clock, '/clock', self._on_clock, CLOCK_QOS)
+        self.get_logger().info(f'reference: {self._trajectory}')
+
+    def activate(self):
+        if self.mode == 'realtime':
+            self._start_ns = self.get_clock().now().nanoseconds
+            self._timer = self.create_timer(self._publish_period, self._on_timer)
+
+    def deactivate(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+
+    def _on_clock(self, msg):
+        if self._pub.is_activated:
+            k = self.period_index(msg.clock.sec + msg.clock.nanosec * 1e-9)
+            self._pub.publish(reference_to_msg(self._trajectory.sample(k * self.period)))
+
+    def _on_timer(self):
+        t = (self.get_clock().now().nanoseconds - self._start_ns) * 1e-9
+        self._pub.publish(reference_to_msg(self._trajectory.sample(t)))
+
+
+def main(args=None):
+    """Entry point of ``ros2 run reference_generator reference_generator``."""
+    return run_node(ReferenceGeneratorNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,223 @@
+"""ROS plumbing shared by the nodes of all three packages.
+
+It lives here because the reference generator is the package the other two depend
+on: declared parameters with descriptors, the QoS profiles of the project's topics,
+the base lifecycle node, and the two time modes.
+"""
+
+import math
+import os
+import signal
+from dataclasses import dataclass
+
+import rclpy
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import ParameterException
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+MODES = ('lockstep', 'realtime')
+
+#: Every topic that takes part in the lockstep exchange: nothing may be lost, and a
+#: receiver that is briefly behind must still get every period.
+EXCHANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+#: /clock as the lockstep nodes subscribe to it (rclpy's own time source uses its
+#: default profile, with which this one is compatible).
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+class ParameterError(ValueError):
+    """A parameter value that a node refuses at configuration."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A parameter to declare: name, default (its type is the parameter's type), meaning.
+
+    ``low``/``high`` become the descriptor's inclusive range (numbers and number
+    arrays are checked element by element at configuration); ``positive`` refuses
+    zero as well; ``read_only`` marks structure that must not change while running;
+    ``finite=False`` lets NaN stand for "not set".
+    """
+
+    name: str
+    default: object
+    description: str
+    low: float | None = None
+    high: float | None = None
+    positive: bool = False
+    read_only: bool = True
+    length: int | None = None
+    finite: bool = True
+
+
+def declare(node, params):
+    """Declare ``params`` on ``node`` and return ``{name: value}``, checked.
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter, for a value out of range, of the wrong length, or
+        not finite.
+    """
+    values = {}
+    for spec in params:
+        descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        if spec.low is not None or spec.high is not None:
+            scalar = spec.default[0] if isinstance(spec.default, list) and spec.default else spec.default
+            if isinstance(scalar, int) and not isinstance(scalar, bool):
+                descriptor.integer_range = [IntegerRange(
+                    from_value=int(spec.low if spec.low is not None else -2**62),
+                    to_value=int(spec.high if spec.high is not None else 2**62), step=0)]
+            else:
+                descriptor.floating_point_range = [FloatingPointRange(
+                    from_value=float(spec.low if spec.low is not None else -1e300),
+                    to_value=float(spec.high if spec.high is not None else 1e300), step=0.0)]
+        value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        values[spec.name] = _check(spec, value)
+    return values
+
+
+def _check(spec, value):
+    items = list(value) if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
+    if items is not None and spec.length is not None and len(items) != spec.length:
+        raise ParameterError(f'{spec.name} must have {spec.length} entries, got {len(items)}')
+    for item in (items if items is not None else [value]):
+        if spec.finite and isinstance(item, float) and not math.isfinite(item):
+            raise ParameterError(f'{spec.name} must be finite, got {item}')
+        if isinstance(item, (int, float)) and not isinstance(item, bool):
+            if spec.low is not None and item < spec.low or spec.high is not None and item > spec.high:
+                raise ParameterError(
+                    f'{spec.name} = {item} is outside [{spec.low}, {spec.high}]')
+            if spec.positive and not item > 0:
+                raise ParameterError(f'{spec.name} must be > 0, got {item}')
+    return items if items is not None else value
+
+
+def quiet_subscription(node, msg_type, topic, callback, qos):
+    """A subscription without rclpy's default QoS-event handlers.
+
+    Those handlers are waitables that the single-threaded executor walks in Python
+    on every wake-up; on the project's fixed, matching QoS they never fire, and
+    leaving them out makes each wake-up markedly cheaper.
+    """
+    return node.create_subscription(
+        msg_type, topic, callback, qos,
+        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+
+class ProjectNode(LifecycleNode):
+    """A lifecycle node of the project: ``mode`` and ``control_period_s`` declared,
+    configuration refused (back to unconfigured) with one clear log line.
+
+    Subclasses implement :meth:`configure` (declare the rest, build everything)
+    and may override :meth:`activate`; both return nothing or raise.
+    """
+
+    def subscribe(self, msg_type, topic, callback, qos):
+        """:func:`quiet_subscription` on this node."""
+        return quiet_subscription(self, msg_type, topic, callback, qos)
+
+    def publisher(self, msg_type, topic, qos):
+        """A lifecycle publisher without default QoS-event handlers (see :meth:`subscribe`)."""
+        return self.create_lifecycle_publisher(
+            msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+    def __init__(self, name, **kwargs):
+        super().__init__(name, **kwargs)
+        self.mode = None
+        self.period = None
+
+    def on_configure(self, state):
+        try:
+            common = declare(self, [
+                Param('mode', 'lockstep', "time mode: 'lockstep' (sim time, /clock) or 'realtime'"),
+                Param('control_period_s', 0.01, 'control period [s]', low=0.0, positive=True),
+            ])
+            if common['mode'] not in MODES:
+                raise ParameterError(f"mode must be one of {MODES}, got {common['mode']!r}")
+            self.mode = common['mode']
+            self.period = common['control_period_s']
+            self.configure()
+        except (ParameterError, ParameterException, ValueError) as err:
+            # The node stays unconfigured; its parameters stay declared, so it is
+            # restarted with corrected values rather than configured again.
+            self.get_logger().error(f'configuration refused: {err}')
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        self.activate()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state):
+        self.deactivate()
+        return super().on_deactivate(state)
+
+    def configure(self):
+        """Declare parameters and create the node's interfaces."""
+        raise NotImplementedError
+
+    def activate(self):
+        """Start the node's work (default: nothing beyond the lifecycle publishers)."""
+
+    def deactivate(self):
+        """Stop the node's work (default: nothing beyond the lifecycle publishers)."""
+
+    def period_index(self, t):
+        """The control period whose start is trial time ``t`` [s]."""
+        return round(t / self.period)
+
+
+#: Both run every callback on the one spinning thread. ``events`` (rclpy's
+#: EventsExecutor) queues ready entities in C++; ``single_threaded`` rebuilds a wait
+#: set in Python on every wake-up, which costs about twice the CPU per message here:
+#: enough that four robots at 50 Hz in realtime saturate two cores and diverge.
+EXECUTORS = {'events': EventsExecutor, 'single_threaded': SingleThreadedExecutor}
+
+
+def make_executor():
+    """The executor named by ``FORMATION_EXECUTOR`` (default ``events``).
+
+    Raises
+    ------
+    ValueError
+        For a name not in :data:`EXECUTORS`.
+    """
+    name = os.environ.get('FORMATION_EXECUTOR', 'events')
+    if name not in EXECUTORS:
+        raise ValueError(f'FORMATION_EXECUTOR must be one of {sorted(EXECUTORS)}, got {name!r}')
+    return EXECUTORS[name]()
+
+
+def run_node(node_class, args=None):
+    """Spin one node of ``node_class`` on a single-threaded executor until told to stop.
+
+    The entry point of every executable: SIGINT or SIGTERM ends it with status 0.
+    The signals only raise a flag that the spin loop checks: rclpy's own handler
+    would shut the context down under a callback that is taking a message.
+    """
+    stop = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.append(True))
+    node = node_class()
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,132 @@
+"""``robot_sim``: one robot's true wheel-level physics, stepped by a thin node.
+
+Lockstep: the state of period 0 goes out on the first ``/clock`` tick; every wheel
+command stamped for the current period advances the physics by one period and
+publishes the next state. Realtime: a timer advances the physics by one period
+under the last command and publishes. A command that names the wheels wrongly or
+carries a non-finite torque is refused with a log line and never reaches the
+physics; the robot then keeps the last good torque (lockstep waits for a good one).
+"""
+
+import sys
+
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from nav_msgs.msg import Odometry
+
+from reference_generator.node_support import run_node, CLOCK_QOS, EXCHANGE_QOS, Param, ProjectNode, declare
+from robot_sim_node import conversions
+from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
+
+PHYSICAL = (('r', 'wheel radius [m]', True), ('b', 'half the wheel separation [m]', True),
+            ('a', 'axle midpoint P0 to centre of mass [m]', False),
+            ('mc', 'body mass [kg]', True), ('mw', 'wheel-with-motor mass [kg]', True),
+            ('Ic', 'body inertia about the vertical axis [kg m^2]', False),
+            ('Iw', 'wheel inertia about its axis [kg m^2]', False),
+            ('Im', 'wheel inertia about a diameter [kg m^2]', False),
+            ('d11', 'damping of the right wheel [N m s]', False),
+            ('d22', 'damping of the left wheel [N m s]', False))
+
+
+class RobotSimNode(ProjectNode):
+    """Lifecycle node around :class:`robot_sim_node.physics.RobotPhysics`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('robot_sim', **kwargs)
+        self._plant = None
+        self._k = 0
+        self._command = None
+        self._started = False
+
+    def configure(self):
+        p = declare(self, [
+            Param('robot_id', 0, 'robot id', low=0),
+            Param('initial_pose', [0.0, 0.0, 0.0], 'initial [x, y, yaw] in map [m, m, rad]',
+                  length=3),
+            Param('torque_limit_nm', 0.0, 'per-wheel torque limit [N m]; 0 = none', low=0.0),
+            Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
+            *(Param(f'physical.{name}', 1.0, text, low=0.0, positive=strict)
+              for name, text, strict in PHYSICAL),
+        ])
+        try:
+            params = PhysicalParams(**{name: p[f'physical.{name}'] for name, _, _ in PHYSICAL})
+            x, y, yaw = p['initial_pose']
+            self._plant = RobotPhysics(params, x, y, yaw,
+                                       torque_limit=p['torque_limit_nm'] or None)
+        except PhysicsError as err:
+            raise ValueError(str(err)) from None
+        self._substeps = substeps_for(self.period, p['integration_step_s'])
+        self._ns = self.get_namespace()
+        self._odom = self.publisher(Odometry, 'odom', EXCHANGE_QOS)
+        self._wheels = self.publisher(JointState, 'joint_states', EXCHANGE_QOS)
+        self.subscribe(JointState, 'cmd_wheel_torque', self._on_command, EXCHANGE_QOS)
+        if self.mode == 'lockstep':
+            self.subscribe(Clock, '/clock', self._on_clock, CLOCK_QOS)
+        else:
+            self._timer = None
+
+    def activate(self):
+        if self.mode == 'realtime':
+            self._publish_state()
+            self._timer = self.create_timer(self.period, self._step)
+
+    def deactivate(self):
+        if self.mode == 'realtime' and self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+
+    def _on_clock(self, msg):
+        if not self._started and self._is_active():
+            self._started = True
+            self._publish_state()
+
+    def _on_command(self, msg):
+        try:
+            t, tau_right, tau_left = conversions.torques(msg)
+        except conversions.CommandError as err:
+            self.get_logger().error(f'wheel command refused: {err}', throttle_duration_sec=1.0)
+            return
+        if self.mode == 'lockstep':
+            if self.period_index(t) != self._k:
+                self.get_logger().warning(
+                    f'command for t = {t:.3f} s ignored: the period now is t = {self._k * self.period:.3f} s',
+                    throttle_duration_sec=1.0)
+                return
+            self._command = (tau_right, tau_left)
+            self._step()
+        else:
+            self._command = (tau_right, tau_left)
+
+    def _step(self):
+        if not self._is_active() or (self.mode == 'lockstep' and self._command is None):
+            return
+        tau_right, tau_left = self._command or (0.0, 0.0)
+        if self.mode == 'lockstep':
+            self._command = None
+        try:
+            self._plant.step(tau_right, tau_left, self.period, self._substeps)
+        except PhysicsError as err:
+            self.get_logger().error(f'physics stopped: {err}')
+            return
+        self._k += 1
+        self._publish_state(tau_right, tau_left)
+
+    def _publish_state(self, tau_right=0.0, tau_left=0.0):
+        plant = self._plant
+        st = plant.state
+        t = self._k * self.period
+        self._odom.publish(conversions.odometry(t, self._ns, st.x, st.y, st.phi, plant.v, plant.w))
+        self._wheels.publish(conversions.wheel_states(t, st.omega_right, st.omega_left,
+                                                      tau_right, tau_left))
+
+    def _is_active(self):
+        return self._odom.is_activated
+
+
+def main(args=None):
+    """Entry point of ``ros2 run robot_sim_node robot_sim``."""
+    return run_node(RobotSimNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
