@@ -12,9 +12,13 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   neighbours' states of period k; phase 2 once their broadcasts of period k have
   arrived. Nothing stale is ever used, and the result is that of the centralized
   simulation bit for bit.
-- realtime: a timer runs both phases with the latest of everything; each
-  neighbour's state and terms come from its latest relayed broadcast, so they hold
-  for the same instant (up to a period or two old).
+- realtime: the dynamics node's timer is the robot's clock; the controller runs
+  both phases each time a new state of its own arrives, with the latest reference
+  and neighbour broadcasts (each neighbour's state and terms come from the same
+  broadcast, so they hold for the same instant, up to a period or two old).
+  Triggering on the state rather than on a timer of its own keeps the loop delay
+  to the transport time: with a second free-running timer, the odometry used was up
+  to a period old and one trial in three diverged during the crossing.
 
 If the law cannot run (a neighbour within a_ij), the controller commands the
 torques that bring v and w to zero (:func:`formation_controller.law.stopping_torques`)
@@ -42,7 +46,6 @@ class FormationControllerNode(ProjectNode):
 
     def __init__(self, **kwargs):
         super().__init__('formation_controller', **kwargs)
-        self._timer = None
         self._stopped_reason = None
         self._violation = None
 
@@ -95,15 +98,6 @@ class FormationControllerNode(ProjectNode):
         self.subscribe(Float64MultiArray, 'radio/neighbour_broadcasts', self._on_broadcasts,
                        EXCHANGE_QOS)
 
-    def activate(self):
-        if self.mode == 'realtime':
-            self._timer = self.create_timer(self.period, self._step_realtime)
-
-    def deactivate(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
-
     # Callbacks only store what arrived, keyed by period in lockstep.
 
     def _store(self, store, t, value):
@@ -118,6 +112,8 @@ class FormationControllerNode(ProjectNode):
     def _on_odom(self, msg):
         t, x, y, yaw, v, w = sim_conversions.planar_state(msg)
         self._store(self._own, t, RobotState(x, y, yaw, v, w))
+        if self.mode == 'realtime':
+            self._step_realtime()
 
     def _on_reference(self, msg):
         try:
@@ -178,7 +174,7 @@ class FormationControllerNode(ProjectNode):
             self._local = self._phase1(t, own, ref, self._neighbours(self._heard_states[k]))
         if k not in self._heard_broadcasts:
             return
-        self._phase2(t, own, {s.id: s for *_, s in self._heard_broadcasts[k]})
+        self._phase2(t, own, self._heard_broadcasts[k])
         for store in (self._own, self._ref, self._heard_states, self._heard_broadcasts):
             store.pop(k, None)
         self._k = k + 1
@@ -195,7 +191,7 @@ class FormationControllerNode(ProjectNode):
         heard = self._heard_broadcasts.get('latest', ())
         states = [(t, shared.id, state) for t, state, _, shared in heard]
         self._local = self._phase1(ref.t, own, ref, self._neighbours(states))
-        self._phase2(ref.t, own, {shared.id: shared for *_, shared in heard})
+        self._phase2(ref.t, own, heard)
         self._local = None
 
     def _phase1(self, t, own, ref, neighbours):
@@ -212,13 +208,15 @@ class FormationControllerNode(ProjectNode):
             conversions.broadcast_msg(t, own, (ref.x + lx, ref.y + ly), local.shared))
         return local
 
-    def _phase2(self, t, own, terms):
+    def _phase2(self, t, own, broadcasts):
         local = self._local
+        terms = {shared.id: (sent, shared) for sent, _, _, shared in broadcasts}
         if self._violation is not None:
             self._stop(t, own, self._violation)
             return
         try:
-            out, used = self._ctrl.phase2(local, [terms[pr.id] for pr in local.pairs], self.period)
+            used_terms = [terms[pr.id] for pr in local.pairs]
+            out, used = self._ctrl.phase2(local, [shared for _, shared in used_terms], self.period)
         except KeyError as err:
             self._stop(t, own, f'no terms from neighbour {err.args[0]} this period')
             return
@@ -229,8 +227,9 @@ class FormationControllerNode(ProjectNode):
             self.get_logger().info('law running again')
             self._stopped_reason = None
         self._pub_cmd.publish(sim_conversions.wheel_command(t, out.tau_right, out.tau_left))
-        self._pub_internals.publish(conversions.internals_msg(t, local, out, used,
-                                                              known_lyapunov_share(local)))
+        age = max((t - sent for sent, _ in used_terms), default=0.0)
+        self._pub_internals.publish(conversions.internals_msg(
+            t, local, out, used, known_lyapunov_share(local), age))
 
     def _stop(self, t, own, reason):
         if reason != self._stopped_reason:

@@ -59,6 +59,53 @@ def _die_with_parent():
     ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+class TransitionFailed(Exception):
+    """A lifecycle node that offered no service or refused a transition."""
+
+    def __init__(self, fqn, reason):
+        super().__init__(f'{fqn}: {reason}')
+        self.fqn = fqn
+        self.reason = reason
+
+
+def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
+    """Ask the lifecycle nodes ``fqns`` for ``transition``, all at once; wait for all.
+
+    ``waiting`` is called while services are awaited (the runner checks its
+    processes there).
+
+    Raises
+    ------
+    TransitionFailed
+        Naming the first node that offers no ``change_state`` service within
+        ``timeout`` or does not succeed.
+    """
+    clients = {fqn: node.create_client(ChangeState, f'{fqn}/change_state') for fqn in fqns}
+    deadline = time.monotonic() + timeout
+    try:
+        for fqn, client in clients.items():
+            while not client.wait_for_service(timeout_sec=0.2):
+                if waiting is not None:
+                    waiting()
+                if time.monotonic() > deadline:
+                    raise TransitionFailed(fqn, 'no lifecycle service')
+        futures = {}
+        for fqn, client in clients.items():
+            request = ChangeState.Request()
+            request.transition.id = transition
+            futures[fqn] = client.call_async(request)
+        for fqn, future in futures.items():
+            rclpy.spin_until_future_complete(node, future, executor=executor,
+                                             timeout_sec=max(0.1, deadline - time.monotonic()))
+            if not future.done():
+                raise TransitionFailed(fqn, 'no answer')
+            if not future.result().success:
+                raise TransitionFailed(fqn, 'refused')
+    finally:
+        for client in clients.values():
+            node.destroy_client(client)
+
+
 class NodeProcess:
     """One node of the trial, started as ``ros2 run`` would start it."""
 
@@ -122,6 +169,8 @@ class Recorder:
         self.reference = {}                  # period -> ReferenceSample
         self.latest = {'odom': {}, 'internals': {}, 'reference': None}
         self.problems = []
+        self.control_steps = defaultdict(int)
+        self.neighbour_ages = []
         for rid in self.ids:
             ns = robot_namespace(rid)
             quiet_subscription(node, Odometry, f'{ns}/odom',
@@ -146,6 +195,21 @@ class Recorder:
             return
         self.latest['internals'][rid] = record
         self.internals[self._k(record['t'])][rid] = record
+        self.control_steps[rid] += 1
+        if record['neighbours_heard']:
+            self.neighbour_ages.append(record['neighbour_age_s'])
+
+    def timing(self, wall_s):
+        """Achieved control rate per robot and the age of the neighbour terms used."""
+        ages = np.array(self.neighbour_ages)
+        return {
+            'wall_time_s': wall_s,
+            'control_rate_hz': {str(r): self.control_steps[r] / max(wall_s, 1e-9) for r in self.ids},
+            'neighbour_age_s': {
+                'p50': float(np.percentile(ages, 50)) if ages.size else None,
+                'p99': float(np.percentile(ages, 99)) if ages.size else None,
+                'max': float(ages.max()) if ages.size else None},
+        }
 
     def _on_reference(self, msg):
         ref = reference_from_msg(msg)
@@ -325,7 +389,8 @@ class TrialRunner:
                 command_line=command_line or ['trial'], mode=self.mode,
                 extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
                        'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
-                       'processes': len(self.nodes)})
+                       'processes': len(self.nodes)},
+                extra_metrics={'timing': recorder.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
                       f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
@@ -337,28 +402,13 @@ class TrialRunner:
         return status
 
     def _transition_all(self, node, transition, label, procs, timeout=30.0):
-        clients = {}
-        for proc in procs:
-            clients[proc] = node.create_client(ChangeState, f'{proc.fqn}/change_state')
-        deadline = time.monotonic() + timeout
-        for proc, client in clients.items():
-            while not client.wait_for_service(timeout_sec=0.2):
-                self._check_processes()
-                if time.monotonic() > deadline:
-                    raise TrialFailure(f'{proc.fqn} offers no lifecycle service (log: {proc.log_path})')
-        futures = {}
-        for proc, client in clients.items():
-            request = ChangeState.Request()
-            request.transition.id = transition
-            futures[proc] = client.call_async(request)
-        for proc, future in futures.items():
-            rclpy.spin_until_future_complete(node, future, executor=self._executor,
-                                             timeout_sec=max(0.1, deadline - time.monotonic()))
-            if not future.done() or not future.result().success:
-                raise TrialFailure(f'{proc.fqn} refused to {label} (log: {proc.log_path}):\n'
-                                   + _tail(proc.log_path))
-        for client in clients.values():
-            node.destroy_client(client)
+        try:
+            change_states(node, self._executor, [p.fqn for p in procs], transition, timeout,
+                          waiting=self._check_processes)
+        except TransitionFailed as err:
+            proc = next(p for p in procs if p.fqn == err.fqn)
+            raise TrialFailure(f'{proc.fqn} could not {label}: {err.reason} (log: {proc.log_path}):\n'
+                               + _tail(proc.log_path)) from None
 
     def _wait_for_discovery(self, node, timeout=30.0):
         deadline = time.monotonic() + timeout

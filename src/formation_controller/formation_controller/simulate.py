@@ -19,10 +19,14 @@ from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulation import simulate
 
 
-def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None):
-    """Write every output file of a trial to ``out_dir`` and return its metrics."""
+def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None,
+                        extra_metrics=None):
+    """Write every output file of a trial to ``out_dir`` and return its metrics.
+
+    ``extra`` goes into provenance.json, ``extra_metrics`` into metrics.json.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
-    metrics = compute_metrics(trace)
+    metrics = {**compute_metrics(trace), **(extra_metrics or {})}
     write_metrics_json(metrics, out_dir / 'metrics.json')
     write_samples_csv(trace, out_dir / 'samples.csv')
     shutil.copyfile(scenario_path, out_dir / 'scenario.yaml')

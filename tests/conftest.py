@@ -1,0 +1,85 @@
+"""Fixtures for tests that start ROS processes: a domain of their own, localhost-only
+discovery, an rclpy context for the test itself, and processes ended by PID."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class RosProcesses:
+    """Starts executables the way ``ros2 run`` does and ends every one of them."""
+
+    def __init__(self, env, log_dir):
+        self.env = env
+        self.log_dir = log_dir
+        self.procs = []
+
+    def start(self, package, executable, *ros_args):
+        from ament_index_python.packages import get_package_prefix
+        path = Path(get_package_prefix(package)) / 'lib' / package / executable
+        log = open(self.log_dir / f'{executable}-{len(self.procs)}.log', 'w')
+        proc = subprocess.Popen([str(path), '--ros-args', *ros_args], env=self.env,
+                                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        self.procs.append((proc, log))
+        return proc
+
+    def run_module(self, module, *args, timeout):
+        """Run ``python -m module args`` to completion in the test's ROS environment."""
+        return subprocess.run([sys.executable, '-m', module, *args], env=self.env,
+                              capture_output=True, text=True, timeout=timeout, check=False)
+
+    def stop_all(self):
+        for proc, _ in self.procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        codes = []
+        for proc, log in self.procs:
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            log.close()
+            codes.append(proc.returncode)
+        return codes
+
+
+@pytest.fixture
+def ros_domain(monkeypatch):
+    """A ROS_DOMAIN_ID for this test alone, and localhost-only discovery."""
+    domain = random.Random(os.getpid() * 7919 + id(monkeypatch)).randrange(1, 101)
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
+    return domain
+
+
+@pytest.fixture
+def ros_processes(ros_domain, tmp_path):
+    """Start ROS executables; every one is ended (by PID) when the test ends."""
+    procs = RosProcesses(dict(os.environ), tmp_path)
+    yield procs
+    procs.stop_all()
+
+
+@pytest.fixture
+def ros_node(ros_domain):
+    """An rclpy node of the test's own, on its own context, and an executor for it."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = rclpy.create_node('test_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)

@@ -1,0 +1,209 @@
+"""The distributed system in real processes: the range relay, one robot's nodes
+started by hand, and whole trials in lockstep and in realtime."""
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from lifecycle_msgs.msg import Transition
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
+from formation_controller.outputs import read_samples_csv, write_samples_csv
+from formation_controller.params import write_params_file
+from formation_controller.runner import change_states
+from formation_controller.scenario import load_scenario
+from formation_controller.simulation import simulate
+from reference_generator.conversions import pack_records, reference_to_msg, unpack_records
+from reference_generator.node_support import EXCHANGE_QOS
+from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
+
+ROOT = Path(__file__).resolve().parents[1]
+PERIOD = 0.01
+
+
+def spin_until(executor, condition, timeout):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def wait_for_subscribers(node, executor, topics, timeout=20.0):
+    return spin_until(executor, lambda: all(node.count_subscribers(t) >= 1 for t in topics), timeout)
+
+
+def relay_params(path, radii):
+    path.write_text(yaml.safe_dump({'/range_relay': {'ros__parameters': {
+        'mode': 'lockstep', 'control_period_s': PERIOD, 'robot_ids': list(radii),
+        'comm_radii_m': [float(r) for r in radii.values()]}}}))
+
+
+def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_node, tmp_path):
+    """A scripted motion crosses every radius both ways; radii differ per robot, and
+    the broadcasts claim false positions: only the true distance may count."""
+    node, executor = ros_node
+    radii = {1: 3.0, 2: 5.0, 3: 7.0}
+    params = tmp_path / 'relay.yaml'
+    relay_params(params, radii)
+    ros_processes.start('robot_sim_node', 'range_relay', '--params-file', str(params))
+    odom_pubs = {r: node.create_publisher(Odometry, f'/robot_{r}/odom', EXCHANGE_QOS) for r in radii}
+    cast_pubs = {r: node.create_publisher(Float64MultiArray, f'/robot_{r}/radio/broadcast',
+                                          EXCHANGE_QOS) for r in radii}
+    got = {'states': {}, 'broadcasts': {}}
+    for r in radii:
+        for kind, fields in (('states', STATE_FIELDS), ('broadcasts', BROADCAST_FIELDS)):
+            node.create_subscription(
+                Float64MultiArray, f'/robot_{r}/radio/neighbour_{kind}',
+                lambda msg, r=r, kind=kind, fields=fields:
+                    got[kind].setdefault(r, []).append(unpack_records(msg, fields)),
+                EXCHANGE_QOS)
+    change_states(node, executor, ['/range_relay'], Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, ['/range_relay'], Transition.TRANSITION_ACTIVATE)
+    assert wait_for_subscribers(node, executor, [f'/robot_{r}/odom' for r in radii]
+                                + [f'/robot_{r}/radio/broadcast' for r in radii])
+    assert spin_until(executor, lambda: all(
+        node.count_publishers(f'/robot_{r}/radio/neighbour_{k}') >= 1
+        for r in radii for k in ('states', 'broadcasts')), 20.0)
+    time.sleep(0.5)   # the relay's side of the matching, which this graph view cannot see
+
+    periods = 60
+    def true_position(r, k):
+        if r == 1:
+            return 0.0, 0.0
+        if r == 2:   # 1 m -> 9 m -> 1 m along x: crosses 3, 5 and 7 m both ways
+            phase = k / (periods - 1)
+            return 1.0 + 16.0 * min(phase, 1.0 - phase), 0.0
+        return 0.0, 4.5
+
+    for k in range(periods):
+        t = k * PERIOD
+        for r in radii:
+            x, y = true_position(r, k)
+            odom_pubs[r].publish(odometry(t, f'/robot_{r}', x, y, 0.0, 0.0, 0.0))
+        assert spin_until(executor, lambda: all(len(got['states'].get(r, ())) > k for r in radii), 5.0)
+        for r in radii:
+            x, y = true_position(r, k)
+            claimed = [t, r, x + 100.0, y - 100.0] + [0.0] * (len(BROADCAST_FIELDS) - 4)
+            cast_pubs[r].publish(pack_records(BROADCAST_FIELDS, [claimed]))
+        assert spin_until(executor, lambda: all(len(got['broadcasts'].get(r, ())) > k
+                                                for r in radii), 5.0)
+
+    crossings = 0
+    for receiver, radius in radii.items():
+        previous = None
+        for k in range(periods):
+            xi, yi = true_position(receiver, k)
+            expected = [j for j in radii if j != receiver
+                        and math.hypot(xi - true_position(j, k)[0], yi - true_position(j, k)[1]) <= radius]
+            states = got['states'][receiver][k]
+            casts = got['broadcasts'][receiver][k]
+            assert [int(row[1]) for row in states] == expected, (receiver, k)
+            assert [int(row[1]) for row in casts] == expected, (receiver, k)
+            for row in states:   # the states are the true odometry, not the claims
+                assert (row[2], row[3]) == true_position(int(row[1]), k)
+            hears_2 = 2 in expected
+            crossings += previous is not None and hears_2 != previous
+            previous = hears_2
+    # Robot 2 entered and left the radius of robots 1 and 3 (and 3 of robot 2's own).
+    assert crossings >= 4
+
+
+def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node, tmp_path):
+    """Both nodes of robot 1 by their console entry points, as in the README."""
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    for package, executable in (('robot_sim_node', 'robot_sim'),
+                                ('formation_controller', 'formation_controller')):
+        ros_processes.start(package, executable, '-r', '__ns:=/robot_1', '--params-file', str(params))
+    heard = {}
+    for topic, msg_type in (('odom', Odometry), ('joint_states', JointState),
+                            ('cmd_wheel_torque', JointState), ('radio/broadcast', Float64MultiArray),
+                            ('internals', Float64MultiArray)):
+        node.create_subscription(msg_type, f'/robot_1/{topic}',
+                                 lambda msg, topic=topic: heard.setdefault(topic, msg), EXCHANGE_QOS)
+    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    fqns = ['/robot_1/robot_sim', '/robot_1/formation_controller']
+    change_states(node, executor, fqns, Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, fqns, Transition.TRANSITION_ACTIVATE)
+    start = time.monotonic()
+    node.create_timer(0.02, lambda: reference.publish(
+        reference_to_msg(scenario.reference.sample(time.monotonic() - start))))
+    assert spin_until(executor, lambda: len(heard) == 5, 20.0), sorted(heard)
+
+    odom = heard['odom']
+    assert odom.header.frame_id == 'map'
+    assert odom.child_frame_id == 'robot_1/base_link'
+    assert heard['joint_states'].name == list(WHEELS)
+    cmd = heard['cmd_wheel_torque']
+    assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
+    assert heard['radio/broadcast'].layout.dim[1].label == ','.join(BROADCAST_FIELDS)
+    assert heard['internals'].layout.dim[1].label == ','.join(INTERNAL_FIELDS)
+
+
+def scenario_file(tmp_path, name, **changes):
+    data = yaml.safe_load((ROOT / 'scenarios' / f'{name}.yaml').read_text())
+    data.update(changes)
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.slow
+def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
+    """Real processes, lockstep: every position at every sample within 1e-6 m of the
+    centralized simulation run with the same control period; no collision; converged."""
+    # 20 ms halves the wall time of 10 ms; swap4 converges at that period too.
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=120.0)
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
+                                      '--quiet', timeout=1200)
+    assert result.returncode == 0, result.stderr[-3000:]
+    central = simulate(load_scenario(path))
+    central_dir = tmp_path / 'central'
+    central_dir.mkdir()
+    write_samples_csv(central, central_dir / 'samples.csv')
+    trial = read_samples_csv(out / 'samples.csv')
+    reference = read_samples_csv(central_dir / 'samples.csv')
+    assert sorted(trial) == sorted(reference)
+    worst = 0.0
+    for rid in reference:
+        assert len(trial[rid]['t']) == len(reference[rid]['t'])
+        worst = max(worst, np.max(np.hypot(trial[rid]['x'] - reference[rid]['x'],
+                                           trial[rid]['y'] - reference[rid]['y'])))
+    print(f'\nlockstep vs centralized: largest position difference {worst:.3g} m')
+    assert worst <= 1e-6
+    metrics = yaml.safe_load((out / 'metrics.json').read_text())
+    assert metrics['collisions'] == 0
+    assert metrics['final_position_error_m'] < 0.1
+    provenance = yaml.safe_load((out / 'provenance.json').read_text())
+    assert provenance['mode'] == 'lockstep'
+
+
+@pytest.mark.slow
+def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
+    """Wall-clock timers on this 2-core machine: no collision, every process alive to
+    the end, and the formation closer at the end than at the start."""
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module(
+        'formation_controller.runner', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
+        str(out), '--realtime', '--quiet', timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert 'exited' not in result.stderr and 'ended with code' not in result.stderr
+    metrics = yaml.safe_load((out / 'metrics.json').read_text())
+    assert metrics['collisions'] == 0 and metrics['diverged'] is False
+    assert metrics['duration_s'] >= 39.0
+    samples = read_samples_csv(out / 'samples.csv')
+    start = max(math.hypot(s['x'][0] - s['x_ref'][0], s['y'][0] - s['y_ref'][0]) for s in samples.values())
+    end = max(math.hypot(s['x'][-1] - s['x_ref'][-1], s['y'][-1] - s['y_ref'][-1]) for s in samples.values())
+    print(f'\nrealtime: largest tracking error {start:.2f} m at the start, {end:.2f} m at 40 s')
+    assert end < start
