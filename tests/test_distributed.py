@@ -2,6 +2,10 @@
 started by hand, and whole trials in lockstep and in realtime."""
 
 import math
+import os
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -207,3 +211,40 @@ def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     end = max(math.hypot(s['x'][-1] - s['x_ref'][-1], s['y'][-1] - s['y_ref'][-1]) for s in samples.values())
     print(f'\nrealtime: largest tracking error {start:.2f} m at the start, {end:.2f} m at 40 s')
     assert end < start
+
+
+def trial_processes(marker):
+    """PIDs of processes whose command line names ``marker`` (the trial's own path)."""
+    out = subprocess.run(['pgrep', '-f', marker], capture_output=True, text=True, check=False)
+    return [int(pid) for pid in out.stdout.split()]
+
+
+@pytest.mark.parametrize('how', ['SIGINT', 'SIGKILL'])
+def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
+    """Interrupted (SIGINT) or killed (SIGKILL), the runner takes every node with it."""
+    path = scenario_file(tmp_path, 'swap4', duration_s=60.0)
+    out = tmp_path / 'trial'
+    runner = subprocess.Popen([sys.executable, '-m', 'formation_controller.runner', str(path),
+                               '--out', str(out), '--quiet'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    params = str(out / 'params.yaml')
+    try:
+        deadline = time.monotonic() + 60
+        while len(trial_processes(params)) < 11 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(trial_processes(params)) == 11
+        time.sleep(3.0)   # well into the trial
+        runner.send_signal(getattr(signal, how))
+        runner.wait(timeout=60)
+        deadline = time.monotonic() + 20
+        while trial_processes(params) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert trial_processes(params) == []
+        if how == 'SIGINT':
+            assert runner.returncode == 130
+            assert 'interrupted' in runner.stderr.read()
+    finally:
+        for pid in trial_processes(params):
+            os.kill(pid, signal.SIGKILL)
+        if runner.poll() is None:
+            runner.kill()

@@ -8,7 +8,6 @@ import sys
 import numpy as np
 import pytest
 
-from robot_sim_node import physics
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics
 
 NOTE_PARAMS = dict(r=0.15, b=0.75, a=0.3, mc=30.0, mw=1.0, Ic=15.625, Iw=0.005,

@@ -2,7 +2,6 @@
 paper, collision avoidance, convergence, divergence detection and the CLI."""
 
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path

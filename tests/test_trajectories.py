@@ -5,7 +5,6 @@ import re
 
 import pytest
 
-from reference_generator import trajectories
 from reference_generator.trajectories import (
     Circle, FigureEight, Line, ReferenceSample, Sine, Trajectory, TrajectoryError, from_config)
 

@@ -37,6 +37,7 @@ class RobotSimNode(ProjectNode):
         self._k = 0
         self._command = None
         self._started = False
+        self._timer = None
 
     def configure(self):
         p = declare(self, [
@@ -62,8 +63,7 @@ class RobotSimNode(ProjectNode):
         self.subscribe(JointState, 'cmd_wheel_torque', self._on_command, EXCHANGE_QOS)
         if self.mode == 'lockstep':
             self.subscribe(Clock, '/clock', self._on_clock, CLOCK_QOS)
-        else:
-            self._timer = None
+        self._id = p['robot_id']
 
     def activate(self):
         if self.mode == 'realtime':
@@ -71,7 +71,7 @@ class RobotSimNode(ProjectNode):
             self._timer = self.create_timer(self.period, self._step)
 
     def deactivate(self):
-        if self.mode == 'realtime' and self._timer is not None:
+        if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
 
@@ -106,7 +106,8 @@ class RobotSimNode(ProjectNode):
         try:
             self._plant.step(tau_right, tau_left, self.period, self._substeps)
         except PhysicsError as err:
-            self.get_logger().error(f'physics stopped: {err}')
+            self.get_logger().error(f'robot {self._id}: physics stopped at '
+                                    f't = {self._k * self.period:.3f} s: {err}')
             return
         self._k += 1
         self._publish_state(tau_right, tau_left)
