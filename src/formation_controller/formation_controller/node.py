@@ -93,8 +93,7 @@ class FormationControllerNode(ProjectNode):
         self._pub_internals = self.publisher(Float64MultiArray, 'internals', EXCHANGE_QOS)
         self.subscribe(Odometry, 'odom', self._on_odom, EXCHANGE_QOS)
         self.subscribe(Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
-        self.subscribe(Float64MultiArray, 'radio/neighbour_states', self._on_states,
-                                 EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, 'radio/neighbour_states', self._on_states, EXCHANGE_QOS)
         self.subscribe(Float64MultiArray, 'radio/neighbour_broadcasts', self._on_broadcasts,
                        EXCHANGE_QOS)
 
@@ -136,10 +135,11 @@ class FormationControllerNode(ProjectNode):
         except RecordError as err:
             self.get_logger().error(f'radio/{name} refused: {err}', throttle_duration_sec=1.0)
             return
-        # In lockstep the relay completes a round only once this robot's own record
-        # of the current period is in, so a bundle always belongs to the current
-        # period, even when its records are older (a delayed link) or absent (an
-        # empty bundle: nobody heard this period).
+        # In lockstep the relay completes a round only once this robot's own part of
+        # it is in (its odometry for the states, its broadcast for the broadcasts),
+        # and that comes after this controller finished the previous period: a
+        # bundle always belongs to the current period, even when its records are
+        # older (a delayed link) or absent (an empty bundle: nobody heard).
         if self.mode == 'lockstep':
             store[self._k] = records
             self._step_lockstep()

@@ -3,9 +3,12 @@
 Lockstep: the state of period 0 goes out on the first ``/clock`` tick; every wheel
 command stamped for the current period advances the physics by one period and
 publishes the next state. Realtime: a timer advances the physics by one period
-under the last command and publishes. A command that names the wheels wrongly or
-carries a non-finite torque is refused with a log line and never reaches the
-physics; the robot then keeps the last good torque (lockstep waits for a good one).
+under the last command and publishes; a command older than
+``command_timeout_periods`` periods is dropped for zero torque (the robot coasts
+down under its damping), with one log line when that starts and one when fresh
+commands return. A command that names the wheels wrongly or carries a non-finite
+torque is refused with a log line and never reaches the physics (lockstep waits
+for a good one).
 """
 
 import sys
@@ -46,6 +49,8 @@ class RobotSimNode(ProjectNode):
                   length=3),
             Param('torque_limit_nm', 0.0, 'per-wheel torque limit [N m]; 0 = none', low=0.0),
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
+            Param('command_timeout_periods', 3,
+                  'realtime: a command older than this many periods gives zero torque', low=1),
             *(Param(f'physical.{name}', 1.0, text, low=0.0, positive=strict)
               for name, text, strict in PHYSICAL),
         ])
@@ -64,6 +69,9 @@ class RobotSimNode(ProjectNode):
         if self.mode == 'lockstep':
             self.subscribe(Clock, '/clock', self._on_clock, CLOCK_QOS)
         self._id = p['robot_id']
+        self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
+        self._received_ns = None
+        self._coasting = False
 
     def activate(self):
         if self.mode == 'realtime':
@@ -96,13 +104,16 @@ class RobotSimNode(ProjectNode):
             self._step()
         else:
             self._command = (tau_right, tau_left)
+            self._received_ns = self.get_clock().now().nanoseconds
 
     def _step(self):
         if not self._is_active() or (self.mode == 'lockstep' and self._command is None):
             return
-        tau_right, tau_left = self._command or (0.0, 0.0)
         if self.mode == 'lockstep':
+            tau_right, tau_left = self._command
             self._command = None
+        else:
+            tau_right, tau_left = self._realtime_command()
         try:
             self._plant.step(tau_right, tau_left, self.period, self._substeps)
         except PhysicsError as err:
@@ -111,6 +122,19 @@ class RobotSimNode(ProjectNode):
             return
         self._k += 1
         self._publish_state(tau_right, tau_left)
+
+    def _realtime_command(self):
+        fresh = (self._received_ns is not None and
+                 self.get_clock().now().nanoseconds - self._received_ns <= self._timeout_ns)
+        if fresh == self._coasting and self._received_ns is not None:
+            if fresh:
+                self.get_logger().info(f'robot {self._id}: commands fresh again')
+            else:
+                self.get_logger().warning(
+                    f'robot {self._id}: no command for {self._timeout_ns * 1e-9:.3f} s: '
+                    'zero torque, coasting')
+            self._coasting = not fresh
+        return self._command if fresh else (0.0, 0.0)
 
     def _publish_state(self, tau_right=0.0, tau_left=0.0):
         plant = self._plant

@@ -3,7 +3,11 @@
 # odometry a controller uses and the torque it sends are each up to a period old;
 # with L = 20 the velocity loop (time constant ~15 ms) is faster than that delay and
 # goes unstable within a second, with L = 2 ((d + L) / Mbar ~ 19/s, period 20 ms) it
-# is not. 40 s covers the crossing; the swap completes in about 75 s.
+# is not. Wheel torques are limited to 40 N m, as on a real robot: the neighbour
+# information a controller uses is 20-100 ms old, and during the close crossing that
+# inconsistency makes torque spikes of hundreds of N m; unclipped, about one run in
+# six diverged within two seconds. 40 s covers the crossing; the swap completes in
+# about 75 s.
 name: swap4_realtime
 duration_s: 40.0
 control_period_s: 0.02
@@ -17,7 +21,7 @@ robot_defaults:
   comm_radius_m: 6.0
   physical: {r: 0.15, b: 0.75, a: 0.3, mc: 30.0, mw: 1.0, Ic: 15.625, Iw: 0.005, Im: 0.0025, d11: 5.0, d22: 5.0}
   theta_hat0: [0, 0, 0, 0, 0, 0]
-  torque_limit_nm: null
+  torque_limit_nm: 40.0
 robots:
   - {id: 1, offset_m: [2.5, 2.5], initial_pose: [12.5, -2.5, 1.5708]}
   - {id: 2, offset_m: [-2.5, 2.5], initial_pose: [17.5, -2.5, 1.5708]}
