@@ -339,9 +339,12 @@ class TrialRunner:
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay)
         env = self._environment()
-        os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID',)})
-        if not self.network:
-            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        # The runner's own participant reads its discovery settings from the environment.
+        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
+            if key in env:
+                os.environ[key] = env[key]
+            else:
+                os.environ.pop(key, None)
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}')
         rclpy.init()
