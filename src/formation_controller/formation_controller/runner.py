@@ -39,7 +39,7 @@ from formation_controller.conversions import internals_from_msg
 from formation_controller.params import robot_namespace, write_params_file
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulate import write_trial_outputs
-from formation_controller.simulation import robot_lyapunov
+from formation_controller.simulation import absurd_speed, progress_figures, robot_lyapunov
 from formation_controller.trace import Trace
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_subscription
@@ -479,14 +479,13 @@ class TrialRunner:
         return rows, None
 
     def _progress(self, recorder, k, wall):
-        x = {rid: recorder.odom[k][rid] for rid in recorder.ids}
         ref = recorder.reference[k]
         specs = self.scenario.robots
-        error = max(math.hypot(x[s.id][0] - ref.x - s.offset[0], x[s.id][1] - ref.y - s.offset[1])
-                    for s in specs)
-        clearance = min((math.hypot(x[a.id][0] - x[b.id][0], x[a.id][1] - x[b.id][1])
-                         - a.safety_radius - b.safety_radius
-                         for i, a in enumerate(specs) for b in specs[i + 1:]), default=math.inf)
+        states = [recorder.odom[k][s.id] for s in specs]
+        clearance, error = progress_figures(
+            [st[0] for st in states], [st[1] for st in states],
+            [ref.x + s.offset[0] for s in specs], [ref.y + s.offset[1] for s in specs],
+            [s.safety_radius for s in specs])
         t = k * self.scenario.control_period_s
         self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
                   f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
@@ -513,13 +512,11 @@ class TrialRunner:
 def _divergence(recorder, k, limits):
     for rid, (x, y, yaw, v, w) in recorder.odom[k].items():
         if not all(math.isfinite(value) for value in (x, y, yaw, v, w)):
-            return {'robot': rid, 't_s': k * recorder.period, 'reason': 'non-finite state'}
-        if abs(v) > limits.max_speed_mps:
-            return {'robot': rid, 't_s': k * recorder.period,
-                    'reason': f'speed {v:.4g} m/s beyond {limits.max_speed_mps} m/s'}
-        if abs(w) > limits.max_yaw_rate_radps:
-            return {'robot': rid, 't_s': k * recorder.period,
-                    'reason': f'yaw rate {w:.4g} rad/s beyond {limits.max_yaw_rate_radps} rad/s'}
+            reason = 'non-finite state'
+        else:
+            reason = absurd_speed(v, w, limits)
+        if reason:
+            return {'robot': rid, 't_s': k * recorder.period, 'reason': reason}
     return None
 
 

@@ -109,7 +109,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
         lyapunov[k] = lyap
         rows = k + 1
         if progress is not None and k % progress_every == 0:
-            progress(t, *_progress_figures(rec, k, radius))
+            progress(t, *progress_figures(rec['x'][k], rec['y'][k], rec['x_ref'][k],
+                                          rec['y_ref'][k], radius))
         if k == n_rows - 1:
             break
         try:
@@ -175,21 +176,25 @@ def _advance(plants, outs, specs, dt, substeps, limits, t_next):
             plant.step(out.tau_right, out.tau_left, dt, substeps)
         except PhysicsError as err:
             raise SimulationDiverged(spec.id, t_next, str(err)) from None
-        if not abs(plant.v) <= limits.max_speed_mps:
-            raise SimulationDiverged(
-                spec.id, t_next, f'speed {plant.v:.4g} m/s beyond {limits.max_speed_mps} m/s')
-        if not abs(plant.w) <= limits.max_yaw_rate_radps:
-            raise SimulationDiverged(
-                spec.id, t_next,
-                f'yaw rate {plant.w:.4g} rad/s beyond {limits.max_yaw_rate_radps} rad/s')
+        reason = absurd_speed(plant.v, plant.w, limits)
+        if reason:
+            raise SimulationDiverged(spec.id, t_next, reason)
 
 
-def _progress_figures(rec, k, radius):
-    x = rec['x'][k]
-    y = rec['y'][k]
+def absurd_speed(v, w, limits):
+    """Why ``v`` [m/s] and ``w`` [rad/s] count as diverged under ``limits``, or None."""
+    if not abs(v) <= limits.max_speed_mps:
+        return f'speed {v:.4g} m/s beyond {limits.max_speed_mps} m/s'
+    if not abs(w) <= limits.max_yaw_rate_radps:
+        return f'yaw rate {w:.4g} rad/s beyond {limits.max_yaw_rate_radps} rad/s'
+    return None
+
+
+def progress_figures(x, y, x_ref, y_ref, radius):
+    """Minimum pairwise clearance [m] (inf for one robot) and largest tracking error [m]."""
     clearance = math.inf
     for i in range(len(x)):
         for j in range(i + 1, len(x)):
             clearance = min(clearance, math.hypot(x[i] - x[j], y[i] - y[j]) - radius[i] - radius[j])
-    error = float(np.max(np.hypot(x - rec['x_ref'][k], y - rec['y_ref'][k])))
+    error = max(math.hypot(x[i] - x_ref[i], y[i] - y_ref[i]) for i in range(len(x)))
     return clearance, error
