@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -248,3 +249,62 @@ def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
             os.kill(pid, signal.SIGKILL)
         if runner.poll() is None:
             runner.kill()
+
+
+def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_processes, ros_node,
+                                                                       tmp_path):
+    """NaN, infinity, a wrong array length, a foreign layout and out-of-order stamps
+    are refused and counted on /diagnostics; every command stays finite."""
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
+                        '--params-file', str(params))
+    commands, diagnostics = [], []
+    node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', commands.append, EXCHANGE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, EXCHANGE_QOS)
+    odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
+    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    casts = node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_broadcasts',
+                                  EXCHANGE_QOS)
+    fqn = ['/robot_1/formation_controller']
+    change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
+    assert wait_for_subscribers(node, executor, ['/robot_1/odom', '/reference',
+                                                 '/robot_1/radio/neighbour_broadcasts'])
+    time.sleep(0.5)
+    spec = scenario.robot(1)
+
+    def good_step(k):
+        t = 0.02 * k
+        reference.publish(reference_to_msg(scenario.reference.sample(t)))
+        spin_until(executor, lambda: False, 0.02)
+        odom.publish(odometry(t, '/robot_1', *spec.initial_pose, 0.0, 0.0))
+        spin_until(executor, lambda: False, 0.02)
+
+    for k in range(1, 6):
+        good_step(k)
+    assert spin_until(executor, lambda: len(commands) >= 3, 5.0)
+
+    bad_reference = reference_to_msg(scenario.reference.sample(0.2))
+    bad_reference.data[3] = float('nan')
+    reference.publish(bad_reference)
+    short = reference_to_msg(scenario.reference.sample(0.2))
+    short.data = list(short.data)[:-1]
+    reference.publish(short)
+    odom.publish(odometry(0.2, '/robot_1', float('inf'), 0.0, 0.0, 0.0, 0.0))
+    odom.publish(odometry(0.01, '/robot_1', *spec.initial_pose, 0.0, 0.0))   # older than 0.1 s
+    casts.publish(pack_records(('t', 'id', 'x'), [[0.2, 2.0, 1.0]]))
+    for k in range(6, 10):
+        good_step(k)
+
+    def counts():
+        if not diagnostics:
+            return {}
+        return {kv.key: int(kv.value) for kv in diagnostics[-1].status[0].values}
+    expected = {'rejected /reference': 2, 'rejected odom': 2, 'rejected radio/neighbour_broadcasts': 1}
+    assert spin_until(executor, lambda: counts() == expected, 5.0), counts()
+    assert diagnostics[-1].status[0].name == '/robot_1/formation_controller'
+    assert diagnostics[-1].status[0].level == DiagnosticStatus.WARN
+    assert commands and all(math.isfinite(tau) for cmd in commands for tau in cmd.effort)

@@ -25,6 +25,7 @@ torques that bring v and w to zero (:func:`formation_controller.law.stopping_tor
 and says so once per episode.
 """
 
+import math
 import sys
 
 from nav_msgs.msg import Odometry
@@ -99,28 +100,38 @@ class FormationControllerNode(ProjectNode):
 
     # Callbacks only store what arrived, keyed by period in lockstep.
 
-    def _store(self, store, t, value):
+    def _store(self, topic, store, t, value):
+        """Keep ``value`` of time ``t``; False (and refused) if it is out of order."""
         if self.mode == 'lockstep':
             k = self.period_index(t)
-            if k >= self._k:
-                store[k] = value
-                self._step_lockstep()
+            if k < self._k:
+                self.reject(topic, f'stamp t = {t:.3f} s is for a past period')
+                return False
+            store[k] = value
+            self._step_lockstep()
         else:
-            store['latest'] = value
+            latest = store.get('latest')
+            if latest is not None and t < latest[0]:
+                self.reject(topic, f'stamp t = {t:.3f} s is older than the last, {latest[0]:.3f} s')
+                return False
+            store['latest'] = (t, value)
+        return True
 
     def _on_odom(self, msg):
         t, x, y, yaw, v, w = sim_conversions.planar_state(msg)
-        self._store(self._own, t, RobotState(x, y, yaw, v, w))
-        if self.mode == 'realtime':
+        if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
+            self.reject('odom', f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            return
+        if self._store('odom', self._own, t, RobotState(x, y, yaw, v, w)) and self.mode == 'realtime':
             self._step_realtime()
 
     def _on_reference(self, msg):
         try:
             ref = reference_from_msg(msg)
         except RecordError as err:
-            self.get_logger().error(f'/reference refused: {err}', throttle_duration_sec=1.0)
+            self.reject('/reference', str(err))
             return
-        self._store(self._ref, ref.t, ref)
+        self._store('/reference', self._ref, ref.t, ref)
 
     def _on_states(self, msg):
         self._on_bundle(msg, conversions.states_from_msg, self._heard_states, 'neighbour_states')
@@ -133,7 +144,7 @@ class FormationControllerNode(ProjectNode):
         try:
             records = parse(msg)
         except RecordError as err:
-            self.get_logger().error(f'radio/{name} refused: {err}', throttle_duration_sec=1.0)
+            self.reject(f'radio/{name}', str(err))
             return
         # In lockstep the relay completes a round only once this robot's own part of
         # it is in (its odometry for the states, its broadcast for the broadcasts),
@@ -183,9 +194,9 @@ class FormationControllerNode(ProjectNode):
         self._step_lockstep()
 
     def _step_realtime(self):
-        own, ref = self._own.get('latest'), self._ref.get('latest')
-        if own is None or ref is None:
+        if 'latest' not in self._own or 'latest' not in self._ref:
             return
+        own, ref = self._own['latest'][1], self._ref['latest'][1]
         # Each neighbour's state and terms are taken from the same broadcast, so
         # they hold for the same instant even when that instant is a period old.
         heard = self._heard_broadcasts.get('latest', ())

@@ -8,9 +8,11 @@ the base lifecycle node, and the two time modes.
 import math
 import os
 import signal
+from collections import Counter
 from dataclasses import dataclass
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -118,7 +120,9 @@ class ProjectNode(LifecycleNode):
     configuration refused (back to unconfigured) with one clear log line.
 
     Subclasses implement :meth:`configure` (declare the rest, build everything)
-    and may override :meth:`activate`; both return nothing or raise.
+    and may override :meth:`activate`; both return nothing or raise. A message a
+    node refuses goes through :meth:`reject`: counted per topic, logged (throttled)
+    and reported on ``/diagnostics``.
     """
 
     def subscribe(self, msg_type, topic, callback, qos):
@@ -134,6 +138,27 @@ class ProjectNode(LifecycleNode):
         super().__init__(name, **kwargs)
         self.mode = None
         self.period = None
+        self.rejected = Counter()
+        self._diagnostics = self.publisher(DiagnosticArray, '/diagnostics', EXCHANGE_QOS)
+
+    def reject(self, topic, reason):
+        """Refuse one message received on ``topic``: count it, log it, report it."""
+        self.rejected[topic] += 1
+        self.get_logger().error(f'{topic}: message refused ({self.rejected[topic]} so far): {reason}',
+                                throttle_duration_sec=1.0)
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self):
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if self.rejected else DiagnosticStatus.OK,
+            name=self.get_fully_qualified_name(),
+            message=(f'{sum(self.rejected.values())} messages refused' if self.rejected
+                     else 'no message refused'),
+            values=[KeyValue(key=f'rejected {topic}', value=str(count))
+                    for topic, count in sorted(self.rejected.items())])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(msg)
 
     def on_configure(self, state):
         try:
@@ -155,7 +180,9 @@ class ProjectNode(LifecycleNode):
 
     def on_activate(self, state):
         self.activate()
-        return super().on_activate(state)
+        result = super().on_activate(state)
+        self._publish_diagnostics()
+        return result
 
     def on_deactivate(self, state):
         self.deactivate()

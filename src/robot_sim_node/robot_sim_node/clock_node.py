@@ -32,7 +32,7 @@ class LockstepClockNode(ProjectNode):
         ])
         self._ids = {int(i) for i in p['robot_ids']}
         self._n_periods = p['n_periods']
-        self._clock = self.publisher(Clock, '/clock', CLOCK_QOS)
+        self._clock_pub = self.publisher(Clock, '/clock', CLOCK_QOS)
         for rid in sorted(self._ids):
             self.subscribe(Odometry, f'/robot_{rid}/odom',
                                      lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
@@ -55,7 +55,7 @@ class LockstepClockNode(ProjectNode):
     def _publish(self, k):
         msg = Clock()
         msg.clock = conversions.stamp(k * self.period)
-        self._clock.publish(msg)
+        self._clock_pub.publish(msg)
 
 
 def main(args=None):

@@ -19,6 +19,7 @@ Broadcast records are forwarded as they came: the relay reads only their first t
 fields, the time ``t`` and the sender ``id``.
 """
 
+import math
 import sys
 from collections import defaultdict, deque
 
@@ -107,6 +108,9 @@ class RangeRelayNode(ProjectNode):
 
     def _on_odom(self, rid, msg):
         t, x, y, yaw, v, w = conversions.planar_state(msg)
+        if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
+            self.reject(f'/robot_{rid}/odom', f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            return
         self._heard(STATES, rid, (t, rid, x, y, yaw, v, w))
 
     def _on_broadcast(self, rid, msg):
@@ -120,8 +124,7 @@ class RangeRelayNode(ProjectNode):
             if len(rows) != 1 or rows[0][1] != rid:
                 raise RecordError(f'expected one record of robot {rid}')
         except RecordError as err:
-            self.get_logger().error(f'robot {rid} radio/broadcast refused: {err}',
-                                    throttle_duration_sec=1.0)
+            self.reject(f'/robot_{rid}/radio/broadcast', str(err))
             return
         self._fields[BROADCASTS] = fields
         self._heard(BROADCASTS, rid, rows[0])

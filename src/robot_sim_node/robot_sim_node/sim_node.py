@@ -71,6 +71,7 @@ class RobotSimNode(ProjectNode):
         self._id = p['robot_id']
         self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
         self._received_ns = None
+        self._command_t = None
         self._coasting = False
 
     def activate(self):
@@ -92,18 +93,22 @@ class RobotSimNode(ProjectNode):
         try:
             t, tau_right, tau_left = conversions.torques(msg)
         except conversions.CommandError as err:
-            self.get_logger().error(f'wheel command refused: {err}', throttle_duration_sec=1.0)
+            self.reject('cmd_wheel_torque', str(err))
             return
         if self.mode == 'lockstep':
             if self.period_index(t) != self._k:
-                self.get_logger().warning(
-                    f'command for t = {t:.3f} s ignored: the period now is t = {self._k * self.period:.3f} s',
-                    throttle_duration_sec=1.0)
+                self.reject('cmd_wheel_torque', f'command for t = {t:.3f} s, but the period now is '
+                                                f't = {self._k * self.period:.3f} s')
                 return
             self._command = (tau_right, tau_left)
             self._step()
         else:
+            if self._command_t is not None and t < self._command_t:
+                self.reject('cmd_wheel_torque', f'stamp t = {t:.3f} s is older than the last, '
+                                                f'{self._command_t:.3f} s')
+                return
             self._command = (tau_right, tau_left)
+            self._command_t = t
             self._received_ns = self.get_clock().now().nanoseconds
 
     def _step(self):
