@@ -33,6 +33,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import internals_from_msg
@@ -347,7 +348,9 @@ class TrialRunner:
                 os.environ.pop(key, None)
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}')
-        rclpy.init()
+        # SIGINT stays Python's KeyboardInterrupt (rclpy's handler would instead shut
+        # the context down under whatever the runner is doing).
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = Node('trial_runner')
         self._executor = make_executor()
         self._executor.add_node(node)
