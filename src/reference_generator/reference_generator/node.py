@@ -15,7 +15,7 @@ from std_msgs.msg import Float64MultiArray
 
 from reference_generator.conversions import reference_to_msg
 from reference_generator.node_support import (
-    CLOCK_QOS, EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
+    EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
 from reference_generator.trajectories import CONFIG_KEYS, TrajectoryError, from_config
 
 _VECTOR_KEYS = {'center_m', 'start_m', 'velocity_mps'}
@@ -55,7 +55,7 @@ class ReferenceGeneratorNode(ProjectNode):
         self._publish_period = p['publish_period_s'] or self.period
         self._pub = self.publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
         if self.mode == 'lockstep':
-            self.subscribe(Clock, '/clock', self._on_clock, CLOCK_QOS)
+            self.subscribe(Clock, '/clock', self._on_clock, EXCHANGE_QOS)
         self.get_logger().info(f'reference: {self._trajectory}')
 
     def activate(self):

@@ -24,15 +24,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 MODES = ('lockstep', 'realtime')
 
-#: Every topic that takes part in the lockstep exchange: nothing may be lost, and a
-#: receiver that is briefly behind must still get every period.
+#: Every topic that takes part in the lockstep exchange: nothing may be lost, a
+#: receiver that is briefly behind must still get every period, and one whose
+#: subscription matched a moment after the first message (discovery at start-up)
+#: still gets it (transient local): otherwise the exchange waits forever. /clock
+#: uses it too; rclpy's own time source subscribes volatile, which it also serves.
 EXCHANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-#: /clock as the lockstep nodes subscribe to it (rclpy's own time source uses its
-#: default profile, with which this one is compatible).
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                       reliability=ReliabilityPolicy.RELIABLE)
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class ParameterError(ValueError):

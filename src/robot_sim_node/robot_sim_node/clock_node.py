@@ -13,7 +13,7 @@ from collections import defaultdict
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
-from reference_generator.node_support import run_node, CLOCK_QOS, EXCHANGE_QOS, Param, ProjectNode, declare
+from reference_generator.node_support import EXCHANGE_QOS, Param, ProjectNode, declare, run_node
 from robot_sim_node import conversions
 
 
@@ -32,7 +32,7 @@ class LockstepClockNode(ProjectNode):
         ])
         self._ids = {int(i) for i in p['robot_ids']}
         self._n_periods = p['n_periods']
-        self._clock_pub = self.publisher(Clock, '/clock', CLOCK_QOS)
+        self._clock_pub = self.publisher(Clock, '/clock', EXCHANGE_QOS)
         for rid in sorted(self._ids):
             self.subscribe(Odometry, f'/robot_{rid}/odom',
                                      lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)

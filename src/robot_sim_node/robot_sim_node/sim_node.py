@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
-from reference_generator.node_support import run_node, CLOCK_QOS, EXCHANGE_QOS, Param, ProjectNode, declare
+from reference_generator.node_support import EXCHANGE_QOS, Param, ProjectNode, declare, run_node
 from robot_sim_node import conversions
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
 
@@ -67,7 +67,7 @@ class RobotSimNode(ProjectNode):
         self._wheels = self.publisher(JointState, 'joint_states', EXCHANGE_QOS)
         self.subscribe(JointState, 'cmd_wheel_torque', self._on_command, EXCHANGE_QOS)
         if self.mode == 'lockstep':
-            self.subscribe(Clock, '/clock', self._on_clock, CLOCK_QOS)
+            self.subscribe(Clock, '/clock', self._on_clock, EXCHANGE_QOS)
         self._id = p['robot_id']
         self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
         self._received_ns = None
