@@ -11,7 +11,8 @@ CORE_MODULES = [
     'reference_generator.trajectories', 'robot_sim_node.physics', 'formation_controller.bump',
     'formation_controller.law', 'formation_controller.pairs', 'formation_controller.scenario',
     'formation_controller.simulation', 'formation_controller.trace', 'formation_controller.metrics',
-    'formation_controller.outputs', 'formation_controller.plots',
+    'formation_controller.outputs', 'formation_controller.plots', 'robot_sim_node.radio',
+    'robot_sim_node.frames',
 ]
 
 

@@ -19,6 +19,7 @@ from formation_controller.law import (
 from formation_controller.trace import Trace
 from robot_sim_node.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
+from robot_sim_node.radio import hears
 
 
 class SimulationDiverged(Exception):
@@ -33,11 +34,6 @@ def make_controllers(scenario):
     """One :class:`RobotController` per robot of ``scenario``, in id order."""
     return [RobotController(spec.id, spec.offset, scenario.controller, spec.physical.r,
                             spec.physical.b, spec.theta_hat0) for spec in scenario.robots]
-
-
-def hears(receiver_comm_radius, dx, dy):
-    """Whether a robot at offset ``(dx, dy)`` [m] is within the receiver's radius."""
-    return math.hypot(dx, dy) <= receiver_comm_radius
 
 
 def simulate(scenario, progress=None, progress_every_s=10.0):
@@ -139,7 +135,7 @@ def _period(scenario, t, specs, controllers, bump, plants, pair_ab, mbar, theta_
     for spec, ctrl, me in zip(specs, controllers, states):
         neighbours = []
         for other, st in zip(specs, states):
-            if other.id != spec.id and hears(spec.comm_radius, me.x - st.x, me.y - st.y):
+            if other.id != spec.id and hears((me.x, me.y), (st.x, st.y), spec.comm_radius):
                 pc = pair_ab[spec.id, other.id]
                 neighbours.append(NeighbourState(other.id, st.x, st.y, st.phi, st.v, st.w,
                                                  pc.a, pc.b))

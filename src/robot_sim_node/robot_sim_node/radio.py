@@ -12,6 +12,13 @@ import random
 from collections import defaultdict
 
 
+def hears(receiver_xy, sender_xy, receiver_comm_radius):
+    """Whether a robot at ``receiver_xy`` hears one at ``sender_xy`` [m]: the rule of
+    the range relay and of the centralized simulation alike."""
+    return math.hypot(receiver_xy[0] - sender_xy[0],
+                      receiver_xy[1] - sender_xy[1]) <= receiver_comm_radius
+
+
 class RadioError(ValueError):
     """Invalid link parameters."""
 
@@ -67,8 +74,7 @@ class RadioLinks:
 
     def in_range(self, positions, j, i):
         """Whether ``j`` is within ``i``'s communication radius at ``positions``."""
-        (xj, yj), (xi, yi) = positions[j], positions[i]
-        return math.hypot(xi - xj, yi - yj) <= self._radius[i]
+        return hears(positions[i], positions[j], self._radius[i])
 
     def _lost(self, j, i, k):
         loss = self._links[j, i][1]
