@@ -308,3 +308,51 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     assert diagnostics[-1].status[0].name == '/robot_1/formation_controller'
     assert diagnostics[-1].status[0].level == DiagnosticStatus.WARN
     assert commands and all(math.isfinite(tau) for cmd in commands for tau in cmd.effort)
+
+
+def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ros_node, tmp_path):
+    """Realtime: once the reference is older than reference_timeout_s the controller
+    commands the torques that bring v and w to zero; it resumes when it returns."""
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
+                        '--params-file', str(params), '-p', 'reference_timeout_s:=0.1')
+    commands = []
+    node.create_subscription(JointState, '/robot_1/cmd_wheel_torque',
+                             lambda msg: commands.append((time.monotonic(), tuple(msg.effort))),
+                             EXCHANGE_QOS)
+    odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
+    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    fqn = ['/robot_1/formation_controller']
+    change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
+    assert wait_for_subscribers(node, executor, ['/robot_1/odom', '/reference'])
+    time.sleep(0.5)
+    spec = scenario.robot(1)
+    v, w = 0.5, 0.2
+    gains, r, b = scenario.controller, spec.physical.r, spec.physical.b
+    stop = ((-gains.L_diag[0] * v + b * -gains.L_diag[1] * w) / r,
+            (-gains.L_diag[0] * v - b * -gains.L_diag[1] * w) / r)
+
+    def run(seconds, with_reference, start_k):
+        for k in range(start_k, start_k + round(seconds / 0.02)):
+            if with_reference:
+                reference.publish(reference_to_msg(scenario.reference.sample(0.02 * k)))
+            odom.publish(odometry(0.02 * k, '/robot_1', *spec.initial_pose, v, w))
+            spin_until(executor, lambda: False, 0.02)
+        return start_k + round(seconds / 0.02)
+
+    k = run(1.0, True, 1)
+    assert commands and commands[-1][1] != pytest.approx(stop)
+    fault = time.monotonic()
+    k = run(1.0, False, k)
+    stopped = [t for t, effort in commands if t > fault and effort == pytest.approx(stop)]
+    assert stopped, 'no stopping command after the reference went stale'
+    print(f'\nstale reference: stopping torques {stopped[0] - fault:.3f} s after the last reference '
+          f'(timeout 0.1 s)')
+    assert commands[-1][1] == pytest.approx(stop)
+    resumed = time.monotonic()
+    run(0.5, True, k)
+    assert any(t > resumed and effort != pytest.approx(stop) for t, effort in commands)

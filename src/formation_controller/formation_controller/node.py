@@ -20,9 +20,10 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   to the transport time: with a second free-running timer, the odometry used was up
   to a period old and one trial in three diverged during the crossing.
 
-If the law cannot run (a neighbour within a_ij), the controller commands the
-torques that bring v and w to zero (:func:`formation_controller.law.stopping_torques`)
-and says so once per episode.
+If the law cannot run (a neighbour within a_ij, or in realtime a reference older
+than ``reference_timeout_s``), the controller commands the torques that bring v and
+w to zero (:func:`formation_controller.law.stopping_torques`), says so once per
+episode, and runs the law again as soon as it can.
 """
 
 import math
@@ -66,6 +67,9 @@ class FormationControllerNode(ProjectNode):
             Param('pairs.ids', [-1], 'ids of the robots this one may interact with'),
             Param('pairs.a_m', [0.0], 'a_ij for each of pairs.ids [m]', low=0.0),
             Param('pairs.b_m', [0.0], 'b_ij for each of pairs.ids [m]', low=0.0),
+            Param('reference_timeout_s', 0.5,
+                  'realtime: a reference older than this stops the robot [s]', low=0.0,
+                  positive=True),
         ])
         ids = [int(j) for j in p['pairs.ids'] if j != -1]
         if not len(ids) == len(p['pairs.a_m']) == len(p['pairs.b_m']) and ids:
@@ -83,6 +87,8 @@ class FormationControllerNode(ProjectNode):
         except LawError as err:
             raise ParameterError(str(err)) from None
         self._id = p['robot_id']
+        self._reference_timeout_ns = p['reference_timeout_s'] * 1e9
+        self._reference_received_ns = None
         self._own = {}
         self._ref = {}
         self._heard_states = {}
@@ -131,7 +137,8 @@ class FormationControllerNode(ProjectNode):
         except RecordError as err:
             self.reject('/reference', str(err))
             return
-        self._store('/reference', self._ref, ref.t, ref)
+        if self._store('/reference', self._ref, ref.t, ref):
+            self._reference_received_ns = self.get_clock().now().nanoseconds
 
     def _on_states(self, msg):
         self._on_bundle(msg, conversions.states_from_msg, self._heard_states, 'neighbour_states')
@@ -197,6 +204,10 @@ class FormationControllerNode(ProjectNode):
         if 'latest' not in self._own or 'latest' not in self._ref:
             return
         own, ref = self._own['latest'][1], self._ref['latest'][1]
+        age_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
+        if age_ns > self._reference_timeout_ns:
+            self._stop(ref.t, own, f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
+            return
         # Each neighbour's state and terms are taken from the same broadcast, so
         # they hold for the same instant even when that instant is a period old.
         heard = self._heard_broadcasts.get('latest', ())

@@ -4,7 +4,8 @@ Lockstep: the state of period 0 goes out on the first ``/clock`` tick; every whe
 command stamped for the current period advances the physics by one period and
 publishes the next state. Realtime: a timer advances the physics by one period
 under the last command and publishes; a command older than
-``command_timeout_periods`` periods is dropped for zero torque (the robot coasts
+``command_timeout_periods`` periods (default 10: 200 ms at 50 Hz, wide of the
+100+ ms scheduling hiccups seen on 2 cores) is dropped for zero torque (the robot coasts
 down under its damping), with one log line when that starts and one when fresh
 commands return. A command that names the wheels wrongly or carries a non-finite
 torque is refused with a log line and never reaches the physics (lockstep waits
@@ -49,7 +50,7 @@ class RobotSimNode(ProjectNode):
                   length=3),
             Param('torque_limit_nm', 0.0, 'per-wheel torque limit [N m]; 0 = none', low=0.0),
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
-            Param('command_timeout_periods', 3,
+            Param('command_timeout_periods', 10,
                   'realtime: a command older than this many periods gives zero torque', low=1),
             *(Param(f'physical.{name}', 1.0, text, low=0.0, positive=strict)
               for name, text, strict in PHYSICAL),
