@@ -206,7 +206,8 @@ class FormationControllerNode(ProjectNode):
         own, ref = self._own['latest'][1], self._ref['latest'][1]
         age_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
         if age_ns > self._reference_timeout_ns:
-            self._stop(ref.t, own, f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
+            self._stop(ref.t, own, 'stale reference',
+                       f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
             return
         # Each neighbour's state and terms are taken from the same broadcast, so
         # they hold for the same instant even when that instant is a period old.
@@ -234,16 +235,16 @@ class FormationControllerNode(ProjectNode):
         local = self._local
         terms = {shared.id: (sent, shared) for sent, _, _, shared in broadcasts}
         if self._violation is not None:
-            self._stop(t, own, self._violation)
+            self._stop(t, own, 'safety violation', self._violation)
             return
         try:
             used_terms = [terms[pr.id] for pr in local.pairs]
             out, used = self._ctrl.phase2(local, [shared for _, shared in used_terms], self.period)
         except KeyError as err:
-            self._stop(t, own, f'no terms from neighbour {err.args[0]} this period')
+            self._stop(t, own, 'missing terms', f'no terms from neighbour {err.args[0]} this period')
             return
         except LawError as err:
-            self._stop(t, own, str(err))
+            self._stop(t, own, 'law error', str(err))
             return
         if self._stopped_reason is not None:
             self.get_logger().info('law running again')
@@ -253,10 +254,11 @@ class FormationControllerNode(ProjectNode):
         self._pub_internals.publish(conversions.internals_msg(
             t, local, out, used, known_lyapunov_share(local), age))
 
-    def _stop(self, t, own, reason):
-        if reason != self._stopped_reason:
-            self.get_logger().error(f't = {t:.3f} s: {reason}; commanding v, w -> 0')
-            self._stopped_reason = reason
+    def _stop(self, t, own, kind, detail):
+        """Command the stopping torques; log once per episode of one ``kind``."""
+        if kind != self._stopped_reason:
+            self.get_logger().error(f't = {t:.3f} s: {detail}; commanding v, w -> 0')
+            self._stopped_reason = kind
         tau_right, tau_left = stopping_torques(own, self._gains, self._ctrl.wheel_radius,
                                                self._ctrl.half_axle)
         self._pub_cmd.publish(sim_conversions.wheel_command(t, tau_right, tau_left))
