@@ -160,24 +160,23 @@ def expected_endpoints(scenario, mode):
 class Recorder:
     """What the runner hears of the trial, kept per control period."""
 
-    def __init__(self, node, scenario, mode):
+    def __init__(self, node, scenario, say):
         self.scenario = scenario
-        self.mode = mode
+        self._say = say
         self.ids = [spec.id for spec in scenario.robots]
         self.period = scenario.control_period_s
         self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
         self.internals = defaultdict(dict)   # period -> {id: dict}
         self.reference = {}                  # period -> ReferenceSample
         self.latest = {'odom': {}, 'internals': {}, 'reference': None}
-        self.problems = []
         self.control_steps = defaultdict(int)
         self.neighbour_ages = []
         for rid in self.ids:
             ns = robot_namespace(rid)
             quiet_subscription(node, Odometry, f'{ns}/odom',
-                                     lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+                               lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
             quiet_subscription(node, Float64MultiArray, f'{ns}/internals',
-                                     lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
+                               lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
 
     def _k(self, t):
@@ -192,7 +191,9 @@ class Recorder:
         try:
             record = internals_from_msg(msg)
         except RecordError as err:
-            self.problems.append(f'robot {rid} internals: {err}')
+            # Not recorded: the period then stays incomplete, and the stall report
+            # names this topic.
+            self._say(f'{robot_namespace(rid)}/internals refused: {err}')
             return
         self.latest['internals'][rid] = record
         self.internals[self._k(record['t'])][rid] = record
@@ -213,7 +214,11 @@ class Recorder:
         }
 
     def _on_reference(self, msg):
-        ref = reference_from_msg(msg)
+        try:
+            ref = reference_from_msg(msg)
+        except RecordError as err:
+            self._say(f'/reference refused: {err}')
+            return
         self.latest['reference'] = ref
         self.reference[self._k(ref.t)] = ref
 
@@ -361,7 +366,7 @@ class TrialRunner:
         try:
             for proc in self.nodes:
                 proc.start(params_file, env, log_dir)
-            recorder = Recorder(node, self.scenario, self.mode)
+            recorder = Recorder(node, self.scenario, self._say)
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', self.nodes)
             self._wait_for_discovery(node)
             # Everything that reacts to time first, then what starts it: the
