@@ -23,7 +23,7 @@ from formation_controller.outputs import read_samples_csv, write_samples_csv
 from formation_controller.params import write_params_file
 from formation_controller.runner import change_states
 from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
+from formation_controller.simulation import make_radio, simulate
 from reference_generator.conversions import pack_records, reference_to_msg, unpack_records
 from reference_generator.node_support import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
@@ -163,17 +163,8 @@ def scenario_file(tmp_path, name, **changes):
     return path
 
 
-@pytest.mark.slow
-def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
-    """Real processes, lockstep: every position at every sample within 1e-6 m of the
-    centralized simulation run with the same control period; no collision; converged."""
-    # 20 ms halves the wall time of 10 ms; swap4 converges at that period too.
-    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=120.0)
-    out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
-                                      '--quiet', timeout=1200)
-    assert result.returncode == 0, result.stderr[-3000:]
-    central = simulate(load_scenario(path))
+def largest_difference(out, central, tmp_path):
+    """Largest position difference [m] between a trial's samples and a Trace."""
     central_dir = tmp_path / 'central'
     central_dir.mkdir()
     write_samples_csv(central, central_dir / 'samples.csv')
@@ -185,6 +176,20 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
         assert len(trial[rid]['t']) == len(reference[rid]['t'])
         worst = max(worst, np.max(np.hypot(trial[rid]['x'] - reference[rid]['x'],
                                            trial[rid]['y'] - reference[rid]['y'])))
+    return worst
+
+
+@pytest.mark.slow
+def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
+    """Real processes, lockstep: every position at every sample within 1e-6 m of the
+    centralized simulation run with the same control period; no collision; converged."""
+    # 20 ms halves the wall time of 10 ms; swap4 converges at that period too.
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=120.0)
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
+                                      '--quiet', timeout=1200)
+    assert result.returncode == 0, result.stderr[-3000:]
+    worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
     print(f'\nlockstep vs centralized: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     metrics = yaml.safe_load((out / 'metrics.json').read_text())
@@ -192,6 +197,30 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     assert metrics['final_position_error_m'] < 0.1
     provenance = yaml.safe_load((out / 'provenance.json').read_text())
     assert provenance['mode'] == 'lockstep'
+
+
+@pytest.mark.slow
+def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_processes,
+                                                                            tmp_path):
+    """10 % seeded loss and 5 periods of delay through the real relay: the same
+    trajectories as the centralized simulation with the same link model, over the
+    crossing (the closest approach is within the first 20 s), and no collision."""
+    path = scenario_file(tmp_path, 'swap4', duration_s=20.0)
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module(
+        'formation_controller.runner', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
+        '--delay-s', '0.05', '--seed', '1', timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    scenario = load_scenario(path)
+    central = simulate(scenario, radio=make_radio(scenario, delay_s=0.05, loss_probability=0.1,
+                                                  seed=1))
+    worst = largest_difference(out, central, tmp_path)
+    print(f'\nlossy lockstep vs centralized: largest position difference {worst:.3g} m')
+    assert worst <= 1e-6
+    metrics = yaml.safe_load((out / 'metrics.json').read_text())
+    assert metrics['collisions'] == 0 and metrics['min_clearance_m'] > 1.0
+    provenance = yaml.safe_load((out / 'provenance.json').read_text())
+    assert provenance['relay'] == {'delay_s': 0.05, 'loss_probability': 0.1, 'seed': 1}
 
 
 @pytest.mark.slow

@@ -12,7 +12,7 @@ import yaml
 
 from formation_controller.metrics import compute_metrics
 from formation_controller.scenario import load_scenario, parse_scenario
-from formation_controller.simulation import simulate
+from formation_controller.simulation import make_radio, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / 'scenarios'
@@ -76,6 +76,31 @@ def test_shipped_scenarios_converge_without_collision(name):
     assert metrics['collisions'] == 0
     assert metrics['final_position_error_m'] < 0.1
     assert metrics['final_heading_error_rad'] < 0.05
+
+
+def test_swap4_with_lossy_delayed_radio_never_collides_and_converges():
+    """10 % loss per link and period, 5 periods (50 ms) of delay, seeded: the issue's
+    case, deterministic, thanks to the neighbour memory."""
+    scenario = parse_scenario(scenario_data('swap4'))
+    trace = simulate(scenario, radio=make_radio(scenario, delay_s=0.05, loss_probability=0.1,
+                                                seed=1))
+    metrics = compute_metrics(trace)
+    print(f"\nlossy swap4: min clearance {metrics['min_clearance_m']:.3f} m, "
+          f"converged at {metrics['convergence_time_s']} s")
+    assert trace.diverged is None and metrics['collisions'] == 0
+    assert metrics['min_clearance_m'] > 1.0
+    assert metrics['convergence_time_s'] is not None
+
+
+def test_lossy_radio_without_memory_diverges():
+    """Why the memory is there: with it all but off, a lost message switches a
+    potential off for a period and the same trial diverges within seconds."""
+    data = scenario_data('swap4')
+    data.update(neighbour_hold_s=1e-9, duration_s=10.0)
+    scenario = parse_scenario(data)
+    trace = simulate(scenario, radio=make_radio(scenario, delay_s=0.05, loss_probability=0.1,
+                                                seed=1))
+    assert trace.diverged is not None
 
 
 def test_wedge8_mismatch_flags_lyapunov():

@@ -24,7 +24,7 @@ INTERNAL_FIELDS = (
     'omega_x', 'omega_y', 'omega_dot_x', 'omega_dot_y', 'kappa_x', 'kappa_y', 'v_e', 'w_e',
     'goal', 'beta_sum', 'lyapunov_share', 'tau_right', 'tau_left',
     'theta_hat_0', 'theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'theta_hat_4', 'theta_hat_5',
-    'neighbours_heard', 'neighbour_age_s')
+    'neighbours_heard', 'neighbours_remembered', 'neighbour_age_s')
 
 
 def states_from_msg(msg):
@@ -65,15 +65,16 @@ def broadcasts_from_msg(msg):
     return out
 
 
-def internals_msg(t, local, out, theta_hat_used, lyapunov_share, neighbour_age):
+def internals_msg(t, local, out, theta_hat_used, lyapunov_share, neighbour_age, remembered):
     """One record of the controller's internals at time ``t``; ``neighbour_age`` [s] is
-    how much older than ``t`` the oldest neighbour broadcast used was (0 for none)."""
+    how much older than ``t`` the oldest neighbour broadcast used was (0 for none), and
+    ``remembered`` how many of the neighbours used were not heard this instant."""
     sh = local.shared
     return pack_records(INTERNAL_FIELDS, [(
         t, local.phi_e, sh.alpha_phi, sh.alpha_v, sh.alpha_v_dot, out.alpha_w, out.alpha_w_dot,
         *sh.omega, *sh.omega_dot, *out.kappa, *out.varpi_e, local.goal, local.beta_sum,
         lyapunov_share, out.tau_right, out.tau_left, *theta_hat_used, len(local.pairs),
-        neighbour_age)])
+        remembered, neighbour_age)])
 
 
 def internals_from_msg(msg):

@@ -20,23 +20,33 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   to the transport time: with a second free-running timer, the odometry used was up
   to a period old and one trial in three diverged during the crossing.
 
+Neighbours not heard this instant are remembered for ``neighbour_hold_s``
+(:mod:`formation_controller.neighbours`): a lost message does not switch a potential
+off, and a robot whose controller died (its dynamics still publish) is still avoided.
+
 If the law cannot run (a neighbour within a_ij, or in realtime a reference older
 than ``reference_timeout_s``), the controller commands the torques that bring v and
 w to zero (:func:`formation_controller.law.stopping_torques`), says so once per
-episode, and runs the law again as soon as it can.
+episode, and runs the law again as soon as it can. In realtime, when its own state
+is older than ``state_timeout_s`` it has no state to brake with: it commands zero
+torque, so the robot coasts to rest under its damping, as its dynamics node does
+when commands stop.
 """
 
 import math
 import sys
+import time
 
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from rclpy.clock import Clock, ClockType
+
 from formation_controller import conversions
 from formation_controller.law import (
-    ControllerGains, LawError, NeighbourState, RobotController, RobotState, known_lyapunov_share,
-    stopping_torques)
+    ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share, stopping_torques)
+from formation_controller.neighbours import NeighbourMemory
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import (
     EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
@@ -67,9 +77,17 @@ class FormationControllerNode(ProjectNode):
             Param('pairs.ids', [-1], 'ids of the robots this one may interact with'),
             Param('pairs.a_m', [0.0], 'a_ij for each of pairs.ids [m]', low=0.0),
             Param('pairs.b_m', [0.0], 'b_ij for each of pairs.ids [m]', low=0.0),
+            Param('neighbour_hold_s', 3.0, 'how long a neighbour no longer heard is remembered [s]',
+                  low=0.0, positive=True),
+            Param('neighbour_silent_s', 0.25,
+                  'realtime: a neighbour whose broadcasts lag its relayed state by more than '
+                  'this counts as one without a controller [s]', low=0.0, positive=True),
             Param('reference_timeout_s', 0.5,
                   'realtime: a reference older than this stops the robot [s]', low=0.0,
-                  positive=True),
+                  positive=True, read_only=False),
+            Param('state_timeout_s', 0.25,
+                  'realtime: an own state older than this gives zero torque [s]', low=0.0,
+                  positive=True, read_only=False),
         ])
         ids = [int(j) for j in p['pairs.ids'] if j != -1]
         if not len(ids) == len(p['pairs.a_m']) == len(p['pairs.b_m']) and ids:
@@ -87,8 +105,13 @@ class FormationControllerNode(ProjectNode):
         except LawError as err:
             raise ParameterError(str(err)) from None
         self._id = p['robot_id']
+        self._memory = NeighbourMemory(self._pairs, p['neighbour_hold_s'], p['neighbour_silent_s'])
+        self._known = None
         self._reference_timeout_ns = p['reference_timeout_s'] * 1e9
+        self._state_timeout_ns = p['state_timeout_s'] * 1e9
         self._reference_received_ns = None
+        self._state_received_ns = None
+        self._watchdog = None
         self._own = {}
         self._ref = {}
         self._heard_states = {}
@@ -103,6 +126,25 @@ class FormationControllerNode(ProjectNode):
         self.subscribe(Float64MultiArray, 'radio/neighbour_states', self._on_states, EXCHANGE_QOS)
         self.subscribe(Float64MultiArray, 'radio/neighbour_broadcasts', self._on_broadcasts,
                        EXCHANGE_QOS)
+
+    def activate(self):
+        if self.mode == 'realtime':
+            # Own states drive the law; this checks, on the steady clock, that they
+            # still come.
+            self._watchdog = self.create_timer(
+                self._state_timeout_ns * 0.5e-9, self._check_own_state,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def deactivate(self):
+        if self._watchdog is not None:
+            self.destroy_timer(self._watchdog)
+            self._watchdog = None
+
+    def parameters_changed(self, values):
+        if 'reference_timeout_s' in values:
+            self._reference_timeout_ns = values['reference_timeout_s'] * 1e9
+        if 'state_timeout_s' in values:
+            self._state_timeout_ns = values['state_timeout_s'] * 1e9
 
     # Callbacks only store what arrived, keyed by period in lockstep.
 
@@ -129,6 +171,7 @@ class FormationControllerNode(ProjectNode):
             self.reject('odom', f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
         if self._store('odom', self._own, t, RobotState(x, y, yaw, v, w)) and self.mode == 'realtime':
+            self._state_received_ns = time.monotonic_ns()
             self._step_realtime()
 
     def _on_reference(self, msg):
@@ -161,21 +204,33 @@ class FormationControllerNode(ProjectNode):
         if self.mode == 'lockstep':
             store[self._k] = records
             self._step_lockstep()
+        elif store is self._heard_states:
+            now = self._trial_time_now()
+            for _, j, state in records:
+                self._memory.hear_state(now, j, state)
         else:
-            store['latest'] = records
+            for sent, state, _, shared in records:
+                self._memory.hear_broadcast(sent, state, shared)
 
     # The law.
 
-    def _neighbours(self, records):
-        out = []
-        for _, j, st in records:
+    def _heard_now(self, records):
+        heard = {}
+        for _, j, state in records:
             if j in self._pairs:
-                a, b = self._pairs[j]
-                out.append(NeighbourState(j, st.x, st.y, st.phi, st.v, st.w, a, b))
+                heard[j] = state
             else:
                 self.get_logger().warning(f'heard robot {j}, which has no pair constants: ignored',
                                           throttle_duration_sec=5.0)
-        return out
+        return heard
+
+    def _select(self, t, own, heard=None):
+        self._known, forgotten = self._memory.select(t, (own.x, own.y), heard)
+        for j in forgotten:
+            self.get_logger().warning(
+                f't = {t:.3f} s: robot {j} not heard for {self._memory.hold_s:g} s while '
+                'within interaction distance: forgotten')
+        return [kn.neighbour for kn in self._known]
 
     def _step_lockstep(self):
         """Advance the current period as far as what has arrived allows."""
@@ -189,10 +244,15 @@ class FormationControllerNode(ProjectNode):
         if self._local is None:
             if k not in self._heard_states:
                 return
-            self._local = self._phase1(t, own, ref, self._neighbours(self._heard_states[k]))
+            neighbours = self._select(t, own, self._heard_now(self._heard_states[k]))
+            self._local = self._phase1(t, own, ref, neighbours)
         if k not in self._heard_broadcasts:
             return
-        self._phase2(t, own, self._heard_broadcasts[k])
+        bundle = self._heard_broadcasts[k]
+        now = {shared.id: (sent, shared) for sent, _, _, shared in bundle}
+        self._phase2(t, own, now)
+        for sent, state, _, shared in bundle:
+            self._memory.hear_broadcast(sent, state, shared)
         for store in (self._own, self._ref, self._heard_states, self._heard_broadcasts):
             store.pop(k, None)
         self._k = k + 1
@@ -211,11 +271,30 @@ class FormationControllerNode(ProjectNode):
             return
         # Each neighbour's state and terms are taken from the same broadcast, so
         # they hold for the same instant even when that instant is a period old.
-        heard = self._heard_broadcasts.get('latest', ())
-        states = [(t, shared.id, state) for t, state, _, shared in heard]
-        self._local = self._phase1(ref.t, own, ref, self._neighbours(states))
-        self._phase2(ref.t, own, heard)
+        self._local = self._phase1(ref.t, own, ref, self._select(self._trial_time_now(), own))
+        self._phase2(ref.t, own, {})
         self._local = None
+
+    def _check_own_state(self):
+        if self._state_received_ns is None or not self._pub_cmd.is_activated:
+            return
+        age_ns = time.monotonic_ns() - self._state_received_ns
+        if age_ns <= self._state_timeout_ns:
+            return
+        t = self._trial_time_now()
+        if self._stopped_reason != 'stale state':
+            self.get_logger().error(
+                f't = {t:.3f} s: no state of its own for {age_ns * 1e-9:.3f} s '
+                f'(state_timeout_s = {self._state_timeout_ns * 1e-9:g}); commanding zero torque')
+            self._stopped_reason = 'stale state'
+        self._pub_cmd.publish(sim_conversions.wheel_command(t, 0.0, 0.0))
+
+    def _trial_time_now(self):
+        """Realtime: the trial time [s] now, on the reference generator's clock."""
+        if 'latest' not in self._ref:
+            return 0.0
+        since_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
+        return self._ref['latest'][1].t + since_ns * 1e-9
 
     def _phase1(self, t, own, ref, neighbours):
         try:
@@ -231,14 +310,16 @@ class FormationControllerNode(ProjectNode):
             conversions.broadcast_msg(t, own, (ref.x + lx, ref.y + ly), local.shared))
         return local
 
-    def _phase2(self, t, own, broadcasts):
+    def _phase2(self, t, own, heard_terms):
+        """Phase 2 with ``heard_terms`` ``{j: (sent, SharedTerms)}`` of this instant for
+        the neighbours heard now, remembered terms for the others."""
         local = self._local
-        terms = {shared.id: (sent, shared) for sent, _, _, shared in broadcasts}
         if self._violation is not None:
             self._stop(t, own, 'safety violation', self._violation)
             return
         try:
-            used_terms = [terms[pr.id] for pr in local.pairs]
+            used_terms = [heard_terms[kn.neighbour.id] if kn.terms is None else (t - kn.age, kn.terms)
+                          for kn in self._known]
             out, used = self._ctrl.phase2(local, [shared for _, shared in used_terms], self.period)
         except KeyError as err:
             self._stop(t, own, 'missing terms', f'no terms from neighbour {err.args[0]} this period')
@@ -251,8 +332,9 @@ class FormationControllerNode(ProjectNode):
             self._stopped_reason = None
         self._pub_cmd.publish(sim_conversions.wheel_command(t, out.tau_right, out.tau_left))
         age = max((t - sent for sent, _ in used_terms), default=0.0)
+        remembered = sum(kn.source != 'heard' for kn in self._known)
         self._pub_internals.publish(conversions.internals_msg(
-            t, local, out, used, known_lyapunov_share(local), age))
+            t, local, out, used, known_lyapunov_share(local), age, remembered))
 
     def _stop(self, t, own, kind, detail):
         """Command the stopping torques; log once per episode of one ``kind``."""

@@ -76,7 +76,8 @@ def node_params(scenario, mode='lockstep', relay=None):
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
             'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi, 'gains.L_diag': list(gains.L_diag),
             'gains.gamma_diag': list(gains.gamma_diag), 'gains.p': gains.p,
-            'theta_hat0': list(spec.theta_hat0), **pairs,
+            'theta_hat0': list(spec.theta_hat0), 'neighbour_hold_s': scenario.neighbour_hold_s,
+            **pairs,
         }
     return out
 

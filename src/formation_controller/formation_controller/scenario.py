@@ -14,6 +14,7 @@ The file form (YAML; units in the key names)::
     control_period_s: 0.01
     sample_period_s: 0.1          # optional, default 0.1
     integration_step_s: 0.001     # optional, default 0.001 (largest RK4 substep)
+    neighbour_hold_s: 3.0         # optional, default 3.0 (memory of a silent neighbour)
     reference: {type: circle, center_m: [0.0, 0.0], radius_m: 15.0, speed_mps: 0.5}
     controller: {k0: 0.9, k_phi: 1.0, L_diag: [20.0, 20.0],
                  gamma_diag: [2, 2, 2, 2, 2, 2], p: 3}
@@ -51,7 +52,8 @@ from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
 
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
-_TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'divergence', 'robot_defaults', 'pairs')
+_TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
+                 'robot_defaults', 'pairs')
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
 _DIVERGENCE_KEYS = ('max_speed_mps', 'max_yaw_rate_radps')
 _ROBOT_OWN_KEYS = ('id', 'offset_m', 'initial_pose')
@@ -145,6 +147,9 @@ class Scenario:
         Period of the recorded samples [s].
     integration_step_s : float
         Largest RK4 substep of the physics [s].
+    neighbour_hold_s : float
+        How long a robot remembers a neighbour it no longer hears [s]
+        (:mod:`formation_controller.neighbours`).
     reference : Trajectory
         The common reference q_od(t).
     reference_config : Mapping
@@ -164,6 +169,7 @@ class Scenario:
     control_period_s: float
     sample_period_s: float = 0.1
     integration_step_s: float = 0.001
+    neighbour_hold_s: float = 3.0
     reference: Trajectory
     reference_config: Mapping
     controller: ControllerGains
@@ -281,7 +287,8 @@ def _parse(data):
     if not isinstance(name, str) or not name:
         raise ScenarioError(f'name: must be a non-empty string, got {_describe(name)}')
     timing = {key: _number(top[key], key, positive=True)
-              for key in ('duration_s', 'control_period_s', 'sample_period_s', 'integration_step_s')
+              for key in ('duration_s', 'control_period_s', 'sample_period_s', 'integration_step_s',
+                          'neighbour_hold_s')
               if key in top}
     reference_block = _mapping(top['reference'], 'reference')
     try:

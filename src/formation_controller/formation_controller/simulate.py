@@ -16,7 +16,8 @@ from formation_controller.metrics import compute_metrics
 from formation_controller.outputs import write_metrics_json, write_provenance, write_samples_csv
 from formation_controller.plots import write_plots
 from formation_controller.scenario import ScenarioError, load_scenario
-from formation_controller.simulation import simulate
+from formation_controller.simulation import make_radio, simulate
+from robot_sim_node.radio import RadioError
 
 
 def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None,
@@ -46,12 +47,17 @@ def main(argv=None):
         prog='simulate', description='Centralized simulation of a formation scenario.')
     parser.add_argument('scenario', type=Path, help='scenario YAML file')
     parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument('--delay-s', type=float, default=0.0,
+                        help='radio delay of every link [s], rounded to whole periods')
+    parser.add_argument('--loss', type=float, default=0.0, help='radio loss probability per link')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the radio loss draws')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     args = parser.parse_args(argv)
 
     try:
         scenario = load_scenario(args.scenario)
-    except ScenarioError as err:
+        radio = make_radio(scenario, args.delay_s, args.loss, args.seed)
+    except (ScenarioError, RadioError) as err:
         print(f'simulate: {err}', file=sys.stderr)
         return 2
 
@@ -62,11 +68,13 @@ def main(argv=None):
     print(f'simulate: {scenario.name}: {len(scenario.robots)} robots, {scenario.duration_s:g} s '
           f'at {scenario.control_period_s * 1e3:g} ms', file=sys.stderr)
     start = time.perf_counter()
-    trace = simulate(scenario, progress=None if args.quiet else progress)
+    trace = simulate(scenario, progress=None if args.quiet else progress, radio=radio)
     wall = time.perf_counter() - start
     metrics = write_trial_outputs(
         trace, args.scenario, args.out, command_line=[parser.prog, *sys.argv[1:]],
-        mode='centralized', extra={'wall_time_s': wall})
+        mode='centralized', extra={
+            'wall_time_s': wall,
+            'relay': {'delay_s': args.delay_s, 'loss_probability': args.loss, 'seed': args.seed}})
     print(f'simulate: {trace.t[-1]:.1f} s simulated in {wall:.1f} s wall; '
           f'min clearance {metrics["min_clearance_m"]:.3f} m, '
           f'final position error {metrics["final_position_error_m"]:.3g} m, '

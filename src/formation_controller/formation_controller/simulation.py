@@ -4,22 +4,27 @@ Each control period ``k`` (time ``k * control_period_s``, from the integer) runs
 the same per-robot code the distributed nodes run: phase 1 for every robot from
 the states it hears, phase 2 from its neighbours' phase-1 terms, then each robot's
 true wheel-level physics integrated over the period under the held torque. A robot
-hears another while the true distance is within the receiver's communication
-radius; neighbours are taken in ascending id order. Each controller sees its heading
-as the distributed controllers do, through the quaternion of its odometry.
+hears another through the range relay's link model
+(:class:`robot_sim_node.radio.RadioLinks`): while the true distance is within the
+receiver's communication radius, and, given a lossy or delayed radio, with the same
+seeded losses and whole-period delays as a lockstep trial; neighbours are taken in
+ascending id order, and each robot remembers the
+broadcasts it heard as the controller nodes do (:mod:`formation_controller.neighbours`),
+so a neighbour that just left its range is used until forgotten. Each controller
+sees its heading as the distributed controllers do, through the quaternion of its
+odometry.
 """
 
 import math
 
 import numpy as np
 
-from formation_controller.bump import Bump
-from formation_controller.law import (
-    NeighbourState, RobotController, RobotState, known_lyapunov_share)
+from formation_controller.law import RobotController, RobotState, known_lyapunov_share
+from formation_controller.neighbours import NeighbourMemory
 from formation_controller.trace import Trace
 from robot_sim_node.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
-from robot_sim_node.radio import hears
+from robot_sim_node.radio import RadioLinks
 
 
 class SimulationDiverged(Exception):
@@ -36,7 +41,27 @@ def make_controllers(scenario):
                             spec.physical.b, spec.theta_hat0) for spec in scenario.robots]
 
 
-def simulate(scenario, progress=None, progress_every_s=10.0):
+def make_memories(scenario):
+    """One :class:`NeighbourMemory` per robot of ``scenario``, in id order. Only the
+    broadcast rule applies here: every robot's controller runs."""
+    out = []
+    for spec in scenario.robots:
+        pairs = {}
+        for other in scenario.robots:
+            if other.id != spec.id:
+                pc = scenario.pair(spec.id, other.id)
+                pairs[other.id] = (pc.a, pc.b)
+        out.append(NeighbourMemory(pairs, scenario.neighbour_hold_s, scenario.neighbour_hold_s))
+    return out
+
+
+def make_radio(scenario, delay_s=0.0, loss_probability=0.0, seed=0):
+    """The lockstep link model of ``scenario``'s range relay with these radio settings."""
+    return RadioLinks({spec.id: spec.comm_radius for spec in scenario.robots}, delay_s,
+                      loss_probability, seed, period=scenario.control_period_s)
+
+
+def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     """Run ``scenario`` to its end, or until it diverges.
 
     Parameters
@@ -46,6 +71,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
         Called as ``progress(t_s, min_clearance_m, max_position_error_m)`` every
         ``progress_every_s`` of trial time.
     progress_every_s : float
+    radio : robot_sim_node.radio.RadioLinks, optional
+        Lockstep link model (:func:`make_radio`); default: no loss, no delay.
 
     Returns
     -------
@@ -60,14 +87,15 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
     dt = scenario.control_period_s
     substeps = scenario.substeps
     controllers = make_controllers(scenario)
-    bump = Bump(scenario.controller.p)
+    memories = make_memories(scenario)
+    radio = radio if radio is not None else make_radio(scenario)
+    sent = {}
     plants = [RobotPhysics(spec.physical, *spec.initial_pose, torque_limit=spec.torque_limit)
               for spec in specs]
     mbar = [spec.physical.mbar() for spec in specs]
     theta_true = np.array([spec.physical.true_theta() for spec in specs])
     inv_gamma = [1.0 / g for g in scenario.controller.gamma_diag]
     radius = np.array([spec.safety_radius for spec in specs])
-    pair_ab = {(a.id, b.id): scenario.pair(a.id, b.id) for a in specs for b in specs if a.id != b.id}
     limits = scenario.divergence
 
     shape = (n_rows, n_rob)
@@ -84,7 +112,7 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
     for k in range(n_rows):
         t = k * dt
         try:
-            lyap, row = _period(scenario, t, specs, controllers, bump, plants, pair_ab,
+            lyap, row = _period(scenario, k, specs, controllers, memories, plants, radio, sent,
                                 mbar, theta_true, inv_gamma)
         except SimulationDiverged as stop:
             diverged = stop.report
@@ -126,35 +154,54 @@ def simulate(scenario, progress=None, progress_every_s=10.0):
         sample_every=scenario.sample_every, diverged=diverged)
 
 
-def _period(scenario, t, specs, controllers, bump, plants, pair_ab, mbar, theta_true, inv_gamma):
-    """Both phases for every robot at time ``t``; returns phi_II and the row."""
+def _period(scenario, k, specs, controllers, memories, plants, radio, sent, mbar, theta_true,
+            inv_gamma):
+    """Both phases for every robot in period ``k``; returns phi_II and the row.
+
+    ``sent`` keeps ``{period: {id: (RobotState, SharedTerms)}}`` of the periods a
+    delayed link may still deliver.
+    """
+    dt = scenario.control_period_s
+    t = k * dt
     ref = scenario.reference.sample(t)
     states = [RobotState(p.state.x, p.state.y, measured_yaw(p.state.phi), p.v, p.w)
               for p in plants]
+    radio.decide(k, {spec.id: (st.x, st.y) for spec, st in zip(specs, states)})
+    sent[k] = {spec.id: [st, None] for spec, st in zip(specs, states)}
     locals_ = []
-    for spec, ctrl, me in zip(specs, controllers, states):
-        neighbours = []
-        for other, st in zip(specs, states):
-            if other.id != spec.id and hears((me.x, me.y), (st.x, st.y), spec.comm_radius):
-                pc = pair_ab[spec.id, other.id]
-                neighbours.append(NeighbourState(other.id, st.x, st.y, st.phi, st.v, st.w,
-                                                 pc.a, pc.b))
+    known_by_robot = []
+    deliveries = []
+    for spec, ctrl, memory, me in zip(specs, controllers, memories, states):
+        delivered = radio.deliveries(spec.id, k)
+        deliveries.append(delivered)
+        heard = {j: sent[k_sent][j][0] for j, k_sent in delivered}
+        known, _ = memory.select(t, (me.x, me.y), heard)
+        known_by_robot.append(known)
         try:
-            locals_.append(ctrl.phase1(me, ref, neighbours))
+            locals_.append(ctrl.phase1(me, ref, [kn.neighbour for kn in known]))
         except ArithmeticError as err:
             raise SimulationDiverged(spec.id, t, f'safety violation: {err}') from None
-    by_id = {loc.shared.id: loc.shared for loc in locals_}
+        sent[k][spec.id][1] = locals_[-1].shared
     outs = []
     used = []
     lyap = 0.0
-    for n, (ctrl, loc) in enumerate(zip(controllers, locals_)):
-        out, theta_used = ctrl.phase2(loc, [by_id[p.id] for p in loc.pairs], scenario.control_period_s)
+    for n, (ctrl, loc, known) in enumerate(zip(controllers, locals_, known_by_robot)):
+        period_of = dict(deliveries[n])
+        terms = [sent[period_of[kn.neighbour.id]][kn.neighbour.id][1] if kn.terms is None
+                 else kn.terms for kn in known]
+        out, theta_used = ctrl.phase2(loc, terms, dt)
         if not (math.isfinite(out.tau_right) and math.isfinite(out.tau_left)):
             raise SimulationDiverged(specs[n].id, t, 'non-finite torque command')
         outs.append(out)
         used.append(theta_used)
         lyap += robot_lyapunov(known_lyapunov_share(loc), out.varpi_e, theta_used, mbar[n],
                                theta_true[n], inv_gamma)
+        for j, k_sent in deliveries[n]:
+            memories[n].hear_broadcast(k_sent * dt, *sent[k_sent][j])
+    keep_from = k - radio.max_delay_periods
+    for old in [p for p in sent if p < keep_from]:
+        del sent[old]
+    radio.forget_before(k + 1)
     return lyap, (ref, states, locals_, outs, used)
 
 

@@ -15,7 +15,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -83,6 +84,8 @@ def declare(node, params):
                     to_value=float(spec.high if spec.high is not None else 1e300), step=0.0)]
         value = node.declare_parameter(spec.name, spec.default, descriptor).value
         values[spec.name] = _check(spec, value)
+        if not spec.read_only and isinstance(node, ProjectNode):
+            node.tunable[spec.name] = spec
     return values
 
 
@@ -122,6 +125,11 @@ class ProjectNode(LifecycleNode):
     and may override :meth:`activate`; both return nothing or raise. A message a
     node refuses goes through :meth:`reject`: counted per topic, logged (throttled)
     and reported on ``/diagnostics``.
+
+    Parameters declared ``read_only=False`` may be set while the node runs: a value
+    that breaks its :class:`Param` rule is refused with the reason (rclpy itself
+    refuses read-only ones, wrong types and values outside the descriptor's range),
+    and an accepted one reaches :meth:`parameters_changed`.
     """
 
     def subscribe(self, msg_type, topic, callback, qos):
@@ -138,7 +146,28 @@ class ProjectNode(LifecycleNode):
         self.mode = None
         self.period = None
         self.rejected = Counter()
+        self.tunable = {}
         self._diagnostics = self.publisher(DiagnosticArray, '/diagnostics', EXCHANGE_QOS)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._parameters_set)
+
+    def _validate_parameters(self, params):
+        for param in params:
+            spec = self.tunable.get(param.name)
+            if spec is None:
+                continue
+            try:
+                _check(spec, param.value)
+            except ParameterError as err:
+                self.get_logger().warning(f'set {param.name} refused: {err}')
+                return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _parameters_set(self, params):
+        values = {p.name: p.value for p in params if p.name in self.tunable}
+        if values:
+            self.get_logger().info(f'parameters set: {values}')
+            self.parameters_changed(values)
 
     def reject(self, topic, reason):
         """Refuse one message received on ``topic``: count it, log it, report it."""
@@ -196,6 +225,9 @@ class ProjectNode(LifecycleNode):
 
     def deactivate(self):
         """Stop the node's work (default: nothing beyond the lifecycle publishers)."""
+
+    def parameters_changed(self, values):
+        """Apply ``{name: value}`` of tunable parameters just set (default: nothing)."""
 
     def period_index(self, t):
         """The control period whose start is trial time ``t`` [s]."""

@@ -51,7 +51,8 @@ class RobotSimNode(ProjectNode):
             Param('torque_limit_nm', 0.0, 'per-wheel torque limit [N m]; 0 = none', low=0.0),
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
             Param('command_timeout_periods', 10,
-                  'realtime: a command older than this many periods gives zero torque', low=1),
+                  'realtime: a command older than this many periods gives zero torque', low=1,
+                  read_only=False),
             *(Param(f'physical.{name}', 1.0, text, low=0.0, positive=strict)
               for name, text, strict in PHYSICAL),
         ])
@@ -84,6 +85,10 @@ class RobotSimNode(ProjectNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
+
+    def parameters_changed(self, values):
+        if 'command_timeout_periods' in values:
+            self._timeout_ns = values['command_timeout_periods'] * self.period * 1e9
 
     def _on_clock(self, msg):
         if not self._started and self._is_active():

@@ -1,0 +1,164 @@
+"""What one robot knows of its neighbours between hearings: a memory, free of ROS.
+
+The law needs, for every neighbour j, its state (phase 1) and its phase-1 terms
+(phase 2). A radio that drops a message would, without memory, remove j from the
+sum for that period: the potential switches off and on, which the law's proof
+does not allow and which, at 10 % loss, made the four-robot swap diverge. And a
+robot whose controller died would be forgotten by the others the moment its
+broadcasts stopped, however close it was.
+
+So a robot keeps the latest broadcast (state and terms) and the latest relayed
+state of every robot it may interact with, and at each control instant uses:
+
+1. what it heard for this instant, if it did (lockstep round 1, then round 2);
+2. otherwise j's latest broadcast, frozen, while it is at most ``hold_s`` old and
+   not more than ``silent_s`` older than j's latest relayed state;
+3. otherwise j's latest relayed state (its dynamics still publish, its controller
+   is silent: realtime only, where relayed states are kept), with the terms of a
+   robot that does not try to move (:func:`terms_at_rest`), while that state is at
+   most ``hold_s`` old;
+4. otherwise nothing: j is forgotten, and said to be.
+
+A remembered neighbour is also forgotten as soon as its last known position is at
+least ``b_ij`` away: its potential and every derivative the law uses are exactly
+zero there, so dropping it changes nothing, whereas keeping a robot that merely
+left the radio range would keep a ghost. Forgetting one within ``b_ij`` after
+``hold_s`` is the single remaining switch, and it is logged by the nodes.
+"""
+
+import math
+from dataclasses import dataclass
+
+from formation_controller.law import LawError, NeighbourState, SharedTerms
+
+
+def terms_at_rest(robot_id):
+    """The phase-1 terms of a robot whose controller is silent: no velocity it
+    wants (alpha_v = alpha_v_dot = 0) and no heading term (phi_e A_Omega = 0)."""
+    return SharedTerms(robot_id, (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0, (0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class Known:
+    """One neighbour as used at a control instant.
+
+    Attributes
+    ----------
+    neighbour : formation_controller.law.NeighbourState
+    terms : formation_controller.law.SharedTerms or None
+        None when the neighbour was heard for this very instant (its terms of this
+        instant come in round 2).
+    age : float
+        How old the state used is [s] (0 when heard for this instant).
+    source : {'heard', 'broadcast', 'state'}
+        Rule 1, 2 or 3 of the module docstring.
+    """
+
+    neighbour: NeighbourState
+    terms: SharedTerms | None
+    age: float
+    source: str
+
+
+class NeighbourMemory:
+    """Robot ``i``'s memory of the robots it may interact with.
+
+    Parameters
+    ----------
+    pairs : dict
+        ``{j: (a_ij, b_ij)}`` [m] of every robot ``i`` interacts with.
+    hold_s : float
+        How long [s] a silent neighbour is remembered (> 0).
+    silent_s : float
+        A neighbour whose latest broadcast is more than this [s] older than its
+        latest relayed state counts as one whose controller is silent (rule 3).
+
+    Raises
+    ------
+    LawError
+        If ``hold_s`` or ``silent_s`` is not a positive finite number.
+    """
+
+    def __init__(self, pairs, hold_s, silent_s):
+        for name, value in (('hold_s', hold_s), ('silent_s', silent_s)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise LawError(f'{name} must be finite and > 0, got {value!r}')
+        self._pairs = dict(pairs)
+        self.hold_s = float(hold_s)
+        self.silent_s = float(silent_s)
+        self._broadcast = {}    # j -> (t, RobotState, SharedTerms)
+        self._state = {}        # j -> (t, RobotState)
+
+    def hear_broadcast(self, t, state, terms):
+        """Keep the broadcast of time ``t`` of robot ``terms.id`` if it is the newest."""
+        j = terms.id
+        if j in self._pairs and (j not in self._broadcast or t >= self._broadcast[j][0]):
+            self._broadcast[j] = (t, state, terms)
+
+    def hear_state(self, t, robot_id, state):
+        """Keep the relayed state of time ``t`` of ``robot_id`` if it is the newest."""
+        if robot_id in self._pairs and (robot_id not in self._state
+                                        or t >= self._state[robot_id][0]):
+            self._state[robot_id] = (t, state)
+
+    def select(self, t, own_xy, heard_now=None):
+        """The neighbours to use at time ``t``, by ascending id.
+
+        Parameters
+        ----------
+        t : float
+            The control instant [s].
+        own_xy : tuple of float
+            The robot's own position [m], to forget those at least ``b_ij`` away.
+        heard_now : dict, optional
+            ``{j: RobotState}`` heard for this very instant (lockstep round 1);
+            ids without pair constants are ignored.
+
+        Returns
+        -------
+        tuple
+            ``(known, forgotten)``: a list of :class:`Known`, and the ids forgotten
+            at this call while still within ``b_ij`` (worth a log line).
+        """
+        heard_now = heard_now or {}
+        known = []
+        forgotten = []
+        for j in sorted(set(heard_now) | set(self._broadcast) | set(self._state)):
+            if j not in self._pairs:
+                continue
+            a, b = self._pairs[j]
+            if j in heard_now:
+                known.append(Known(_neighbour(j, heard_now[j], a, b), None, 0.0, 'heard'))
+                continue
+            entry = self._recall(t, j)
+            if entry is None:
+                last = self._last_position(j)
+                if last is not None and math.dist(own_xy, last) < b:
+                    forgotten.append(j)
+                self._broadcast.pop(j, None)
+                self._state.pop(j, None)
+                continue
+            sent, state, terms, source = entry
+            if math.dist(own_xy, (state.x, state.y)) >= b:
+                continue
+            known.append(Known(_neighbour(j, state, a, b), terms, t - sent, source))
+        return known, forgotten
+
+    def _recall(self, t, j):
+        bc, st = self._broadcast.get(j), self._state.get(j)
+        bc_ok = bc is not None and t - bc[0] <= self.hold_s
+        st_ok = st is not None and t - st[0] <= self.hold_s
+        if bc_ok and (not st_ok or st[0] - bc[0] <= self.silent_s):
+            return bc[0], bc[1], bc[2], 'broadcast'
+        if st_ok:
+            return st[0], st[1], terms_at_rest(j), 'state'
+        return None
+
+    def _last_position(self, j):
+        latest = max((entry for entry in (self._broadcast.get(j), self._state.get(j)) if entry),
+                     key=lambda entry: entry[0], default=None)
+        return None if latest is None else (latest[1].x, latest[1].y)
+
+
+def _neighbour(j, state, a, b):
+    return NeighbourState(j, state.x, state.y, state.phi, state.v, state.w, a, b)
