@@ -385,3 +385,216 @@ def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ro
     resumed = time.monotonic()
     run(0.5, True, k)
     assert any(t > resumed and effort != pytest.approx(stop) for t, effort in commands)
+
+
+def test_stale_own_state_gives_zero_torque_and_fresh_one_resumes(ros_processes, ros_node,
+                                                                  tmp_path):
+    """Realtime: once its own state is older than state_timeout_s the controller has
+    nothing to brake with and commands zero torque; it resumes with the next state."""
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
+                        '--params-file', str(params), '-p', 'state_timeout_s:=0.1')
+    commands = []
+    node.create_subscription(JointState, '/robot_1/cmd_wheel_torque',
+                             lambda msg: commands.append((time.monotonic(), tuple(msg.effort))),
+                             EXCHANGE_QOS)
+    odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
+    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    fqn = ['/robot_1/formation_controller']
+    change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
+    assert wait_for_subscribers(node, executor, ['/robot_1/odom', '/reference'])
+    time.sleep(0.5)
+    spec = scenario.robot(1)
+
+    def run(seconds, with_state, start_k):
+        for k in range(start_k, start_k + round(seconds / 0.02)):
+            reference.publish(reference_to_msg(scenario.reference.sample(0.02 * k)))
+            if with_state:
+                odom.publish(odometry(0.02 * k, '/robot_1', *spec.initial_pose, 0.5, 0.2))
+            spin_until(executor, lambda: False, 0.02)
+        return start_k + round(seconds / 0.02)
+
+    k = run(1.0, True, 1)
+    assert commands and commands[-1][1] != (0.0, 0.0)
+    fault = time.monotonic()
+    k = run(1.0, False, k)
+    zero = [t for t, effort in commands if t > fault and effort == (0.0, 0.0)]
+    assert zero, 'no zero-torque command after the own state went stale'
+    print(f'\nstale own state: zero torque {zero[0] - fault:.3f} s after the last state '
+          f'(timeout 0.1 s)')
+    assert commands[-1][1] == (0.0, 0.0)
+    resumed = time.monotonic()
+    run(0.5, True, k)
+    assert any(t > resumed and effort != (0.0, 0.0) for t, effort in commands)
+
+
+def test_set_parameters_refuses_bad_values_with_a_reason_and_changes_nothing(
+        ros_processes, ros_node, tmp_path):
+    """Read-only structure, a wrong type, a value out of range and zero for a strictly
+    positive timeout are each refused with a reason; a good value is taken."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters
+
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
+                        '--params-file', str(params))
+    fqn = '/robot_1/formation_controller'
+    change_states(node, executor, [fqn], Transition.TRANSITION_CONFIGURE)
+    setter = node.create_client(SetParameters, f'{fqn}/set_parameters')
+    getter = node.create_client(GetParameters, f'{fqn}/get_parameters')
+    assert setter.wait_for_service(timeout_sec=10.0) and getter.wait_for_service(timeout_sec=10.0)
+
+    def call(client, request):
+        future = client.call_async(request)
+        assert spin_until(executor, future.done, 10.0)
+        return future.result()
+
+    def set_one(name, value):
+        if isinstance(value, int):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+        elif isinstance(value, float):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        result = call(setter, SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+        return result.results[0]
+
+    def get(name):
+        value = call(getter, GetParameters.Request(names=[name])).values[0]
+        return value.double_value if value.type == ParameterType.PARAMETER_DOUBLE else value.integer_value
+
+    refused = {
+        ('robot_id', 7): 'read-only',
+        ('reference_timeout_s', 'soon'): 'type',
+        ('reference_timeout_s', -1.0): 'range',
+        ('reference_timeout_s', 0.0): 'must be > 0',
+    }
+    for (name, value), words in refused.items():
+        result = set_one(name, value)
+        assert not result.successful, (name, value)
+        assert words in result.reason.lower(), result.reason
+    assert get('robot_id') == 1 and get('reference_timeout_s') == 0.5
+    assert set_one('reference_timeout_s', 0.3).successful
+    assert get('reference_timeout_s') == 0.3
+
+
+def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
+    """With --enclave-prefix, each node starts with --enclave <prefix><its name>, and
+    --print-enclaves lists them for `ros2 security create_enclave`."""
+    from formation_controller.runner import enclave_path, trial_nodes
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4.yaml')
+    nodes = trial_nodes(scenario, 'lockstep')
+    command = next(p for p in nodes if p.fqn == '/robot_2/robot_sim').command(
+        tmp_path / 'params.yaml', '/formation')
+    assert command[-2:] == ['--enclave', '/formation/robot_2/robot_sim']
+    assert '--enclave' not in nodes[0].command(tmp_path / 'params.yaml')
+    assert enclave_path('/formation/', '/range_relay') == '/formation/range_relay'
+    result = subprocess.run([sys.executable, '-m', 'formation_controller.runner',
+                             str(ROOT / 'scenarios' / 'swap4.yaml'), '--out', str(tmp_path),
+                             '--print-enclaves', '--enclave-prefix', '/lab'],
+                            capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 0, result.stderr
+    listed = result.stdout.split()
+    assert listed[0] == '/lab/trial_runner' and '/lab/robot_4/formation_controller' in listed
+    assert len(listed) == 1 + len(nodes)
+
+
+def wait_for_line(stream_path, text, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if stream_path.exists() and text in stream_path.read_text():
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def node_pid(params, namespace, executable):
+    out = subprocess.run(['pgrep', '-a', '-f', params], capture_output=True, text=True, check=False)
+    for line in out.stdout.splitlines():
+        if f'__ns:={namespace}' in line and f'/{executable} ' in line:
+            return int(line.split()[0])
+    return None
+
+
+@pytest.mark.slow
+def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_path):
+    """A controller frozen (SIGSTOP) mid-trial: the clock owner's watchdog ends the
+    trial and names it; the runner exits 3 and writes what it had. The nodes also
+    start with SROS2 enclaves here (ignored by this Fast DDS, which has no security)."""
+    path = scenario_file(tmp_path, 'swap4', duration_s=60.0)
+    out = tmp_path / 'trial'
+    log = tmp_path / 'runner.log'
+    with open(log, 'w') as stream:
+        runner = subprocess.Popen(
+            [sys.executable, '-m', 'formation_controller.runner', str(path), '--out', str(out),
+             '--stall-timeout-s', '3', '--enclave-prefix', '/formation'],
+            stdout=stream, stderr=subprocess.STDOUT, text=True)
+    params = str(out / 'params.yaml')
+    try:
+        assert wait_for_line(log, 't =     0.0 s', 90), log.read_text()
+        time.sleep(2.0)
+        pid = node_pid(params, '/robot_2', 'formation_controller')
+        os.kill(pid, signal.SIGSTOP)
+        stopped = time.monotonic()
+        runner.wait(timeout=120)
+        text = log.read_text()
+        print(f'\nwatchdog: trial ended {time.monotonic() - stopped:.1f} s after the freeze')
+        assert runner.returncode == 3, text
+        assert 'lockstep stalled' in text and 'silent' in text
+        assert '/robot_2/formation_controller' in text.split('lockstep stalled')[1].splitlines()[0]
+        assert (out / 'metrics.json').exists()
+    finally:
+        for pid in trial_processes(params):
+            os.kill(pid, signal.SIGKILL)
+        if runner.poll() is None:
+            runner.kill()
+
+
+@pytest.mark.slow
+def test_realtime_killed_controller_its_robot_coasts_and_is_avoided(ros_domain, tmp_path):
+    """Realtime: robot 1's controller is killed mid-trial. The runner reports it at
+    once and goes on; robot 1's dynamics node coasts it to rest; the others, which
+    still hear its relayed state, never collide with it."""
+    out = tmp_path / 'trial'
+    log = tmp_path / 'runner.log'
+    with open(log, 'w') as stream:
+        runner = subprocess.Popen(
+            [sys.executable, '-m', 'formation_controller.runner',
+             str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out), '--realtime'],
+            stdout=stream, stderr=subprocess.STDOUT, text=True)
+    params = str(out / 'params.yaml')
+    try:
+        assert wait_for_line(log, 't =    10.0 s', 120), log.read_text()
+        os.kill(node_pid(params, '/robot_1', 'formation_controller'), signal.SIGKILL)
+        killed_wall = time.monotonic()
+        assert wait_for_line(log, 'process /robot_1/formation_controller exited with code -9', 5)
+        print(f'\nkilled controller reported within {time.monotonic() - killed_wall:.2f} s')
+        runner.wait(timeout=180)
+        text = log.read_text()
+        assert runner.returncode == 3, text
+        assert 'goes on without it' in text and 'ran to its end' in text
+        metrics = yaml.safe_load((out / 'metrics.json').read_text())
+        assert metrics['duration_s'] >= 39.0 and metrics['diverged'] is False
+        assert metrics['collisions'] == 0
+        samples = read_samples_csv(out / 'samples.csv')
+        dead = samples[1]
+        late = dead['t'] >= 15.0
+        assert np.all(np.abs(dead['v'][late]) < 0.05), 'robot 1 did not come to rest'
+        for rid in (2, 3, 4):
+            gap = np.hypot(samples[rid]['x'] - dead['x'], samples[rid]['y'] - dead['y']) - 2.0
+            print(f'robot {rid}: closest to the dead robot {gap.min():.2f} m')
+            assert gap.min() > 0.0
+        provenance = yaml.safe_load((out / 'provenance.json').read_text())
+        assert provenance['died'] == ['/robot_1/formation_controller']
+    finally:
+        for pid in trial_processes(params):
+            os.kill(pid, signal.SIGKILL)
+        if runner.poll() is None:
+            runner.kill()

@@ -24,7 +24,7 @@ def robot_namespace(robot_id):
     return f'/robot_{robot_id}'
 
 
-def node_params(scenario, mode='lockstep', relay=None):
+def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
     """``{fully qualified node name: {parameter: value}}`` for one trial.
 
     Parameters
@@ -34,6 +34,8 @@ def node_params(scenario, mode='lockstep', relay=None):
         Lockstep runs every node on ``/clock`` (``use_sim_time``).
     relay : dict, optional
         Extra parameters of the range relay (delay, loss, seed).
+    stall_timeout_s : float, optional
+        Lockstep: the clock owner's watchdog [s] (default: the node's own).
 
     Raises
     ------
@@ -55,6 +57,8 @@ def node_params(scenario, mode='lockstep', relay=None):
     }
     if mode == 'lockstep':
         out['/lockstep_clock'] = {**common, 'robot_ids': ids, 'n_periods': scenario.n_periods}
+        if stall_timeout_s is not None:
+            out['/lockstep_clock']['stall_timeout_s'] = float(stall_timeout_s)
     gains = scenario.controller
     for spec in scenario.robots:
         ns = robot_namespace(spec.id)
@@ -82,10 +86,10 @@ def node_params(scenario, mode='lockstep', relay=None):
     return out
 
 
-def params_file_content(scenario, mode='lockstep', relay=None):
+def params_file_content(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
     """The params file of :func:`node_params`, in the ``ros__parameters`` form."""
     return {name: {'ros__parameters': values}
-            for name, values in node_params(scenario, mode, relay).items()}
+            for name, values in node_params(scenario, mode, relay, stall_timeout_s).items()}
 
 
 class _NoAliasDumper(yaml.SafeDumper):
@@ -99,9 +103,9 @@ def dump_params(content, stream=None):
     return yaml.dump(content, stream, Dumper=_NoAliasDumper, sort_keys=False)
 
 
-def write_params_file(scenario, path, mode='lockstep', relay=None):
+def write_params_file(scenario, path, mode='lockstep', relay=None, stall_timeout_s=None):
     """Write the params file for ``scenario`` to ``path``."""
-    Path(path).write_text(dump_params(params_file_content(scenario, mode, relay)))
+    Path(path).write_text(dump_params(params_file_content(scenario, mode, relay, stall_timeout_s)))
 
 
 def _plain(value):

@@ -9,6 +9,13 @@ time starts only when everything is active), records what the nodes publish, pri
 a progress line, stops every process, and writes the same outputs as the centralized
 simulation, computed from what the nodes published.
 
+A process that dies is reported at once, with its name and exit code. In lockstep
+the trial ends there (time cannot advance without it); in realtime it goes on to
+its end, so that what the others did about it is recorded, and the outputs are
+written either way. A lockstep period that does not complete is caught by the clock
+owner's watchdog (``--stall-timeout-s``), which names the silent node; the runner
+ends the trial on its report.
+
 Exit status: 0 for a clean trial; 1 for a collision or divergence; 2 for a scenario
 that cannot be run; 3 when a node could not start or be configured, a process died,
 or the lockstep exchange stalled; 130 when interrupted.
@@ -29,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
@@ -117,16 +125,29 @@ class NodeProcess:
         self.namespace = namespace
         self.popen = None
         self.log_path = None
+        self.reported = False
 
-    def start(self, params_file, env, log_dir):
+    def command(self, params_file, enclave_prefix=None):
+        """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
         command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
                                 self.executable), '--ros-args', '--params-file', str(params_file)]
         if self.namespace:
             command += ['-r', f'__ns:={self.namespace}']
+        if enclave_prefix:
+            command += ['--enclave', enclave_path(enclave_prefix, self.fqn)]
+        return command
+
+    def start(self, params_file, env, log_dir, enclave_prefix=None):
+        command = self.command(params_file, enclave_prefix)
         self.log_path = log_dir / (self.fqn.strip('/').replace('/', '.') + '.log')
         with open(self.log_path, 'w') as log:
             self.popen = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+
+
+def enclave_path(prefix, fqn):
+    """The SROS2 enclave of the node ``fqn`` under ``prefix`` (e.g. ``/formation``)."""
+    return '/' + '/'.join(part for part in (prefix + fqn).split('/') if part)
 
 
 def trial_nodes(scenario, mode):
@@ -306,11 +327,16 @@ class TrialRunner:
     network : bool
         Open discovery to other machines (default: localhost only).
     stall_timeout_s : float
-        Lockstep: wall seconds without a complete period before the trial ends.
+        Lockstep: wall seconds without a complete period before the clock owner
+        names the silent node and the trial ends (the runner itself gives up 20 s
+        later, should the clock owner be the silent one).
+    enclave_prefix : str, optional
+        SROS2: start every node with ``--enclave <prefix><node name>`` and the
+        runner with ``<prefix>/trial_runner``.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
-                 network=False, stall_timeout_s=30.0, progress=True):
+                 network=False, stall_timeout_s=10.0, progress=True, enclave_prefix=None):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -322,7 +348,10 @@ class TrialRunner:
         self.network = network
         self.stall_timeout_s = stall_timeout_s
         self.progress = progress
+        self.enclave_prefix = enclave_prefix
         self.nodes = trial_nodes(self.scenario, mode)
+        self.died = []
+        self._clock_report = None
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -343,7 +372,8 @@ class TrialRunner:
         log_dir = self.out_dir / 'logs'
         log_dir.mkdir(exist_ok=True)
         params_file = self.out_dir / 'params.yaml'
-        write_params_file(self.scenario, params_file, self.mode, self.relay)
+        write_params_file(self.scenario, params_file, self.mode, self.relay,
+                          self.stall_timeout_s if self.mode == 'lockstep' else None)
         env = self._environment()
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
@@ -355,18 +385,24 @@ class TrialRunner:
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}')
         # SIGINT stays Python's KeyboardInterrupt (rclpy's handler would instead shut
         # the context down under whatever the runner is doing).
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        init_args = None
+        if self.enclave_prefix:
+            init_args = ['trial', '--ros-args', '--enclave',
+                         enclave_path(self.enclave_prefix, '/trial_runner')]
+        rclpy.init(args=init_args, signal_handler_options=SignalHandlerOptions.NO)
         node = Node('trial_runner')
         self._executor = make_executor()
         self._executor.add_node(node)
         status = EXIT_FAILURE
         diverged = None
-        rows = 0
+        self._rows = 0
         start_wall = time.monotonic()
         try:
             for proc in self.nodes:
-                proc.start(params_file, env, log_dir)
+                proc.start(params_file, env, log_dir, self.enclave_prefix)
             recorder = Recorder(node, self.scenario, self._say)
+            quiet_subscription(node, DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                               EXCHANGE_QOS)
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', self.nodes)
             self._wait_for_discovery(node)
             # Everything that reacts to time first, then what starts it: the
@@ -379,8 +415,11 @@ class TrialRunner:
                 if group:
                     self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
             start_wall = time.monotonic()
-            rows, diverged = self._monitor(node, recorder)
+            diverged = self._monitor(node, recorder)
             status = EXIT_UNSAFE if diverged else EXIT_OK
+            if self.died:
+                self._say(f'the trial ran to its end without {", ".join(self.died)}')
+                status = EXIT_FAILURE
         except TrialFailure as err:
             self._say(f'FAILED: {err}')
             status = EXIT_FAILURE
@@ -393,6 +432,8 @@ class TrialRunner:
             self._executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown()
+        # Whatever ended the trial, what was recorded up to there is written.
+        rows = self._rows
         if rows > 0:
             trace = build_trace(recorder, rows, diverged)
             metrics = write_trial_outputs(
@@ -400,7 +441,7 @@ class TrialRunner:
                 command_line=command_line or ['trial'], mode=self.mode,
                 extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
                        'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
-                       'processes': len(self.nodes)},
+                       'processes': len(self.nodes), 'died': self.died},
                 extra_metrics={'timing': recorder.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -441,34 +482,50 @@ class TrialRunner:
         while time.monotonic() < end:
             self._executor.spin_once(timeout_sec=0.1)
 
-    def _check_processes(self):
+    def _check_processes(self, running=False):
+        """Report a process that died; raise unless the trial is ``running`` in realtime."""
         for proc in self.nodes:
             code = proc.popen.poll()
-            if code is not None:
-                raise TrialFailure(f'process {proc.fqn} exited with code {code} '
-                                   f'(log: {proc.log_path}):\n' + _tail(proc.log_path))
+            if code is None or proc.reported:
+                continue
+            text = (f'process {proc.fqn} exited with code {code} (log: {proc.log_path}):\n'
+                    + _tail(proc.log_path))
+            if not (running and self.mode == 'realtime'):
+                raise TrialFailure(text)
+            proc.reported = True
+            self.died.append(proc.fqn)
+            self._say(f'{text}the realtime trial goes on without it')
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name == '/lockstep_clock' and status.level == DiagnosticStatus.ERROR:
+                self._clock_report = status.message
 
     def _monitor(self, node, recorder):
         sc = self.scenario
         n_rows = sc.n_periods + 1
         every = max(1, round(10.0 / sc.control_period_s))
         limits = sc.divergence
-        rows = 0
         printed = -1
         last_progress = time.monotonic()
         start = time.monotonic()
         next_sample = start
-        while rows < n_rows:
+        while self._rows < n_rows:
+            rows = self._rows
             self._executor.spin_once(timeout_sec=0.02)
-            self._check_processes()
+            self._check_processes(running=True)
             if self.mode == 'lockstep':
                 while rows < n_rows and recorder.complete(rows):
                     rows += 1
                     last_progress = time.monotonic()
-                if time.monotonic() - last_progress > self.stall_timeout_s:
+                self._rows = rows
+                if self._clock_report is not None:
+                    raise TrialFailure(self._clock_report)
+                if time.monotonic() - last_progress > self.stall_timeout_s + 20.0:
                     raise TrialFailure(f'lockstep stalled at t = {rows * sc.control_period_s:.3f} s: '
                                        f'nothing from {", ".join(recorder.missing(rows))} for '
-                                       f'{self.stall_timeout_s:g} s')
+                                       f'{self.stall_timeout_s + 20.0:g} s, and no word from '
+                                       '/lockstep_clock')
             else:
                 now = time.monotonic()
                 while now >= next_sample and rows < n_rows:
@@ -479,12 +536,13 @@ class TrialRunner:
             if self.progress and rows and shown > printed:
                 printed = shown
                 self._progress(recorder, shown, time.monotonic() - start)
+            self._rows = rows
             diverged = _divergence(recorder, rows - 1, limits) if rows else None
             if diverged:
                 self._say(f'DIVERGED: robot {diverged["robot"]} at t = {diverged["t_s"]:.3f} s: '
                           f'{diverged["reason"]}')
-                return rows, diverged
-        return rows, None
+                return diverged
+        return None
 
     def _progress(self, recorder, k, wall):
         ref = recorder.reference[k]
@@ -503,6 +561,8 @@ class TrialRunner:
         alive = {proc for proc in started if proc.popen.poll() is None}
         for proc in alive:
             proc.popen.send_signal(signal.SIGINT)
+            # A frozen (stopped) process takes its SIGINT once continued.
+            proc.popen.send_signal(signal.SIGCONT)
         deadline = time.monotonic() + timeout
         for proc in started:
             try:
@@ -510,7 +570,7 @@ class TrialRunner:
             except subprocess.TimeoutExpired:
                 proc.popen.kill()
                 proc.popen.wait()
-            if proc in alive and proc.popen.returncode != 0:
+            if proc in alive and proc.popen.returncode != 0 and not proc.reported:
                 self._say(f'process {proc.fqn} ended with code {proc.popen.returncode} '
                           f'(log: {proc.log_path})')
                 status = status or EXIT_FAILURE
@@ -552,6 +612,14 @@ def main(argv=None):
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: drawn per trial)')
     parser.add_argument('--network', action='store_true',
                         help='discover across machines (default: this machine only)')
+    parser.add_argument('--stall-timeout-s', type=float, default=10.0,
+                        help='lockstep: wall seconds without a complete period before the '
+                             'trial ends, naming the silent node (default 10)')
+    parser.add_argument('--enclave-prefix',
+                        help='SROS2: start each node with --enclave PREFIX/<namespace>/<node>')
+    parser.add_argument('--print-enclaves', action='store_true',
+                        help='print the enclave of every node of the trial (with '
+                             '--enclave-prefix) and exit, for `ros2 security create_enclave`')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     args = parser.parse_args(argv)
     try:
@@ -559,10 +627,16 @@ def main(argv=None):
                              relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
                                     'seed': args.seed},
                              domain_id=args.domain_id, network=args.network,
-                             progress=not args.quiet)
+                             stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
+                             enclave_prefix=args.enclave_prefix)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
+    if args.print_enclaves:
+        prefix = args.enclave_prefix or '/formation'
+        for fqn in ['/trial_runner', *(proc.fqn for proc in runner.nodes)]:
+            print(enclave_path(prefix, fqn))
+        return EXIT_OK
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     return runner.run(command_line=['trial', *(argv if argv is not None else sys.argv[1:])])
 

@@ -5,16 +5,34 @@ as every robot's dynamics node has published its state of period k + 1, that is,
 once every robot has integrated period k under the command of period k. The trial's
 time thus advances exactly as fast as its slowest participant, whatever the load.
 After ``n_periods`` it stops.
+
+A watchdog on the steady (wall) clock notices a period that has not completed for
+``stall_timeout_s``: a process that stopped answering. It then asks every node of
+the trial for what it last published (the exchange topics are transient local, so a
+new subscription receives each live writer's recent history) and, after
+``_ASK_S``, ends the trial: ``/clock`` stops, and one error line and an ERROR status
+on ``/diagnostics`` name the silent node, that is, the one whose history did not
+come (a stopped or dead process serves none), or else the first node in the chain
+of period k that has not published its part.
 """
 
 import sys
+import time
 from collections import defaultdict
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from reference_generator.node_support import EXCHANGE_QOS, Param, ProjectNode, declare, run_node
+from reference_generator.node_support import (
+    EXCHANGE_QOS, Param, ProjectNode, declare, quiet_subscription, run_node)
 from robot_sim_node import conversions
+
+#: How long [s] the watchdog listens for the nodes' histories before it names one.
+_ASK_S = 2.0
 
 
 class LockstepClockNode(ProjectNode):
@@ -24,27 +42,46 @@ class LockstepClockNode(ProjectNode):
         super().__init__('lockstep_clock', **kwargs)
         self._k = 0
         self._seen = defaultdict(set)
+        self._watchdog = None
+        self._progress_ns = None
+        self._asking = None
+        self._stalled = False
 
     def configure(self):
         p = declare(self, [
             Param('robot_ids', [0], 'ids of every robot whose state the clock waits for'),
             Param('n_periods', 1, 'periods after which the clock stops', low=1),
+            Param('stall_timeout_s', 10.0,
+                  'wall seconds without a complete period before the trial is ended', low=0.0,
+                  positive=True, read_only=False),
         ])
         self._ids = {int(i) for i in p['robot_ids']}
         self._n_periods = p['n_periods']
+        self._stall_ns = p['stall_timeout_s'] * 1e9
         self._clock_pub = self.publisher(Clock, '/clock', EXCHANGE_QOS)
         for rid in sorted(self._ids):
             self.subscribe(Odometry, f'/robot_{rid}/odom',
-                                     lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+                           lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+
+    def parameters_changed(self, values):
+        if 'stall_timeout_s' in values:
+            self._stall_ns = values['stall_timeout_s'] * 1e9
 
     def on_activate(self, state):
         result = super().on_activate(state)
+        self._watchdog = self.create_timer(0.5, self._check_progress,
+                                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self._publish(0)
         return result
 
+    def deactivate(self):
+        if self._watchdog is not None:
+            self.destroy_timer(self._watchdog)
+            self._watchdog = None
+
     def _on_odom(self, rid, msg):
         k = self.period_index(conversions.seconds(msg.header.stamp))
-        if k <= self._k:
+        if k <= self._k or self._stalled:
             return
         self._seen[k].add(rid)
         if k == self._k + 1 and self._seen[k] >= self._ids and self._k < self._n_periods:
@@ -56,6 +93,113 @@ class LockstepClockNode(ProjectNode):
         msg = Clock()
         msg.clock = conversions.stamp(k * self.period)
         self._clock_pub.publish(msg)
+        self._progress_ns = time.monotonic_ns()
+
+    # The watchdog.
+
+    def _check_progress(self):
+        if self._stalled or self._k >= self._n_periods:
+            return
+        now = time.monotonic_ns()
+        if self._asking is None:
+            if now - self._progress_ns > self._stall_ns:
+                self._asking = (now, _Histories(self, sorted(self._ids)))
+        elif now - self._asking[0] > _ASK_S * 1e9:
+            self._end_stalled(self._asking[1])
+
+    def _end_stalled(self, histories):
+        self._stalled = True
+        t = self._k * self.period
+        waiting = sorted(self._ids - self._seen.get(self._k + 1, set()))
+        silent = histories.silent()
+        culprits = silent or histories.behind(t, waiting)
+        text = (f'lockstep stalled at t = {t:.3f} s: no state of period {self._k + 1} from '
+                f'robot(s) {waiting} for {self._stall_ns * 1e-9:g} s; '
+                + (f'silent (published nothing when asked): {", ".join(silent)}' if silent else
+                   f'first node behind: {", ".join(culprits)}')
+                + '; the trial is ended')
+        self.get_logger().error(text)
+        histories.close()
+        msg = DiagnosticArray(status=[DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name=self.get_fully_qualified_name(), message=text,
+            values=[KeyValue(key='stalled_at_s', value=f'{t:.6f}'),
+                    KeyValue(key='silent', value=','.join(culprits))])])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(msg)
+
+
+class _Histories:
+    """What each node of the trial last published, heard by late subscriptions."""
+
+    def __init__(self, node, ids):
+        self._node = node
+        self._ids = ids
+        self.latest = {}          # topic -> latest stamp [s], or -1.0 for any message
+        self._subs = []
+        self._listen(Float64MultiArray, '/reference', self._record_time)
+        for rid in ids:
+            ns = f'/robot_{rid}'
+            self._listen(Odometry, f'{ns}/odom', self._header_time)
+            self._listen(Float64MultiArray, f'{ns}/radio/broadcast', self._record_time)
+            self._listen(JointState, f'{ns}/cmd_wheel_torque', self._header_time)
+            self._listen(Float64MultiArray, f'{ns}/radio/neighbour_states', self._any)
+            self._listen(Float64MultiArray, f'{ns}/radio/neighbour_broadcasts', self._any)
+
+    def _listen(self, msg_type, topic, stamp_of):
+        def heard(msg):
+            self.latest[topic] = max(self.latest.get(topic, -1.0), stamp_of(msg))
+        self._subs.append(quiet_subscription(self._node, msg_type, topic, heard, EXCHANGE_QOS))
+
+    @staticmethod
+    def _header_time(msg):
+        return conversions.seconds(msg.header.stamp)
+
+    @staticmethod
+    def _record_time(msg):
+        return msg.data[0] if len(msg.data) else -1.0
+
+    @staticmethod
+    def _any(msg):
+        return -1.0
+
+    def _outputs(self):
+        """``{node fqn: [its output topics]}``."""
+        out = {'/reference_generator': ['/reference'],
+               '/range_relay': [f'/robot_{r}/radio/{name}' for r in self._ids
+                                for name in ('neighbour_states', 'neighbour_broadcasts')]}
+        for rid in self._ids:
+            ns = f'/robot_{rid}'
+            out[f'{ns}/robot_sim'] = [f'{ns}/odom']
+            out[f'{ns}/formation_controller'] = [f'{ns}/radio/broadcast', f'{ns}/cmd_wheel_torque']
+        return out
+
+    def silent(self):
+        """Nodes none of whose outputs delivered anything."""
+        return [fqn for fqn, topics in self._outputs().items()
+                if not any(topic in self.latest for topic in topics)]
+
+    def behind(self, t, waiting):
+        """For the robots ``waiting`` at period time ``t``: the first node of the
+        period's chain (reference, controller phase 1, relay, controller phase 2,
+        dynamics) whose output for ``t`` is missing."""
+        out = []
+        for rid in waiting:
+            ns = f'/robot_{rid}'
+            if self.latest.get('/reference', -1.0) < t - 1e-9:
+                culprit = '/reference_generator'
+            elif self.latest.get(f'{ns}/cmd_wheel_torque', -1.0) >= t - 1e-9:
+                culprit = f'{ns}/robot_sim'
+            elif self.latest.get(f'{ns}/radio/broadcast', -1.0) >= t - 1e-9:
+                culprit = f'/range_relay or a neighbour of {ns} (its broadcasts of round 2)'
+            else:
+                culprit = f'{ns}/formation_controller or /range_relay (round 1)'
+            if culprit not in out:
+                out.append(culprit)
+        return out
+
+    def close(self):
+        for sub in self._subs:
+            self._node.destroy_subscription(sub)
 
 
 def main(args=None):
