@@ -85,7 +85,7 @@ class FormationControllerNode(ProjectNode):
             Param('reference_timeout_s', 0.5,
                   'realtime: a reference older than this stops the robot [s]', low=0.0,
                   positive=True, read_only=False),
-            Param('state_timeout_s', 0.25,
+            Param('state_timeout_s', 0.5,
                   'realtime: an own state older than this gives zero torque [s]', low=0.0,
                   positive=True, read_only=False),
         ])
@@ -111,6 +111,7 @@ class FormationControllerNode(ProjectNode):
         self._state_timeout_ns = p['state_timeout_s'] * 1e9
         self._reference_received_ns = None
         self._state_received_ns = None
+        self._command_t = 0.0
         self._watchdog = None
         self._own = {}
         self._ref = {}
@@ -281,13 +282,19 @@ class FormationControllerNode(ProjectNode):
         age_ns = time.monotonic_ns() - self._state_received_ns
         if age_ns <= self._state_timeout_ns:
             return
-        t = self._trial_time_now()
         if self._stopped_reason != 'stale state':
             self.get_logger().error(
-                f't = {t:.3f} s: no state of its own for {age_ns * 1e-9:.3f} s '
-                f'(state_timeout_s = {self._state_timeout_ns * 1e-9:g}); commanding zero torque')
+                f't = {self._trial_time_now():.3f} s: no state of its own for '
+                f'{age_ns * 1e-9:.3f} s (state_timeout_s = {self._state_timeout_ns * 1e-9:g}); '
+                'commanding zero torque')
             self._stopped_reason = 'stale state'
-        self._pub_cmd.publish(sim_conversions.wheel_command(t, 0.0, 0.0))
+        # Stamped as the last command: a later stamp would make the dynamics node
+        # refuse, as out of order, the law's next command (stamped with its reference).
+        self._command(self._command_t, 0.0, 0.0)
+
+    def _command(self, t, tau_right, tau_left):
+        self._command_t = t
+        self._pub_cmd.publish(sim_conversions.wheel_command(t, tau_right, tau_left))
 
     def _trial_time_now(self):
         """Realtime: the trial time [s] now, on the reference generator's clock."""
@@ -330,7 +337,7 @@ class FormationControllerNode(ProjectNode):
         if self._stopped_reason is not None:
             self.get_logger().info('law running again')
             self._stopped_reason = None
-        self._pub_cmd.publish(sim_conversions.wheel_command(t, out.tau_right, out.tau_left))
+        self._command(t, out.tau_right, out.tau_left)
         age = max((t - sent for sent, _ in used_terms), default=0.0)
         remembered = sum(kn.source != 'heard' for kn in self._known)
         self._pub_internals.publish(conversions.internals_msg(
@@ -343,7 +350,7 @@ class FormationControllerNode(ProjectNode):
             self._stopped_reason = kind
         tau_right, tau_left = stopping_torques(own, self._gains, self._ctrl.wheel_radius,
                                                self._ctrl.half_axle)
-        self._pub_cmd.publish(sim_conversions.wheel_command(t, tau_right, tau_left))
+        self._command(t, tau_right, tau_left)
 
 
 def main(args=None):
