@@ -5,11 +5,25 @@ communication radius and the period is not lost. Loss is drawn per (link, period
 from the seed alone, so a lockstep trial drops the same messages every run, whatever
 the order in which messages arrive. A delay of d periods delivers in period k + d
 what was sent in period k (the link state of the sending period).
+
+Who is within whose radius is found through a uniform grid (:func:`heard_sets`):
+comparing every robot with every other costs N^2 distance checks per period (7 ms
+for 200 robots in pure Python), while a formation keeps its density as it grows, so
+cells one communication radius wide leave each robot a bounded number of candidates
+in its own and the 8 surrounding cells, and the cost is dominated by sorting the
+cell keys: N log N. The decision stays exactly :func:`hears` (receiver's radius,
+true distance, ``<=``): candidates are screened with squared distances in numpy,
+which round differently from ``math.hypot``, and a relative band of
+:data:`SCREEN_MARGIN` around each radius, far wider than those rounding errors, is
+decided by :func:`hears` itself, so the sets equal the brute-force ones, including
+robots exactly at a radius.
 """
 
 import math
 import random
 from collections import defaultdict
+
+import numpy as np
 
 
 def hears(receiver_xy, sender_xy, receiver_comm_radius):
@@ -17,6 +31,78 @@ def hears(receiver_xy, sender_xy, receiver_comm_radius):
     the range relay and of the centralized simulation alike."""
     return math.hypot(receiver_xy[0] - sender_xy[0],
                       receiver_xy[1] - sender_xy[1]) <= receiver_comm_radius
+
+
+#: Relative half-width of the band around r^2 left to :func:`hears`. The squared
+#: distance and r^2 each carry a few units of 1e-16 of relative error, so outside
+#: the band numpy's verdict is the one ``math.hypot`` gives.
+SCREEN_MARGIN = 1e-12
+# Cells are this much wider than the largest radius, so a robot within reach is in
+# an adjacent cell even after the rounding of x / cell (exact up to |x| ~ 1e9 cells).
+_CELL_SLACK = 1e-6
+_STENCIL = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+
+
+def heard_sets(positions, comm_radius):
+    """Which robots each robot hears.
+
+    Parameters
+    ----------
+    positions : dict
+        ``{robot id: (x, y)}`` [m], finite.
+    comm_radius : dict
+        ``{robot id: Rc [m]}``, positive, for at least every id of ``positions``.
+
+    Returns
+    -------
+    dict
+        ``{receiver: [senders, ascending]}`` for every id of ``positions``: the
+        ``j != i`` with ``hears(positions[i], positions[j], comm_radius[i])``.
+    """
+    ids = sorted(positions)
+    n = len(ids)
+    if n < 2:
+        return {rid: [] for rid in ids}
+    xy = np.array([positions[rid] for rid in ids], dtype=float).reshape(n, 2)
+    radius = np.array([comm_radius[rid] for rid in ids], dtype=float)
+    cells = np.floor(xy / (radius.max() * (1.0 + _CELL_SLACK))).astype(np.int64)
+    # Shifted so that every neighbouring cell index is >= 0 and one integer key per cell.
+    cells -= cells.min(axis=0) - 1
+    width = int(cells[:, 1].max()) + 2
+    keys = cells[:, 0] * width + cells[:, 1]
+    order = np.argsort(keys, kind='stable')
+    sorted_keys = keys[order]
+    receivers, senders = [], []
+    for dx, dy in _STENCIL:
+        target = keys + (dx * width + dy)
+        lo = np.searchsorted(sorted_keys, target, 'left')
+        count = np.searchsorted(sorted_keys, target, 'right') - lo
+        total = int(count.sum())
+        if not total:
+            continue
+        # Position within the receiver's run of candidates, added to the run's start.
+        first = np.repeat(np.cumsum(count) - count, count)
+        receivers.append(np.repeat(np.arange(n), count))
+        senders.append(order[np.repeat(lo, count) + np.arange(total) - first])
+    rec = np.concatenate(receivers)
+    snd = np.concatenate(senders)
+    distinct = rec != snd
+    rec, snd = rec[distinct], snd[distinct]
+    diff = xy[rec] - xy[snd]
+    d2 = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]
+    r2 = radius[rec] * radius[rec]
+    heard = d2 < r2 * (1.0 - SCREEN_MARGIN)
+    for c in np.flatnonzero(~heard & (d2 <= r2 * (1.0 + SCREEN_MARGIN))):
+        i, j = ids[rec[c]], ids[snd[c]]
+        heard[c] = hears(positions[i], positions[j], comm_radius[i])
+    rec, snd = rec[heard], snd[heard]
+    # ids are sorted, so sorting by index pairs sorts by id pairs.
+    by_pair = np.lexsort((snd, rec))
+    rec, snd = rec[by_pair], snd[by_pair]
+    ends = np.searchsorted(rec, np.arange(n), 'right')
+    starts = np.concatenate(([0], ends[:-1]))
+    sender_ids = np.array(ids)[snd].tolist()
+    return {rid: sender_ids[s:e] for rid, s, e in zip(ids, starts.tolist(), ends.tolist())}
 
 
 class RadioError(ValueError):
@@ -39,6 +125,12 @@ class RadioLinks:
     period : float or None
         Control period [s] in lockstep (delays are rounded to whole periods);
         None in realtime (delays stay in seconds).
+
+    Raises
+    ------
+    RadioError
+        For an override naming an unknown robot or a robot to itself, or a delay
+        or loss out of range.
     """
 
     def __init__(self, comm_radius, delay_s=0.0, loss_probability=0.0, seed=0, overrides=None,
@@ -47,51 +139,59 @@ class RadioLinks:
         self._ids = sorted(self._radius)
         self._seed = seed
         self._period = period
-        self._links = {}
-        for j in self._ids:
-            for i in self._ids:
-                if i != j:
-                    self._links[j, i] = (delay_s, loss_probability)
+        # Only the overrides are stored per link: N^2 default entries would cost
+        # more to build and walk than the decisions themselves.
+        self._default = (delay_s, loss_probability)
+        self._overrides = {}
         for (j, i), value in (overrides or {}).items():
-            if (j, i) not in self._links:
+            if j == i or j not in self._radius or i not in self._radius:
                 raise RadioError(f'link override {j} -> {i} names an unknown robot or a robot to itself')
-            self._links[j, i] = value
-        for (j, i), (delay, loss) in self._links.items():
+            self._overrides[j, i] = value
+        settings = {'every link': self._default} if len(self._ids) > 1 else {}
+        settings.update({f'link {j} -> {i}': value for (j, i), value in self._overrides.items()})
+        for name, (delay, loss) in settings.items():
             if not (math.isfinite(delay) and delay >= 0.0 and 0.0 <= loss <= 1.0):
-                raise RadioError(f'link {j} -> {i}: delay {delay} s and loss {loss} must be '
+                raise RadioError(f'{name}: delay {delay} s and loss {loss} must be '
                                  f'>= 0 and within [0, 1]')
-        self._delay_periods = {link: (round(delay / period) if period else 0)
-                               for link, (delay, _) in self._links.items()}
-        self.max_delay_periods = max(self._delay_periods.values(), default=0)
-        self.max_delay_s = max((delay for delay, _ in self._links.values()), default=0.0)
+        self._default_delay_periods = self._periods(delay_s)
+        self._delay_periods = {link: self._periods(delay)
+                               for link, (delay, _) in self._overrides.items()}
+        self.max_delay_periods = max(
+            [self._periods(delay) for delay, _ in settings.values()], default=0)
+        self.max_delay_s = max([delay for delay, _ in settings.values()], default=0.0)
         self._deliveries = defaultdict(list)   # (receiver, period) -> [(sender, sent period)]
         self._decided = set()
         self._rng = random.Random(seed)
 
+    def _periods(self, delay):
+        return round(delay / self._period) if self._period else 0
+
     def delay_s(self, j, i):
         """Delay of link ``j -> i`` [s]."""
-        return self._links[j, i][0]
-
-    def in_range(self, positions, j, i):
-        """Whether ``j`` is within ``i``'s communication radius at ``positions``."""
-        return hears(positions[i], positions[j], self._radius[i])
+        return self._overrides.get((j, i), self._default)[0]
 
     def _lost(self, j, i, k):
-        loss = self._links[j, i][1]
+        loss = self._overrides.get((j, i), self._default)[1]
         if loss <= 0.0:
             return False
         if k is None:
             return self._rng.random() < loss
         return random.Random(f'{self._seed}:{j}:{i}:{k}').random() < loss
 
+    def _heard(self, positions):
+        return heard_sets({rid: xy for rid, xy in positions.items() if rid in self._radius},
+                          self._radius)
+
     def decide(self, k, positions):
         """Decide every link for (lockstep) period ``k`` from the true ``positions``."""
         if k in self._decided:
             return
         self._decided.add(k)
-        for (j, i), d in self._delay_periods.items():
-            if self.in_range(positions, j, i) and not self._lost(j, i, k):
-                self._deliveries[i, k + d].append((j, k))
+        for i, senders in self._heard(positions).items():
+            for j in senders:
+                if not self._lost(j, i, k):
+                    delay = self._delay_periods.get((j, i), self._default_delay_periods)
+                    self._deliveries[i, k + delay].append((j, k))
 
     def deliveries(self, i, k):
         """``[(sender, period sent)]`` that robot ``i`` receives in period ``k``, by sender id."""
@@ -104,7 +204,10 @@ class RadioLinks:
         self._decided = {p for p in self._decided if p >= k}
 
     def heard_now(self, positions):
-        """Realtime: ``{receiver: [senders whose link is up this instant]}``."""
-        return {i: [j for j in self._ids if j != i and j in positions and i in positions
-                    and self.in_range(positions, j, i) and not self._lost(j, i, None)]
-                for i in self._ids}
+        """Realtime: ``{receiver: [senders whose link is up this instant]}``.
+
+        A robot missing from ``positions`` hears and is heard by no one.
+        """
+        heard = self._heard(positions)
+        # Receivers in ascending order, then senders: the order of the loss draws.
+        return {i: [j for j in heard.get(i, ()) if not self._lost(j, i, None)] for i in self._ids}
