@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'simulate = formation_controller.simulate:main',
             'formation_controller = formation_controller.node:main',
+            'trial_container = formation_controller.container:main',
             'trial = formation_controller.runner:main',
             'params = formation_controller.params:main',
         ],

@@ -2,7 +2,9 @@
 
 Starts every node of the trial as its own process, the way ``ros2 run`` starts it
 (the reference generator, the range relay, each robot's dynamics node and controller,
-and in lockstep the clock owner), with the parameters generated from the scenario.
+and in lockstep the clock owner), with the parameters generated from the scenario;
+or, with ``--processes``, several robots' nodes (or all nodes) per process in
+``trial_container`` processes (:mod:`formation_controller.container`).
 It configures them, waits until every topic has the publishers and subscribers it
 needs, activates them (the reference generator and the clock last, so the trial's
 time starts only when everything is active), records what the nodes publish, prints
@@ -36,6 +38,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
+from formation_controller.container import container_arguments, hosted_nodes
 from formation_controller.conversions import internals_from_msg
 from formation_controller.params import robot_namespace, write_params_file
 from formation_controller.scenario import ScenarioError, load_scenario
@@ -108,36 +111,75 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
 
 
 class NodeProcess:
-    """One node of the trial, started as ``ros2 run`` would start it."""
+    """One process of the trial, started as ``ros2 run`` would start it.
 
-    def __init__(self, package, executable, name, namespace=''):
+    ``hosted`` lists the ``(executable, fully qualified name)`` of the lifecycle
+    nodes it runs (default: the one node ``namespace/name`` of ``executable``);
+    ``label`` names the process in logs and messages.
+    """
+
+    def __init__(self, package, executable, name, namespace='', arguments=(), hosted=None):
         self.package = package
         self.executable = executable
         self.fqn = f'{namespace}/{name}'
+        self.label = self.fqn if hosted is None else name
         self.namespace = namespace
+        self.arguments = list(arguments)
+        self.hosted = hosted or [(executable, self.fqn)]
         self.popen = None
         self.log_path = None
 
     def start(self, params_file, env, log_dir):
         command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
-                                self.executable), '--ros-args', '--params-file', str(params_file)]
+                                self.executable), *self.arguments,
+                   '--ros-args', '--params-file', str(params_file)]
         if self.namespace:
             command += ['-r', f'__ns:={self.namespace}']
-        self.log_path = log_dir / (self.fqn.strip('/').replace('/', '.') + '.log')
+        self.log_path = log_dir / (self.label.strip('/').replace('/', '.') + '.log')
         with open(self.log_path, 'w') as log:
             self.popen = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
 
 
-def trial_nodes(scenario, mode):
-    """The processes of a trial, in start order."""
+def container_process(name, robot_ids, trial_nodes=()):
+    """A ``trial_container`` process running those robots' nodes and trial-wide nodes."""
+    return NodeProcess('formation_controller', 'trial_container', name,
+                       arguments=container_arguments(robot_ids, trial_nodes),
+                       hosted=hosted_nodes(robot_ids, trial_nodes))
+
+
+def trial_nodes(scenario, mode, processes='per-node'):
+    """The processes of a trial, in start order.
+
+    ``processes``: ``'per-node'`` (every node its own process), ``'one'`` (every node
+    in one ``trial_container``) or an integer K (robots K at a time in a
+    ``trial_container``; the reference generator, relay and clock their own).
+
+    Raises
+    ------
+    ValueError
+        For any other ``processes``.
+    """
+    if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
+        raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
+    ids = [spec.id for spec in scenario.robots]
+    if processes == 'one':
+        trial_wide = ['reference_generator', 'range_relay']
+        if mode == 'lockstep':
+            trial_wide.append('lockstep_clock')
+        return [container_process('trial_container', ids, trial_wide)]
     nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
              NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
-    for spec in scenario.robots:
-        ns = robot_namespace(spec.id)
-        nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
-                  NodeProcess('formation_controller', 'formation_controller',
-                              'formation_controller', ns)]
+    if processes == 'per-node':
+        for rid in ids:
+            ns = robot_namespace(rid)
+            nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
+                      NodeProcess('formation_controller', 'formation_controller',
+                                  'formation_controller', ns)]
+    else:
+        for start in range(0, len(ids), processes):
+            group = ids[start:start + processes]
+            nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group))
     if mode == 'lockstep':
         nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
     return nodes
@@ -307,10 +349,12 @@ class TrialRunner:
         Open discovery to other machines (default: localhost only).
     stall_timeout_s : float
         Lockstep: wall seconds without a complete period before the trial ends.
+    processes : {'per-node', 'one'} or int
+        How the nodes are spread over processes (:func:`trial_nodes`).
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
-                 network=False, stall_timeout_s=30.0, progress=True):
+                 network=False, stall_timeout_s=30.0, progress=True, processes='per-node'):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -322,7 +366,8 @@ class TrialRunner:
         self.network = network
         self.stall_timeout_s = stall_timeout_s
         self.progress = progress
-        self.nodes = trial_nodes(self.scenario, mode)
+        self.processes = processes
+        self.nodes = trial_nodes(self.scenario, mode, processes)
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -367,14 +412,15 @@ class TrialRunner:
             for proc in self.nodes:
                 proc.start(params_file, env, log_dir)
             recorder = Recorder(node, self.scenario, self._say)
-            self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', self.nodes)
+            hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
+            self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(node)
             # Everything that reacts to time first, then what starts it: the
             # reference generator, then (lockstep) the clock, whose t = 0 tick the
             # others must not miss.
             starters = ('reference_generator', 'lockstep_clock')
-            groups = [[p for p in self.nodes if p.executable not in starters]]
-            groups += [[p for p in self.nodes if p.executable == name] for name in starters]
+            groups = [[h for h in hosted if h[1] not in starters]]
+            groups += [[h for h in hosted if h[1] == name] for name in starters]
             for group in groups:
                 if group:
                     self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
@@ -400,7 +446,7 @@ class TrialRunner:
                 command_line=command_line or ['trial'], mode=self.mode,
                 extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
                        'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
-                       'processes': len(self.nodes)},
+                       'processes': len(self.nodes), 'process_layout': self.processes},
                 extra_metrics={'timing': recorder.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -412,13 +458,14 @@ class TrialRunner:
                 status = EXIT_UNSAFE
         return status
 
-    def _transition_all(self, node, transition, label, procs, timeout=30.0):
+    def _transition_all(self, node, transition, label, hosted, timeout=30.0):
+        """``hosted``: the ``(process, executable, fully qualified name)`` to change."""
         try:
-            change_states(node, self._executor, [p.fqn for p in procs], transition, timeout,
+            change_states(node, self._executor, [fqn for _, _, fqn in hosted], transition, timeout,
                           waiting=self._check_processes)
         except TransitionFailed as err:
-            proc = next(p for p in procs if p.fqn == err.fqn)
-            raise TrialFailure(f'{proc.fqn} could not {label}: {err.reason} (log: {proc.log_path}):\n'
+            proc = next(p for p, _, fqn in hosted if fqn == err.fqn)
+            raise TrialFailure(f'{err.fqn} could not {label}: {err.reason} (log: {proc.log_path}):\n'
                                + _tail(proc.log_path)) from None
 
     def _wait_for_discovery(self, node, timeout=30.0):
@@ -445,7 +492,7 @@ class TrialRunner:
         for proc in self.nodes:
             code = proc.popen.poll()
             if code is not None:
-                raise TrialFailure(f'process {proc.fqn} exited with code {code} '
+                raise TrialFailure(f'process {proc.label} exited with code {code} '
                                    f'(log: {proc.log_path}):\n' + _tail(proc.log_path))
 
     def _monitor(self, node, recorder):
@@ -511,7 +558,7 @@ class TrialRunner:
                 proc.popen.kill()
                 proc.popen.wait()
             if proc in alive and proc.popen.returncode != 0:
-                self._say(f'process {proc.fqn} ended with code {proc.popen.returncode} '
+                self._say(f'process {proc.label} ended with code {proc.popen.returncode} '
                           f'(log: {proc.log_path})')
                 status = status or EXIT_FAILURE
         return status
@@ -539,6 +586,18 @@ def _tail(path, lines=15):
         return ''
 
 
+def _process_layout(text):
+    if text in ('per-node', 'one'):
+        return text
+    try:
+        robots = int(text)
+    except ValueError:
+        robots = 0
+    if robots < 1:
+        raise argparse.ArgumentTypeError(f"expected per-node, one or a number of robots >= 1, got {text!r}")
+    return robots
+
+
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='trial', description='Run one distributed formation trial.')
@@ -552,6 +611,9 @@ def main(argv=None):
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: drawn per trial)')
     parser.add_argument('--network', action='store_true',
                         help='discover across machines (default: this machine only)')
+    parser.add_argument('--processes', type=_process_layout, default='per-node',
+                        help="per-node (default: every node its own process), one (every node "
+                             "in one process) or K (K robots' nodes per process)")
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     args = parser.parse_args(argv)
     try:
@@ -559,7 +621,7 @@ def main(argv=None):
                              relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
                                     'seed': args.seed},
                              domain_id=args.domain_id, network=args.network,
-                             progress=not args.quiet)
+                             progress=not args.quiet, processes=args.processes)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO

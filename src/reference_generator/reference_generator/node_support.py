@@ -224,26 +224,40 @@ def make_executor():
 
 
 def run_node(node_class, args=None):
-    """Spin one node of ``node_class`` on a single-threaded executor until told to stop.
+    """Spin one node of ``node_class`` until told to stop: :func:`run_nodes` of one."""
+    return run_nodes(lambda: [node_class()], args)
+
+
+def run_nodes(make_nodes, args=None):
+    """Spin the nodes ``make_nodes()`` returns on one single-threaded executor until
+    told to stop.
 
     The entry point of every executable: SIGINT or SIGTERM ends it with status 0.
     The signals only raise a flag that the spin loop checks: rclpy's own handler
     would shut the context down under a callback that is taking a message.
+    ``make_nodes`` runs after ``rclpy.init(args)``, so every node it creates takes
+    its parameters from the same ``--ros-args`` (a params file keyed by fully
+    qualified names serves nodes in different namespaces alike).
     """
     stop = []
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
-    node = node_class()
-    executor = make_executor()
-    executor.add_node(node)
+    nodes = []
+    executor = None
     try:
+        nodes = make_nodes()
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
     finally:
-        executor.shutdown()
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
