@@ -22,6 +22,7 @@ robots exactly at a radius.
 import math
 import random
 from collections import defaultdict
+from itertools import chain, repeat
 
 import numpy as np
 
@@ -40,7 +41,7 @@ SCREEN_MARGIN = 1e-12
 # Cells are this much wider than the largest radius, so a robot within reach is in
 # an adjacent cell even after the rounding of x / cell (exact up to |x| ~ 1e9 cells).
 _CELL_SLACK = 1e-6
-_STENCIL = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+_STENCIL = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
 
 def heard_sets(positions, comm_radius):
@@ -63,8 +64,9 @@ def heard_sets(positions, comm_radius):
     n = len(ids)
     if n < 2:
         return {rid: [] for rid in ids}
-    xy = np.array([positions[rid] for rid in ids], dtype=float).reshape(n, 2)
-    radius = np.array([comm_radius[rid] for rid in ids], dtype=float)
+    # fromiter: several times faster than np.array of a list of pairs, at every N.
+    xy = np.fromiter(chain.from_iterable(positions[rid][:2] for rid in ids), float, 2 * n).reshape(n, 2)
+    radius = np.fromiter((comm_radius[rid] for rid in ids), float, n)
     cells = np.floor(xy / (radius.max() * (1.0 + _CELL_SLACK))).astype(np.int64)
     # Shifted so that every neighbouring cell index is >= 0 and one integer key per cell.
     cells -= cells.min(axis=0) - 1
@@ -72,20 +74,15 @@ def heard_sets(positions, comm_radius):
     keys = cells[:, 0] * width + cells[:, 1]
     order = np.argsort(keys, kind='stable')
     sorted_keys = keys[order]
-    receivers, senders = [], []
-    for dx, dy in _STENCIL:
-        target = keys + (dx * width + dy)
-        lo = np.searchsorted(sorted_keys, target, 'left')
-        count = np.searchsorted(sorted_keys, target, 'right') - lo
-        total = int(count.sum())
-        if not total:
-            continue
-        # Position within the receiver's run of candidates, added to the run's start.
-        first = np.repeat(np.cumsum(count) - count, count)
-        receivers.append(np.repeat(np.arange(n), count))
-        senders.append(order[np.repeat(lo, count) + np.arange(total) - first])
-    rec = np.concatenate(receivers)
-    snd = np.concatenate(senders)
+    # Every robot's 9 cells at once: the runs of sorted_keys equal to each target.
+    target = (keys[:, None] + (_STENCIL[:, 0] * width + _STENCIL[:, 1])).ravel()
+    lo = np.searchsorted(sorted_keys, target, 'left')
+    count = np.searchsorted(sorted_keys, target, 'right') - lo
+    total = int(count.sum())
+    # Position within each run, added to the run's start.
+    first = np.repeat(np.cumsum(count) - count, count)
+    rec = np.repeat(np.repeat(np.arange(n), len(_STENCIL)), count)
+    snd = order[np.repeat(lo, count) + np.arange(total) - first]
     distinct = rec != snd
     rec, snd = rec[distinct], snd[distinct]
     diff = xy[rec] - xy[snd]
@@ -155,7 +152,9 @@ class RadioLinks:
                                  f'>= 0 and within [0, 1]')
         self._default_delay_periods = self._periods(delay_s)
         self._delay_periods = {link: self._periods(delay)
-                               for link, (delay, _) in self._overrides.items()}
+                               for link, (delay, _) in self._overrides.items()
+                               if self._periods(delay) != self._default_delay_periods}
+        self._lossy = any(loss > 0.0 for _, loss in settings.values())
         self.max_delay_periods = max(
             [self._periods(delay) for delay, _ in settings.values()], default=0)
         self.max_delay_s = max([delay for delay, _ in settings.values()], default=0.0)
@@ -188,10 +187,17 @@ class RadioLinks:
             return
         self._decided.add(k)
         for i, senders in self._heard(positions).items():
+            if self._lossy:
+                senders = [j for j in senders if not self._lost(j, i, k)]
+            if not self._delay_periods:
+                # One delay for every link: a receiver's deliveries go in at once.
+                if senders:
+                    self._deliveries[i, k + self._default_delay_periods].extend(
+                        zip(senders, repeat(k)))
+                continue
             for j in senders:
-                if not self._lost(j, i, k):
-                    delay = self._delay_periods.get((j, i), self._default_delay_periods)
-                    self._deliveries[i, k + delay].append((j, k))
+                delay = self._delay_periods.get((j, i), self._default_delay_periods)
+                self._deliveries[i, k + delay].append((j, k))
 
     def deliveries(self, i, k):
         """``[(sender, period sent)]`` that robot ``i`` receives in period ``k``, by sender id."""
@@ -210,4 +216,6 @@ class RadioLinks:
         """
         heard = self._heard(positions)
         # Receivers in ascending order, then senders: the order of the loss draws.
+        if not self._lossy:
+            return {i: heard.get(i, []) for i in self._ids}
         return {i: [j for j in heard.get(i, ()) if not self._lost(j, i, None)] for i in self._ids}
