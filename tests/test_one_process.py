@@ -1,0 +1,98 @@
+"""Many robots' nodes in one process (``trial_container``): the same topics and the
+same lockstep result as the centralized simulation; and the 32-robot scenario."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from formation_controller.metrics import compute_metrics
+from formation_controller.outputs import read_samples_csv, write_samples_csv
+from formation_controller.runner import trial_nodes
+from formation_controller.scenario import load_scenario
+from formation_controller.simulation import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def shortened(tmp_path, name, **changes):
+    data = yaml.safe_load((ROOT / 'scenarios' / f'{name}.yaml').read_text())
+    data.update(changes)
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def largest_difference(trial_dir, scenario_path, tmp_path):
+    """Largest position difference [m] between a trial and the centralized simulation,
+    over every robot and sample (the sample counts must agree)."""
+    central_dir = tmp_path / 'central'
+    central_dir.mkdir()
+    write_samples_csv(simulate(load_scenario(scenario_path)), central_dir / 'samples.csv')
+    trial = read_samples_csv(trial_dir / 'samples.csv')
+    reference = read_samples_csv(central_dir / 'samples.csv')
+    assert sorted(trial) == sorted(reference)
+    worst = 0.0
+    for rid in reference:
+        assert len(trial[rid]['t']) == len(reference[rid]['t'])
+        worst = max(worst, np.max(np.hypot(trial[rid]['x'] - reference[rid]['x'],
+                                           trial[rid]['y'] - reference[rid]['y'])))
+    return worst
+
+
+def test_process_layouts_host_every_node_once():
+    scenario = load_scenario(ROOT / 'scenarios' / 'wedge8_figure_eight.yaml')
+    per_node = trial_nodes(scenario, 'lockstep')
+    everything = sorted(fqn for proc in per_node for _, fqn in proc.hosted)
+    assert len(per_node) == len(everything) == 19
+    for layout, count in (('one', 1), (3, 3 + 3), (8, 1 + 3)):
+        procs = trial_nodes(scenario, 'lockstep', layout)
+        assert len(procs) == count
+        assert sorted(fqn for proc in procs for _, fqn in proc.hosted) == everything
+    realtime = trial_nodes(scenario, 'realtime', 'one')
+    assert '/lockstep_clock' not in [fqn for _, fqn in realtime[0].hosted]
+    with pytest.raises(ValueError):
+        trial_nodes(scenario, 'lockstep', 0)
+
+
+def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_processes, tmp_path):
+    """Containers of 3, 3 and 2 robots beside the reference, relay and clock processes."""
+    path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
+                                      '--quiet', '--processes', '3', timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert '6 processes' in result.stderr
+    assert largest_difference(out, path, tmp_path) <= 1e-6
+
+
+def test_one_process_lockstep_8_robots_20s_equals_centralized_simulation(ros_processes, tmp_path):
+    """Every node of an 8-robot trial in one process, 20 s: every position at every
+    sample within 1e-6 m of the centralized simulation (measured: 0.0)."""
+    path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=20.0)
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
+                                      '--quiet', '--processes', 'one', timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert '1 processes' in result.stderr
+    worst = largest_difference(out, path, tmp_path)
+    print(f'\none process, 8 robots, 20 s: largest position difference {worst:.3g} m')
+    assert worst <= 1e-6
+    provenance = yaml.safe_load((out / 'provenance.json').read_text())
+    assert provenance['process_layout'] == 'one' and provenance['processes'] == 1
+
+
+@pytest.mark.slow
+def test_grid32_centralized_run_has_no_collision():
+    """The shipped 32-robot scenario over its 60 s: no collision, no divergence, and
+    the formation much closer to its slots at the end than at the start."""
+    trace = simulate(load_scenario(ROOT / 'scenarios' / 'grid32_circle.yaml'))
+    metrics = compute_metrics(trace)
+    start = np.max(np.hypot(trace.x[0] - trace.x_ref[0], trace.y[0] - trace.y_ref[0]))
+    print(f'\ngrid32: min clearance {metrics["min_clearance_m"]:.3f} m, largest tracking error '
+          f'{start:.3f} m at the start, {metrics["final_position_error_m"]:.3f} m at the end')
+    assert len(trace.robot_ids) == 32 and metrics['duration_s'] >= 60.0
+    assert metrics['diverged'] is False
+    assert metrics['collisions'] == 0
+    assert metrics['final_position_error_m'] < 0.2 < start
