@@ -1,0 +1,552 @@
+"""Scale benchmark (issue 6): what N this runs at and what each part costs as N grows.
+
+Writes ``report.md`` and PNG plots to ``--out`` (default ``out/bench_scale``); asserts
+nothing. Sections:
+
+- one controller update (both phases) vs the number of neighbours in range, 1-30;
+- the range relay's link decisions per lockstep period vs N, 4-200 robots (grid
+  index, and the N^2 comparison it replaced), messaging excluded;
+- end-to-end latency from a state being published to the torque computed from it
+  (DDS source timestamps of ``odom`` and ``cmd_wheel_torque``, seen by a probe);
+- lockstep simulated seconds per wall second vs N, every node its own process and
+  every node in one process;
+- realtime achieved control rate vs N, every node its own process, up to the first
+  N below 90 % of the configured rate, with the CPU share of the whole trial and of
+  its busiest process and the start-up time (process start, configuration,
+  discovery);
+- the 32-robot scenario in lockstep, every node in one process: its metrics and plots.
+
+Trials are real runs of the trial runner, on subsets of ``scenarios/grid32_circle``
+(constant density: the first N robots of the 4 x 8 grid). Figures depend on the
+machine's load: the report records the load average before and after.
+"""
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import random
+import shutil
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import matplotlib
+import yaml
+
+from bench_core import bench_update
+from robot_sim_node.radio import RadioLinks, hears
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+
+ROOT = Path(__file__).resolve().parents[1]
+GRID32 = ROOT / 'scenarios' / 'grid32_circle.yaml'
+# Below this share of the configured control rate, realtime "falls below" it.
+RATE_SHARE = 0.9
+REALTIME_PERIOD_S = 0.02
+CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+
+# --- ROS-free parts -----------------------------------------------------------------
+
+def controller_update(neighbours, repeats):
+    """``[(n, median s, p95 s)]`` of one robot's full control update."""
+    return [(n, *bench_update(n, repeats)) for n in neighbours]
+
+
+def formation_positions(n, rng, spacing=4.0, jitter=1.0):
+    """``n`` robots of a square formation of constant density (grid32's spacing)."""
+    cols = math.ceil(math.sqrt(n))
+    return {rid: (spacing * (rid % cols) + rng.uniform(-jitter, jitter),
+                  spacing * (rid // cols) + rng.uniform(-jitter, jitter)) for rid in range(n)}
+
+
+def relay_cycle(links, ids, k, positions):
+    """One lockstep period of the relay's link work: decide, look up, forget."""
+    links.decide(k, positions)
+    for rid in ids:
+        links.deliveries(rid, k)
+    links.forget_before(k)
+
+
+def brute_force_cycle(ids, positions, radius):
+    """The same decisions by comparing every robot with every other."""
+    for i in ids:
+        [j for j in ids if j != i and hears(positions[i], positions[j], radius[i])]
+
+
+def relay_filtering(sizes, cycles):
+    """``[(N, grid median s, grid p95 s, N^2 median s, mean neighbours)]`` per period."""
+    out = []
+    for n in sizes:
+        rng = random.Random(n)
+        radius = {rid: 6.0 for rid in range(n)}
+        ids = sorted(radius)
+        links = RadioLinks(radius, period=0.02)
+        grid, brute = [], []
+        heard = 0
+        for k in range(cycles):
+            positions = formation_positions(n, rng)
+            start = time.perf_counter()
+            relay_cycle(links, ids, k, positions)
+            grid.append(time.perf_counter() - start)
+            heard += sum(len(links.deliveries(rid, k)) for rid in ids)
+            if k < max(5, cycles // (1 + n // 20)):
+                start = time.perf_counter()
+                brute_force_cycle(ids, positions, radius)
+                brute.append(time.perf_counter() - start)
+        grid.sort()
+        out.append((n, statistics.median(grid), grid[int(0.95 * len(grid))],
+                    statistics.median(brute), heard / cycles / n))
+    return out
+
+
+# --- trials ---------------------------------------------------------------------------
+
+def grid_scenario(path, n, seconds, realtime):
+    """The first ``n`` robots of grid32, for ``seconds``; realtime: L = 2, 40 N m."""
+    data = yaml.safe_load(GRID32.read_text())
+    data['name'] = f'grid{n}'
+    data['robots'] = data['robots'][:n]
+    data['duration_s'] = seconds
+    if realtime:
+        data['controller']['L_diag'] = [2.0, 2.0]
+        data['robot_defaults']['torque_limit_nm'] = 40.0
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _cpu_ticks(marker):
+    """``{pid: (label, utime + stime ticks)}`` of the processes naming ``marker``."""
+    out = {}
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            cmdline = Path(f'/proc/{entry}/cmdline').read_bytes().split(b'\0')
+            if not any(marker.encode() in word for word in cmdline):
+                continue
+            fields = Path(f'/proc/{entry}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        words = [w.decode(errors='replace') for w in cmdline if w]
+        label = _process_label(words)
+        for word in words:
+            if word.startswith('__ns:='):
+                label += ' ' + word[len('__ns:='):]
+        out[int(entry)] = (label, int(fields[11]) + int(fields[12]))
+    return out
+
+
+def _process_label(words):
+    # Console scripts run as "python SCRIPT ...", the runner as "python -m MODULE ...".
+    if Path(words[0]).name.startswith('python') and len(words) > 1:
+        return words[2] if words[1] == '-m' and len(words) > 2 else Path(words[1]).name
+    return Path(words[0]).name
+
+
+class Probe:
+    """A node in the trial's domain taking the DDS source timestamps of each robot's
+    ``odom`` and ``cmd_wheel_torque``."""
+
+    def __init__(self, domain_id, robot_ids):
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('bench_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        # Volatile: only what is published while the probe listens.
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.states = {rid: [] for rid in robot_ids}     # (stamp t, source ns)
+        self.commands = {rid: [] for rid in robot_ids}
+        for rid in robot_ids:
+            self.node.create_subscription(
+                Odometry, f'/robot_{rid}/odom',
+                lambda msg, info, rid=rid: self.states[rid].append(
+                    (_seconds(msg.header.stamp), info['source_timestamp'])), qos)
+            self.node.create_subscription(
+                JointState, f'/robot_{rid}/cmd_wheel_torque',
+                lambda msg, info, rid=rid: self.commands[rid].append(
+                    (_seconds(msg.header.stamp), info['source_timestamp'])), qos)
+
+    def spin(self, seconds):
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def latencies(self, lockstep):
+        """Seconds from a state's publication to that of the torque computed from it.
+
+        Lockstep: the command stamped for the state's period. Realtime (the
+        controller runs on each new state of its own): the latest state published
+        before the command.
+        """
+        out = []
+        for rid, states in self.states.items():
+            if lockstep:
+                published = dict(states)
+                out += [(ns - published[t]) * 1e-9 for t, ns in self.commands[rid] if t in published]
+            else:
+                times = sorted(ns for _, ns in states)
+                i = 0
+                for _, ns in sorted(self.commands[rid], key=lambda c: c[1]):
+                    while i + 1 < len(times) and times[i + 1] <= ns:
+                        i += 1
+                    if times and times[i] <= ns:
+                        out.append((ns - times[i]) * 1e-9)
+        return out
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
+
+
+def _seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def run_trial(scenario, out, *, realtime=False, processes='per-node', probe=False):
+    """One runner trial; its metrics, the steady-state CPU shares, start-up time and
+    (``probe``) the state-to-torque latencies."""
+    domain = random.Random().randrange(101, 201)
+    command = [sys.executable, '-m', 'formation_controller.runner', str(scenario), '--out', str(out),
+               '--domain-id', str(domain), '--processes', str(processes)]
+    command += ['--realtime'] if realtime else []
+    ids = [r['id'] for r in yaml.safe_load(scenario.read_text())['robots']]
+    listener = Probe(domain, ids) if probe else None
+    started = time.monotonic()
+    runner = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines, first_progress = [], []
+
+    def read():
+        for line in runner.stderr:
+            lines.append(line)
+            if not first_progress and 't =' in line and 'trial s per wall s' in line:
+                first_progress.append(time.monotonic())
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    window = None   # ((time, ticks) at the start of the trial, the latest (time, ticks))
+    while runner.poll() is None:
+        if listener:
+            listener.spin(0.05)
+        else:
+            time.sleep(0.05)
+        if first_progress and (window is None or time.monotonic() - window[1][0] > 0.5):
+            snapshot = (time.monotonic(), _cpu_ticks(str(out)))
+            # Stop updating once processes start leaving: that is the shutdown.
+            if window is None:
+                window = (snapshot, snapshot)
+            elif set(window[0][1]) <= set(snapshot[1]):
+                window = (window[0], snapshot)
+    reader.join(5.0)
+    result = {'exit': runner.returncode, 'wall_s': time.monotonic() - started,
+              'stderr_tail': ''.join(lines[-3:]).strip()}
+    if first_progress:
+        result['startup_s'] = first_progress[0] - started
+    if window and window[1][0] > window[0][0]:
+        span = window[1][0] - window[0][0]
+        per_process = {pid: (label, (window[1][1][pid][1] - ticks) / CLK_TCK / span)
+                       for pid, (label, ticks) in window[0][1].items() if pid in window[1][1]}
+        busiest = max(per_process.values(), key=lambda item: item[1], default=('none', 0.0))
+        result['cpu'] = {'total_cores': sum(share for _, share in per_process.values()),
+                         'busiest': busiest[0], 'busiest_cores': busiest[1],
+                         'processes': len(per_process), 'window_s': span}
+    for name in ('metrics', 'provenance'):
+        file = Path(out) / f'{name}.json'
+        if file.exists():
+            result[name] = json.loads(file.read_text())
+    if listener:
+        result['latency_s'] = listener.latencies(lockstep=not realtime)
+        listener.close()
+    return result
+
+
+def percentile(values, q):
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))] if ordered else math.nan
+
+
+# --- report ---------------------------------------------------------------------------
+
+def _plot(path, title, xlabel, ylabel, series, log=False, hline=None):
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for label, xs, ys, style in series:
+        ax.plot(xs, ys, style, label=label)
+    if hline is not None:
+        ax.axhline(hline[0], color='k', linestyle=':', label=hline[1])
+    if log:
+        ax.set_xscale('log')
+        ax.set_yscale('log')
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which='both', alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _machine():
+    model = 'unknown CPU'
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                model = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f'{platform.node()}, {os.cpu_count()} cores ({model}), {platform.platform()}'
+
+
+def _commit():
+    done = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', '--short', 'HEAD'],
+                          capture_output=True, text=True, check=False)
+    return done.stdout.strip() or 'unknown'
+
+
+def _ms(value):
+    return 'n/a' if value is None or math.isnan(value) else f'{value * 1e3:.3f}'
+
+
+def _trial_cell(result):
+    return f'failed (exit {result["exit"]}: {result["stderr_tail"].splitlines()[-1:]})'
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--out', type=Path, default=ROOT / 'out' / 'bench_scale')
+    parser.add_argument('--repeats', type=int, default=1000, help='controller updates per point')
+    parser.add_argument('--cycles', type=int, default=200, help='relay periods per point')
+    parser.add_argument('--trial-seconds', type=float, default=2.0,
+                        help='trial time of each lockstep sweep trial')
+    parser.add_argument('--realtime-seconds', type=float, default=10.0,
+                        help='trial time of each realtime sweep trial')
+    parser.add_argument('--lockstep-sizes', default='4,8,16', help='N of the lockstep sweeps')
+    parser.add_argument('--realtime-sizes', default='4,8,12,16,24,32',
+                        help='N of the realtime sweep (it stops at the first below the rate)')
+    parser.add_argument('--grid32-seconds', type=float, default=60.0,
+                        help='trial time of the 32-robot lockstep trial (0: skip it)')
+    args = parser.parse_args()
+    out = args.out
+    if out.exists():
+        shutil.rmtree(out)
+    (out / 'trials').mkdir(parents=True)
+    # The probe joins the trials' domains on this machine only, as the runner does.
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    load_before = os.getloadavg()
+    began = time.monotonic()
+    say = lambda text: print(f'bench scale: {text}', file=sys.stderr, flush=True)
+
+    say('controller update vs neighbours')
+    update = controller_update([1, 2, 4, 8, 12, 16, 20, 25, 30], args.repeats)
+    say('relay link decisions vs N')
+    relay = relay_filtering([4, 8, 16, 32, 50, 100, 150, 200], args.cycles)
+
+    lockstep = {}
+    for layout in ('per-node', 'one'):
+        for n in (int(v) for v in args.lockstep_sizes.split(',')):
+            say(f'lockstep, {n} robots, processes {layout}')
+            path = grid_scenario(out / 'trials' / f'lock-{layout}-{n}.yaml', n, args.trial_seconds, False)
+            lockstep[layout, n] = run_trial(path, out / 'trials' / f'lock-{layout}-{n}', processes=layout,
+                                            probe=(layout == 'per-node' and n == 4))
+    realtime = {}
+    for n in (int(v) for v in args.realtime_sizes.split(',')):
+        say(f'realtime, {n} robots, every node its own process')
+        path = grid_scenario(out / 'trials' / f'rt-{n}.yaml', n, args.realtime_seconds, True)
+        realtime[n] = result = run_trial(path, out / 'trials' / f'rt-{n}', realtime=True, probe=(n == 4))
+        rates = list(result.get('metrics', {}).get('timing', {}).get('control_rate_hz', {}).values())
+        if not rates or min(rates) < RATE_SHARE / REALTIME_PERIOD_S:
+            break
+    grid32 = None
+    if args.grid32_seconds > 0:
+        say(f'grid32, {args.grid32_seconds:g} s lockstep, every node in one process')
+        path = out / 'grid32_circle.yaml'
+        data = yaml.safe_load(GRID32.read_text())
+        data['duration_s'] = args.grid32_seconds
+        path.write_text(yaml.safe_dump(data, sort_keys=False))
+        grid32 = run_trial(path, out / 'grid32', processes='one')
+        if 'metrics' in grid32:
+            lockstep['one', 32] = grid32
+    load_after = os.getloadavg()
+    write_report(out, args, update, relay, lockstep, realtime, grid32, load_before, load_after,
+                 time.monotonic() - began)
+    say(f'report in {out / "report.md"}')
+
+
+def write_report(out, args, update, relay, lockstep, realtime, grid32, load_before, load_after,
+                 seconds):
+    lines = [
+        '# Scale benchmark',
+        '',
+        f'`./scripts/bench scale` on {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, '
+        f'commit {_commit()}, {_machine()}. Load average (1, 5, 15 min) '
+        f'{", ".join(f"{v:.1f}" for v in load_before)} before and '
+        f'{", ".join(f"{v:.1f}" for v in load_after)} after; the benchmark took {seconds / 60:.1f} min. '
+        'A load average above the core count means other work shared the machine: every '
+        'figure below is then pessimistic.',
+        '',
+        '## One controller update vs neighbours in range',
+        '',
+        'Both phases with exact derivatives, neighbours inside the bump band (`bench_core.neighbourhood`).',
+        '',
+        '| neighbours | median [ms] | p95 [ms] |', '|---|---|---|',
+        *(f'| {n} | {_ms(med)} | {_ms(p95)} |' for n, med, p95 in update),
+        '',
+        '![controller update](controller_update.png)',
+        '',
+        '## Range relay: link decisions per period vs N',
+        '',
+        'One lockstep period of `RadioLinks` (decide every link from the true positions with the '
+        'grid index, look up every robot\'s deliveries, forget the period), robots of a square '
+        'formation 4 m apart (+-1 m), Rc = 6 m; messaging excluded. The N^2 column compares every '
+        'robot with every other by `hears`, as the relay did before the grid.',
+        '',
+        '| robots | grid median [ms] | grid p95 [ms] | N^2 median [ms] | neighbours per robot |',
+        '|---|---|---|---|---|',
+        *(f'| {n} | {_ms(med)} | {_ms(p95)} | {_ms(brute)} | {nb:.1f} |'
+          for n, med, p95, brute, nb in relay),
+        '',
+        '![relay filtering](relay_filtering.png)',
+        '',
+    ]
+    _plot(out / 'controller_update.png', 'One control update (both phases)', 'neighbours in range',
+          'time [ms]', [('median', [u[0] for u in update], [u[1] * 1e3 for u in update], 'o-'),
+                        ('p95', [u[0] for u in update], [u[2] * 1e3 for u in update], 's--')])
+    ns = [r[0] for r in relay]
+    scale = relay[-1][1] / (ns[-1] * math.log(ns[-1]))
+    _plot(out / 'relay_filtering.png', 'Relay link decisions per period', 'robots N', 'time [ms]',
+          [('grid index, median', ns, [r[1] * 1e3 for r in relay], 'o-'),
+           ('grid index, p95', ns, [r[2] * 1e3 for r in relay], 's--'),
+           ('all pairs (N^2), median', ns, [r[3] * 1e3 for r in relay], '^-'),
+           ('N log N (fitted at N = 200)', ns, [scale * n * math.log(n) * 1e3 for n in ns], 'k:')],
+          log=True)
+
+    lines += ['## End-to-end latency: state published -> torque computed from it', '']
+    probed = [('lockstep, 4 robots, every node its own process', lockstep.get(('per-node', 4))),
+              ('realtime at 50 Hz, 4 robots, every node its own process', realtime.get(4))]
+    lines += ['DDS source timestamps of a robot\'s `odom` and of the `cmd_wheel_torque` its controller '
+              'computed from it, taken by a probe node in the trial\'s domain. Lockstep includes the '
+              'two relay rounds of the period (the controller waits for its neighbours); realtime is '
+              'the direct path (the controller runs on each new state with the latest neighbour '
+              'terms).', '', '| trial | samples | median [ms] | p95 [ms] | p99 [ms] |',
+              '|---|---|---|---|---|']
+    series = []
+    for label, result in probed:
+        values = (result or {}).get('latency_s') or []
+        lines.append(f'| {label} | {len(values)} | {_ms(percentile(values, 0.5))} | '
+                     f'{_ms(percentile(values, 0.95))} | {_ms(percentile(values, 0.99))} |')
+        if values:
+            ordered = sorted(values)
+            series.append((label.split(',')[0], [v * 1e3 for v in ordered],
+                           [(i + 1) / len(ordered) for i in range(len(ordered))], '-'))
+    if series:
+        _plot(out / 'latency.png', 'State to torque latency (CDF)', 'latency [ms]', 'fraction', series)
+        lines += ['', '![latency](latency.png)']
+    lines += ['', '## Lockstep: simulated seconds per wall second vs N', '',
+              f'{args.trial_seconds:g} s of trial (the first N robots of grid32, 20 ms period); the '
+              '32-robot point is the full grid32 trial below. "CPU" is the share of one core '
+              'used by all of the trial\'s processes over the running part of the trial, "busiest" '
+              'the process using most.', '',
+              '| robots | processes | simulated s per wall s | start-up [s] | CPU [cores] | busiest process [cores] |',
+              '|---|---|---|---|---|---|']
+    plot_series = {}
+    for (layout, n), result in sorted(lockstep.items(), key=lambda item: (item[0][0], item[0][1])):
+        metrics = result.get('metrics')
+        cpu = result.get('cpu', {})
+        if metrics is None:
+            lines.append(f'| {n} | {layout} | {_trial_cell(result)} | | | |')
+            continue
+        speed = metrics['duration_s'] / metrics['timing']['wall_time_s']
+        plot_series.setdefault(layout, []).append((n, speed))
+        lines.append(f'| {n} | {layout} ({metrics_processes(result)}) | {speed:.3f} | '
+                     f'{result.get("startup_s", math.nan):.1f} | {cpu.get("total_cores", math.nan):.2f} | '
+                     f'{cpu.get("busiest", "?")} {cpu.get("busiest_cores", math.nan):.2f} |')
+    _plot(out / 'lockstep_speed.png', 'Lockstep speed', 'robots N', 'simulated s per wall s',
+          [(f'processes: {layout}', [p[0] for p in pts], [p[1] for p in pts], 'o-')
+           for layout, pts in plot_series.items()])
+    lines += ['', '![lockstep speed](lockstep_speed.png)', '']
+
+    lines += ['## Realtime: achieved control rate vs N, every node its own process', '',
+              f'{args.realtime_seconds:g} s at 50 Hz (L = 2, 40 N m limits), the first N robots of '
+              f'grid32; the sweep stops at the first N whose slowest robot falls below '
+              f'{RATE_SHARE:.0%} of 50 Hz. Neighbour age: how much older than the state the '
+              'neighbour terms used were (p50 / p99).', '',
+              '| robots | processes | control rate min / median [Hz] | neighbour age p50 / p99 [ms] '
+              '| start-up [s] | CPU [cores] | busiest process [cores] | outcome |',
+              '|---|---|---|---|---|---|---|---|']
+    rt_points = []
+    for n, result in realtime.items():
+        metrics = result.get('metrics')
+        cpu = result.get('cpu', {})
+        if metrics is None:
+            lines.append(f'| {n} | | {_trial_cell(result)} | | | | | |')
+            continue
+        rates = sorted(metrics['timing']['control_rate_hz'].values())
+        age = metrics['timing']['neighbour_age_s']
+        rt_points.append((n, rates[0], statistics.median(rates), cpu.get('total_cores', math.nan)))
+        outcome = ('diverged at ' + f'{metrics["diverged"]["t_s"]:.1f} s' if metrics['diverged']
+                   else f'{metrics["collisions"]} collision samples')
+        lines.append(f'| {n} | {metrics_processes(result)} | {rates[0]:.1f} / {statistics.median(rates):.1f} | '
+                     f'{_ms(age["p50"])} / {_ms(age["p99"])} | {result.get("startup_s", math.nan):.1f} | '
+                     f'{cpu.get("total_cores", math.nan):.2f} of {os.cpu_count()} | '
+                     f'{cpu.get("busiest", "?")} {cpu.get("busiest_cores", math.nan):.2f} | {outcome} |')
+    if rt_points:
+        _plot(out / 'realtime_rate.png', 'Realtime control rate (every node its own process)',
+              'robots N', 'control rate [Hz]',
+              [('slowest robot', [p[0] for p in rt_points], [p[1] for p in rt_points], 'o-'),
+               ('median robot', [p[0] for p in rt_points], [p[2] for p in rt_points], 's--')],
+              hline=(50.0, 'configured 50 Hz'))
+        lines += ['', '![realtime rate](realtime_rate.png)', '', saturation_note(rt_points), '']
+
+    lines += ['## 32 robots in lockstep, every node in one process', '']
+    if grid32 is None:
+        lines.append('Skipped (`--grid32-seconds 0`).')
+    elif 'metrics' not in grid32:
+        lines.append(_trial_cell(grid32))
+    else:
+        m = grid32['metrics']
+        lines += [f'`scenarios/grid32_circle.yaml` for {m["duration_s"]:g} s: exit status {grid32["exit"]}, '
+                  f'{m["collisions"]} collision samples, diverged: {m["diverged"]}, minimum clearance '
+                  f'{m["min_clearance_m"]:.3f} m, final position error {m["final_position_error_m"]:.3f} m, '
+                  f'{m["duration_s"] / m["timing"]["wall_time_s"]:.3f} simulated s per wall s '
+                  f'({m["timing"]["wall_time_s"]:.0f} s wall, start-up {grid32.get("startup_s", math.nan):.0f} s).',
+                  '']
+        for name in ('paths', 'clearance', 'errors'):
+            if (out / 'grid32' / f'{name}.png').exists():
+                lines.append(f'![grid32 {name}](grid32/{name}.png)')
+    (out / 'report.md').write_text('\n'.join(lines) + '\n')
+
+
+def metrics_processes(result):
+    return result.get('provenance', {}).get('processes', '?')
+
+
+def saturation_note(points):
+    """A sentence on what saturates at the largest N measured."""
+    n, slowest, _, cores = points[-1]
+    cpu_bound = cores >= 0.9 * os.cpu_count()
+    below = slowest < RATE_SHARE * 50.0
+    return (f'At {n} robots the slowest robot ran at {slowest:.1f} Hz '
+            f'({"below" if below else "still above"} {RATE_SHARE:.0%} of the rate) with the trial using '
+            f'{cores:.2f} of {os.cpu_count()} cores: '
+            + ('the CPUs are saturated, by executor wake-ups (every message is one Python callback; see '
+               'the busiest process).' if cpu_bound else
+               'the CPUs are not saturated by the trial alone, so scheduling latency (other load on the '
+               'machine) and single busy processes are what limit it.'))
+
+
+if __name__ == '__main__':
+    main()
