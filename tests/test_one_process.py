@@ -9,6 +9,7 @@ import yaml
 
 from formation_controller.metrics import compute_metrics
 from formation_controller.outputs import read_samples_csv, write_samples_csv
+from formation_controller.params import write_params_file
 from formation_controller.runner import trial_nodes
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
@@ -50,6 +51,10 @@ def test_process_layouts_host_every_node_once():
         procs = trial_nodes(scenario, 'lockstep', layout)
         assert len(procs) == count
         assert sorted(fqn for proc in procs for _, fqn in proc.hosted) == everything
+    elsewhere = trial_nodes(scenario, 'lockstep', 2, remote_robots=[5, 6, 7, 8])
+    assert sorted(fqn for proc in elsewhere for _, fqn in proc.hosted) == [
+        fqn for fqn in everything if not fqn.startswith(('/robot_5/', '/robot_6/', '/robot_7/',
+                                                         '/robot_8/'))]
     realtime = trial_nodes(scenario, 'realtime', 'one')
     assert '/lockstep_clock' not in [fqn for _, fqn in realtime[0].hosted]
     with pytest.raises(ValueError):
@@ -81,6 +86,25 @@ def test_one_process_lockstep_8_robots_20s_equals_centralized_simulation(ros_pro
     assert worst <= 1e-6
     provenance = yaml.safe_load((out / 'provenance.json').read_text())
     assert provenance['process_layout'] == 'one' and provenance['processes'] == 1
+
+
+def test_robots_started_elsewhere_join_the_trial(ros_processes, tmp_path):
+    """As on a second machine: robots 5-8 in a trial_container started by hand with
+    the params file of the scenario; the runner waits for them, drives and records
+    them, and the result still equals the centralized simulation."""
+    path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
+    params = tmp_path / 'params.yaml'
+    write_params_file(load_scenario(path), params, 'lockstep')
+    remote = ros_processes.start('formation_controller', 'trial_container', '--params-file',
+                                 str(params), '--', '--robots', '5,6,7,8')
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
+                                      '--quiet', '--processes', 'one', '--remote-robots', '5,6,7,8',
+                                      timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert 'robots [5, 6, 7, 8] run elsewhere' in result.stderr
+    assert remote.poll() is None   # the runner leaves it alone
+    assert largest_difference(out, path, tmp_path) <= 1e-6
 
 
 @pytest.mark.slow

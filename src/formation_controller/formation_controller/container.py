@@ -59,7 +59,8 @@ def make_nodes(robot_ids, trial_nodes=()):
     return nodes
 
 
-def _id_list(text):
+def robot_id_list(text):
+    """argparse type of a comma-separated list of distinct robot ids."""
     try:
         ids = [int(part) for part in text.split(',') if part.strip()]
     except ValueError:
@@ -82,7 +83,7 @@ def main(args=None):
     """Entry point of ``ros2 run formation_controller trial_container``."""
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(prog='trial_container', description=__doc__.splitlines()[0])
-    parser.add_argument('--robots', type=_id_list, default=[],
+    parser.add_argument('--robots', type=robot_id_list, default=[],
                         help='comma-separated ids of the robots whose two nodes to run')
     parser.add_argument('--with', dest='trial_nodes', type=_node_list, default=[],
                         help=f'comma-separated trial-wide nodes to run too: {", ".join(TRIAL_NODES)}')

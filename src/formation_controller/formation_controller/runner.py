@@ -38,7 +38,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
-from formation_controller.container import container_arguments, hosted_nodes
+from formation_controller.container import robot_id_list, container_arguments, hosted_nodes
 from formation_controller.conversions import internals_from_msg
 from formation_controller.params import robot_namespace, write_params_file
 from formation_controller.scenario import ScenarioError, load_scenario
@@ -148,12 +148,13 @@ def container_process(name, robot_ids, trial_nodes=()):
                        hosted=hosted_nodes(robot_ids, trial_nodes))
 
 
-def trial_nodes(scenario, mode, processes='per-node'):
+def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
     """The processes of a trial, in start order.
 
     ``processes``: ``'per-node'`` (every node its own process), ``'one'`` (every node
     in one ``trial_container``) or an integer K (robots K at a time in a
-    ``trial_container``; the reference generator, relay and clock their own).
+    ``trial_container``; the reference generator, relay and clock their own). The
+    robots of ``remote_robots`` get no process: theirs run elsewhere.
 
     Raises
     ------
@@ -162,7 +163,7 @@ def trial_nodes(scenario, mode, processes='per-node'):
     """
     if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
         raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
-    ids = [spec.id for spec in scenario.robots]
+    ids = [spec.id for spec in scenario.robots if spec.id not in remote_robots]
     if processes == 'one':
         trial_wide = ['reference_generator', 'range_relay']
         if mode == 'lockstep':
@@ -351,10 +352,15 @@ class TrialRunner:
         Lockstep: wall seconds without a complete period before the trial ends.
     processes : {'per-node', 'one'} or int
         How the nodes are spread over processes (:func:`trial_nodes`).
+    remote_robots : sequence of int
+        Robots whose nodes run in processes started elsewhere (another machine,
+        ``trial_container`` with the same params file): the runner waits for them,
+        drives their lifecycles and records them, but neither starts nor stops them.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
-                 network=False, stall_timeout_s=30.0, progress=True, processes='per-node'):
+                 network=False, stall_timeout_s=30.0, progress=True, processes='per-node',
+                 remote_robots=()):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -367,7 +373,11 @@ class TrialRunner:
         self.stall_timeout_s = stall_timeout_s
         self.progress = progress
         self.processes = processes
-        self.nodes = trial_nodes(self.scenario, mode, processes)
+        unknown = sorted(set(remote_robots) - {spec.id for spec in self.scenario.robots})
+        if unknown:
+            raise ScenarioError(f'remote robots {unknown} are not in the scenario')
+        self.remote_robots = sorted(remote_robots)
+        self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots)
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -397,7 +407,8 @@ class TrialRunner:
             else:
                 os.environ.pop(key, None)
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
-                  f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}')
+                  f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
+                  + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else ''))
         # SIGINT stays Python's KeyboardInterrupt (rclpy's handler would instead shut
         # the context down under whatever the runner is doing).
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -413,6 +424,7 @@ class TrialRunner:
                 proc.start(params_file, env, log_dir)
             recorder = Recorder(node, self.scenario, self._say)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
+            hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(node)
             # Everything that reacts to time first, then what starts it: the
@@ -446,7 +458,8 @@ class TrialRunner:
                 command_line=command_line or ['trial'], mode=self.mode,
                 extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
                        'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
-                       'processes': len(self.nodes), 'process_layout': self.processes},
+                       'processes': len(self.nodes), 'process_layout': self.processes,
+                       'remote_robots': self.remote_robots},
                 extra_metrics={'timing': recorder.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -465,6 +478,9 @@ class TrialRunner:
                           waiting=self._check_processes)
         except TransitionFailed as err:
             proc = next(p for p, _, fqn in hosted if fqn == err.fqn)
+            if proc is None:
+                raise TrialFailure(f'{err.fqn} (started elsewhere) could not {label}: '
+                                   f'{err.reason}') from None
             raise TrialFailure(f'{err.fqn} could not {label}: {err.reason} (log: {proc.log_path}):\n'
                                + _tail(proc.log_path)) from None
 
@@ -614,6 +630,9 @@ def main(argv=None):
     parser.add_argument('--processes', type=_process_layout, default='per-node',
                         help="per-node (default: every node its own process), one (every node "
                              "in one process) or K (K robots' nodes per process)")
+    parser.add_argument('--remote-robots', type=robot_id_list, default=[], metavar='IDS',
+                        help='comma-separated robots whose nodes run elsewhere (another machine): '
+                             'waited for, driven and recorded, never started or stopped')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     args = parser.parse_args(argv)
     try:
@@ -621,7 +640,8 @@ def main(argv=None):
                              relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
                                     'seed': args.seed},
                              domain_id=args.domain_id, network=args.network,
-                             progress=not args.quiet, processes=args.processes)
+                             progress=not args.quiet, processes=args.processes,
+                             remote_robots=args.remote_robots)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
