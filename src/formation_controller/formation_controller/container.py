@@ -1,6 +1,6 @@
 """``trial_container``: many nodes of a trial in one process, on one executor.
 
-    trial_container --robots 1,2,3 [--with reference_generator,range_relay,lockstep_clock]
+    trial_container --robots 1-16,20 [--with reference_generator,range_relay,lockstep_clock]
         --ros-args --params-file params.yaml
 
 Each robot gets its dynamics node and its controller in its own namespace
@@ -60,11 +60,16 @@ def make_nodes(robot_ids, trial_nodes=()):
 
 
 def robot_id_list(text):
-    """argparse type of a comma-separated list of distinct robot ids."""
+    """argparse type of distinct robot ids: ``1,2,5`` or ranges ``1-16,20``."""
+    ids = []
     try:
-        ids = [int(part) for part in text.split(',') if part.strip()]
+        for part in (p.strip() for p in text.split(',')):
+            if not part:
+                continue
+            low, dash, high = part.partition('-')
+            ids += list(range(int(low), int(high) + 1)) if dash else [int(low)]
     except ValueError:
-        raise argparse.ArgumentTypeError(f'robot ids must be integers, got {text!r}') from None
+        raise argparse.ArgumentTypeError(f'robot ids must be integers or ranges, got {text!r}') from None
     if len(set(ids)) != len(ids) or any(rid < 0 for rid in ids):
         raise argparse.ArgumentTypeError(f'robot ids must be distinct and >= 0, got {text!r}')
     return ids
@@ -84,7 +89,7 @@ def main(args=None):
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(prog='trial_container', description=__doc__.splitlines()[0])
     parser.add_argument('--robots', type=robot_id_list, default=[],
-                        help='comma-separated ids of the robots whose two nodes to run')
+                        help='ids of the robots whose two nodes to run: 1,2,5 or 1-16,20')
     parser.add_argument('--with', dest='trial_nodes', type=_node_list, default=[],
                         help=f'comma-separated trial-wide nodes to run too: {", ".join(TRIAL_NODES)}')
     own = parser.parse_args(remove_ros_args(argv)[1:])
