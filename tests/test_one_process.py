@@ -3,10 +3,13 @@ same lockstep result as the centralized simulation; and the 32-robot scenario.""
 
 from pathlib import Path
 
+import argparse
+
 import numpy as np
 import pytest
 import yaml
 
+from formation_controller.container import robot_id_list
 from formation_controller.metrics import compute_metrics
 from formation_controller.outputs import read_samples_csv, write_samples_csv
 from formation_controller.params import write_params_file
@@ -59,6 +62,14 @@ def test_process_layouts_host_every_node_once():
     assert '/lockstep_clock' not in [fqn for _, fqn in realtime[0].hosted]
     with pytest.raises(ValueError):
         trial_nodes(scenario, 'lockstep', 0)
+
+
+def test_robot_id_lists_and_ranges():
+    assert robot_id_list('1-4,7') == [1, 2, 3, 4, 7]
+    assert robot_id_list('12') == [12]
+    for bad in ('1-', '-3', 'a', '1,1', '1-3,2'):
+        with pytest.raises(argparse.ArgumentTypeError):
+            robot_id_list(bad)
 
 
 def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_processes, tmp_path):
