@@ -38,7 +38,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
-from formation_controller.container import robot_id_list, container_arguments, hosted_nodes
+from formation_controller.container import container_arguments, hosted_nodes, robot_id_list
 from formation_controller.conversions import internals_from_msg
 from formation_controller.params import robot_namespace, write_params_file
 from formation_controller.scenario import ScenarioError, load_scenario
