@@ -561,7 +561,12 @@ class TrialRunner:
         self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
                   f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
 
-    def _stop_all(self, status, timeout=10.0):
+    def _stop_all(self, status, timeout=None):
+        if timeout is None:
+            # Destroying a node takes up to ~0.2 s on a loaded machine (each of its
+            # endpoints unmatches from the others of its process): a process of 67
+            # nodes needed over 10 s.
+            timeout = 10.0 + 0.3 * max(len(proc.hosted) for proc in self.nodes)
         started = [proc for proc in self.nodes if proc.popen is not None]
         alive = {proc for proc in started if proc.popen.poll() is None}
         for proc in alive:
