@@ -144,6 +144,13 @@ def _cpu_ticks(marker):
     return out
 
 
+def _machine_ticks():
+    """``(busy, total)`` CPU ticks of the whole machine since boot (/proc/stat)."""
+    values = [int(v) for v in Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]]
+    idle = values[3] + values[4]   # idle, iowait
+    return sum(values) - idle, sum(values)
+
+
 def _process_label(words):
     # Console scripts run as "python SCRIPT ...", the runner as "python -m MODULE ...".
     if Path(words[0]).name.startswith('python') and len(words) > 1:
@@ -243,7 +250,7 @@ def run_trial(scenario, out, *, realtime=False, processes='per-node', probe=Fals
         else:
             time.sleep(0.05)
         if first_progress and (window is None or time.monotonic() - window[1][0] > 0.5):
-            snapshot = (time.monotonic(), _cpu_ticks(str(out)))
+            snapshot = (time.monotonic(), _cpu_ticks(str(out)), _machine_ticks())
             # Stop updating once processes start leaving: that is the shutdown.
             if window is None:
                 window = (snapshot, snapshot)
@@ -259,8 +266,10 @@ def run_trial(scenario, out, *, realtime=False, processes='per-node', probe=Fals
         per_process = {pid: (label, (window[1][1][pid][1] - ticks) / CLK_TCK / span)
                        for pid, (label, ticks) in window[0][1].items() if pid in window[1][1]}
         busiest = max(per_process.values(), key=lambda item: item[1], default=('none', 0.0))
+        busy = [b - a for a, b in zip(window[0][2], window[1][2])]
         result['cpu'] = {'total_cores': sum(share for _, share in per_process.values()),
                          'busiest': busiest[0], 'busiest_cores': busiest[1],
+                         'machine_busy': busy[0] / max(busy[1], 1),
                          'processes': len(per_process), 'window_s': span}
     for name in ('metrics', 'provenance'):
         file = Path(out) / f'{name}.json'
@@ -366,10 +375,13 @@ def main():
     for n in (int(v) for v in args.realtime_sizes.split(',')):
         say(f'realtime, {n} robots, every node its own process')
         path = grid_scenario(out / 'trials' / f'rt-{n}.yaml', n, args.realtime_seconds, True)
-        realtime[n] = result = run_trial(path, out / 'trials' / f'rt-{n}', realtime=True, probe=(n == 4))
+        realtime['per-node', n] = result = run_trial(path, out / 'trials' / f'rt-{n}', realtime=True,
+                                                     probe=(n == 4))
         rates = list(result.get('metrics', {}).get('timing', {}).get('control_rate_hz', {}).values())
         if not rates or min(rates) < RATE_SHARE / REALTIME_PERIOD_S:
             break
+    say(f'realtime, {n} robots, every node in one process (for comparison)')
+    realtime['one', n] = run_trial(path, out / 'trials' / f'rt-one-{n}', realtime=True, processes='one')
     grid32 = None
     if args.grid32_seconds > 0:
         say(f'grid32, {args.grid32_seconds:g} s lockstep, every node in one process')
@@ -436,7 +448,7 @@ def write_report(out, args, update, relay, lockstep, realtime, grid32, load_befo
 
     lines += ['## End-to-end latency: state published -> torque computed from it', '']
     probed = [('lockstep, 4 robots, every node its own process', lockstep.get(('per-node', 4))),
-              ('realtime at 50 Hz, 4 robots, every node its own process', realtime.get(4))]
+              ('realtime at 50 Hz, 4 robots, every node its own process', realtime.get(('per-node', 4)))]
     lines += ['DDS source timestamps of a robot\'s `odom` and of the `cmd_wheel_torque` its controller '
               'computed from it, taken by a probe node in the trial\'s domain. Lockstep includes the '
               'two relay rounds of the period (the controller waits for its neighbours); realtime is '
@@ -482,26 +494,31 @@ def write_report(out, args, update, relay, lockstep, realtime, grid32, load_befo
     lines += ['## Realtime: achieved control rate vs N, every node its own process', '',
               f'{args.realtime_seconds:g} s at 50 Hz (L = 2, 40 N m limits), the first N robots of '
               f'grid32; the sweep stops at the first N whose slowest robot falls below '
-              f'{RATE_SHARE:.0%} of 50 Hz. Neighbour age: how much older than the state the '
-              'neighbour terms used were (p50 / p99).', '',
+              f'{RATE_SHARE:.0%} of 50 Hz; the last N is then also run with every node in one '
+              'process. Neighbour age: how much older than the state the neighbour terms used '
+              'were (p50 / p99). "machine" is how busy all cores were, this trial and any other '
+              'work together.', '',
               '| robots | processes | control rate min / median [Hz] | neighbour age p50 / p99 [ms] '
-              '| start-up [s] | CPU [cores] | busiest process [cores] | outcome |',
-              '|---|---|---|---|---|---|---|---|']
+              '| start-up [s] | CPU [cores] | machine busy | busiest process [cores] | outcome |',
+              '|---|---|---|---|---|---|---|---|---|']
     rt_points = []
-    for n, result in realtime.items():
+    for (layout, n), result in realtime.items():
         metrics = result.get('metrics')
         cpu = result.get('cpu', {})
         if metrics is None:
-            lines.append(f'| {n} | | {_trial_cell(result)} | | | | | |')
+            lines.append(f'| {n} | {layout} | {_trial_cell(result)} | | | | | | |')
             continue
         rates = sorted(metrics['timing']['control_rate_hz'].values())
         age = metrics['timing']['neighbour_age_s']
-        rt_points.append((n, rates[0], statistics.median(rates), cpu.get('total_cores', math.nan)))
+        if layout == 'per-node':
+            rt_points.append((n, rates[0], statistics.median(rates), cpu, result.get('startup_s', math.nan)))
         outcome = ('diverged at ' + f'{metrics["diverged"]["t_s"]:.1f} s' if metrics['diverged']
                    else f'{metrics["collisions"]} collision samples')
-        lines.append(f'| {n} | {metrics_processes(result)} | {rates[0]:.1f} / {statistics.median(rates):.1f} | '
-                     f'{_ms(age["p50"])} / {_ms(age["p99"])} | {result.get("startup_s", math.nan):.1f} | '
+        lines.append(f'| {n} | {layout} ({metrics_processes(result)}) | {rates[0]:.1f} / '
+                     f'{statistics.median(rates):.1f} | {_ms(age["p50"])} / {_ms(age["p99"])} | '
+                     f'{result.get("startup_s", math.nan):.1f} | '
                      f'{cpu.get("total_cores", math.nan):.2f} of {os.cpu_count()} | '
+                     f'{cpu.get("machine_busy", math.nan):.0%} | '
                      f'{cpu.get("busiest", "?")} {cpu.get("busiest_cores", math.nan):.2f} | {outcome} |')
     if rt_points:
         _plot(out / 'realtime_rate.png', 'Realtime control rate (every node its own process)',
@@ -535,17 +552,26 @@ def metrics_processes(result):
 
 
 def saturation_note(points):
-    """A sentence on what saturates at the largest N measured."""
-    n, slowest, _, cores = points[-1]
-    cpu_bound = cores >= 0.9 * os.cpu_count()
-    below = slowest < RATE_SHARE * 50.0
-    return (f'At {n} robots the slowest robot ran at {slowest:.1f} Hz '
-            f'({"below" if below else "still above"} {RATE_SHARE:.0%} of the rate) with the trial using '
-            f'{cores:.2f} of {os.cpu_count()} cores: '
-            + ('the CPUs are saturated, by executor wake-ups (every message is one Python callback; see '
-               'the busiest process).' if cpu_bound else
-               'the CPUs are not saturated by the trial alone, so scheduling latency (other load on the '
-               'machine) and single busy processes are what limit it.'))
+    """Sentences on what saturates at the largest N measured."""
+    n, slowest, _, cpu, startup = points[-1]
+    below = slowest < RATE_SHARE / REALTIME_PERIOD_S
+    text = (f'At {n} robots the slowest robot ran at {slowest:.1f} Hz '
+            f'({"below" if below else "still above"} {RATE_SHARE:.0%} of the rate), the trial using '
+            f'{cpu.get("total_cores", math.nan):.2f} of {os.cpu_count()} cores while the machine was '
+            f'{cpu.get("machine_busy", math.nan):.0%} busy; busiest process '
+            f'{cpu.get("busiest", "?")} at {cpu.get("busiest_cores", math.nan):.2f} cores; start-up '
+            f'{startup:.1f} s (at {points[0][0]} robots: {points[0][4]:.1f} s). ')
+    if cpu.get('machine_busy', 0.0) >= 0.9:
+        text += ('The CPUs are saturated: every message is one Python callback (an executor '
+                 'wake-up), about 9 N per period in all, 2 N of them in the relay')
+        text += (', with the rest of the machine\'s load taking its share.'
+                 if cpu.get('total_cores', 0.0) < 0.8 * os.cpu_count() else '.')
+    elif cpu.get('busiest_cores', 0.0) >= 0.9:
+        text += 'One process is saturated: its single executor thread handles every callback it gets.'
+    else:
+        text += ('Neither the CPUs nor one process are saturated: the scheduling latency of '
+                 'many processes waking each period is what limits the rate.')
+    return text
 
 
 if __name__ == '__main__':
