@@ -2,7 +2,9 @@
 
 Starts every node of the trial as its own process, the way ``ros2 run`` starts it
 (the reference generator, the range relay, each robot's dynamics node and controller,
-and in lockstep the clock owner), with the parameters generated from the scenario.
+and in lockstep the clock owner), with the parameters generated from the scenario;
+or, with ``--processes``, several robots' nodes (or all nodes) per process in
+``trial_container`` processes (:mod:`formation_controller.container`).
 It configures them, waits until every topic has the publishers and subscribers it
 needs, activates them (the reference generator and the clock last, so the trial's
 time starts only when everything is active), records what the nodes publish, prints
@@ -44,6 +46,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
+from formation_controller.container import container_arguments, hosted_nodes, robot_id_list
 from formation_controller.conversions import internals_from_msg
 from formation_controller.params import robot_namespace, write_params_file
 from formation_controller.scenario import ScenarioError, load_scenario
@@ -116,13 +119,21 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
 
 
 class NodeProcess:
-    """One node of the trial, started as ``ros2 run`` would start it."""
+    """One process of the trial, started as ``ros2 run`` would start it.
 
-    def __init__(self, package, executable, name, namespace=''):
+    ``hosted`` lists the ``(executable, fully qualified name)`` of the lifecycle
+    nodes it runs (default: the one node ``namespace/name`` of ``executable``);
+    ``label`` names the process in logs and messages.
+    """
+
+    def __init__(self, package, executable, name, namespace='', arguments=(), hosted=None):
         self.package = package
         self.executable = executable
         self.fqn = f'{namespace}/{name}'
+        self.label = self.fqn if hosted is None else name
         self.namespace = namespace
+        self.arguments = list(arguments)
+        self.hosted = hosted or [(executable, self.fqn)]
         self.popen = None
         self.log_path = None
         self.reported = False
@@ -130,35 +141,69 @@ class NodeProcess:
     def command(self, params_file, enclave_prefix=None):
         """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
         command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
-                                self.executable), '--ros-args', '--params-file', str(params_file)]
+                                self.executable), *self.arguments,
+                   '--ros-args', '--params-file', str(params_file)]
         if self.namespace:
             command += ['-r', f'__ns:={self.namespace}']
         if enclave_prefix:
-            command += ['--enclave', enclave_path(enclave_prefix, self.fqn)]
+            # One enclave per process: a container's nodes share its participant.
+            command += ['--enclave', enclave_path(enclave_prefix, '/' + self.label.strip('/'))]
         return command
 
     def start(self, params_file, env, log_dir, enclave_prefix=None):
         command = self.command(params_file, enclave_prefix)
-        self.log_path = log_dir / (self.fqn.strip('/').replace('/', '.') + '.log')
+        self.log_path = log_dir / (self.label.strip('/').replace('/', '.') + '.log')
         with open(self.log_path, 'w') as log:
             self.popen = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
 
 
-def enclave_path(prefix, fqn):
-    """The SROS2 enclave of the node ``fqn`` under ``prefix`` (e.g. ``/formation``)."""
-    return '/' + '/'.join(part for part in (prefix + fqn).split('/') if part)
+def enclave_path(prefix, name):
+    """The SROS2 enclave of the process ``name`` (a node's fully qualified name, or a
+    container's) under ``prefix`` (e.g. ``/formation``)."""
+    return '/' + '/'.join(part for part in (prefix + '/' + name).split('/') if part)
 
 
-def trial_nodes(scenario, mode):
-    """The processes of a trial, in start order."""
+def container_process(name, robot_ids, trial_nodes=()):
+    """A ``trial_container`` process running those robots' nodes and trial-wide nodes."""
+    return NodeProcess('formation_controller', 'trial_container', name,
+                       arguments=container_arguments(robot_ids, trial_nodes),
+                       hosted=hosted_nodes(robot_ids, trial_nodes))
+
+
+def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
+    """The processes of a trial, in start order.
+
+    ``processes``: ``'per-node'`` (every node its own process), ``'one'`` (every node
+    in one ``trial_container``) or an integer K (robots K at a time in a
+    ``trial_container``; the reference generator, relay and clock their own). The
+    robots of ``remote_robots`` get no process: theirs run elsewhere.
+
+    Raises
+    ------
+    ValueError
+        For any other ``processes``.
+    """
+    if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
+        raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
+    ids = [spec.id for spec in scenario.robots if spec.id not in remote_robots]
+    if processes == 'one':
+        trial_wide = ['reference_generator', 'range_relay']
+        if mode == 'lockstep':
+            trial_wide.append('lockstep_clock')
+        return [container_process('trial_container', ids, trial_wide)]
     nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
              NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
-    for spec in scenario.robots:
-        ns = robot_namespace(spec.id)
-        nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
-                  NodeProcess('formation_controller', 'formation_controller',
-                              'formation_controller', ns)]
+    if processes == 'per-node':
+        for rid in ids:
+            ns = robot_namespace(rid)
+            nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
+                      NodeProcess('formation_controller', 'formation_controller',
+                                  'formation_controller', ns)]
+    else:
+        for start in range(0, len(ids), processes):
+            group = ids[start:start + processes]
+            nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group))
     if mode == 'lockstep':
         nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
     return nodes
@@ -330,13 +375,20 @@ class TrialRunner:
         Lockstep: wall seconds without a complete period before the clock owner
         names the silent node and the trial ends (the runner itself gives up 20 s
         later, should the clock owner be the silent one).
+    processes : {'per-node', 'one'} or int
+        How the nodes are spread over processes (:func:`trial_nodes`).
+    remote_robots : sequence of int
+        Robots whose nodes run in processes started elsewhere (another machine,
+        ``trial_container`` with the same params file): the runner waits for them,
+        drives their lifecycles and records them, but neither starts nor stops them.
     enclave_prefix : str, optional
-        SROS2: start every node with ``--enclave <prefix><node name>`` and the
+        SROS2: start every process with ``--enclave <prefix>/<its name>`` and the
         runner with ``<prefix>/trial_runner``.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
-                 network=False, stall_timeout_s=10.0, progress=True, enclave_prefix=None):
+                 network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
+                 remote_robots=(), enclave_prefix=None):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -348,8 +400,13 @@ class TrialRunner:
         self.network = network
         self.stall_timeout_s = stall_timeout_s
         self.progress = progress
+        self.processes = processes
+        unknown = sorted(set(remote_robots) - {spec.id for spec in self.scenario.robots})
+        if unknown:
+            raise ScenarioError(f'remote robots {unknown} are not in the scenario')
+        self.remote_robots = sorted(remote_robots)
         self.enclave_prefix = enclave_prefix
-        self.nodes = trial_nodes(self.scenario, mode)
+        self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots)
         self.died = []
         self._clock_report = None
 
@@ -382,13 +439,14 @@ class TrialRunner:
             else:
                 os.environ.pop(key, None)
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
-                  f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}')
+                  f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
+                  + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else ''))
         # SIGINT stays Python's KeyboardInterrupt (rclpy's handler would instead shut
         # the context down under whatever the runner is doing).
         init_args = None
         if self.enclave_prefix:
             init_args = ['trial', '--ros-args', '--enclave',
-                         enclave_path(self.enclave_prefix, '/trial_runner')]
+                         enclave_path(self.enclave_prefix, 'trial_runner')]
         rclpy.init(args=init_args, signal_handler_options=SignalHandlerOptions.NO)
         node = Node('trial_runner')
         self._executor = make_executor()
@@ -403,14 +461,16 @@ class TrialRunner:
             recorder = Recorder(node, self.scenario, self._say)
             quiet_subscription(node, DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                EXCHANGE_QOS)
-            self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', self.nodes)
+            hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
+            hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
+            self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(node)
             # Everything that reacts to time first, then what starts it: the
             # reference generator, then (lockstep) the clock, whose t = 0 tick the
             # others must not miss.
             starters = ('reference_generator', 'lockstep_clock')
-            groups = [[p for p in self.nodes if p.executable not in starters]]
-            groups += [[p for p in self.nodes if p.executable == name] for name in starters]
+            groups = [[h for h in hosted if h[1] not in starters]]
+            groups += [[h for h in hosted if h[1] == name] for name in starters]
             for group in groups:
                 if group:
                     self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
@@ -441,7 +501,8 @@ class TrialRunner:
                 command_line=command_line or ['trial'], mode=self.mode,
                 extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
                        'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
-                       'processes': len(self.nodes), 'died': self.died},
+                       'processes': len(self.nodes), 'process_layout': self.processes,
+                       'remote_robots': self.remote_robots, 'died': self.died},
                 extra_metrics={'timing': recorder.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -453,13 +514,17 @@ class TrialRunner:
                 status = EXIT_UNSAFE
         return status
 
-    def _transition_all(self, node, transition, label, procs, timeout=30.0):
+    def _transition_all(self, node, transition, label, hosted, timeout=30.0):
+        """``hosted``: the ``(process, executable, fully qualified name)`` to change."""
         try:
-            change_states(node, self._executor, [p.fqn for p in procs], transition, timeout,
+            change_states(node, self._executor, [fqn for _, _, fqn in hosted], transition, timeout,
                           waiting=self._check_processes)
         except TransitionFailed as err:
-            proc = next(p for p in procs if p.fqn == err.fqn)
-            raise TrialFailure(f'{proc.fqn} could not {label}: {err.reason} (log: {proc.log_path}):\n'
+            proc = next(p for p, _, fqn in hosted if fqn == err.fqn)
+            if proc is None:
+                raise TrialFailure(f'{err.fqn} (started elsewhere) could not {label}: '
+                                   f'{err.reason}') from None
+            raise TrialFailure(f'{err.fqn} could not {label}: {err.reason} (log: {proc.log_path}):\n'
                                + _tail(proc.log_path)) from None
 
     def _wait_for_discovery(self, node, timeout=30.0):
@@ -488,12 +553,12 @@ class TrialRunner:
             code = proc.popen.poll()
             if code is None or proc.reported:
                 continue
-            text = (f'process {proc.fqn} exited with code {code} (log: {proc.log_path}):\n'
+            text = (f'process {proc.label} exited with code {code} (log: {proc.log_path}):\n'
                     + _tail(proc.log_path))
             if not (running and self.mode == 'realtime'):
                 raise TrialFailure(text)
             proc.reported = True
-            self.died.append(proc.fqn)
+            self.died.append(proc.label)
             self._say(f'{text}the realtime trial goes on without it')
 
     def _on_diagnostics(self, msg):
@@ -556,7 +621,12 @@ class TrialRunner:
         self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
                   f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
 
-    def _stop_all(self, status, timeout=10.0):
+    def _stop_all(self, status, timeout=None):
+        if timeout is None:
+            # Destroying a node takes up to ~0.2 s on a loaded machine (each of its
+            # endpoints unmatches from the others of its process): a process of 67
+            # nodes needed over 10 s.
+            timeout = 10.0 + 0.3 * max(len(proc.hosted) for proc in self.nodes)
         started = [proc for proc in self.nodes if proc.popen is not None]
         alive = {proc for proc in started if proc.popen.poll() is None}
         for proc in alive:
@@ -571,7 +641,7 @@ class TrialRunner:
                 proc.popen.kill()
                 proc.popen.wait()
             if proc in alive and proc.popen.returncode != 0 and not proc.reported:
-                self._say(f'process {proc.fqn} ended with code {proc.popen.returncode} '
+                self._say(f'process {proc.label} ended with code {proc.popen.returncode} '
                           f'(log: {proc.log_path})')
                 status = status or EXIT_FAILURE
         return status
@@ -599,6 +669,18 @@ def _tail(path, lines=15):
         return ''
 
 
+def _process_layout(text):
+    if text in ('per-node', 'one'):
+        return text
+    try:
+        robots = int(text)
+    except ValueError:
+        robots = 0
+    if robots < 1:
+        raise argparse.ArgumentTypeError(f"expected per-node, one or a number of robots >= 1, got {text!r}")
+    return robots
+
+
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='trial', description='Run one distributed formation trial.')
@@ -620,6 +702,12 @@ def main(argv=None):
     parser.add_argument('--print-enclaves', action='store_true',
                         help='print the enclave of every node of the trial (with '
                              '--enclave-prefix) and exit, for `ros2 security create_enclave`')
+    parser.add_argument('--processes', type=_process_layout, default='per-node',
+                        help="per-node (default: every node its own process), one (every node "
+                             "in one process) or K (K robots' nodes per process)")
+    parser.add_argument('--remote-robots', type=robot_id_list, default=[], metavar='IDS',
+                        help='comma-separated robots whose nodes run elsewhere (another machine): '
+                             'waited for, driven and recorded, never started or stopped')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     args = parser.parse_args(argv)
     try:
@@ -628,14 +716,15 @@ def main(argv=None):
                                     'seed': args.seed},
                              domain_id=args.domain_id, network=args.network,
                              stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
+                             processes=args.processes, remote_robots=args.remote_robots,
                              enclave_prefix=args.enclave_prefix)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
     if args.print_enclaves:
         prefix = args.enclave_prefix or '/formation'
-        for fqn in ['/trial_runner', *(proc.fqn for proc in runner.nodes)]:
-            print(enclave_path(prefix, fqn))
+        for name in ['trial_runner', *(proc.label for proc in runner.nodes)]:
+            print(enclave_path(prefix, name))
         return EXIT_OK
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     return runner.run(command_line=['trial', *(argv if argv is not None else sys.argv[1:])])
