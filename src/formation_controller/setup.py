@@ -26,6 +26,13 @@ setup(
             'formation_controller = formation_controller.node:main',
             'trial = formation_controller.runner:main',
             'params = formation_controller.params:main',
+            'trial_recorder = formation_controller.recorder:main',
+            'recover = formation_controller.recover:main',
+            'replay = formation_controller.replay:main',
+            'topics = formation_controller.topics:main',
+            'analyze = formation_controller.analyze:main',
+            'compare = formation_controller.compare:main',
+            'trial_markers = formation_controller.markers:main',
         ],
     },
 )

@@ -134,6 +134,13 @@ def write_provenance(path, *, command_line, mode: str, extra: dict | None = None
         ``python``, ``machine`` (``node``, ``platform``, ``cpu_count``),
         ``timestamp_utc`` (ISO 8601), ``command_line``, ``mode``, then ``extra``.
     """
+    record = provenance_record(command_line=command_line, mode=mode, extra=extra)
+    _write_json(record, path)
+    return record
+
+
+def provenance_record(*, command_line, mode: str, extra: dict | None = None) -> dict:
+    """The content of ``provenance.json`` (see :func:`write_provenance`), not written."""
     if not isinstance(command_line, str):
         command_line = shlex.join(str(word) for word in command_line)
     commit, dirty = _git_state(_SOURCE_DIR)
@@ -153,7 +160,6 @@ def write_provenance(path, *, command_line, mode: str, extra: dict | None = None
         'mode': mode,
     }
     record.update(extra or {})
-    _write_json(record, path)
     return record
 
 

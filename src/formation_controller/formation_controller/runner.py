@@ -16,17 +16,17 @@ or the lockstep exchange stalled; 130 when interrupted.
 
 import argparse
 import ctypes
+import json
 import math
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from lifecycle_msgs.msg import Transition
@@ -37,11 +37,12 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import internals_from_msg
-from formation_controller.params import robot_namespace, write_params_file
+from formation_controller.params import dump_params, robot_namespace, write_params_file
+from formation_controller.periods import PeriodLog, build_trace
+from formation_controller.recorder import trial_topics
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulate import write_trial_outputs
-from formation_controller.simulation import absurd_speed, progress_figures, robot_lyapunov
-from formation_controller.trace import Trace
+from formation_controller.simulation import absurd_speed, progress_figures
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_subscription
 from robot_sim_node.conversions import planar_state
@@ -143,8 +144,9 @@ def trial_nodes(scenario, mode):
     return nodes
 
 
-def expected_endpoints(scenario, mode):
-    """``(topic, publishers, subscribers)`` every trial needs before it may start."""
+def expected_endpoints(scenario, mode, recorded=False):
+    """``(topic, publishers, subscribers)`` every trial needs before it may start;
+    ``recorded``: the recorder subscribes to each of them too."""
     lockstep = mode == 'lockstep'
     out = [('/reference', 1, len(scenario.robots) + 1)]
     if lockstep:
@@ -154,23 +156,38 @@ def expected_endpoints(scenario, mode):
         out += [(f'{ns}/odom', 1, 3 + lockstep), (f'{ns}/cmd_wheel_torque', 1, 1),
                 (f'{ns}/radio/broadcast', 1, 1), (f'{ns}/radio/neighbour_states', 1, 1),
                 (f'{ns}/radio/neighbour_broadcasts', 1, 1), (f'{ns}/internals', 1, 1)]
-    return out
+    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 
-class Recorder:
+class RecorderProcess(NodeProcess):
+    """The bag recorder: a lifecycle node like the others, with a params file of its own."""
+
+    def __init__(self, params_file):
+        super().__init__('formation_controller', 'trial_recorder', 'trial_recorder')
+        self.params_file = params_file
+
+    def start(self, params_file, env, log_dir):
+        super().start(self.params_file, env, log_dir)
+
+
+def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
+                          command_line, provenance_extra):
+    """The recorder's params file: every topic of the trial, the scenario and provenance."""
+    topics = trial_topics(scenario, mode)
+    Path(path).write_text(dump_params({'/trial_recorder': {'ros__parameters': {
+        'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
+        'types': [kind for _, kind in topics], 'linger_s': 3.0,
+        'scenario_file': str(scenario_path), 'params_file': str(params_file),
+        'command_line': command_line, 'trial_mode': mode,
+        'provenance_extra': json.dumps(provenance_extra, sort_keys=True)}}}))
+
+
+class Recorder(PeriodLog):
     """What the runner hears of the trial, kept per control period."""
 
     def __init__(self, node, scenario, say):
-        self.scenario = scenario
+        super().__init__(scenario)
         self._say = say
-        self.ids = [spec.id for spec in scenario.robots]
-        self.period = scenario.control_period_s
-        self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
-        self.internals = defaultdict(dict)   # period -> {id: dict}
-        self.reference = {}                  # period -> ReferenceSample
-        self.latest = {'odom': {}, 'internals': {}, 'reference': None}
-        self.control_steps = defaultdict(int)
-        self.neighbour_ages = []
         for rid in self.ids:
             ns = robot_namespace(rid)
             quiet_subscription(node, Odometry, f'{ns}/odom',
@@ -179,13 +196,9 @@ class Recorder:
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
 
-    def _k(self, t):
-        return round(t / self.period)
-
     def _on_odom(self, rid, msg):
         t, *state = planar_state(msg)
-        self.latest['odom'][rid] = tuple(state)
-        self.odom[self._k(t)][rid] = tuple(state)
+        self.add_odom(rid, t, tuple(state))
 
     def _on_internals(self, rid, msg):
         try:
@@ -195,23 +208,7 @@ class Recorder:
             # names this topic.
             self._say(f'{robot_namespace(rid)}/internals refused: {err}')
             return
-        self.latest['internals'][rid] = record
-        self.internals[self._k(record['t'])][rid] = record
-        self.control_steps[rid] += 1
-        if record['neighbours_heard']:
-            self.neighbour_ages.append(record['neighbour_age_s'])
-
-    def timing(self, wall_s):
-        """Achieved control rate per robot and the age of the neighbour terms used."""
-        ages = np.array(self.neighbour_ages)
-        return {
-            'wall_time_s': wall_s,
-            'control_rate_hz': {str(r): self.control_steps[r] / max(wall_s, 1e-9) for r in self.ids},
-            'neighbour_age_s': {
-                'p50': float(np.percentile(ages, 50)) if ages.size else None,
-                'p99': float(np.percentile(ages, 99)) if ages.size else None,
-                'max': float(ages.max()) if ages.size else None},
-        }
+        self.add_internals(rid, record)
 
     def _on_reference(self, msg):
         try:
@@ -219,75 +216,7 @@ class Recorder:
         except RecordError as err:
             self._say(f'/reference refused: {err}')
             return
-        self.latest['reference'] = ref
-        self.reference[self._k(ref.t)] = ref
-
-    def complete(self, k):
-        """Whether everything of lockstep period ``k`` has been heard."""
-        return (k in self.reference and len(self.odom.get(k, ())) == len(self.ids)
-                and len(self.internals.get(k, ())) == len(self.ids))
-
-    def missing(self, k):
-        """Who has not been heard of for period ``k``, for a stall report."""
-        out = [] if k in self.reference else ['/reference']
-        out += [f'{robot_namespace(r)}/odom' for r in self.ids if r not in self.odom.get(k, {})]
-        out += [f'{robot_namespace(r)}/internals' for r in self.ids
-                if r not in self.internals.get(k, {})]
-        return out
-
-    def sample_latest(self, k):
-        """Realtime: file the latest of everything as row ``k``."""
-        lat = self.latest
-        if lat['reference'] is None or len(lat['odom']) < len(self.ids) or \
-                len(lat['internals']) < len(self.ids):
-            return False
-        self.reference[k] = lat['reference']
-        self.odom[k] = dict(lat['odom'])
-        self.internals[k] = dict(lat['internals'])
-        return True
-
-
-def build_trace(recorder, rows, diverged=None):
-    """A :class:`Trace` of the first ``rows`` complete periods of ``recorder``."""
-    sc = recorder.scenario
-    specs = sc.robots
-    n = len(specs)
-    shape = (rows, n)
-    arrays = {name: np.zeros(shape) for name in ('x', 'y', 'yaw', 'v', 'w', 'x_ref', 'y_ref', 'phi_e')}
-    theta_hat = np.zeros((rows, n, 6))
-    torque = np.zeros((rows, n, 2))
-    heading_ref = np.zeros(rows)
-    lyapunov = np.zeros(rows)
-    mbar = [spec.physical.mbar() for spec in specs]
-    theta_true = np.array([spec.physical.true_theta() for spec in specs])
-    inv_gamma = [1.0 / g for g in sc.controller.gamma_diag]
-    hits = np.zeros(n, dtype=int)
-    for k in range(rows):
-        ref = recorder.reference[k]
-        heading_ref[k] = ref.phi
-        for c, spec in enumerate(specs):
-            x, y, yaw, v, w = recorder.odom[k][spec.id]
-            rec = recorder.internals[k][spec.id]
-            arrays['x'][k, c], arrays['y'][k, c], arrays['yaw'][k, c] = x, y, yaw
-            arrays['v'][k, c], arrays['w'][k, c] = v, w
-            arrays['x_ref'][k, c] = ref.x + spec.offset[0]
-            arrays['y_ref'][k, c] = ref.y + spec.offset[1]
-            arrays['phi_e'][k, c] = rec['phi_e']
-            used = [rec[f'theta_hat_{m}'] for m in range(6)]
-            theta_hat[k, c] = used
-            torque[k, c] = (rec['tau_right'], rec['tau_left'])
-            if spec.torque_limit is not None:
-                hits[c] += sum(abs(tau) > spec.torque_limit for tau in torque[k, c])
-            lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']), used,
-                                          mbar[c], theta_true[c], inv_gamma)
-    arrays['yaw'] = np.unwrap(arrays['yaw'], axis=0)
-    return Trace(
-        robot_ids=tuple(spec.id for spec in specs),
-        safety_radius=np.array([spec.safety_radius for spec in specs]),
-        t=np.arange(rows) * sc.control_period_s, **arrays, heading_ref=heading_ref,
-        theta_hat=theta_hat, theta_true=theta_true, torque=torque, lyapunov=lyapunov,
-        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
-        torque_limit_hits=hits, sample_every=sc.sample_every, diverged=diverged)
+        self.add_reference(ref)
 
 
 class TrialRunner:
@@ -307,10 +236,12 @@ class TrialRunner:
         Open discovery to other machines (default: localhost only).
     stall_timeout_s : float
         Lockstep: wall seconds without a complete period before the trial ends.
+    record : bool
+        Record every topic of the trial to the bag ``out_dir/bag``.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
-                 network=False, stall_timeout_s=30.0, progress=True):
+                 network=False, stall_timeout_s=30.0, progress=True, record=True):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -323,6 +254,9 @@ class TrialRunner:
         self.stall_timeout_s = stall_timeout_s
         self.progress = progress
         self.nodes = trial_nodes(self.scenario, mode)
+        self.record = record
+        if record:
+            self.nodes.insert(0, RecorderProcess(self.out_dir / 'recorder.yaml'))
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -345,6 +279,14 @@ class TrialRunner:
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay)
         env = self._environment()
+        if self.record:
+            # Like the other outputs, the bag of an earlier run into DIR is replaced.
+            shutil.rmtree(self.out_dir / 'bag', ignore_errors=True)
+            write_recorder_params(
+                self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
+                self.scenario_path.resolve(), params_file.resolve(),
+                ' '.join(command_line or ['trial']),
+                {'ros_domain_id': self.domain_id, 'relay': self.relay})
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             if key in env:
@@ -423,7 +365,7 @@ class TrialRunner:
 
     def _wait_for_discovery(self, node, timeout=30.0):
         deadline = time.monotonic() + timeout
-        needed = expected_endpoints(self.scenario, self.mode)
+        needed = expected_endpoints(self.scenario, self.mode, self.record)
         while True:
             short = [(topic, pubs, subs) for topic, pubs, subs in needed
                      if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
@@ -553,13 +495,15 @@ def main(argv=None):
     parser.add_argument('--network', action='store_true',
                         help='discover across machines (default: this machine only)')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    parser.add_argument('--no-bag', action='store_true',
+                        help='do not record the trial to DIR/bag')
     args = parser.parse_args(argv)
     try:
         runner = TrialRunner(args.scenario, args.out, 'realtime' if args.realtime else 'lockstep',
                              relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
                                     'seed': args.seed},
                              domain_id=args.domain_id, network=args.network,
-                             progress=not args.quiet)
+                             progress=not args.quiet, record=not args.no_bag)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO

@@ -102,15 +102,16 @@ def _check(spec, value):
     return items if items is not None else value
 
 
-def quiet_subscription(node, msg_type, topic, callback, qos):
+def quiet_subscription(node, msg_type, topic, callback, qos, raw=False):
     """A subscription without rclpy's default QoS-event handlers.
 
     Those handlers are waitables that the single-threaded executor walks in Python
     on every wake-up; on the project's fixed, matching QoS they never fire, and
-    leaving them out makes each wake-up markedly cheaper.
+    leaving them out makes each wake-up markedly cheaper. ``raw``: the callback
+    gets the serialized message (bytes).
     """
     return node.create_subscription(
-        msg_type, topic, callback, qos,
+        msg_type, topic, callback, qos, raw=raw,
         event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
@@ -124,9 +125,9 @@ class ProjectNode(LifecycleNode):
     and reported on ``/diagnostics``.
     """
 
-    def subscribe(self, msg_type, topic, callback, qos):
+    def subscribe(self, msg_type, topic, callback, qos, raw=False):
         """:func:`quiet_subscription` on this node."""
-        return quiet_subscription(self, msg_type, topic, callback, qos)
+        return quiet_subscription(self, msg_type, topic, callback, qos, raw)
 
     def publisher(self, msg_type, topic, qos):
         """A lifecycle publisher without default QoS-event handlers (see :meth:`subscribe`)."""
@@ -197,6 +198,10 @@ class ProjectNode(LifecycleNode):
     def deactivate(self):
         """Stop the node's work (default: nothing beyond the lifecycle publishers)."""
 
+    def before_stop(self, executor):
+        """Called by :func:`run_node` when told to stop, before the node is destroyed
+        (default: nothing); ``executor`` still spins the node."""
+
     def period_index(self, t):
         """The control period whose start is trial time ``t`` [s]."""
         return round(t / self.period)
@@ -223,12 +228,14 @@ def make_executor():
     return EXECUTORS[name]()
 
 
-def run_node(node_class, args=None):
+def run_node(node_class, args=None, start=None):
     """Spin one node of ``node_class`` on a single-threaded executor until told to stop.
 
     The entry point of every executable: SIGINT or SIGTERM ends it with status 0.
     The signals only raise a flag that the spin loop checks: rclpy's own handler
     would shut the context down under a callback that is taking a message.
+    ``start``, if given, is called with the new node before it spins; a non-zero
+    status it returns ends the process at once with that status.
     """
     stop = []
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -237,13 +244,17 @@ def run_node(node_class, args=None):
     node = node_class()
     executor = make_executor()
     executor.add_node(node)
+    status = 0
     try:
-        while not stop and rclpy.ok():
+        status = start(node) if start is not None else 0
+        while not status and not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        if not status:
+            node.before_stop(executor)
     except ExternalShutdownException:
         pass
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return status

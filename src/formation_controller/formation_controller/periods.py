@@ -1,0 +1,136 @@
+"""What was heard of a trial, per control period, and the :class:`~.trace.Trace` built
+from it.
+
+The runner fills a :class:`PeriodLog` from the topics it subscribes to while the
+trial runs; the analysis fills one from a recorded bag. Both then build the same
+Trace, so ``metrics.json`` means the same thing whichever way it was made.
+Nothing here imports rclpy or ROS message types.
+"""
+
+from collections import defaultdict
+
+import numpy as np
+
+from formation_controller.params import robot_namespace
+from formation_controller.simulation import robot_lyapunov
+from formation_controller.trace import Trace
+
+
+class PeriodLog:
+    """Odometry, controller internals and reference samples of a trial, by period.
+
+    Parameters
+    ----------
+    scenario : formation_controller.scenario.Scenario
+    """
+
+    def __init__(self, scenario):
+        self.scenario = scenario
+        self.ids = [spec.id for spec in scenario.robots]
+        self.period = scenario.control_period_s
+        self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
+        self.internals = defaultdict(dict)   # period -> {id: dict}
+        self.reference = {}                  # period -> ReferenceSample
+        self.latest = {'odom': {}, 'internals': {}, 'reference': None}
+        self.control_steps = defaultdict(int)
+        self.neighbour_ages = []
+
+    def _k(self, t):
+        return round(t / self.period)
+
+    def add_odom(self, rid, t, state):
+        """Robot ``rid``'s ``(x, y, yaw, v, w)`` at trial time ``t``."""
+        self.latest['odom'][rid] = state
+        self.odom[self._k(t)][rid] = state
+
+    def add_internals(self, rid, record):
+        """Robot ``rid``'s internals record (a dict keyed by the internals fields)."""
+        self.latest['internals'][rid] = record
+        self.internals[self._k(record['t'])][rid] = record
+        self.control_steps[rid] += 1
+        if record['neighbours_heard']:
+            self.neighbour_ages.append(record['neighbour_age_s'])
+
+    def add_reference(self, ref):
+        """A :class:`~reference_generator.trajectories.ReferenceSample`."""
+        self.latest['reference'] = ref
+        self.reference[self._k(ref.t)] = ref
+
+    def timing(self, wall_s):
+        """Achieved control rate per robot and the age of the neighbour terms used."""
+        ages = np.array(self.neighbour_ages)
+        return {
+            'wall_time_s': wall_s,
+            'control_rate_hz': {str(r): self.control_steps[r] / max(wall_s, 1e-9) for r in self.ids},
+            'neighbour_age_s': {
+                'p50': float(np.percentile(ages, 50)) if ages.size else None,
+                'p99': float(np.percentile(ages, 99)) if ages.size else None,
+                'max': float(ages.max()) if ages.size else None},
+        }
+
+    def complete(self, k):
+        """Whether everything of lockstep period ``k`` has been heard."""
+        return (k in self.reference and len(self.odom.get(k, ())) == len(self.ids)
+                and len(self.internals.get(k, ())) == len(self.ids))
+
+    def missing(self, k):
+        """Who has not been heard of for period ``k``, for a stall report."""
+        out = [] if k in self.reference else ['/reference']
+        out += [f'{robot_namespace(r)}/odom' for r in self.ids if r not in self.odom.get(k, {})]
+        out += [f'{robot_namespace(r)}/internals' for r in self.ids
+                if r not in self.internals.get(k, {})]
+        return out
+
+    def sample_latest(self, k):
+        """Realtime: file the latest of everything as row ``k``."""
+        lat = self.latest
+        if lat['reference'] is None or len(lat['odom']) < len(self.ids) or \
+                len(lat['internals']) < len(self.ids):
+            return False
+        self.reference[k] = lat['reference']
+        self.odom[k] = dict(lat['odom'])
+        self.internals[k] = dict(lat['internals'])
+        return True
+
+
+def build_trace(log, rows, diverged=None):
+    """A :class:`Trace` of the first ``rows`` complete periods of a :class:`PeriodLog`."""
+    sc = log.scenario
+    specs = sc.robots
+    n = len(specs)
+    shape = (rows, n)
+    arrays = {name: np.zeros(shape) for name in ('x', 'y', 'yaw', 'v', 'w', 'x_ref', 'y_ref', 'phi_e')}
+    theta_hat = np.zeros((rows, n, 6))
+    torque = np.zeros((rows, n, 2))
+    heading_ref = np.zeros(rows)
+    lyapunov = np.zeros(rows)
+    mbar = [spec.physical.mbar() for spec in specs]
+    theta_true = np.array([spec.physical.true_theta() for spec in specs])
+    inv_gamma = [1.0 / g for g in sc.controller.gamma_diag]
+    hits = np.zeros(n, dtype=int)
+    for k in range(rows):
+        ref = log.reference[k]
+        heading_ref[k] = ref.phi
+        for c, spec in enumerate(specs):
+            x, y, yaw, v, w = log.odom[k][spec.id]
+            rec = log.internals[k][spec.id]
+            arrays['x'][k, c], arrays['y'][k, c], arrays['yaw'][k, c] = x, y, yaw
+            arrays['v'][k, c], arrays['w'][k, c] = v, w
+            arrays['x_ref'][k, c] = ref.x + spec.offset[0]
+            arrays['y_ref'][k, c] = ref.y + spec.offset[1]
+            arrays['phi_e'][k, c] = rec['phi_e']
+            used = [rec[f'theta_hat_{m}'] for m in range(6)]
+            theta_hat[k, c] = used
+            torque[k, c] = (rec['tau_right'], rec['tau_left'])
+            if spec.torque_limit is not None:
+                hits[c] += sum(abs(tau) > spec.torque_limit for tau in torque[k, c])
+            lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']), used,
+                                          mbar[c], theta_true[c], inv_gamma)
+    arrays['yaw'] = np.unwrap(arrays['yaw'], axis=0)
+    return Trace(
+        robot_ids=tuple(spec.id for spec in specs),
+        safety_radius=np.array([spec.safety_radius for spec in specs]),
+        t=np.arange(rows) * sc.control_period_s, **arrays, heading_ref=heading_ref,
+        theta_hat=theta_hat, theta_true=theta_true, torque=torque, lyapunov=lyapunov,
+        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
+        torque_limit_hits=hits, sample_every=sc.sample_every, diverged=diverged)

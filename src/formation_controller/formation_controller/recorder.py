@@ -1,0 +1,233 @@
+"""``trial_recorder``: records topics to a rosbag2 bag (MCAP storage) from their
+serialized messages.
+
+Started by the trial runner as one more lifecycle node (its parameters in
+``recorder.yaml``), or on its own against any running system::
+
+    trial_recorder BAG_DIR --all                          every topic that appears
+    trial_recorder BAG_DIR --topics /robot_1/odom /clock  these (types from the graph)
+
+Each message is written as it arrived (CDR bytes, stamped with its wall-clock
+receive time, as ``ros2 bag record`` does), under the type definition installed
+on this machine and the QoS its publishers offer. Every ``flush_period_s`` the
+pending chunk goes to disk, so a recorder killed outright loses at most that much
+(``trial_bag recover`` completes such a bag). The scenario file and the trial's
+provenance are stored as the first messages of ``/trial/scenario`` and
+``/trial/provenance`` (``std_msgs/String``, YAML and JSON), so the bag alone is
+enough to analyse the trial.
+"""
+
+import argparse
+import json
+import sys
+import time
+from functools import partial
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+from formation_controller.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, BagWriter,
+                                      QosSettings)
+from formation_controller.graph import (UnknownType, endpoint_qos, matching_subscription_qos,
+                                        message_class, qos_settings)
+from formation_controller.outputs import provenance_record
+from formation_controller.params import robot_namespace
+from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
+                                              declare, run_node)
+
+#: How often the recorder looks at the graph for topics it still has to subscribe to [s].
+DISCOVERY_PERIOD_S = 0.5
+
+
+def trial_topics(scenario, mode):
+    """``[(topic, type)]`` of everything a trial publishes, in a stable order."""
+    out = [('/reference', 'std_msgs/msg/Float64MultiArray'),
+           ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
+    if mode == 'lockstep':
+        out.append(('/clock', 'rosgraph_msgs/msg/Clock'))
+    for spec in scenario.robots:
+        ns = robot_namespace(spec.id)
+        out += [(f'{ns}/odom', 'nav_msgs/msg/Odometry'),
+                (f'{ns}/joint_states', 'sensor_msgs/msg/JointState'),
+                (f'{ns}/cmd_wheel_torque', 'sensor_msgs/msg/JointState'),
+                (f'{ns}/radio/broadcast', 'std_msgs/msg/Float64MultiArray'),
+                (f'{ns}/radio/neighbour_states', 'std_msgs/msg/Float64MultiArray'),
+                (f'{ns}/radio/neighbour_broadcasts', 'std_msgs/msg/Float64MultiArray'),
+                (f'{ns}/internals', 'std_msgs/msg/Float64MultiArray')]
+    return out
+
+
+class TrialRecorderNode(ProjectNode):
+    """Lifecycle node writing what it hears to a bag; it records from *configure* on,
+    so nothing the other nodes publish when they are activated is missed."""
+
+    def __init__(self, **kwargs):
+        super().__init__('trial_recorder', **kwargs)
+        self._bag = None
+        self._recorded = {}
+        self._pending_types = {}
+        self._all = False
+        self._linger_s = 0.0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.written = 0
+
+    def configure(self):
+        p = declare(self, [
+            Param('bag_path', '', 'bag directory to create; it must not exist'),
+            Param('topics', [''], 'topics to record'),
+            Param('types', [''], 'their types (package/msg/Type), in the order of topics; '
+                                 'empty: taken from the graph when the topic appears'),
+            Param('all_topics', False, 'record every topic that appears in the graph'),
+            Param('flush_period_s', 1.0, 'wall seconds between chunks written to disk: at most '
+                                         'what a recorder killed outright loses',
+                  low=0.0, positive=True),
+            Param('linger_s', 0.5, 'when told to stop: wall seconds to wait for the recorded '
+                                   "topics' publishers to leave, so their last messages are in",
+                  low=0.0),
+            Param('scenario_file', '', 'scenario stored on /trial/scenario (empty: none)'),
+            Param('params_file', '', 'params file of the trial, stored in the provenance'),
+            Param('command_line', '', 'command that started the trial, for the provenance'),
+            Param('trial_mode', '', 'lockstep or realtime, for the provenance'),
+            Param('provenance_extra', '{}', 'JSON object merged into the provenance'),
+        ])
+        topics = [t for t in p['topics'] if t]
+        types = [t for t in p['types'] if t]
+        if types and len(types) != len(topics):
+            raise ParameterError(f'types names {len(types)} types for {len(topics)} topics')
+        if not topics and not p['all_topics']:
+            raise ParameterError('nothing to record: give topics or all_topics')
+        if not p['bag_path']:
+            raise ParameterError('bag_path is empty')
+        try:
+            extra = json.loads(p['provenance_extra'])
+        except json.JSONDecodeError as err:
+            raise ParameterError(f'provenance_extra is not JSON: {err}') from None
+        try:
+            self._bag = BagWriter(p['bag_path'])
+            self._store_trial(p, extra)
+            for topic, type_name in zip(topics, types):
+                self._subscribe(topic, type_name, [qos_settings(EXCHANGE_QOS)])
+        except (BagError, UnknownType, OSError) as err:
+            raise ParameterError(str(err)) from None
+        self._pending_types = {t: None for t in topics if t not in self._recorded}
+        self._all = p['all_topics']
+        self._linger_s = p['linger_s']
+        self._bag.flush()
+        self.create_timer(p['flush_period_s'], self._bag.flush, clock=self._steady)
+        if self._pending_types or self._all:
+            self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=self._steady)
+            self._discover()
+        self.get_logger().info(f'recording to {p["bag_path"]}')
+
+    def _store_trial(self, p, extra):
+        now = time.time_ns()
+        stored = [QosSettings('reliable', 'transient_local', 1)]
+        if p['scenario_file']:
+            text = Path(p['scenario_file']).read_text(encoding='utf-8')
+            self._bag.write_text(SCENARIO_TOPIC, now, text, stored)
+            self._bag.set_custom_data('scenario', text)
+        params_text = Path(p['params_file']).read_text(encoding='utf-8') if p['params_file'] else None
+        record = provenance_record(command_line=p['command_line'] or ['trial_recorder'],
+                                   mode=p['trial_mode'] or 'unknown',
+                                   extra={**extra, 'params_yaml': params_text})
+        text = json.dumps(record, indent=2, sort_keys=True)
+        self._bag.write_text(PROVENANCE_TOPIC, now, text, stored)
+        self._bag.set_custom_data('provenance', text)
+
+    def _subscribe(self, topic, type_name, offered):
+        cls = message_class(type_name)
+        self._bag.add_topic(topic, type_name, offered)
+        self._recorded[topic] = self.subscribe(
+            cls, topic, lambda data, topic=topic: self._on_message(topic, data),
+            matching_subscription_qos(offered), raw=True)
+
+    def _on_message(self, topic, data):
+        self._bag.write(topic, time.time_ns(), data)
+        self.written += 1
+
+    def _discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or not (self._all or topic in self._pending_types):
+                continue
+            offered = endpoint_qos(self, topic)
+            if not offered:
+                continue
+            try:
+                self._subscribe(topic, types[0], offered)
+            except (UnknownType, BagError) as err:
+                self.get_logger().warning(f'{topic} not recorded: {err}', once=True)
+                continue
+            self._pending_types.pop(topic, None)
+            self.get_logger().info(f'recording {topic} ({types[0]})')
+
+    def before_stop(self, executor):
+        """Take what is still in flight before closing the bag: wait (up to ``linger_s``)
+        until the recorded topics have no publisher left, then drain."""
+        if self._bag is None:
+            return
+        deadline = time.monotonic() + self._linger_s
+        while time.monotonic() < deadline and any(
+                self.count_publishers(topic) for topic in self._recorded):
+            executor.spin_once(timeout_sec=0.05)
+        quiet_until = time.monotonic() + 0.2
+        while time.monotonic() < quiet_until:
+            before = self.written
+            executor.spin_once(timeout_sec=0.05)
+            if self.written != before:
+                quiet_until = time.monotonic() + 0.2
+
+    def destroy_node(self):
+        if self._bag is not None:
+            self._bag.close()
+            self._bag = None
+        super().destroy_node()
+
+
+def _start(node):
+    """Standalone use: bring the recorder up at once, no lifecycle manager needed."""
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        print('trial_recorder: could not start (see the log line above)', file=sys.stderr)
+        return 2
+    node.trigger_activate()
+    return 0
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_controller trial_recorder``.
+
+    Without arguments (beyond ``--ros-args``) it is a lifecycle node waiting to be
+    configured; with a bag path it records at once.
+    """
+    argv = remove_ros_args(args if args is not None else sys.argv)[1:]
+    if not argv:
+        return run_node(TrialRecorderNode, args)
+    parser = argparse.ArgumentParser(
+        prog='trial_recorder', description='Record topics of a running ROS 2 system to a '
+        'rosbag2 bag (MCAP storage).')
+    parser.add_argument('bag', type=Path, help='bag directory to create')
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument('--all', action='store_true', help='every topic that appears')
+    which.add_argument('--topics', nargs='+', metavar='TOPIC', help='these topics')
+    parser.add_argument('--scenario', type=Path, help='scenario file to store in the bag')
+    parser.add_argument('--flush-period-s', type=float, default=1.0,
+                        help='wall seconds between chunks written to disk (default 1)')
+    opts = parser.parse_args(argv)
+    if opts.bag.exists():
+        print(f'trial_recorder: {opts.bag} exists already', file=sys.stderr)
+        return 2
+    overrides = [
+        Parameter('bag_path', value=str(opts.bag)),
+        Parameter('all_topics', value=opts.all),
+        Parameter('topics', value=opts.topics or ['']),
+        Parameter('flush_period_s', value=opts.flush_period_s),
+        Parameter('scenario_file', value=str(opts.scenario) if opts.scenario else ''),
+        Parameter('command_line', value=' '.join(['trial_recorder', *argv])),
+    ]
+    return run_node(partial(TrialRecorderNode, parameter_overrides=overrides), args, start=_start)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
