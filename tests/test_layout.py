@@ -12,7 +12,8 @@ CORE_MODULES = [
     'formation_controller.law', 'formation_controller.pairs', 'formation_controller.scenario',
     'formation_controller.simulation', 'formation_controller.trace', 'formation_controller.metrics',
     'formation_controller.outputs', 'formation_controller.plots', 'robot_sim_node.radio',
-    'robot_sim_node.frames',
+    'robot_sim_node.frames', 'formation_controller.periods', 'formation_controller.trial_figures',
+    'formation_controller.bag',
 ]
 
 

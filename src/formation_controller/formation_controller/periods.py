@@ -7,12 +7,13 @@ Trace, so ``metrics.json`` means the same thing whichever way it was made.
 Nothing here imports rclpy or ROS message types.
 """
 
+import math
 from collections import defaultdict
 
 import numpy as np
 
 from formation_controller.params import robot_namespace
-from formation_controller.simulation import robot_lyapunov
+from formation_controller.simulation import absurd_speed, robot_lyapunov
 from formation_controller.trace import Trace
 
 
@@ -134,3 +135,16 @@ def build_trace(log, rows, diverged=None):
         theta_hat=theta_hat, theta_true=theta_true, torque=torque, lyapunov=lyapunov,
         lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
         torque_limit_hits=hits, sample_every=sc.sample_every, diverged=diverged)
+
+
+def divergence(log, k, limits):
+    """``{robot, t_s, reason}`` for the first robot of period ``k`` whose state is
+    non-finite or beyond the scenario's divergence ``limits``; None if none is."""
+    for rid, (x, y, yaw, v, w) in log.odom[k].items():
+        if not all(math.isfinite(value) for value in (x, y, yaw, v, w)):
+            reason = 'non-finite state'
+        else:
+            reason = absurd_speed(v, w, limits)
+        if reason:
+            return {'robot': rid, 't_s': k * log.period, 'reason': reason}
+    return None

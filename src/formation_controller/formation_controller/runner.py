@@ -17,7 +17,6 @@ or the lockstep exchange stalled; 130 when interrupted.
 import argparse
 import ctypes
 import json
-import math
 import os
 import random
 import shutil
@@ -38,11 +37,11 @@ from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import internals_from_msg
 from formation_controller.params import dump_params, robot_namespace, write_params_file
-from formation_controller.periods import PeriodLog, build_trace
+from formation_controller.periods import PeriodLog, build_trace, divergence
 from formation_controller.recorder import trial_topics
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulate import write_trial_outputs
-from formation_controller.simulation import absurd_speed, progress_figures
+from formation_controller.simulation import progress_figures
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_subscription
 from robot_sim_node.conversions import planar_state
@@ -421,7 +420,7 @@ class TrialRunner:
             if self.progress and rows and shown > printed:
                 printed = shown
                 self._progress(recorder, shown, time.monotonic() - start)
-            diverged = _divergence(recorder, rows - 1, limits) if rows else None
+            diverged = divergence(recorder, rows - 1, limits) if rows else None
             if diverged:
                 self._say(f'DIVERGED: robot {diverged["robot"]} at t = {diverged["t_s"]:.3f} s: '
                           f'{diverged["reason"]}')
@@ -457,17 +456,6 @@ class TrialRunner:
                           f'(log: {proc.log_path})')
                 status = status or EXIT_FAILURE
         return status
-
-
-def _divergence(recorder, k, limits):
-    for rid, (x, y, yaw, v, w) in recorder.odom[k].items():
-        if not all(math.isfinite(value) for value in (x, y, yaw, v, w)):
-            reason = 'non-finite state'
-        else:
-            reason = absurd_speed(v, w, limits)
-        if reason:
-            return {'robot': rid, 't_s': k * recorder.period, 'reason': reason}
-    return None
 
 
 def _fmt(value, unit):

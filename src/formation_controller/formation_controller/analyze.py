@@ -1,0 +1,304 @@
+"""``analyze SOURCE --out DIR``: the outputs of a trial, from its recording.
+
+SOURCE is one of
+
+- a bag (its directory or its ``.mcap`` file) recorded by the trial runner or by
+  ``trial_recorder``: the scenario, true parameters included, is read from the
+  bag's ``/trial/scenario`` (or given with ``--scenario``), the trial from
+  ``/reference`` and each robot's ``odom`` and ``internals``;
+- the output directory of a distributed trial (its ``bag/`` is analysed);
+- the output directory of ``simulate``: the centralized simulation of its
+  ``scenario.yaml`` runs again (it repeats bit for bit).
+
+DIR receives what a trial writes (``metrics.json`` of the same schema,
+``samples.csv``, the plots, ``scenario.yaml``, ``provenance.json``) and the pictures
+of :mod:`~.trial_figures` (formation snapshots, communication graph, animation).
+Exit status: 0, 1 for a trial that collided or diverged, 2 with one line naming the
+problem for a SOURCE that cannot be analysed. A bag lacking some topics is analysed
+as far as it goes, and what was missing is said.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+from rclpy.serialization import deserialize_message
+
+from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
+    read_messages
+from formation_controller.conversions import INTERNAL_FIELDS, internals_from_msg
+from formation_controller.graph import message_class
+from formation_controller.params import robot_namespace
+from formation_controller.periods import PeriodLog, build_trace, divergence
+from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
+from formation_controller.simulate import write_trial_outputs
+from formation_controller.simulation import simulate
+from formation_controller.trial_figures import write_trial_figures
+from reference_generator.conversions import RecordError, reference_from_msg
+from robot_sim_node.conversions import planar_state
+
+EXIT_OK, EXIT_UNSAFE, EXIT_INPUT = 0, 1, 2
+
+ODOM_TYPE = 'nav_msgs/msg/Odometry'
+RECORD_TYPE = 'std_msgs/msg/Float64MultiArray'
+
+
+class AnalysisError(Exception):
+    """A source that holds nothing to analyse; the message says why."""
+
+
+@dataclasses.dataclass
+class Analysis:
+    """A trial rebuilt from its recording.
+
+    Attributes
+    ----------
+    trace : Trace
+    scenario : Scenario
+        The scenario of the robots analysed (all of the trial's, unless some
+        robot's odometry was missing).
+    scenario_text : str
+    mode : str
+        ``lockstep``, ``realtime`` or ``centralized``.
+    provenance : dict
+        The recorded provenance (empty when the bag has none).
+    timing : dict or None
+        As the runner's ``metrics.json`` ``timing``, from the receive times.
+    notes : list of str
+        What was missing or refused, for the user.
+    """
+
+    trace: object
+    scenario: object
+    scenario_text: str
+    mode: str
+    provenance: dict
+    timing: dict | None
+    notes: list
+
+
+def analyse_source(source, scenario_path=None):
+    """:class:`Analysis` of a bag or an output directory (see the module docstring).
+
+    Raises
+    ------
+    BagError, AnalysisError, ScenarioError
+    """
+    source = Path(source)
+    if source.is_dir() and not (source / 'metadata.yaml').exists() and \
+            not list(source.glob('*.mcap')):
+        if (source / 'bag').is_dir():
+            return analyse_bag(source / 'bag', scenario_path)
+        provenance = _read_json(source / 'provenance.json')
+        if provenance.get('mode') == 'centralized' and (source / 'scenario.yaml').is_file():
+            return _analyse_simulation(source / 'scenario.yaml', provenance)
+        raise AnalysisError(f'{source}: neither a bag nor the output directory of a trial '
+                            '(no bag/, no metadata.yaml, no centralized scenario.yaml)')
+    return analyse_bag(source, scenario_path)
+
+
+def _read_json(path):
+    try:
+        return json.loads(Path(path).read_text(encoding='utf-8'))
+    except (OSError, ValueError):
+        return {}
+
+
+def _analyse_simulation(scenario_file, provenance):
+    text = scenario_file.read_text(encoding='utf-8')
+    scenario = load_scenario(scenario_file)
+    return Analysis(simulate(scenario), scenario, text, 'centralized', provenance, None, [])
+
+
+def analyse_bag(path, scenario_path=None):
+    """:class:`Analysis` of the bag at ``path``.
+
+    Raises
+    ------
+    BagError
+        For a path that is not a readable bag.
+    AnalysisError
+        When the bag holds no scenario (and none is given) or no complete period.
+    ScenarioError
+        For a stored or given scenario that does not parse.
+    """
+    contents = bag_contents(path)
+    notes = []
+    if scenario_path is not None:
+        text = Path(scenario_path).read_text(encoding='utf-8')
+    elif SCENARIO_TOPIC in contents.texts:
+        text = contents.texts[SCENARIO_TOPIC]
+    else:
+        raise AnalysisError(f'{path}: the bag carries no {SCENARIO_TOPIC}; give --scenario FILE')
+    scenario = parse_scenario(yaml.safe_load(text), source=f'{path}:{SCENARIO_TOPIC}')
+    provenance = {}
+    if PROVENANCE_TOPIC in contents.texts:
+        provenance = json.loads(contents.texts[PROVENANCE_TOPIC])
+    mode = provenance.get('mode')
+    if mode not in ('lockstep', 'realtime'):
+        mode = 'lockstep' if '/clock' in contents.topics else 'realtime'
+
+    def present(topic, kind):
+        found = contents.topics.get(topic)
+        if found is None or found[1] == 0:
+            notes.append(f'missing: {topic}')
+            return False
+        if found[0] != kind:
+            notes.append(f'{topic} is {found[0]}, not {kind}: ignored')
+            return False
+        return True
+
+    if not present('/reference', RECORD_TYPE):
+        raise AnalysisError(f'{path}: nothing to analyse: ' + '; '.join(notes))
+    robots = [spec for spec in scenario.robots
+              if present(f'{robot_namespace(spec.id)}/odom', ODOM_TYPE)]
+    if not robots:
+        raise AnalysisError(f'{path}: nothing to analyse: no robot odometry ({"; ".join(notes)})')
+    if len(robots) < len(scenario.robots):
+        notes.append(f'analysed robots {[s.id for s in robots]} only')
+        scenario = dataclasses.replace(scenario, robots=tuple(robots))
+    without_internals = [spec.id for spec in robots
+                         if not present(f'{robot_namespace(spec.id)}/internals', RECORD_TYPE)]
+    if without_internals:
+        notes.append(f'no internals of robots {without_internals}: their estimates, torques '
+                     'and phi_II are not available')
+    log, span, filed = _fill_log(path, scenario, mode, without_internals, notes)
+    rows, diverged = _complete_rows(log, scenario, filed)
+    if rows == 0:
+        raise AnalysisError(f'{path}: no complete control period in the bag'
+                            + (f' ({"; ".join(notes)})' if notes else ''))
+    if rows < scenario.n_periods + 1 and not diverged:
+        notes.append(f'the recording ends at t = {(rows - 1) * scenario.control_period_s:.3f} s '
+                     f'of {scenario.duration_s:g} s')
+    trace = build_trace(log, rows, diverged)
+    return Analysis(trace, scenario, text, mode, provenance, log.timing(span), notes)
+
+
+def _nan_internals(t):
+    record = dict.fromkeys(INTERNAL_FIELDS, math.nan)
+    record.update(t=t, neighbours_heard=0.0)
+    return record
+
+
+def _fill_log(path, scenario, mode, without_internals, notes):
+    """A :class:`PeriodLog` of the bag's messages, the wall span they cover [s] and
+    (realtime) the number of rows filed.
+
+    Realtime rows are filed as the runner files them: the latest of everything at
+    every control period of receive time from the first reference on.
+    """
+    log = PeriodLog(scenario)
+    by_topic = {'/reference': ('reference', None)}
+    for spec in scenario.robots:
+        ns = robot_namespace(spec.id)
+        by_topic[f'{ns}/odom'] = ('odom', spec.id)
+        if spec.id not in without_internals:
+            by_topic[f'{ns}/internals'] = ('internals', spec.id)
+        else:
+            log.latest['internals'][spec.id] = _nan_internals(0.0)
+    classes = {'reference': message_class(RECORD_TYPE), 'internals': message_class(RECORD_TYPE),
+               'odom': message_class(ODOM_TYPE)}
+    refused = {}
+    first = last = None
+    next_sample = None
+    rows = 0
+    n_rows = scenario.n_periods + 1
+    for topic, _, stamp, data in read_messages(path, set(by_topic)):
+        kind, rid = by_topic[topic]
+        if mode == 'realtime' and next_sample is not None:
+            while stamp >= next_sample and rows < n_rows:
+                rows += log.sample_latest(rows)
+                next_sample += round(scenario.control_period_s * 1e9)
+        try:
+            msg = deserialize_message(data, classes[kind])
+        except Exception as err:  # noqa: BLE001 - rclpy raises whatever the C side reports
+            raise BagError(f'{path}: {topic}: a message does not deserialize: {err}') from None
+        try:
+            if kind == 'odom':
+                t, *state = planar_state(msg)
+                log.add_odom(rid, t, tuple(state))
+                if rid in without_internals:
+                    log.internals[round(t / scenario.control_period_s)][rid] = _nan_internals(t)
+            elif kind == 'internals':
+                log.add_internals(rid, internals_from_msg(msg))
+                last = stamp
+            else:
+                log.add_reference(reference_from_msg(msg))
+                if first is None:
+                    first = stamp
+                    next_sample = stamp
+        except RecordError:
+            refused[topic] = refused.get(topic, 0) + 1
+    for topic, count in refused.items():
+        notes.append(f'{topic}: {count} messages refused (bad layout or values)')
+    span = (last - first) * 1e-9 if first is not None and last is not None else 0.0
+    return log, span, rows if mode == 'realtime' else None
+
+
+def _complete_rows(log, scenario, filed):
+    """How many leading periods are complete (realtime: ``filed``), and the divergence
+    that ended them."""
+    n_rows = scenario.n_periods + 1
+    available = filed
+    rows = 0
+    while rows < n_rows and (log.complete(rows) if available is None else rows < available):
+        diverged = divergence(log, rows, scenario.divergence)
+        rows += 1
+        if diverged:
+            return rows, diverged
+    return rows, None
+
+
+def write_analysis(analysis, source, out_dir, command_line, animation=True):
+    """Write the outputs of ``analysis`` to ``out_dir``; return the metrics."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as scratch:
+        scenario_file = Path(scratch) / 'scenario.yaml'
+        scenario_file.write_text(analysis.scenario_text, encoding='utf-8')
+        metrics = write_trial_outputs(
+            analysis.trace, scenario_file, out_dir, command_line=command_line,
+            mode=f'analysis of a {analysis.mode} trial',
+            extra={'source': str(source), 'recorded': analysis.provenance,
+                   'notes': analysis.notes},
+            extra_metrics={'timing': analysis.timing} if analysis.timing is not None else None)
+    radii = [spec.comm_radius for spec in analysis.scenario.robots]
+    write_trial_figures(analysis.trace, radii, out_dir, animation=animation)
+    return metrics
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(
+        prog='analyze', description='metrics.json and figures of a recorded trial (a bag) or '
+        'of a simulate output directory.')
+    parser.add_argument('source', type=Path, help='bag directory, .mcap file, or output directory')
+    parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument('--scenario', type=Path,
+                        help='scenario file, for a bag that does not carry its own')
+    parser.add_argument('--no-animation', action='store_true', help='skip animation.gif')
+    args = parser.parse_args(argv)
+    try:
+        analysis = analyse_source(args.source, args.scenario)
+    except (BagError, AnalysisError, ScenarioError, OSError) as err:
+        print(f'analyze: {err}', file=sys.stderr)
+        return EXIT_INPUT
+    for note in analysis.notes:
+        print(f'analyze: {note}', file=sys.stderr)
+    metrics = write_analysis(analysis, args.source, args.out,
+                             ['analyze', *(argv if argv is not None else sys.argv[1:])],
+                             animation=not args.no_animation)
+    clearance = metrics['min_clearance_m']
+    print(f'analyze: {analysis.scenario.name} ({analysis.mode}): {metrics["periods"]} periods, '
+          f'min clearance {"none" if clearance is None else f"{clearance:.3f} m"}; '
+          f'outputs in {args.out}', file=sys.stderr)
+    return EXIT_UNSAFE if metrics['diverged'] or metrics['collisions'] else EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())
