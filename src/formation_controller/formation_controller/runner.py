@@ -158,11 +158,12 @@ def expected_endpoints(scenario, mode, recorded=False):
     return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 
-class RecorderProcess(NodeProcess):
-    """The bag recorder: a lifecycle node like the others, with a params file of its own."""
+class ToolProcess(NodeProcess):
+    """The bag recorder or the marker publisher: a lifecycle node like the others,
+    with a params file of its own."""
 
-    def __init__(self, params_file):
-        super().__init__('formation_controller', 'trial_recorder', 'trial_recorder')
+    def __init__(self, executable, params_file):
+        super().__init__('formation_controller', executable, executable)
         self.params_file = params_file
 
     def start(self, params_file, env, log_dir):
@@ -237,10 +238,13 @@ class TrialRunner:
         Lockstep: wall seconds without a complete period before the trial ends.
     record : bool
         Record every topic of the trial to the bag ``out_dir/bag``.
+    markers : bool
+        Publish ``/trial/markers`` (MarkerArray) for RViz or Foxglove.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
-                 network=False, stall_timeout_s=30.0, progress=True, record=True):
+                 network=False, stall_timeout_s=30.0, progress=True, record=True,
+                 markers=False):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -255,7 +259,10 @@ class TrialRunner:
         self.nodes = trial_nodes(self.scenario, mode)
         self.record = record
         if record:
-            self.nodes.insert(0, RecorderProcess(self.out_dir / 'recorder.yaml'))
+            self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml'))
+        self.markers = markers
+        if markers:
+            self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -286,6 +293,9 @@ class TrialRunner:
                 self.scenario_path.resolve(), params_file.resolve(),
                 ' '.join(command_line or ['trial']),
                 {'ros_domain_id': self.domain_id, 'relay': self.relay})
+        if self.markers:
+            (self.out_dir / 'markers.yaml').write_text(dump_params({'/trial_markers': {
+                'ros__parameters': {'scenario_file': str(self.scenario_path.resolve())}}}))
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             if key in env:
@@ -485,13 +495,16 @@ def main(argv=None):
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the trial to DIR/bag')
+    parser.add_argument('--markers', action='store_true',
+                        help='publish /trial/markers (MarkerArray) for RViz or Foxglove')
     args = parser.parse_args(argv)
     try:
         runner = TrialRunner(args.scenario, args.out, 'realtime' if args.realtime else 'lockstep',
                              relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
                                     'seed': args.seed},
                              domain_id=args.domain_id, network=args.network,
-                             progress=not args.quiet, record=not args.no_bag)
+                             progress=not args.quiet, record=not args.no_bag,
+                             markers=args.markers)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
