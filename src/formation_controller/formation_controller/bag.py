@@ -260,7 +260,13 @@ def open_bag(path):
     try:
         reader = Reader(path)
         reader.open()
-    except (ReaderError, OSError, ValueError, KeyError, IndexError, yaml.YAMLError) as err:
+    except ReaderError as err:
+        if 'end magic' in str(err):
+            raise BagError(f'{path}: the MCAP file is cut short (recorder killed, or an '
+                           f'incomplete copy); run `recover {path}` to keep what is complete') \
+                from None
+        raise BagError(f'{path}: not a readable bag: {_first_line(err)}') from None
+    except (OSError, ValueError, KeyError, IndexError, yaml.YAMLError) as err:
         raise BagError(f'{path}: not a readable bag: {_first_line(err)}') from None
     except Exception as err:  # noqa: BLE001 - a damaged file may fail anywhere in the parser
         raise BagError(f'{path}: not a readable bag: {type(err).__name__}: {_first_line(err)}') \
