@@ -15,6 +15,7 @@ on its own::
 """
 
 import argparse
+import os
 import sys
 from functools import partial
 from pathlib import Path
@@ -125,8 +126,8 @@ def marker_array(scenario, states, reference, stamp):
 class TrialMarkersNode(ProjectNode):
     """Lifecycle node publishing :func:`marker_array` at ``rate_hz`` (wall clock)."""
 
-    def __init__(self, **kwargs):
-        super().__init__('trial_markers', **kwargs)
+    def __init__(self, name='trial_markers', **kwargs):
+        super().__init__(name, **kwargs)
         self._scenario = None
         self._states = {}
         self._stamp = None
@@ -203,7 +204,10 @@ def main(args=None):
     opts = parser.parse_args(argv)
     overrides = [Parameter('scenario_file', value=str(opts.scenario or '')),
                  Parameter('rate_hz', value=opts.rate_hz)]
-    return run_node(partial(TrialMarkersNode, parameter_overrides=overrides), args, start=_start)
+    # A name of its own: a runner in the same domain drives '/trial_markers' through its
+    # lifecycle, and would drive this one too.
+    return run_node(partial(TrialMarkersNode, name=f'trial_markers_{os.getpid()}',
+                            parameter_overrides=overrides), args, start=_start)
 
 
 if __name__ == '__main__':

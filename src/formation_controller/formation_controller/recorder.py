@@ -18,6 +18,7 @@ enough to analyse the trial.
 """
 
 import argparse
+import os
 import json
 import sys
 import time
@@ -64,8 +65,8 @@ class TrialRecorderNode(ProjectNode):
     """Lifecycle node writing what it hears to a bag; it records from *configure* on,
     so nothing the other nodes publish when they are activated is missed."""
 
-    def __init__(self, **kwargs):
-        super().__init__('trial_recorder', **kwargs)
+    def __init__(self, name='trial_recorder', **kwargs):
+        super().__init__(name, **kwargs)
         self._bag = None
         self._recorded = {}
         self._pending_types = {}
@@ -226,7 +227,10 @@ def main(args=None):
         Parameter('scenario_file', value=str(opts.scenario) if opts.scenario else ''),
         Parameter('command_line', value=' '.join(['trial_recorder', *argv])),
     ]
-    return run_node(partial(TrialRecorderNode, parameter_overrides=overrides), args, start=_start)
+    # A name of its own: a runner in the same domain drives '/trial_recorder' through its
+    # lifecycle, and would drive this one too.
+    return run_node(partial(TrialRecorderNode, name=f'trial_recorder_{os.getpid()}',
+                            parameter_overrides=overrides), args, start=_start)
 
 
 if __name__ == '__main__':
