@@ -54,7 +54,7 @@ def short_scenario(tmp_path, duration_s=1.0, **changes):
     return path
 
 
-def write_bag_of_simulation(path, scenario_path, skip=()):
+def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep'):
     """A bag as the recorder writes it, of the centralized simulation of ``scenario_path``:
     reference, odometry and internals (phi_e, Theta_hat and torques from the trace, the
     rest zero), one period every 20 ms of receive time. ``skip``: topics left out."""
@@ -62,7 +62,7 @@ def write_bag_of_simulation(path, scenario_path, skip=()):
     trace = simulate(scenario)
     writer = BagWriter(path)
     writer.write_text(SCENARIO_TOPIC, START_NS, scenario_path.read_text())
-    writer.write_text(PROVENANCE_TOPIC, START_NS, json.dumps({'mode': 'lockstep'}))
+    writer.write_text(PROVENANCE_TOPIC, START_NS, json.dumps({'mode': mode}))
     topics = [('/reference', 'std_msgs/msg/Float64MultiArray')]
     for spec in scenario.robots:
         ns = robot_namespace(spec.id)
@@ -190,6 +190,20 @@ def test_analysis_of_a_bag_equals_the_simulation_it_holds(simulated_bag, tmp_pat
                  'animation.gif', 'provenance.json', 'scenario.yaml'):
         assert (out / name).stat().st_size > 0, name
     assert (out / 'animation.gif').read_bytes()[:6] == b'GIF89a'
+
+
+def test_realtime_bag_is_sampled_by_receive_time(tmp_path):
+    """As the runner files a realtime trial: the latest of everything at every period of
+    receive time; here every period arrives 20 ms after the one before."""
+    scenario_path = short_scenario(tmp_path, duration_s=0.4)
+    trace = write_bag_of_simulation(tmp_path / 'bag', scenario_path, mode='realtime')
+    result = analyze.analyse_bag(tmp_path / 'bag')
+    assert result.mode == 'realtime'
+    rows = len(result.trace.t)
+    # The last period is never followed by a tick of receive time.
+    assert rows == len(trace.t) - 1
+    assert np.array_equal(result.trace.x, trace.x[:rows])
+    assert any('ends at' in note for note in result.notes)
 
 
 def test_analysis_of_a_simulate_output_directory(tmp_path):

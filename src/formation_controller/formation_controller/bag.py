@@ -21,7 +21,8 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import (CompressionFormat, CompressionMode, Reader, ReaderError,
+                             StoragePlugin, Writer, WriterError)
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
@@ -146,6 +147,10 @@ class BagWriter:
     def __init__(self, path):
         self.path = Path(path)
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        # zstd inside the MCAP chunks (rosbag2's own MCAP writer does the same with its
+        # default storage preset): record arrays of float64 shrink about fourfold, and
+        # every MCAP reader decompresses chunks itself.
+        self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._store = get_typestore(Stores.EMPTY)
         self._connections = {}
         try:
@@ -405,13 +410,12 @@ def recover(source, destination):
                     writer = BagWriter(destination)
                 if isinstance(record, Schema):
                     schemas[record.id] = record
-                elif isinstance(record, Channel):
+                elif isinstance(record, Channel) and record.schema_id in schemas:
                     channels[record.id] = record
+                    writer.add_topic(record.topic, schemas[record.schema_id].name,
+                                     _channel_qos(record))
                 elif isinstance(record, Message) and record.channel_id in channels:
                     channel = channels[record.channel_id]
-                    if not writer.has_topic(channel.topic):
-                        writer.add_topic(channel.topic, schemas[channel.schema_id].name,
-                                         _channel_qos(channel))
                     writer.write(channel.topic, record.log_time, record.data)
                     counts[channel.topic] = counts.get(channel.topic, 0) + 1
     except Exception:
