@@ -19,7 +19,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 
-from formation_controller import analyze, compare, recover
+from formation_controller import analyze, baginfo, compare, recover
 from formation_controller.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings,
                                       bag_contents)
 from formation_controller.conversions import INTERNAL_FIELDS
@@ -127,6 +127,16 @@ def test_bag_reads_back_with_an_independent_reader(simulated_bag):
     assert odom_meta['topic_metadata']['type_description_hash'].startswith('RIHS01_')
     qos = odom_meta['topic_metadata']['offered_qos_profiles'][0]
     assert (qos['reliability'], qos['durability'], qos['depth']) == ('reliable', 'transient_local', 100)
+
+
+def test_baginfo_lists_topics_counts_and_scenario(simulated_bag, capsys):
+    path, _, trace = simulated_bag
+    assert baginfo.main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert 'scenario: swap4, 4 robots, 1.0 s' in out
+    assert any(line.split() == ['/robot_3/odom', 'nav_msgs/msg/Odometry', str(len(trace.t))]
+               for line in out.splitlines())
+    assert baginfo.main([str(path / 'absent')]) == 2
 
 
 WRITER = textwrap.dedent('''

@@ -28,6 +28,7 @@ setup(
             'params = formation_controller.params:main',
             'trial_recorder = formation_controller.recorder:main',
             'recover = formation_controller.recover:main',
+            'baginfo = formation_controller.baginfo:main',
             'replay = formation_controller.replay:main',
             'topics = formation_controller.topics:main',
             'analyze = formation_controller.analyze:main',

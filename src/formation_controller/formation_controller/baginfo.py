@@ -1,0 +1,52 @@
+"""``baginfo BAG``: what a bag holds, as ``ros2 bag info`` prints it (for the venv).
+
+Topics with their types and message counts, the receive-time span, and the
+scenario and mode the bag carries. Exit status 0, or 2 with one line for a path
+that is not a readable bag.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents
+
+
+def describe(contents):
+    """Lines describing :class:`~formation_controller.bag.BagContents`."""
+    total = sum(count for _, count in contents.topics.values())
+    span = max(0, contents.end_ns - contents.start_ns) * 1e-9 if total else 0.0
+    lines = [f'bag:      {contents.path}', f'messages: {total} over {span:.3f} s of receive time']
+    if SCENARIO_TOPIC in contents.texts:
+        scenario = yaml.safe_load(contents.texts[SCENARIO_TOPIC]) or {}
+        lines.append(f'scenario: {scenario.get("name", "?")}, {len(scenario.get("robots", []))} '
+                     f'robots, {scenario.get("duration_s", "?")} s')
+    if PROVENANCE_TOPIC in contents.texts:
+        provenance = json.loads(contents.texts[PROVENANCE_TOPIC])
+        lines.append(f'mode:     {provenance.get("mode")}, commit {provenance.get("commit")}')
+    width = max(len(topic) for topic in contents.topics) if contents.topics else 0
+    lines += [f'  {topic:<{width}}  {kind:<36}  {count}'
+              for topic, (kind, count) in sorted(contents.topics.items())]
+    return lines
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog='baginfo', description='Topics, counts, span and '
+                                     'scenario of a rosbag2 bag.')
+    parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
+    args = parser.parse_args(argv)
+    try:
+        contents = bag_contents(args.bag)
+    except BagError as err:
+        print(f'baginfo: {err}', file=sys.stderr)
+        return 2
+    print('\n'.join(describe(contents)))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
