@@ -32,7 +32,7 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_controller.bag import SCENARIO_TOPIC
-from formation_controller.params import robot_namespace
+from formation_controller.params import dump_params, robot_namespace
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
@@ -121,6 +121,12 @@ def marker_array(scenario, states, reference, stamp):
         point.scale.x = point.scale.y = point.scale.z = 0.35
         point.color = ColorRGBA(r=0.0, g=0.0, b=0.0, a=0.9)
     return out
+
+
+def write_markers_params(path, scenario_path):
+    """The params file of the marker node a trial runner starts."""
+    Path(path).write_text(dump_params({'/trial_markers': {'ros__parameters': {
+        'scenario_file': str(scenario_path)}}}))
 
 
 class TrialMarkersNode(ProjectNode):

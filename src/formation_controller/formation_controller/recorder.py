@@ -11,7 +11,7 @@ Each message is written as it arrived (CDR bytes, stamped with its wall-clock
 receive time, as ``ros2 bag record`` does), under the type definition installed
 on this machine and the QoS its publishers offer. Every ``flush_period_s`` the
 pending chunk goes to disk, so a recorder killed outright loses at most that much
-(``trial_bag recover`` completes such a bag). The scenario file and the trial's
+(``recover`` completes such a bag). The scenario file and the trial's
 provenance are stored as the first messages of ``/trial/scenario`` and
 ``/trial/provenance`` (``std_msgs/String``, YAML and JSON), so the bag alone is
 enough to analyse the trial.
@@ -35,7 +35,7 @@ from formation_controller.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError
 from formation_controller.graph import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class, qos_settings)
 from formation_controller.outputs import provenance_record
-from formation_controller.params import robot_namespace
+from formation_controller.params import dump_params, robot_namespace
 from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
                                               declare, run_node)
 
@@ -59,6 +59,18 @@ def trial_topics(scenario, mode):
                 (f'{ns}/radio/neighbour_broadcasts', 'std_msgs/msg/Float64MultiArray'),
                 (f'{ns}/internals', 'std_msgs/msg/Float64MultiArray')]
     return out
+
+
+def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
+                          command_line, provenance_extra):
+    """The recorder's params file: every topic of the trial, the scenario and provenance."""
+    topics = trial_topics(scenario, mode)
+    Path(path).write_text(dump_params({'/trial_recorder': {'ros__parameters': {
+        'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
+        'types': [kind for _, kind in topics], 'linger_s': 3.0,
+        'scenario_file': str(scenario_path), 'params_file': str(params_file),
+        'command_line': command_line, 'trial_mode': mode,
+        'provenance_extra': json.dumps(provenance_extra, sort_keys=True)}}}))
 
 
 class TrialRecorderNode(ProjectNode):

@@ -36,9 +36,10 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import internals_from_msg
-from formation_controller.params import dump_params, robot_namespace, write_params_file
+from formation_controller.params import robot_namespace, write_params_file
 from formation_controller.periods import PeriodLog, build_trace, divergence
-from formation_controller.recorder import trial_topics
+from formation_controller.markers import write_markers_params
+from formation_controller.recorder import write_recorder_params
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulate import write_trial_outputs
 from formation_controller.simulation import progress_figures
@@ -170,18 +171,6 @@ class ToolProcess(NodeProcess):
         super().start(self.params_file, env, log_dir)
 
 
-def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
-                          command_line, provenance_extra):
-    """The recorder's params file: every topic of the trial, the scenario and provenance."""
-    topics = trial_topics(scenario, mode)
-    Path(path).write_text(dump_params({'/trial_recorder': {'ros__parameters': {
-        'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
-        'types': [kind for _, kind in topics], 'linger_s': 3.0,
-        'scenario_file': str(scenario_path), 'params_file': str(params_file),
-        'command_line': command_line, 'trial_mode': mode,
-        'provenance_extra': json.dumps(provenance_extra, sort_keys=True)}}}))
-
-
 class Recorder(PeriodLog):
     """What the runner hears of the trial, kept per control period."""
 
@@ -292,10 +281,10 @@ class TrialRunner:
                 self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
                 self.scenario_path.resolve(), params_file.resolve(),
                 ' '.join(command_line or ['trial']),
-                {'ros_domain_id': self.domain_id, 'relay': self.relay})
+                {'ros_domain_id': self.domain_id,
+                 'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}})
         if self.markers:
-            (self.out_dir / 'markers.yaml').write_text(dump_params({'/trial_markers': {
-                'ros__parameters': {'scenario_file': str(self.scenario_path.resolve())}}}))
+            write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             if key in env:
