@@ -196,6 +196,9 @@ class TrialRecorderNode(ProjectNode):
         if self._bag is not None:
             self._bag.close()
             self._bag = None
+            # Its own cost, for whoever weighs recording against the trial's load.
+            self.get_logger().info(f'bag closed: {self.written} messages; recorder CPU '
+                                   f'{time.process_time():.1f} s')
         super().destroy_node()
 
 
