@@ -40,26 +40,15 @@ class BagError(Exception):
     """A path that is not a readable bag, or a bag that cannot be written."""
 
 
-def typestore_for(msgtypes):
-    """A rosbags typestore holding ``msgtypes`` and every type they use.
-
-    Parameters
-    ----------
-    msgtypes : iterable of str
-        Type names such as ``'nav_msgs/msg/Odometry'``.
+def add_types(store, msgtypes):
+    """Register ``msgtypes`` (``'nav_msgs/msg/Odometry'``, ...) and every type they use in
+    the rosbags typestore ``store``, from the installed definitions.
 
     Raises
     ------
     BagError
         For a type whose ``.msg`` file no installed package provides.
     """
-    store = get_typestore(Stores.EMPTY)
-    add_types(store, msgtypes)
-    return store
-
-
-def add_types(store, msgtypes):
-    """Register ``msgtypes`` (and what they use) in ``store`` from the installed definitions."""
     found = {}
     pending = list(msgtypes)
     while pending:
@@ -158,11 +147,6 @@ class BagWriter:
         except WriterError as err:
             raise BagError(str(err)) from None
         self._pending = False
-
-    @property
-    def mcap_path(self):
-        """The storage file inside the bag directory."""
-        return self.path / f'{self.path.name}.mcap'
 
     def add_topic(self, topic, msgtype, qos_profiles=(), msgdef=None, type_hash=None):
         """Declare ``topic`` of ``msgtype`` with its offered QoS (:class:`QosSettings` or

@@ -81,7 +81,8 @@ class TrialRecorderNode(ProjectNode):
         super().__init__(name, **kwargs)
         self._bag = None
         self._recorded = {}
-        self._pending_types = {}
+        self._pending = set()
+        self._unrecordable = set()
         self._all = False
         self._linger_s = 0.0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -121,16 +122,18 @@ class TrialRecorderNode(ProjectNode):
         try:
             self._bag = BagWriter(p['bag_path'])
             self._store_trial(p, extra)
+            # Topics given with their types are the trial's own, all published with
+            # the exchange QoS; they are subscribed at once, before any publisher exists.
             for topic, type_name in zip(topics, types):
                 self._subscribe(topic, type_name, [qos_settings(EXCHANGE_QOS)])
         except (BagError, UnknownType, OSError) as err:
             raise ParameterError(str(err)) from None
-        self._pending_types = {t: None for t in topics if t not in self._recorded}
+        self._pending = {t for t in topics if t not in self._recorded}
         self._all = p['all_topics']
         self._linger_s = p['linger_s']
         self._bag.flush()
         self.create_timer(p['flush_period_s'], self._bag.flush, clock=self._steady)
-        if self._pending_types or self._all:
+        if self._pending or self._all:
             self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=self._steady)
             self._discover()
         self.get_logger().info(f'recording to {p["bag_path"]}')
@@ -163,7 +166,8 @@ class TrialRecorderNode(ProjectNode):
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._recorded or not (self._all or topic in self._pending_types):
+            if topic in self._recorded or topic in self._unrecordable or \
+                    not (self._all or topic in self._pending):
                 continue
             offered = endpoint_qos(self, topic)
             if not offered:
@@ -171,9 +175,10 @@ class TrialRecorderNode(ProjectNode):
             try:
                 self._subscribe(topic, types[0], offered)
             except (UnknownType, BagError) as err:
-                self.get_logger().warning(f'{topic} not recorded: {err}', once=True)
+                self._unrecordable.add(topic)
+                self.get_logger().warning(f'{topic} not recorded: {err}')
                 continue
-            self._pending_types.pop(topic, None)
+            self._pending.discard(topic)
             self.get_logger().info(f'recording {topic} ({types[0]})')
 
     def before_stop(self, executor):
