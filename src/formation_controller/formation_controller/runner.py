@@ -25,17 +25,15 @@ or the lockstep exchange stalled; 130 when interrupted.
 
 import argparse
 import ctypes
-import math
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -49,10 +47,12 @@ from std_msgs.msg import Float64MultiArray
 from formation_controller.container import container_arguments, hosted_nodes, robot_id_list
 from formation_controller.conversions import internals_from_msg
 from formation_controller.params import robot_namespace, write_params_file
+from formation_controller.periods import PeriodLog, build_trace, divergence
+from formation_controller.markers import write_markers_params
+from formation_controller.recorder import write_recorder_params
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulate import write_trial_outputs
-from formation_controller.simulation import absurd_speed, progress_figures, robot_lyapunov
-from formation_controller.trace import Trace
+from formation_controller.simulation import progress_figures
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_subscription
 from robot_sim_node.conversions import planar_state
@@ -209,8 +209,9 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
     return nodes
 
 
-def expected_endpoints(scenario, mode):
-    """``(topic, publishers, subscribers)`` every trial needs before it may start."""
+def expected_endpoints(scenario, mode, recorded=False):
+    """``(topic, publishers, subscribers)`` every trial needs before it may start;
+    ``recorded``: the recorder subscribes to each of them too."""
     lockstep = mode == 'lockstep'
     out = [('/reference', 1, len(scenario.robots) + 1)]
     if lockstep:
@@ -220,23 +221,27 @@ def expected_endpoints(scenario, mode):
         out += [(f'{ns}/odom', 1, 3 + lockstep), (f'{ns}/cmd_wheel_torque', 1, 1),
                 (f'{ns}/radio/broadcast', 1, 1), (f'{ns}/radio/neighbour_states', 1, 1),
                 (f'{ns}/radio/neighbour_broadcasts', 1, 1), (f'{ns}/internals', 1, 1)]
-    return out
+    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 
-class Recorder:
+class ToolProcess(NodeProcess):
+    """The bag recorder or the marker publisher: a lifecycle node like the others,
+    with a params file of its own."""
+
+    def __init__(self, executable, params_file):
+        super().__init__('formation_controller', executable, executable)
+        self.params_file = params_file
+
+    def start(self, params_file, env, log_dir, enclave_prefix=None):
+        super().start(self.params_file, env, log_dir, enclave_prefix)
+
+
+class Recorder(PeriodLog):
     """What the runner hears of the trial, kept per control period."""
 
     def __init__(self, node, scenario, say):
-        self.scenario = scenario
+        super().__init__(scenario)
         self._say = say
-        self.ids = [spec.id for spec in scenario.robots]
-        self.period = scenario.control_period_s
-        self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
-        self.internals = defaultdict(dict)   # period -> {id: dict}
-        self.reference = {}                  # period -> ReferenceSample
-        self.latest = {'odom': {}, 'internals': {}, 'reference': None}
-        self.control_steps = defaultdict(int)
-        self.neighbour_ages = []
         for rid in self.ids:
             ns = robot_namespace(rid)
             quiet_subscription(node, Odometry, f'{ns}/odom',
@@ -245,13 +250,9 @@ class Recorder:
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
 
-    def _k(self, t):
-        return round(t / self.period)
-
     def _on_odom(self, rid, msg):
         t, *state = planar_state(msg)
-        self.latest['odom'][rid] = tuple(state)
-        self.odom[self._k(t)][rid] = tuple(state)
+        self.add_odom(rid, t, tuple(state))
 
     def _on_internals(self, rid, msg):
         try:
@@ -261,23 +262,7 @@ class Recorder:
             # names this topic.
             self._say(f'{robot_namespace(rid)}/internals refused: {err}')
             return
-        self.latest['internals'][rid] = record
-        self.internals[self._k(record['t'])][rid] = record
-        self.control_steps[rid] += 1
-        if record['neighbours_heard']:
-            self.neighbour_ages.append(record['neighbour_age_s'])
-
-    def timing(self, wall_s):
-        """Achieved control rate per robot and the age of the neighbour terms used."""
-        ages = np.array(self.neighbour_ages)
-        return {
-            'wall_time_s': wall_s,
-            'control_rate_hz': {str(r): self.control_steps[r] / max(wall_s, 1e-9) for r in self.ids},
-            'neighbour_age_s': {
-                'p50': float(np.percentile(ages, 50)) if ages.size else None,
-                'p99': float(np.percentile(ages, 99)) if ages.size else None,
-                'max': float(ages.max()) if ages.size else None},
-        }
+        self.add_internals(rid, record)
 
     def _on_reference(self, msg):
         try:
@@ -285,75 +270,7 @@ class Recorder:
         except RecordError as err:
             self._say(f'/reference refused: {err}')
             return
-        self.latest['reference'] = ref
-        self.reference[self._k(ref.t)] = ref
-
-    def complete(self, k):
-        """Whether everything of lockstep period ``k`` has been heard."""
-        return (k in self.reference and len(self.odom.get(k, ())) == len(self.ids)
-                and len(self.internals.get(k, ())) == len(self.ids))
-
-    def missing(self, k):
-        """Who has not been heard of for period ``k``, for a stall report."""
-        out = [] if k in self.reference else ['/reference']
-        out += [f'{robot_namespace(r)}/odom' for r in self.ids if r not in self.odom.get(k, {})]
-        out += [f'{robot_namespace(r)}/internals' for r in self.ids
-                if r not in self.internals.get(k, {})]
-        return out
-
-    def sample_latest(self, k):
-        """Realtime: file the latest of everything as row ``k``."""
-        lat = self.latest
-        if lat['reference'] is None or len(lat['odom']) < len(self.ids) or \
-                len(lat['internals']) < len(self.ids):
-            return False
-        self.reference[k] = lat['reference']
-        self.odom[k] = dict(lat['odom'])
-        self.internals[k] = dict(lat['internals'])
-        return True
-
-
-def build_trace(recorder, rows, diverged=None):
-    """A :class:`Trace` of the first ``rows`` complete periods of ``recorder``."""
-    sc = recorder.scenario
-    specs = sc.robots
-    n = len(specs)
-    shape = (rows, n)
-    arrays = {name: np.zeros(shape) for name in ('x', 'y', 'yaw', 'v', 'w', 'x_ref', 'y_ref', 'phi_e')}
-    theta_hat = np.zeros((rows, n, 6))
-    torque = np.zeros((rows, n, 2))
-    heading_ref = np.zeros(rows)
-    lyapunov = np.zeros(rows)
-    mbar = [spec.physical.mbar() for spec in specs]
-    theta_true = np.array([spec.physical.true_theta() for spec in specs])
-    inv_gamma = [1.0 / g for g in sc.controller.gamma_diag]
-    hits = np.zeros(n, dtype=int)
-    for k in range(rows):
-        ref = recorder.reference[k]
-        heading_ref[k] = ref.phi
-        for c, spec in enumerate(specs):
-            x, y, yaw, v, w = recorder.odom[k][spec.id]
-            rec = recorder.internals[k][spec.id]
-            arrays['x'][k, c], arrays['y'][k, c], arrays['yaw'][k, c] = x, y, yaw
-            arrays['v'][k, c], arrays['w'][k, c] = v, w
-            arrays['x_ref'][k, c] = ref.x + spec.offset[0]
-            arrays['y_ref'][k, c] = ref.y + spec.offset[1]
-            arrays['phi_e'][k, c] = rec['phi_e']
-            used = [rec[f'theta_hat_{m}'] for m in range(6)]
-            theta_hat[k, c] = used
-            torque[k, c] = (rec['tau_right'], rec['tau_left'])
-            if spec.torque_limit is not None:
-                hits[c] += sum(abs(tau) > spec.torque_limit for tau in torque[k, c])
-            lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']), used,
-                                          mbar[c], theta_true[c], inv_gamma)
-    arrays['yaw'] = np.unwrap(arrays['yaw'], axis=0)
-    return Trace(
-        robot_ids=tuple(spec.id for spec in specs),
-        safety_radius=np.array([spec.safety_radius for spec in specs]),
-        t=np.arange(rows) * sc.control_period_s, **arrays, heading_ref=heading_ref,
-        theta_hat=theta_hat, theta_true=theta_true, torque=torque, lyapunov=lyapunov,
-        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
-        torque_limit_hits=hits, sample_every=sc.sample_every, diverged=diverged)
+        self.add_reference(ref)
 
 
 class TrialRunner:
@@ -384,11 +301,15 @@ class TrialRunner:
     enclave_prefix : str, optional
         SROS2: start every process with ``--enclave <prefix>/<its name>`` and the
         runner with ``<prefix>/trial_runner``.
+    record : bool
+        Record every topic of the trial to the bag ``out_dir/bag``.
+    markers : bool
+        Publish ``/trial/markers`` (MarkerArray) for RViz or Foxglove.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
                  network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
-                 remote_robots=(), enclave_prefix=None):
+                 remote_robots=(), enclave_prefix=None, record=True, markers=False):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -407,6 +328,12 @@ class TrialRunner:
         self.remote_robots = sorted(remote_robots)
         self.enclave_prefix = enclave_prefix
         self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots)
+        self.record = record
+        if record:
+            self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml'))
+        self.markers = markers
+        if markers:
+            self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
         self.died = []
         self._clock_report = None
 
@@ -432,6 +359,17 @@ class TrialRunner:
         write_params_file(self.scenario, params_file, self.mode, self.relay,
                           self.stall_timeout_s if self.mode == 'lockstep' else None)
         env = self._environment()
+        if self.record:
+            # Like the other outputs, the bag of an earlier run into DIR is replaced.
+            shutil.rmtree(self.out_dir / 'bag', ignore_errors=True)
+            write_recorder_params(
+                self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
+                self.scenario_path.resolve(), params_file.resolve(),
+                ' '.join(command_line or ['trial']),
+                {'ros_domain_id': self.domain_id,
+                 'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}})
+        if self.markers:
+            write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             if key in env:
@@ -529,7 +467,7 @@ class TrialRunner:
 
     def _wait_for_discovery(self, node, timeout=30.0):
         deadline = time.monotonic() + timeout
-        needed = expected_endpoints(self.scenario, self.mode)
+        needed = expected_endpoints(self.scenario, self.mode, self.record)
         while True:
             short = [(topic, pubs, subs) for topic, pubs, subs in needed
                      if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
@@ -602,7 +540,7 @@ class TrialRunner:
                 printed = shown
                 self._progress(recorder, shown, time.monotonic() - start)
             self._rows = rows
-            diverged = _divergence(recorder, rows - 1, limits) if rows else None
+            diverged = divergence(recorder, rows - 1, limits) if rows else None
             if diverged:
                 self._say(f'DIVERGED: robot {diverged["robot"]} at t = {diverged["t_s"]:.3f} s: '
                           f'{diverged["reason"]}')
@@ -645,17 +583,6 @@ class TrialRunner:
                           f'(log: {proc.log_path})')
                 status = status or EXIT_FAILURE
         return status
-
-
-def _divergence(recorder, k, limits):
-    for rid, (x, y, yaw, v, w) in recorder.odom[k].items():
-        if not all(math.isfinite(value) for value in (x, y, yaw, v, w)):
-            reason = 'non-finite state'
-        else:
-            reason = absurd_speed(v, w, limits)
-        if reason:
-            return {'robot': rid, 't_s': k * recorder.period, 'reason': reason}
-    return None
 
 
 def _fmt(value, unit):
@@ -709,6 +636,10 @@ def main(argv=None):
                         help='comma-separated robots whose nodes run elsewhere (another machine): '
                              'waited for, driven and recorded, never started or stopped')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    parser.add_argument('--no-bag', action='store_true',
+                        help='do not record the trial to DIR/bag')
+    parser.add_argument('--markers', action='store_true',
+                        help='publish /trial/markers (MarkerArray) for RViz or Foxglove')
     args = parser.parse_args(argv)
     try:
         runner = TrialRunner(args.scenario, args.out, 'realtime' if args.realtime else 'lockstep',
@@ -717,7 +648,8 @@ def main(argv=None):
                              domain_id=args.domain_id, network=args.network,
                              stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
                              processes=args.processes, remote_robots=args.remote_robots,
-                             enclave_prefix=args.enclave_prefix)
+                             enclave_prefix=args.enclave_prefix, record=not args.no_bag,
+                             markers=args.markers)
     except ScenarioError as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO

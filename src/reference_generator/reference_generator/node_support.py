@@ -105,15 +105,16 @@ def _check(spec, value):
     return items if items is not None else value
 
 
-def quiet_subscription(node, msg_type, topic, callback, qos):
+def quiet_subscription(node, msg_type, topic, callback, qos, raw=False):
     """A subscription without rclpy's default QoS-event handlers.
 
     Those handlers are waitables that the single-threaded executor walks in Python
     on every wake-up; on the project's fixed, matching QoS they never fire, and
-    leaving them out makes each wake-up markedly cheaper.
+    leaving them out makes each wake-up markedly cheaper. ``raw``: the callback
+    gets the serialized message (bytes).
     """
     return node.create_subscription(
-        msg_type, topic, callback, qos,
+        msg_type, topic, callback, qos, raw=raw,
         event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
@@ -132,9 +133,9 @@ class ProjectNode(LifecycleNode):
     and an accepted one reaches :meth:`parameters_changed`.
     """
 
-    def subscribe(self, msg_type, topic, callback, qos):
+    def subscribe(self, msg_type, topic, callback, qos, raw=False):
         """:func:`quiet_subscription` on this node."""
-        return quiet_subscription(self, msg_type, topic, callback, qos)
+        return quiet_subscription(self, msg_type, topic, callback, qos, raw)
 
     def publisher(self, msg_type, topic, qos):
         """A lifecycle publisher without default QoS-event handlers (see :meth:`subscribe`)."""
@@ -229,6 +230,10 @@ class ProjectNode(LifecycleNode):
     def parameters_changed(self, values):
         """Apply ``{name: value}`` of tunable parameters just set (default: nothing)."""
 
+    def before_stop(self, executor):
+        """Called by :func:`run_node` when told to stop, before the node is destroyed
+        (default: nothing); ``executor`` still spins the node."""
+
     def period_index(self, t):
         """The control period whose start is trial time ``t`` [s]."""
         return round(t / self.period)
@@ -255,12 +260,12 @@ def make_executor():
     return EXECUTORS[name]()
 
 
-def run_node(node_class, args=None):
+def run_node(node_class, args=None, start=None):
     """Spin one node of ``node_class`` until told to stop: :func:`run_nodes` of one."""
-    return run_nodes(lambda: [node_class()], args)
+    return run_nodes(lambda: [node_class()], args, start)
 
 
-def run_nodes(make_nodes, args=None):
+def run_nodes(make_nodes, args=None, start=None):
     """Spin the nodes ``make_nodes()`` returns on one single-threaded executor until
     told to stop.
 
@@ -269,7 +274,9 @@ def run_nodes(make_nodes, args=None):
     would shut the context down under a callback that is taking a message.
     ``make_nodes`` runs after ``rclpy.init(args)``, so every node it creates takes
     its parameters from the same ``--ros-args`` (a params file keyed by fully
-    qualified names serves nodes in different namespaces alike).
+    qualified names serves nodes in different namespaces alike). ``start``, if
+    given, is called with each new node before they spin; a non-zero status it
+    returns ends the process at once with that status.
     """
     stop = []
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -277,13 +284,21 @@ def run_nodes(make_nodes, args=None):
         signal.signal(signum, lambda *_: stop.append(True))
     nodes = []
     executor = None
+    status = 0
     try:
         nodes = make_nodes()
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        while not stop and rclpy.ok():
+        for node in nodes:
+            status = start(node) if start is not None else 0
+            if status:
+                break
+        while not status and not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        if not status:
+            for node in nodes:
+                node.before_stop(executor)
     except ExternalShutdownException:
         pass
     finally:
@@ -292,4 +307,4 @@ def run_nodes(make_nodes, args=None):
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return status
