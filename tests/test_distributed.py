@@ -502,8 +502,9 @@ def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
                             capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 0, result.stderr
     listed = result.stdout.split()
-    assert listed[0] == '/lab/trial_runner' and '/lab/robot_4/formation_controller' in listed
-    assert len(listed) == 1 + len(nodes)
+    assert listed[0] == '/lab/trial_runner' and '/lab/trial_recorder' in listed
+    assert {enclave_path('/lab', p.fqn) for p in nodes} <= set(listed)
+    assert len(listed) == 2 + len(nodes)
 
 
 def wait_for_line(stream_path, text, timeout):

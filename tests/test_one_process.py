@@ -77,7 +77,7 @@ def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_p
     path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
-                                      '--quiet', '--processes', '3', timeout=300)
+                                      '--quiet', '--no-bag', '--processes', '3', timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '6 processes' in result.stderr
     assert largest_difference(out, path, tmp_path) <= 1e-6
@@ -89,7 +89,7 @@ def test_one_process_lockstep_8_robots_20s_equals_centralized_simulation(ros_pro
     path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=20.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
-                                      '--quiet', '--processes', 'one', timeout=600)
+                                      '--quiet', '--no-bag', '--processes', 'one', timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '1 processes' in result.stderr
     worst = largest_difference(out, path, tmp_path)
