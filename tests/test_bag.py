@@ -4,12 +4,10 @@ centralized simulation, bad input to the analysis, the comparison, and the piece
 of the topic inspector and the marker view."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -120,13 +118,15 @@ def test_bag_reads_back_with_an_independent_reader(simulated_bag):
     assert first['/reference'].layout.dim[1].label.startswith('t,x,y,')
     metadata = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert metadata['storage_identifier'] == 'mcap' and metadata['version'] == 9
-    topics = {entry['topic_metadata']['name']: entry for entry in metadata['topics_with_message_count']}
+    topics = {entry['topic_metadata']['name']: entry
+              for entry in metadata['topics_with_message_count']}
     odom_meta = topics['/robot_1/odom']
     assert odom_meta['message_count'] == periods
     assert odom_meta['topic_metadata']['type'] == 'nav_msgs/msg/Odometry'
     assert odom_meta['topic_metadata']['type_description_hash'].startswith('RIHS01_')
     qos = odom_meta['topic_metadata']['offered_qos_profiles'][0]
-    assert (qos['reliability'], qos['durability'], qos['depth']) == ('reliable', 'transient_local', 100)
+    assert (qos['reliability'], qos['durability'], qos['depth']) == \
+        ('reliable', 'transient_local', 100)
 
 
 def test_baginfo_lists_topics_counts_and_scenario(simulated_bag, capsys):

@@ -103,8 +103,9 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
     recorded = {topic for topic, _ in trial_topics(scenario, 'lockstep')}
     assert recorded | {SCENARIO_TOPIC, PROVENANCE_TOPIC} == set(counts)
     print('\nmessages per topic:', json.dumps(counts, sort_keys=True))
-    for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4) for kind in (
-            'internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')]:
+    per_period = ('internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')
+    for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4)
+                                             for kind in per_period]:
         assert counts[topic] == PERIODS, topic
     for i in (1, 2, 3, 4):
         # The dynamics node also publishes the state after the last command.

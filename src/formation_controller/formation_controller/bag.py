@@ -20,7 +20,8 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosbags.rosbag2 import (CompressionFormat, CompressionMode, Reader, ReaderError,
                              StoragePlugin, Writer, WriterError)
 from rosbags.rosbag2.metadata import parse_qos

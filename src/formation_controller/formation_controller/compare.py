@@ -146,7 +146,8 @@ def comparison_figure(runs):
             samples = run.samples[rid]
             paths_axes.plot(samples['x'], samples['y'], color=f'C{m % 10}', ls=style, lw=1.0)
     error_axes.set_yscale('log', nonpositive='mask')
-    error_axes.set(xlabel='time [s]', ylabel='max_i |q_i - q_id| [m]', title='Largest tracking error')
+    error_axes.set(xlabel='time [s]', ylabel='max_i |q_i - q_id| [m]',
+                   title='Largest tracking error')
     clearance_axes.axhline(0.0, color='k', lw=1.0)
     clearance_axes.set(xlabel='time [s]', ylabel='min_ij |q_i - q_j| - R_i - R_j [m]',
                        title='Minimum pairwise clearance')

@@ -145,7 +145,8 @@ class TrialRecorderNode(ProjectNode):
             text = Path(p['scenario_file']).read_text(encoding='utf-8')
             self._bag.write_text(SCENARIO_TOPIC, now, text, stored)
             self._bag.set_custom_data('scenario', text)
-        params_text = Path(p['params_file']).read_text(encoding='utf-8') if p['params_file'] else None
+        params_text = (Path(p['params_file']).read_text(encoding='utf-8') if p['params_file']
+                       else None)
         record = provenance_record(command_line=p['command_line'] or ['trial_recorder'],
                                    mode=p['trial_mode'] or 'unknown',
                                    extra={**extra, 'params_yaml': params_text})

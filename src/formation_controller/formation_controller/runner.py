@@ -16,7 +16,6 @@ or the lockstep exchange stalled; 130 when interrupted.
 
 import argparse
 import ctypes
-import json
 import os
 import random
 import shutil
@@ -347,6 +346,9 @@ class TrialRunner:
                       f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
                       f'{_fmt(metrics["convergence_time_s"], "s")}')
             self._say(f'metrics, samples and plots in {self.out_dir}')
+            if self.record:
+                self._say(f'every topic recorded in {self.out_dir / "bag"} '
+                          f'(./scripts/analyze, ./scripts/replay)')
             if metrics['collisions'] and status == EXIT_OK:
                 self._say(f'{metrics["collisions"]} COLLISION samples')
                 status = EXIT_UNSAFE

@@ -33,8 +33,10 @@ def message_to_plain(msg):
     if hasattr(msg, 'get_fields_and_field_types'):
         return {name: message_to_plain(getattr(msg, name))
                 for name in msg.get_fields_and_field_types()}
-    if isinstance(msg, (list, tuple)) or hasattr(msg, 'tolist'):
-        return [message_to_plain(item) for item in (msg.tolist() if hasattr(msg, 'tolist') else msg)]
+    if hasattr(msg, 'tolist'):
+        return msg.tolist()
+    if isinstance(msg, (list, tuple)):
+        return [message_to_plain(item) for item in msg]
     if isinstance(msg, (bytes, bytearray)):
         return list(msg)
     return msg
@@ -132,7 +134,8 @@ def _follow(node, args, stop):
                                  qos, raw=True)
         start = time.monotonic()
         next_report = start + 1.0
-        while not stop() and (args.duration_s is None or time.monotonic() - start < args.duration_s):
+        while not stop() and (args.duration_s is None
+                              or time.monotonic() - start < args.duration_s):
             rclpy.spin_once(node, timeout_sec=0.05)
             if time.monotonic() >= next_report:
                 next_report += 1.0
