@@ -199,11 +199,18 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
 
 
 def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_processes):
+    """Also the live view: a marker node told nothing takes the scenario from the
+    replayed /trial/scenario and draws the replayed robots."""
     bag = recorded_trial['out'] / 'bag'
     replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay', str(bag),
                                '--rate', '0.5', '--start-delay-s', '0'], env=ros_processes.env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    markers = subprocess.Popen([sys.executable, '-m', 'formation_controller.markers'],
+                               env=ros_processes.env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
     try:
+        picture = ros_processes.run_module('formation_controller.topics', 'echo',
+                                           '/trial/markers', '--count', '20', timeout=60)
         listing = ros_processes.run_module('formation_controller.topics', 'list', '--wait-s', '3',
                                            timeout=60)
         echo = ros_processes.run_module('formation_controller.topics', 'echo', '/robot_1/odom',
@@ -211,8 +218,14 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
         hz = ros_processes.run_module('formation_controller.topics', 'hz', '/robot_1/odom',
                                       '--duration-s', '2.5', timeout=60)
     finally:
-        replay.kill()
-        replay.wait()
+        for proc in (replay, markers):
+            proc.kill()
+            proc.wait()
+    assert picture.returncode == 0, picture.stderr
+    # The first pictures may come before every robot's odometry has been heard.
+    shown = [d['markers'] for d in yaml.safe_load_all(picture.stdout) if d][-1]
+    assert sorted(m['id'] for m in shown if m['ns'] == 'safety_circle') == [1, 2, 3, 4]
+    assert all(m['header']['frame_id'] == 'map' for m in shown)
     assert listing.returncode == 0, listing.stderr
     lines = {line.split(' ')[0]: line for line in listing.stdout.splitlines()}
     assert lines['/robot_1/odom'].startswith('/robot_1/odom [nav_msgs/msg/Odometry] 1 publishers')
