@@ -155,6 +155,9 @@ def test_recorder_killed_mid_trial_loses_at_most_its_last_second(recorded_trial,
     recovered = tmp_path / 'recovered'
     assert recover.main([str(bag), '--out', str(recovered)]) == 0
     contents = bag_contents(recovered)   # rosbags opens it
+    metadata = yaml.safe_load((recovered / 'metadata.yaml').read_text())
+    custom = metadata['rosbag2_bagfile_information']['custom_data']
+    assert json.loads(custom['provenance'])['command_line'].startswith('trial_recorder ')
     assert contents.topics['/robot_1/odom'][0] == 'nav_msgs/msg/Odometry'
     assert contents.topics['/robot_1/odom'][1] > 0
     last = max(log_time for _, log_time, _ in decoded(recovered / 'recovered.mcap'))

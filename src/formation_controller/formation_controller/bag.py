@@ -374,7 +374,7 @@ def recover(source, destination):
         raise BagError(f'{source}: no such file')
     if Path(destination).exists():
         raise BagError(f'{destination} exists already')
-    schemas, channels, counts = {}, {}, {}
+    schemas, channels, counts, texts = {}, {}, {}, {}
     complete, error = False, None
     writer = None
     try:
@@ -402,6 +402,8 @@ def recover(source, destination):
                 elif isinstance(record, Message) and record.channel_id in channels:
                     channel = channels[record.channel_id]
                     writer.write(channel.topic, record.log_time, record.data)
+                    if channel.topic in (SCENARIO_TOPIC, PROVENANCE_TOPIC):
+                        texts.setdefault(channel.topic, record.data)
                     counts[channel.topic] = counts.get(channel.topic, 0) + 1
     except Exception:
         if writer is not None:
@@ -411,6 +413,12 @@ def recover(source, destination):
     if writer is None:
         raise BagError(f'{source}: empty file')
     writer.set_custom_data('recovered_from', str(source))
+    # As the recorder would have written them at close.
+    store = get_typestore(Stores.EMPTY)
+    add_types(store, [STRING_TYPE])
+    for topic, key in ((SCENARIO_TOPIC, 'scenario'), (PROVENANCE_TOPIC, 'provenance')):
+        if topic in texts:
+            writer.set_custom_data(key, store.deserialize_cdr(texts[topic], STRING_TYPE).data)
     writer.close()
     return Recovered(counts, complete, error)
 
