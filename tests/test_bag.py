@@ -249,6 +249,8 @@ def test_bad_sources_get_one_line_and_status_2(simulated_bag, tmp_path, capsys):
     data = (path / 'bag.mcap').read_bytes()
     (truncated / 'bag.mcap').write_bytes(data[:len(data) // 2])
     (tmp_path / 'nothing').mkdir()
+    (tmp_path / 'no_bag').mkdir()
+    (tmp_path / 'no_bag' / 'provenance.json').write_text(json.dumps({'mode': 'lockstep'}))
     cases = {
         'missing': tmp_path / 'absent',
         'empty file': empty,
@@ -256,6 +258,7 @@ def test_bad_sources_get_one_line_and_status_2(simulated_bag, tmp_path, capsys):
         'not a bag': text,
         'truncated': truncated,
         'empty directory': tmp_path / 'nothing',
+        'trial run with --no-bag': tmp_path / 'no_bag',
     }
     said = {}
     for label, source in cases.items():

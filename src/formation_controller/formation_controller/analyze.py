@@ -97,6 +97,9 @@ def analyse_source(source, scenario_path=None):
         provenance = _read_json(source / 'provenance.json')
         if provenance.get('mode') == 'centralized' and (source / 'scenario.yaml').is_file():
             return _analyse_simulation(source / 'scenario.yaml', provenance)
+        if provenance.get('mode') in ('lockstep', 'realtime'):
+            raise AnalysisError(f'{source}: a {provenance["mode"]} trial without its bag '
+                                '(run with --no-bag?)')
         raise AnalysisError(f'{source}: neither a bag nor the output directory of a trial '
                             '(no bag/, no metadata.yaml, no centralized scenario.yaml)')
     return analyse_bag(source, scenario_path)
