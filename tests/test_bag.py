@@ -4,12 +4,10 @@ centralized simulation, bad input to the analysis, the comparison, and the piece
 of the topic inspector and the marker view."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -120,13 +118,15 @@ def test_bag_reads_back_with_an_independent_reader(simulated_bag):
     assert first['/reference'].layout.dim[1].label.startswith('t,x,y,')
     metadata = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert metadata['storage_identifier'] == 'mcap' and metadata['version'] == 9
-    topics = {entry['topic_metadata']['name']: entry for entry in metadata['topics_with_message_count']}
+    topics = {entry['topic_metadata']['name']: entry
+              for entry in metadata['topics_with_message_count']}
     odom_meta = topics['/robot_1/odom']
     assert odom_meta['message_count'] == periods
     assert odom_meta['topic_metadata']['type'] == 'nav_msgs/msg/Odometry'
     assert odom_meta['topic_metadata']['type_description_hash'].startswith('RIHS01_')
     qos = odom_meta['topic_metadata']['offered_qos_profiles'][0]
-    assert (qos['reliability'], qos['durability'], qos['depth']) == ('reliable', 'transient_local', 100)
+    assert (qos['reliability'], qos['durability'], qos['depth']) == \
+        ('reliable', 'transient_local', 100)
 
 
 def test_baginfo_lists_topics_counts_and_scenario(simulated_bag, capsys):
@@ -249,6 +249,8 @@ def test_bad_sources_get_one_line_and_status_2(simulated_bag, tmp_path, capsys):
     data = (path / 'bag.mcap').read_bytes()
     (truncated / 'bag.mcap').write_bytes(data[:len(data) // 2])
     (tmp_path / 'nothing').mkdir()
+    (tmp_path / 'no_bag').mkdir()
+    (tmp_path / 'no_bag' / 'provenance.json').write_text(json.dumps({'mode': 'lockstep'}))
     cases = {
         'missing': tmp_path / 'absent',
         'empty file': empty,
@@ -256,6 +258,7 @@ def test_bad_sources_get_one_line_and_status_2(simulated_bag, tmp_path, capsys):
         'not a bag': text,
         'truncated': truncated,
         'empty directory': tmp_path / 'nothing',
+        'trial run with --no-bag': tmp_path / 'no_bag',
     }
     said = {}
     for label, source in cases.items():

@@ -103,8 +103,9 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
     recorded = {topic for topic, _ in trial_topics(scenario, 'lockstep')}
     assert recorded | {SCENARIO_TOPIC, PROVENANCE_TOPIC} == set(counts)
     print('\nmessages per topic:', json.dumps(counts, sort_keys=True))
-    for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4) for kind in (
-            'internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')]:
+    per_period = ('internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')
+    for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4)
+                                             for kind in per_period]:
         assert counts[topic] == PERIODS, topic
     for i in (1, 2, 3, 4):
         # The dynamics node also publishes the state after the last command.
@@ -154,6 +155,9 @@ def test_recorder_killed_mid_trial_loses_at_most_its_last_second(recorded_trial,
     recovered = tmp_path / 'recovered'
     assert recover.main([str(bag), '--out', str(recovered)]) == 0
     contents = bag_contents(recovered)   # rosbags opens it
+    metadata = yaml.safe_load((recovered / 'metadata.yaml').read_text())
+    custom = metadata['rosbag2_bagfile_information']['custom_data']
+    assert json.loads(custom['provenance'])['command_line'].startswith('trial_recorder ')
     assert contents.topics['/robot_1/odom'][0] == 'nav_msgs/msg/Odometry'
     assert contents.topics['/robot_1/odom'][1] > 0
     last = max(log_time for _, log_time, _ in decoded(recovered / 'recovered.mcap'))
@@ -198,11 +202,18 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
 
 
 def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_processes):
+    """Also the live view: a marker node told nothing takes the scenario from the
+    replayed /trial/scenario and draws the replayed robots."""
     bag = recorded_trial['out'] / 'bag'
     replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay', str(bag),
                                '--rate', '0.5', '--start-delay-s', '0'], env=ros_processes.env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    markers = subprocess.Popen([sys.executable, '-m', 'formation_controller.markers'],
+                               env=ros_processes.env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
     try:
+        picture = ros_processes.run_module('formation_controller.topics', 'echo',
+                                           '/trial/markers', '--count', '20', timeout=60)
         listing = ros_processes.run_module('formation_controller.topics', 'list', '--wait-s', '3',
                                            timeout=60)
         echo = ros_processes.run_module('formation_controller.topics', 'echo', '/robot_1/odom',
@@ -210,8 +221,14 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
         hz = ros_processes.run_module('formation_controller.topics', 'hz', '/robot_1/odom',
                                       '--duration-s', '2.5', timeout=60)
     finally:
-        replay.kill()
-        replay.wait()
+        for proc in (replay, markers):
+            proc.kill()
+            proc.wait()
+    assert picture.returncode == 0, picture.stderr
+    # The first pictures may come before every robot's odometry has been heard.
+    shown = [d['markers'] for d in yaml.safe_load_all(picture.stdout) if d][-1]
+    assert sorted(m['id'] for m in shown if m['ns'] == 'safety_circle') == [1, 2, 3, 4]
+    assert all(m['header']['frame_id'] == 'map' for m in shown)
     assert listing.returncode == 0, listing.stderr
     lines = {line.split(' ')[0]: line for line in listing.stdout.splitlines()}
     assert lines['/robot_1/odom'].startswith('/robot_1/odom [nav_msgs/msg/Odometry] 1 publishers')

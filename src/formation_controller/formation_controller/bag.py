@@ -20,7 +20,8 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosbags.rosbag2 import (CompressionFormat, CompressionMode, Reader, ReaderError,
                              StoragePlugin, Writer, WriterError)
 from rosbags.rosbag2.metadata import parse_qos
@@ -373,7 +374,7 @@ def recover(source, destination):
         raise BagError(f'{source}: no such file')
     if Path(destination).exists():
         raise BagError(f'{destination} exists already')
-    schemas, channels, counts = {}, {}, {}
+    schemas, channels, counts, texts = {}, {}, {}, {}
     complete, error = False, None
     writer = None
     try:
@@ -401,6 +402,8 @@ def recover(source, destination):
                 elif isinstance(record, Message) and record.channel_id in channels:
                     channel = channels[record.channel_id]
                     writer.write(channel.topic, record.log_time, record.data)
+                    if channel.topic in (SCENARIO_TOPIC, PROVENANCE_TOPIC):
+                        texts.setdefault(channel.topic, record.data)
                     counts[channel.topic] = counts.get(channel.topic, 0) + 1
     except Exception:
         if writer is not None:
@@ -410,6 +413,12 @@ def recover(source, destination):
     if writer is None:
         raise BagError(f'{source}: empty file')
     writer.set_custom_data('recovered_from', str(source))
+    # As the recorder would have written them at close.
+    store = get_typestore(Stores.EMPTY)
+    add_types(store, [STRING_TYPE])
+    for topic, key in ((SCENARIO_TOPIC, 'scenario'), (PROVENANCE_TOPIC, 'provenance')):
+        if topic in texts:
+            writer.set_custom_data(key, store.deserialize_cdr(texts[topic], STRING_TYPE).data)
     writer.close()
     return Recovered(counts, complete, error)
 
