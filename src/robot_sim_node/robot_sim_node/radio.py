@@ -158,7 +158,9 @@ class RadioLinks:
         self.max_delay_periods = max(
             [self._periods(delay) for delay, _ in settings.values()], default=0)
         self.max_delay_s = max([delay for delay, _ in settings.values()], default=0.0)
-        self._deliveries = defaultdict(list)   # (receiver, period) -> [(sender, sent period)]
+        # period -> receiver -> [(sender, sent period)]: forgetting a period is then
+        # one deletion, not a walk over every receiver (the relay forgets on each message).
+        self._deliveries = defaultdict(lambda: defaultdict(list))
         self._decided = set()
         self._rng = random.Random(seed)
 
@@ -192,21 +194,21 @@ class RadioLinks:
             if not self._delay_periods:
                 # One delay for every link: a receiver's deliveries go in at once.
                 if senders:
-                    self._deliveries[i, k + self._default_delay_periods].extend(
+                    self._deliveries[k + self._default_delay_periods][i].extend(
                         zip(senders, repeat(k)))
                 continue
             for j in senders:
                 delay = self._delay_periods.get((j, i), self._default_delay_periods)
-                self._deliveries[i, k + delay].append((j, k))
+                self._deliveries[k + delay][i].append((j, k))
 
     def deliveries(self, i, k):
         """``[(sender, period sent)]`` that robot ``i`` receives in period ``k``, by sender id."""
-        return sorted(self._deliveries.get((i, k), ()))
+        return sorted(self._deliveries[k].get(i, ())) if k in self._deliveries else []
 
     def forget_before(self, k):
         """Drop the bookkeeping of periods before ``k``."""
-        for key in [key for key in self._deliveries if key[1] < k]:
-            del self._deliveries[key]
+        for period in [period for period in self._deliveries if period < k]:
+            del self._deliveries[period]
         self._decided = {p for p in self._decided if p >= k}
 
     def heard_now(self, positions):
