@@ -36,14 +36,16 @@ import threading
 import time
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import rclpy
 import yaml
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 from bench_core import bench_update
 from robot_sim_node.radio import RadioLinks, hears
-
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 
 ROOT = Path(__file__).resolve().parents[1]
 GRID32 = ROOT / 'scenarios' / 'grid32_circle.yaml'
@@ -163,12 +165,6 @@ class Probe:
     ``odom`` and ``cmd_wheel_torque``."""
 
     def __init__(self, domain_id, robot_ids):
-        import rclpy
-        from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from sensor_msgs.msg import JointState
-        self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('bench_probe', context=self.context)
@@ -216,7 +212,7 @@ class Probe:
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()
-        self._rclpy.shutdown(context=self.context)
+        rclpy.shutdown(context=self.context)
 
 
 def _seconds(stamp):
@@ -340,10 +336,10 @@ def main():
     parser.add_argument('--cycles', type=int, default=200, help='relay periods per point')
     parser.add_argument('--trial-seconds', type=float, default=2.0,
                         help='trial time of each lockstep sweep trial')
-    parser.add_argument('--realtime-seconds', type=float, default=10.0,
+    parser.add_argument('--realtime-seconds', type=float, default=8.0,
                         help='trial time of each realtime sweep trial')
     parser.add_argument('--lockstep-sizes', default='4,8,16', help='N of the lockstep sweeps')
-    parser.add_argument('--realtime-sizes', default='4,8,12,16,24,32',
+    parser.add_argument('--realtime-sizes', default='4,8,16,32',
                         help='N of the realtime sweep (it stops at the first below the rate)')
     parser.add_argument('--grid32-seconds', type=float, default=60.0,
                         help='trial time of the 32-robot lockstep trial (0: skip it)')
@@ -372,16 +368,16 @@ def main():
             lockstep[layout, n] = run_trial(path, out / 'trials' / f'lock-{layout}-{n}', processes=layout,
                                             probe=(layout == 'per-node' and n == 4))
     realtime = {}
-    for n in (int(v) for v in args.realtime_sizes.split(',')):
-        say(f'realtime, {n} robots, every node its own process')
-        path = grid_scenario(out / 'trials' / f'rt-{n}.yaml', n, args.realtime_seconds, True)
-        realtime['per-node', n] = result = run_trial(path, out / 'trials' / f'rt-{n}', realtime=True,
-                                                     probe=(n == 4))
-        rates = list(result.get('metrics', {}).get('timing', {}).get('control_rate_hz', {}).values())
-        if not rates or min(rates) < RATE_SHARE / REALTIME_PERIOD_S:
-            break
-    say(f'realtime, {n} robots, every node in one process (for comparison)')
-    realtime['one', n] = run_trial(path, out / 'trials' / f'rt-one-{n}', realtime=True, processes='one')
+    for layout in ('per-node', 'one'):
+        for n in (int(v) for v in args.realtime_sizes.split(',')):
+            say(f'realtime, {n} robots, processes {layout}')
+            path = grid_scenario(out / 'trials' / f'rt-{layout}-{n}.yaml', n, args.realtime_seconds, True)
+            realtime[layout, n] = result = run_trial(
+                path, out / 'trials' / f'rt-{layout}-{n}', realtime=True, processes=layout,
+                probe=(layout == 'per-node' and n == 4))
+            rates = list(result.get('metrics', {}).get('timing', {}).get('control_rate_hz', {}).values())
+            if not rates or min(rates) < RATE_SHARE / REALTIME_PERIOD_S:
+                break
     grid32 = None
     if args.grid32_seconds > 0:
         say(f'grid32, {args.grid32_seconds:g} s lockstep, every node in one process')
@@ -491,17 +487,17 @@ def write_report(out, args, update, relay, lockstep, realtime, grid32, load_befo
            for layout, pts in plot_series.items()])
     lines += ['', '![lockstep speed](lockstep_speed.png)', '']
 
-    lines += ['## Realtime: achieved control rate vs N, every node its own process', '',
+    lines += ['## Realtime: achieved control rate vs N', '',
               f'{args.realtime_seconds:g} s at 50 Hz (L = 2, 40 N m limits), the first N robots of '
-              f'grid32; the sweep stops at the first N whose slowest robot falls below '
-              f'{RATE_SHARE:.0%} of 50 Hz; the last N is then also run with every node in one '
-              'process. Neighbour age: how much older than the state the neighbour terms used '
+              f'grid32, every node its own process, then every node in one process; each sweep '
+              f'stops at the first N whose slowest robot falls below {RATE_SHARE:.0%} of 50 Hz. '
+              'Neighbour age: how much older than the state the neighbour terms used '
               'were (p50 / p99). "machine" is how busy all cores were, this trial and any other '
               'work together.', '',
               '| robots | processes | control rate min / median [Hz] | neighbour age p50 / p99 [ms] '
               '| start-up [s] | CPU [cores] | machine busy | busiest process [cores] | outcome |',
               '|---|---|---|---|---|---|---|---|---|']
-    rt_points = []
+    rt_points = {}
     for (layout, n), result in realtime.items():
         metrics = result.get('metrics')
         cpu = result.get('cpu', {})
@@ -510,8 +506,8 @@ def write_report(out, args, update, relay, lockstep, realtime, grid32, load_befo
             continue
         rates = sorted(metrics['timing']['control_rate_hz'].values())
         age = metrics['timing']['neighbour_age_s']
-        if layout == 'per-node':
-            rt_points.append((n, rates[0], statistics.median(rates), cpu, result.get('startup_s', math.nan)))
+        rt_points.setdefault(layout, []).append(
+            (n, rates[0], statistics.median(rates), cpu, result.get('startup_s', math.nan)))
         outcome = ('diverged at ' + f'{metrics["diverged"]["t_s"]:.1f} s' if metrics['diverged']
                    else f'{metrics["collisions"]} collision samples')
         lines.append(f'| {n} | {layout} ({metrics_processes(result)}) | {rates[0]:.1f} / '
@@ -521,12 +517,13 @@ def write_report(out, args, update, relay, lockstep, realtime, grid32, load_befo
                      f'{cpu.get("machine_busy", math.nan):.0%} | '
                      f'{cpu.get("busiest", "?")} {cpu.get("busiest_cores", math.nan):.2f} | {outcome} |')
     if rt_points:
-        _plot(out / 'realtime_rate.png', 'Realtime control rate (every node its own process)',
-              'robots N', 'control rate [Hz]',
-              [('slowest robot', [p[0] for p in rt_points], [p[1] for p in rt_points], 'o-'),
-               ('median robot', [p[0] for p in rt_points], [p[2] for p in rt_points], 's--')],
-              hline=(50.0, 'configured 50 Hz'))
-        lines += ['', '![realtime rate](realtime_rate.png)', '', saturation_note(rt_points), '']
+        _plot(out / 'realtime_rate.png', 'Realtime control rate, slowest robot', 'robots N',
+              'control rate [Hz]',
+              [(f'processes: {layout}', [p[0] for p in pts], [p[1] for p in pts], 'o-')
+               for layout, pts in rt_points.items()], hline=(50.0, 'configured 50 Hz'))
+        lines += ['', '![realtime rate](realtime_rate.png)', '']
+        for layout, pts in rt_points.items():
+            lines += [f'Processes {layout}: ' + saturation_note(pts), '']
 
     lines += ['## 32 robots in lockstep, every node in one process', '']
     if grid32 is None:
