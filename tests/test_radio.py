@@ -94,6 +94,9 @@ def test_lockstep_decisions_match_the_rule_and_the_seeded_draws():
             assert links.deliveries(i, k) == expected
     heard_by_1 = hears(positions[1], positions[2], radius[1])
     assert links.deliveries(1, 5) == ([(2, 0)] if heard_by_1 else [])
+    links.forget_before(3)
+    assert all(links.deliveries(i, k) == [] for i in positions for k in range(3))
+    assert links.deliveries(1, 5) == ([(2, 0)] if heard_by_1 else [])
 
 
 def test_realtime_links_skip_robots_without_a_position():
