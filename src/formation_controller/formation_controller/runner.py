@@ -58,6 +58,10 @@ from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_
 from robot_sim_node.conversions import planar_state
 
 EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
+#: lockstep trial of 36 participants started, one of 37 stalled at t = 0 (some
+#: participants never matched), and the same 37 started with --network.
+LOCALHOST_PARTICIPANTS = 36
 _PR_SET_PDEATHSIG = 1
 
 
@@ -379,6 +383,11 @@ class TrialRunner:
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
                   + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else ''))
+        if not self.network and len(self.nodes) + 1 > LOCALHOST_PARTICIPANTS:
+            self._say(f'WARNING: {len(self.nodes) + 1} DDS participants with localhost-only '
+                      f'discovery; beyond {LOCALHOST_PARTICIPANTS} some never match here (the '
+                      'trial then stalls at t = 0): use --processes K (fewer processes) or '
+                      '--network')
         # SIGINT stays Python's KeyboardInterrupt (rclpy's handler would instead shut
         # the context down under whatever the runner is doing).
         init_args = None

@@ -111,19 +111,24 @@ class LockstepClockNode(ProjectNode):
         self._stalled = True
         t = self._k * self.period
         waiting = sorted(self._ids - self._seen.get(self._k + 1, set()))
+        behind = histories.behind(t, waiting)
+        # Nodes that have not published yet serve no history either: of the silent,
+        # those the chain of the period points at are the suspects.
         silent = histories.silent()
-        culprits = silent or histories.behind(t, waiting)
+        culprits = [fqn for fqn in silent if any(fqn in text for text in behind)] or silent
         text = (f'lockstep stalled at t = {t:.3f} s: no state of period {self._k + 1} from '
-                f'robot(s) {waiting} for {self._stall_ns * 1e-9:g} s; '
-                + (f'silent (published nothing when asked): {", ".join(silent)}' if silent else
-                   f'first node behind: {", ".join(culprits)}')
+                f'robot(s) {waiting} for {self._stall_ns * 1e-9:g} s; first node behind: '
+                f'{", ".join(behind)}'
+                + (f'; silent (published nothing when asked): {", ".join(culprits)}'
+                   if culprits else '')
                 + '; the trial is ended')
         self.get_logger().error(text)
         histories.close()
         msg = DiagnosticArray(status=[DiagnosticStatus(
             level=DiagnosticStatus.ERROR, name=self.get_fully_qualified_name(), message=text,
             values=[KeyValue(key='stalled_at_s', value=f'{t:.6f}'),
-                    KeyValue(key='silent', value=','.join(culprits))])])
+                    KeyValue(key='silent', value=','.join(culprits)),
+                    KeyValue(key='behind', value='; '.join(behind))])])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(msg)
 
@@ -180,9 +185,12 @@ class _Histories:
 
     def behind(self, t, waiting):
         """For the robots ``waiting`` at period time ``t``: the first node of the
-        period's chain (reference, controller phase 1, relay, controller phase 2,
-        dynamics) whose output for ``t`` is missing."""
-        out = []
+        period's chain (dynamics state, reference, controller phase 1, relay,
+        controller phase 2, dynamics) whose output for ``t`` is missing."""
+        out = [f'/robot_{rid}/robot_sim' for rid in self._ids
+               if self.latest.get(f'/robot_{rid}/odom', -1.0) < t - 1e-9]
+        if out:
+            return out
         for rid in waiting:
             ns = f'/robot_{rid}'
             if self.latest.get('/reference', -1.0) < t - 1e-9:
