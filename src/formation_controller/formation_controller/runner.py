@@ -388,8 +388,13 @@ class TrialRunner:
                       f'discovery; beyond {LOCALHOST_PARTICIPANTS} some never match here (the '
                       'trial then stalls at t = 0): use --processes K (fewer processes) or '
                       '--network')
-        # SIGINT stays Python's KeyboardInterrupt (rclpy's handler would instead shut
-        # the context down under whatever the runner is doing).
+        # SIGINT and SIGTERM only raise a flag, turned into KeyboardInterrupt where the
+        # runner checks its processes: raised asynchronously, the exception could land
+        # in a callback the executor runs from C++ (and once left the runner hanging),
+        # and rclpy's own handler would shut the context down under it.
+        self._signalled = []
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda *_: self._signalled.append(True))
         init_args = None
         if self.enclave_prefix:
             init_args = ['trial', '--ros-args', '--enclave',
@@ -498,7 +503,15 @@ class TrialRunner:
             self._executor.spin_once(timeout_sec=0.1)
 
     def _check_processes(self, running=False):
-        """Report a process that died; raise unless the trial is ``running`` in realtime."""
+        """Report a process that died; raise unless the trial is ``running`` in realtime.
+
+        Raises
+        ------
+        KeyboardInterrupt
+            Once the runner was told to stop (SIGINT, SIGTERM).
+        """
+        if self._signalled:
+            raise KeyboardInterrupt
         for proc in self.nodes:
             code = proc.popen.poll()
             if code is None or proc.reported:
@@ -670,7 +683,6 @@ def main(argv=None):
         for name in ['trial_runner', *(proc.label for proc in runner.nodes)]:
             print(enclave_path(prefix, name))
         return EXIT_OK
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     return runner.run(command_line=['trial', *(argv if argv is not None else sys.argv[1:])])
 
 
