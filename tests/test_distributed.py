@@ -339,15 +339,17 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     assert commands and all(math.isfinite(tau) for cmd in commands for tau in cmd.effort)
 
 
-def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ros_node, tmp_path):
-    """Realtime: once the reference is older than reference_timeout_s the controller
-    commands the torques that bring v and w to zero; it resumes when it returns."""
+def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):
+    """Robot 1's realtime controller (swap4_realtime, one parameter ``override``),
+    active, with the test's publishers of its odometry and the reference; returns
+    ``(executor, scenario, commands, odom, reference)``, ``commands`` filling with
+    ``(time.monotonic(), efforts)``."""
     node, executor = ros_node
     scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
     params = tmp_path / 'params.yaml'
     write_params_file(scenario, params, mode='realtime')
     ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
-                        '--params-file', str(params), '-p', 'reference_timeout_s:=0.1')
+                        '--params-file', str(params), '-p', override)
     commands = []
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque',
                              lambda msg: commands.append((time.monotonic(), tuple(msg.effort))),
@@ -359,6 +361,14 @@ def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ro
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
     assert wait_for_subscribers(node, executor, ['/robot_1/odom', '/reference'])
     time.sleep(0.5)
+    return executor, scenario, commands, odom, reference
+
+
+def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ros_node, tmp_path):
+    """Realtime: once the reference is older than reference_timeout_s the controller
+    commands the torques that bring v and w to zero; it resumes when it returns."""
+    executor, scenario, commands, odom, reference = realtime_controller_of_robot_1(
+        ros_processes, ros_node, tmp_path, 'reference_timeout_s:=0.1')
     spec = scenario.robot(1)
     v, w = 0.5, 0.2
     gains, r, b = scenario.controller, spec.physical.r, spec.physical.b
@@ -391,23 +401,8 @@ def test_stale_own_state_gives_zero_torque_and_fresh_one_resumes(ros_processes, 
                                                                   tmp_path):
     """Realtime: once its own state is older than state_timeout_s the controller has
     nothing to brake with and commands zero torque; it resumes with the next state."""
-    node, executor = ros_node
-    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
-    params = tmp_path / 'params.yaml'
-    write_params_file(scenario, params, mode='realtime')
-    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
-                        '--params-file', str(params), '-p', 'state_timeout_s:=0.1')
-    commands = []
-    node.create_subscription(JointState, '/robot_1/cmd_wheel_torque',
-                             lambda msg: commands.append((time.monotonic(), tuple(msg.effort))),
-                             EXCHANGE_QOS)
-    odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
-    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
-    fqn = ['/robot_1/formation_controller']
-    change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
-    change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
-    assert wait_for_subscribers(node, executor, ['/robot_1/odom', '/reference'])
-    time.sleep(0.5)
+    executor, scenario, commands, odom, reference = realtime_controller_of_robot_1(
+        ros_processes, ros_node, tmp_path, 'state_timeout_s:=0.1')
     spec = scenario.robot(1)
 
     def run(seconds, with_state, start_k):
