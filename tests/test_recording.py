@@ -201,12 +201,38 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
     assert replayed >= 0.9 * span / 2
 
 
+def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial, ros_node,
+                                                                 ros_processes):
+    node, executor = ros_node
+    clocks = []
+    node.create_subscription(Clock, '/clock', lambda m: clocks.append(seconds(m.clock)),
+                             EXCHANGE_QOS)
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay',
+                               str(recorded_trial['out'] / 'bag'), '--topics', '/clock',
+                               '--rate', '4', '--loop'], env=ros_processes.env,
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(clocks) < 2 * PERIODS + 10 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        replay.send_signal(signal.SIGINT)
+        _, err = replay.communicate(timeout=30)
+    finally:
+        if replay.poll() is None:
+            replay.kill()
+            replay.wait()
+    assert replay.returncode == 0, err
+    one_pass = pytest.approx([0.02 * k for k in range(PERIODS)])
+    assert clocks[:PERIODS] == one_pass and clocks[PERIODS:2 * PERIODS] == one_pass
+
+
 def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_processes):
     """Also the live view: a marker node told nothing takes the scenario from the
     replayed /trial/scenario and draws the replayed robots."""
     bag = recorded_trial['out'] / 'bag'
     replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay', str(bag),
-                               '--rate', '0.5', '--start-delay-s', '0'], env=ros_processes.env,
+                               '--rate', '0.5', '--start-delay-s', '0', '--loop'],
+                              env=ros_processes.env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     markers = subprocess.Popen([sys.executable, '-m', 'formation_controller.markers'],
                                env=ros_processes.env, stdout=subprocess.DEVNULL,

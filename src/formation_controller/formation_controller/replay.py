@@ -1,4 +1,4 @@
-"""``replay BAG [--rate R] [--topics T ...]``: publishes a recorded bag again.
+"""``replay BAG [--rate R] [--topics T ...] [--loop]``: publishes a recorded bag again.
 
 Every message goes out as it was recorded (the CDR bytes, not re-encoded), on its
 topic with the QoS its publishers offered, at its recorded time: message n is
@@ -7,8 +7,11 @@ bag holds ``/clock``, which is replayed like any topic, so nodes and tools with
 ``use_sim_time`` see the trial's own time; ``/trial/scenario`` and
 ``/trial/provenance`` are replayed too (transient local), so the analysis or a
 marker node started later still gets them. RViz, Foxglove or any subscriber sees
-a past trial as if it were live. Exit status 0 at the end of the bag, 130 when
-interrupted, 2 with one line for a bag that cannot be read.
+a past trial as if it were live. ``--loop`` starts the bag again after its last
+message until interrupted (as ``ros2 bag play --loop``; a lockstep bag's ``/clock``
+then jumps back to the trial's start each time). Exit status 0 at the end of the
+bag, or when a looping replay is interrupted; 130 when a single play is
+interrupted; 2 with one line for a bag that cannot be read.
 """
 
 import argparse
@@ -68,13 +71,20 @@ class Replay:
             self.publishers[topic] = node.create_publisher(cls, topic, publisher_qos(qos[topic]))
         self.published = 0
 
-    def run(self, stop, start_delay_s=1.0):
+    def run(self, stop, start_delay_s=1.0, loop=False):
         """Publish every message at its time; ``stop()`` true ends it early.
 
         ``start_delay_s`` gives subscribers a moment to match the new publishers
-        before the first message. Returns whether the bag was played to its end.
+        before the first message. With ``loop`` the bag is played again from its
+        first message until ``stop()``. Returns whether the last pass was played
+        to its end (never, with ``loop``).
         """
         time.sleep(start_delay_s)
+        while self._play_once(stop) and loop:
+            pass
+        return not loop and not stop()
+
+    def _play_once(self, stop):
         first = None
         start = time.monotonic()
         for topic, _, stamp, data in read_messages(self.path, set(self.publishers)):
@@ -104,6 +114,8 @@ def main(argv=None):
                         help='wait before the first message, for subscribers to match (default 1)')
     parser.add_argument('--linger-s', type=float, default=1.0,
                         help='keep the publishers after the last message (default 1)')
+    parser.add_argument('--loop', action='store_true',
+                        help='play the bag again and again until interrupted')
     args = parser.parse_args(argv)
     stop = []
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -121,7 +133,7 @@ def main(argv=None):
         print(f'replay: {len(replay.publishers)} topics from {args.bag} at rate {args.rate:g}',
               file=sys.stderr)
         try:
-            finished = replay.run(lambda: bool(stop), args.start_delay_s)
+            finished = replay.run(lambda: bool(stop), args.start_delay_s, args.loop)
         except BagError as err:
             print(f'replay: {err}', file=sys.stderr)
             return EXIT_INPUT
@@ -131,7 +143,7 @@ def main(argv=None):
             while not stop and time.monotonic() < end:
                 time.sleep(0.05)
         print(f'replay: {replay.published} messages published', file=sys.stderr)
-        return EXIT_OK if finished else EXIT_INTERRUPTED
+        return EXIT_OK if finished or args.loop else EXIT_INTERRUPTED
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
