@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,8 +27,7 @@ from formation_controller.simulation import simulate
 from formation_controller.topics import message_to_plain, rate_figures
 from reference_generator.conversions import pack_records, reference_to_msg
 from robot_sim_node.conversions import odometry, stamp
-
-ROOT = Path(__file__).resolve().parents[1]
+from trial_checks import scenario_file
 
 
 def read_ros2_messages(path):
@@ -45,11 +43,8 @@ START_NS = 1_700_000_000_000_000_000
 
 
 def short_scenario(tmp_path, duration_s=1.0, **changes):
-    data = yaml.safe_load((ROOT / 'scenarios' / 'swap4.yaml').read_text())
-    data.update(duration_s=duration_s, control_period_s=0.02, **changes)
-    path = tmp_path / 'scenario.yaml'
-    path.write_text(yaml.safe_dump(data))
-    return path
+    return scenario_file(tmp_path, 'swap4', duration_s=duration_s, control_period_s=0.02,
+                         **changes)
 
 
 def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep'):

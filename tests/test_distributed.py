@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
-from formation_controller.outputs import read_samples_csv, write_samples_csv
+from formation_controller.outputs import read_samples_csv
 from formation_controller.params import write_params_file
 from formation_controller.runner import change_states
 from formation_controller.scenario import load_scenario
@@ -27,8 +26,8 @@ from formation_controller.simulation import make_radio, simulate
 from reference_generator.conversions import pack_records, reference_to_msg, unpack_records
 from reference_generator.node_support import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
+from trial_checks import ROOT, largest_difference, scenario_file
 
-ROOT = Path(__file__).resolve().parents[1]
 PERIOD = 0.01
 
 
@@ -153,30 +152,6 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
     assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
     assert heard['radio/broadcast'].layout.dim[1].label == ','.join(BROADCAST_FIELDS)
     assert heard['internals'].layout.dim[1].label == ','.join(INTERNAL_FIELDS)
-
-
-def scenario_file(tmp_path, name, **changes):
-    data = yaml.safe_load((ROOT / 'scenarios' / f'{name}.yaml').read_text())
-    data.update(changes)
-    path = tmp_path / f'{name}.yaml'
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
-def largest_difference(out, central, tmp_path):
-    """Largest position difference [m] between a trial's samples and a Trace."""
-    central_dir = tmp_path / 'central'
-    central_dir.mkdir()
-    write_samples_csv(central, central_dir / 'samples.csv')
-    trial = read_samples_csv(out / 'samples.csv')
-    reference = read_samples_csv(central_dir / 'samples.csv')
-    assert sorted(trial) == sorted(reference)
-    worst = 0.0
-    for rid in reference:
-        assert len(trial[rid]['t']) == len(reference[rid]['t'])
-        worst = max(worst, np.max(np.hypot(trial[rid]['x'] - reference[rid]['x'],
-                                           trial[rid]['y'] - reference[rid]['y'])))
-    return worst
 
 
 @pytest.mark.slow

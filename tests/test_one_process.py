@@ -1,8 +1,6 @@
 """Many robots' nodes in one process (``trial_container``): the same topics and the
 same lockstep result as the centralized simulation; and the 32-robot scenario."""
 
-from pathlib import Path
-
 import argparse
 
 import numpy as np
@@ -11,38 +9,11 @@ import yaml
 
 from formation_controller.container import robot_id_list
 from formation_controller.metrics import compute_metrics
-from formation_controller.outputs import read_samples_csv, write_samples_csv
 from formation_controller.params import write_params_file
 from formation_controller.runner import trial_nodes
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def shortened(tmp_path, name, **changes):
-    data = yaml.safe_load((ROOT / 'scenarios' / f'{name}.yaml').read_text())
-    data.update(changes)
-    path = tmp_path / f'{name}.yaml'
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
-def largest_difference(trial_dir, scenario_path, tmp_path):
-    """Largest position difference [m] between a trial and the centralized simulation,
-    over every robot and sample (the sample counts must agree)."""
-    central_dir = tmp_path / 'central'
-    central_dir.mkdir()
-    write_samples_csv(simulate(load_scenario(scenario_path)), central_dir / 'samples.csv')
-    trial = read_samples_csv(trial_dir / 'samples.csv')
-    reference = read_samples_csv(central_dir / 'samples.csv')
-    assert sorted(trial) == sorted(reference)
-    worst = 0.0
-    for rid in reference:
-        assert len(trial[rid]['t']) == len(reference[rid]['t'])
-        worst = max(worst, np.max(np.hypot(trial[rid]['x'] - reference[rid]['x'],
-                                           trial[rid]['y'] - reference[rid]['y'])))
-    return worst
+from trial_checks import ROOT, largest_difference, scenario_file
 
 
 def test_process_layouts_host_every_node_once():
@@ -74,25 +45,25 @@ def test_robot_id_lists_and_ranges():
 
 def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_processes, tmp_path):
     """Containers of 3, 3 and 2 robots beside the reference, relay and clock processes."""
-    path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
+    path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
                                       '--quiet', '--no-bag', '--processes', '3', timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '6 processes' in result.stderr
-    assert largest_difference(out, path, tmp_path) <= 1e-6
+    assert largest_difference(out, simulate(load_scenario(path)), tmp_path) <= 1e-6
 
 
 def test_one_process_lockstep_8_robots_20s_equals_centralized_simulation(ros_processes, tmp_path):
     """Every node of an 8-robot trial in one process, 20 s: every position at every
     sample within 1e-6 m of the centralized simulation (measured: 0.0)."""
-    path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=20.0)
+    path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=20.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
                                       '--quiet', '--no-bag', '--processes', 'one', timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '1 processes' in result.stderr
-    worst = largest_difference(out, path, tmp_path)
+    worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
     print(f'\none process, 8 robots, 20 s: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     provenance = yaml.safe_load((out / 'provenance.json').read_text())
@@ -103,7 +74,7 @@ def test_robots_started_elsewhere_join_the_trial(ros_processes, tmp_path):
     """As on a second machine: robots 5-8 in a trial_container started by hand with
     the params file of the scenario; the runner waits for them, drives and records
     them, and the result still equals the centralized simulation."""
-    path = shortened(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
+    path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
     params = tmp_path / 'params.yaml'
     write_params_file(load_scenario(path), params, 'lockstep')
     remote = ros_processes.start('formation_controller', 'trial_container', '--params-file',
@@ -115,7 +86,7 @@ def test_robots_started_elsewhere_join_the_trial(ros_processes, tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     assert 'robots [5, 6, 7, 8] run elsewhere' in result.stderr
     assert remote.poll() is None   # the runner leaves it alone
-    assert largest_difference(out, path, tmp_path) <= 1e-6
+    assert largest_difference(out, simulate(load_scenario(path)), tmp_path) <= 1e-6
 
 
 @pytest.mark.slow

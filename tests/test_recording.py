@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
@@ -26,8 +25,8 @@ from formation_controller.scenario import load_scenario
 from reference_generator.conversions import reference_from_msg
 from reference_generator.node_support import EXCHANGE_QOS
 from robot_sim_node.conversions import seconds
+from trial_checks import scenario_file
 
-ROOT = Path(__file__).resolve().parents[1]
 PERIODS = 201   # 4 s at 20 ms, t = 0 included
 
 #: A real trial, replays and inspections: about two minutes on this machine.
@@ -53,10 +52,7 @@ def recorded_trial(tmp_path_factory):
     """A 4 s lockstep swap4 at 20 ms through the runner (recording to out/bag), with a
     second recorder started on its own (``--all``) and killed by SIGKILL mid-trial."""
     tmp = tmp_path_factory.mktemp('recorded')
-    data = yaml.safe_load((ROOT / 'scenarios' / 'swap4.yaml').read_text())
-    data.update(duration_s=4.0, control_period_s=0.02)
-    scenario_path = tmp / 'swap4_short.yaml'
-    scenario_path.write_text(yaml.safe_dump(data))
+    scenario_path = scenario_file(tmp, 'swap4', duration_s=4.0, control_period_s=0.02)
     env = trial_env(random.Random(os.getpid() * 31).randrange(1, 101))
     out = tmp / 'trial'
     killed_bag = tmp / 'killed'
