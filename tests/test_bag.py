@@ -19,12 +19,13 @@ from rclpy.serialization import serialize_message
 from formation_controller import analyze, baginfo, compare, recover
 from formation_controller.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings,
                                       bag_contents)
-from formation_controller.conversions import INTERNAL_FIELDS
+from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_controller.markers import marker_array
 from formation_controller.params import robot_namespace
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_controller.topics import message_to_plain, rate_figures
+from formation_controller.trial_figures import link_status, links
 from reference_generator.conversions import pack_records, reference_to_msg
 from robot_sim_node.conversions import odometry, stamp
 from trial_checks import scenario_file
@@ -47,12 +48,15 @@ def short_scenario(tmp_path, duration_s=1.0, **changes):
                          **changes)
 
 
-def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep'):
+def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep', lost=None):
     """A bag as the recorder writes it, of the centralized simulation of ``scenario_path``:
     reference, odometry and internals (phi_e, Theta_hat and torques from the trace, the
-    rest zero), one period every 20 ms of receive time. ``skip``: topics left out."""
+    rest zero), one period every 20 ms of receive time. ``skip``: topics left out.
+    ``lost``, a set of ``(period, sender, receiver)``: the bag also holds the relay's
+    ``radio/neighbour_broadcasts``, every broadcast in range delivered but these."""
     scenario = load_scenario(scenario_path)
     trace = simulate(scenario)
+    radii = [spec.comm_radius for spec in scenario.robots]
     writer = BagWriter(path)
     writer.write_text(SCENARIO_TOPIC, START_NS, scenario_path.read_text())
     writer.write_text(PROVENANCE_TOPIC, START_NS, json.dumps({'mode': mode}))
@@ -61,6 +65,8 @@ def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep'):
         ns = robot_namespace(spec.id)
         topics += [(f'{ns}/odom', 'nav_msgs/msg/Odometry'),
                    (f'{ns}/internals', 'std_msgs/msg/Float64MultiArray')]
+        if lost is not None:
+            topics.append((f'{ns}/radio/neighbour_broadcasts', 'std_msgs/msg/Float64MultiArray'))
     for topic, kind in topics:
         if topic not in skip:
             writer.add_topic(topic, kind, [EXCHANGE])
@@ -82,6 +88,12 @@ def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep'):
             if f'{ns}/internals' not in skip:
                 writer.write(f'{ns}/internals', now, serialize_message(
                     pack_records(INTERNAL_FIELDS, [[record[f] for f in INTERNAL_FIELDS]])))
+            if lost is not None:
+                senders = [scenario.robots[j].id for j, i in links(trace, radii, k) if i == c]
+                rows = [[t, j] + [0.0] * (len(BROADCAST_FIELDS) - 2) for j in senders
+                        if (k, j, spec.id) not in lost]
+                writer.write(f'{ns}/radio/neighbour_broadcasts', now, serialize_message(
+                    pack_records(BROADCAST_FIELDS, rows)))
     writer.close()
     return trace
 
@@ -195,6 +207,35 @@ def test_analysis_of_a_bag_equals_the_simulation_it_holds(simulated_bag, tmp_pat
                  'animation.gif', 'provenance.json', 'scenario.yaml'):
         assert (out / name).stat().st_size > 0, name
     assert (out / 'animation.gif').read_bytes()[:6] == b'GIF89a'
+
+
+def test_the_communication_graph_tells_lost_links_from_delivered_ones(simulated_bag, tmp_path):
+    """Who heard whom comes from the relay's deliveries recorded in the bag; a bag
+    without them (or a centralized simulation) shows the links in range."""
+    scenario_path = short_scenario(tmp_path, duration_s=0.4)
+    scenario = load_scenario(scenario_path)
+    radii = [spec.comm_radius for spec in scenario.robots]
+    ids = [spec.id for spec in scenario.robots]
+    trace = simulate(scenario)
+
+    def by_id(pairs):
+        return {(ids[j], ids[i]) for j, i in pairs}
+
+    in_range = {k: by_id(links(trace, radii, k)) for k in range(len(trace.t))}
+    lost = {(3, *sorted(in_range[3])[0]), (3, *sorted(in_range[3])[-1]),
+            (7, *sorted(in_range[7])[1])}
+    write_bag_of_simulation(tmp_path / 'bag', scenario_path, lost=lost)
+    result = analyze.analyse_bag(tmp_path / 'bag')
+    assert sorted(result.heard) == list(range(len(trace.t)))
+    for k in range(len(trace.t)):
+        delivered, missing = link_status(result.trace, radii, k, result.heard)
+        assert by_id(missing) == {(j, i) for kk, j, i in lost if kk == k}
+        assert by_id(delivered) == in_range[k] - by_id(missing)
+    assert analyze.main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+                         '--no-animation']) == 0
+    assert (tmp_path / 'out' / 'comm_graph.png').stat().st_size > 0
+    assert analyze.analyse_bag(simulated_bag[0]).heard is None
+    assert link_status(trace, radii, 3) == (links(trace, radii, 3), [])
 
 
 def test_realtime_bag_is_sampled_by_receive_time(tmp_path):

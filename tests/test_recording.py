@@ -22,6 +22,7 @@ from formation_controller import analyze, recover
 from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
 from formation_controller.recorder import trial_topics
 from formation_controller.scenario import load_scenario
+from formation_controller.trial_figures import link_status, links
 from reference_generator.conversions import reference_from_msg
 from reference_generator.node_support import EXCHANGE_QOS
 from robot_sim_node.conversions import seconds
@@ -142,6 +143,17 @@ def test_analysis_of_the_bag_equals_the_runners_own_outputs(recorded_trial, tmp_
     assert (again / 'samples.csv').read_bytes() == (out / 'samples.csv').read_bytes()
     # The output directory of the trial is analysed through its bag as well.
     assert analyze.main([str(out), '--out', str(tmp_path / 'dir'), '--no-animation']) == 0
+
+
+def test_a_lossless_trials_deliveries_are_every_link_in_range(recorded_trial):
+    """The relay's recorded deliveries, period by period, against the range rule on
+    the true positions."""
+    result = analyze.analyse_bag(recorded_trial['out'] / 'bag')
+    radii = [spec.comm_radius for spec in result.scenario.robots]
+    assert sorted(result.heard) == list(range(PERIODS))
+    for k in range(PERIODS):
+        delivered, lost = link_status(result.trace, radii, k, result.heard)
+        assert lost == [] and delivered == sorted(links(result.trace, radii, k)), k
 
 
 def test_recorder_killed_mid_trial_loses_at_most_its_last_second(recorded_trial, tmp_path):

@@ -5,7 +5,8 @@ SOURCE is one of
 - a bag (its directory or its ``.mcap`` file) recorded by the trial runner or by
   ``trial_recorder``: the scenario, true parameters included, is read from the
   bag's ``/trial/scenario`` (or given with ``--scenario``), the trial from
-  ``/reference`` and each robot's ``odom`` and ``internals``;
+  ``/reference`` and each robot's ``odom`` and ``internals``, and who heard whom
+  from each robot's ``radio/neighbour_broadcasts`` (what the relay delivered);
 - the output directory of a distributed trial (its ``bag/`` is analysed);
 - the output directory of ``simulate``: the centralized simulation of its
   ``scenario.yaml`` runs again (it repeats bit for bit).
@@ -31,7 +32,8 @@ from rclpy.serialization import deserialize_message
 
 from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
     read_messages
-from formation_controller.conversions import INTERNAL_FIELDS, internals_from_msg
+from formation_controller.conversions import INTERNAL_FIELDS, broadcasts_from_msg, \
+    internals_from_msg
 from formation_controller.graph import message_class
 from formation_controller.params import robot_namespace
 from formation_controller.periods import PeriodLog, build_trace, divergence
@@ -71,6 +73,10 @@ class Analysis:
         As the runner's ``metrics.json`` ``timing``, from the receive times.
     notes : list of str
         What was missing or refused, for the user.
+    heard : dict or None
+        ``{period: {receiver id: ids heard}}``: the broadcasts the relay delivered,
+        or None when the source does not tell (a centralized simulation, a bag
+        without ``radio/neighbour_broadcasts``).
     """
 
     trace: object
@@ -80,6 +86,7 @@ class Analysis:
     provenance: dict
     timing: dict | None
     notes: list
+    heard: dict | None = None
 
 
 def analyse_source(source, scenario_path=None):
@@ -170,7 +177,9 @@ def analyse_bag(path, scenario_path=None):
     if without_internals:
         notes.append(f'no internals of robots {without_internals}: their estimates, torques '
                      'and phi_II are not available')
-    log, span, filed = _fill_log(path, scenario, mode, without_internals, notes)
+    relayed = [spec.id for spec in robots
+               if contents.topics.get(_heard_topic(spec.id), (None, 0))[1]]
+    log, span, filed, heard = _fill_log(path, scenario, mode, without_internals, relayed, notes)
     rows, diverged = _complete_rows(log, scenario, filed)
     if rows == 0:
         raise AnalysisError(f'{path}: no complete control period in the bag'
@@ -179,7 +188,13 @@ def analyse_bag(path, scenario_path=None):
         notes.append(f'the recording ends at t = {(rows - 1) * scenario.control_period_s:.3f} s '
                      f'of {scenario.duration_s:g} s')
     trace = build_trace(log, rows, diverged)
-    return Analysis(trace, scenario, text, mode, provenance, log.timing(span), notes)
+    return Analysis(trace, scenario, text, mode, provenance, log.timing(span), notes,
+                    heard if relayed else None)
+
+
+def _heard_topic(rid):
+    return f'{robot_namespace(rid)}/radio/neighbour_broadcasts'
+
 
 
 def _nan_internals(t):
@@ -188,12 +203,14 @@ def _nan_internals(t):
     return record
 
 
-def _fill_log(path, scenario, mode, without_internals, notes):
-    """A :class:`PeriodLog` of the bag's messages, the wall span they cover [s] and
-    (realtime) the number of rows filed.
+def _fill_log(path, scenario, mode, without_internals, relayed, notes):
+    """A :class:`PeriodLog` of the bag's messages, the wall span they cover [s],
+    (realtime) the number of rows filed, and who heard whom
+    (``{period: {receiver: ids}}``) for the robots in ``relayed``.
 
     Realtime rows are filed as the runner files them: the latest of everything at
-    every control period of receive time from the first reference on.
+    every control period of receive time from the first reference on. In lockstep
+    the relay sends each robot one message per period, so a robot's n-th is period n.
     """
     log = PeriodLog(scenario)
     by_topic = {'/reference': ('reference', None)}
@@ -204,8 +221,11 @@ def _fill_log(path, scenario, mode, without_internals, notes):
             by_topic[f'{ns}/internals'] = ('internals', spec.id)
         else:
             log.latest['internals'][spec.id] = _nan_internals(0.0)
+    for rid in relayed:
+        by_topic[_heard_topic(rid)] = ('heard', rid)
+    heard, relayed_count = {}, dict.fromkeys(relayed, 0)
     classes = {'reference': message_class(RECORD_TYPE), 'internals': message_class(RECORD_TYPE),
-               'odom': message_class(ODOM_TYPE)}
+               'odom': message_class(ODOM_TYPE), 'heard': message_class(RECORD_TYPE)}
     refused = {}
     first = last = None
     next_sample = None
@@ -230,6 +250,11 @@ def _fill_log(path, scenario, mode, without_internals, notes):
             elif kind == 'internals':
                 log.add_internals(rid, internals_from_msg(msg))
                 last = stamp
+            elif kind == 'heard':
+                k = relayed_count[rid] if mode == 'lockstep' else rows
+                relayed_count[rid] += 1
+                heard.setdefault(k, {})[rid] = {shared.id for *_, shared
+                                                in broadcasts_from_msg(msg)}
             else:
                 log.add_reference(reference_from_msg(msg))
                 if first is None:
@@ -240,7 +265,7 @@ def _fill_log(path, scenario, mode, without_internals, notes):
     for topic, count in refused.items():
         notes.append(f'{topic}: {count} messages refused (bad layout or values)')
     span = (last - first) * 1e-9 if first is not None and last is not None else 0.0
-    return log, span, rows if mode == 'realtime' else None
+    return log, span, rows if mode == 'realtime' else None, heard
 
 
 def _complete_rows(log, scenario, filed):
@@ -271,7 +296,8 @@ def write_analysis(analysis, source, out_dir, command_line, animation=True):
                    'notes': analysis.notes},
             extra_metrics={'timing': analysis.timing} if analysis.timing is not None else None)
     radii = [spec.comm_radius for spec in analysis.scenario.robots]
-    write_trial_figures(analysis.trace, radii, out_dir, animation=animation)
+    write_trial_figures(analysis.trace, radii, out_dir, animation=animation,
+                        heard=analysis.heard)
     return metrics
 
 
