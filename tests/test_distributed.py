@@ -6,13 +6,15 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -20,6 +22,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_controller.outputs import read_samples_csv
 from formation_controller.params import write_params_file
+from formation_controller import runner as trial_runner
 from formation_controller.runner import change_states
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
@@ -152,6 +155,73 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
     assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
     assert heard['radio/broadcast'].layout.dim[1].label == ','.join(BROADCAST_FIELDS)
     assert heard['internals'].layout.dim[1].label == ','.join(INTERNAL_FIELDS)
+
+
+class LosingLifecycleServer:
+    """``/fake/change_state`` and ``/fake/get_state`` on a context of their own, spun
+    in a thread. The first change_state request gets no answer (the callback's None
+    makes rclpy raise instead of replying): with ``transitions_first`` the node has
+    changed state anyway (a lost answer), else not (a lost request)."""
+
+    def __init__(self, transitions_first):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('fake', context=self.context)
+        self.state = State.PRIMARY_STATE_UNCONFIGURED
+        self.requests = 0
+        self.transitions_first = transitions_first
+        self.node.create_service(ChangeState, '/fake/change_state', self._change)
+        self.node.create_service(GetState, '/fake/get_state', self._get)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin)
+        self.thread.start()
+
+    def _change(self, request, response):
+        self.requests += 1
+        if self.requests > 1 or self.transitions_first:
+            self.state = State.PRIMARY_STATE_INACTIVE
+        if self.requests == 1:
+            return None
+        response.success = True
+        return response
+
+    def _get(self, request, response):
+        response.current_state.id = self.state
+        return response
+
+    def _spin(self):
+        while self.running:
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except TypeError:   # the reply to the lost request
+                pass
+
+    def close(self):
+        import rclpy
+        self.running = False
+        self.thread.join()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.mark.parametrize('transitions_first', [True, False], ids=['answer lost', 'request lost'])
+def test_a_lost_lifecycle_answer_is_recovered_without_asking_twice_blindly(
+        ros_node, monkeypatch, transitions_first):
+    node, executor = ros_node
+    monkeypatch.setattr(trial_runner, 'ANSWER_WAIT_S', 0.5)
+    server = LosingLifecycleServer(transitions_first)
+    try:
+        change_states(node, executor, ['/fake'], Transition.TRANSITION_CONFIGURE, timeout=30.0)
+    finally:
+        server.close()
+    assert server.state == State.PRIMARY_STATE_INACTIVE
+    # Asked again only when the node was still where it started.
+    assert server.requests == (1 if transitions_first else 2)
 
 
 @pytest.mark.slow
@@ -497,7 +567,8 @@ def node_pid(params, namespace, executable):
 @pytest.mark.slow
 def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_path):
     """A controller frozen (SIGSTOP) mid-trial: the clock owner's watchdog ends the
-    trial and names it; the runner exits 3 and writes what it had. The nodes also
+    trial and names it; the runner has it print its Python stack, exits 3 and writes
+    what it had. The nodes also
     start with SROS2 enclaves here (ignored by this Fast DDS, which has no security)."""
     path = scenario_file(tmp_path, 'swap4', duration_s=60.0)
     out = tmp_path / 'trial'
@@ -521,6 +592,10 @@ def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_pat
         assert 'lockstep stalled' in text and 'silent' in text
         assert '/robot_2/formation_controller' in text.split('lockstep stalled')[1].splitlines()[0]
         assert (out / 'metrics.json').exists()
+        # The silent process was asked for its Python stack before it was stopped.
+        stack_log = out / 'logs' / 'robot_2.formation_controller.log'
+        assert f'its Python stack is at the end of {stack_log}' in text
+        assert 'most recent call first' in stack_log.read_text()
     finally:
         for pid in trial_processes(params):
             os.kill(pid, signal.SIGKILL)

@@ -27,6 +27,7 @@ import argparse
 import ctypes
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -37,8 +38,8 @@ from pathlib import Path
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -84,11 +85,29 @@ class TransitionFailed(Exception):
         self.reason = reason
 
 
+#: The primary state each transition the runner asks for starts from and ends in.
+TRANSITION_STATES = {
+    Transition.TRANSITION_CONFIGURE: (State.PRIMARY_STATE_UNCONFIGURED,
+                                      State.PRIMARY_STATE_INACTIVE),
+    Transition.TRANSITION_ACTIVATE: (State.PRIMARY_STATE_INACTIVE, State.PRIMARY_STATE_ACTIVE),
+    Transition.TRANSITION_DEACTIVATE: (State.PRIMARY_STATE_ACTIVE, State.PRIMARY_STATE_INACTIVE),
+}
+
+#: Seconds without an answer before the runner asks a node for its state.
+ANSWER_WAIT_S = 5.0
+
+
 def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
     """Ask the lifecycle nodes ``fqns`` for ``transition``, all at once; wait for all.
 
     ``waiting`` is called while services are awaited (the runner checks its
-    processes there).
+    processes there). An answer can be lost: the service may reply before it has
+    matched this client's response reader (seen under load, once in a CI run). A
+    node that has not answered within :data:`ANSWER_WAIT_S` is asked for its state
+    (its single-threaded executor answers after any transition it is running): in
+    the target state it has done it; still in the start state, it never got the
+    request, which is sent again. Asking twice could be refused, or worse, so the
+    request is never repeated blindly.
 
     Raises
     ------
@@ -97,28 +116,48 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
         ``timeout`` or does not succeed.
     """
     clients = {fqn: node.create_client(ChangeState, f'{fqn}/change_state') for fqn in fqns}
+    state_clients = {fqn: node.create_client(GetState, f'{fqn}/get_state') for fqn in fqns}
     deadline = time.monotonic() + timeout
+    start_state, goal_state = TRANSITION_STATES[transition]
+
+    def ask(fqn):
+        request = ChangeState.Request()
+        request.transition.id = transition
+        return clients[fqn].call_async(request)
+
+    def wait(future, seconds):
+        rclpy.spin_until_future_complete(
+            node, future, executor=executor,
+            timeout_sec=max(0.1, min(seconds, deadline - time.monotonic())))
+        return future.done()
+
     try:
-        for fqn, client in clients.items():
-            while not client.wait_for_service(timeout_sec=0.2):
-                if waiting is not None:
-                    waiting()
-                if time.monotonic() > deadline:
-                    raise TransitionFailed(fqn, 'no lifecycle service')
-        futures = {}
-        for fqn, client in clients.items():
-            request = ChangeState.Request()
-            request.transition.id = transition
-            futures[fqn] = client.call_async(request)
-        for fqn, future in futures.items():
-            rclpy.spin_until_future_complete(node, future, executor=executor,
-                                             timeout_sec=max(0.1, deadline - time.monotonic()))
-            if not future.done():
-                raise TransitionFailed(fqn, 'no answer')
-            if not future.result().success:
-                raise TransitionFailed(fqn, 'refused')
+        for fqn in fqns:
+            for client in (clients[fqn], state_clients[fqn]):
+                while not client.wait_for_service(timeout_sec=0.2):
+                    if waiting is not None:
+                        waiting()
+                    if time.monotonic() > deadline:
+                        raise TransitionFailed(fqn, 'no lifecycle service')
+        futures = {fqn: ask(fqn) for fqn in fqns}
+        for fqn in fqns:
+            while not wait(futures[fqn], ANSWER_WAIT_S):
+                if time.monotonic() >= deadline:
+                    raise TransitionFailed(fqn, 'no answer')
+                state = state_clients[fqn].call_async(GetState.Request())
+                if not wait(state, ANSWER_WAIT_S):
+                    continue
+                current = state.result().current_state.id
+                if current == goal_state:
+                    break
+                if current == start_state:
+                    clients[fqn].remove_pending_request(futures[fqn])
+                    futures[fqn] = ask(fqn)
+            else:
+                if not futures[fqn].result().success:
+                    raise TransitionFailed(fqn, 'refused')
     finally:
-        for client in clients.values():
+        for client in (*clients.values(), *state_clients.values()):
             node.destroy_client(client)
 
 
@@ -548,6 +587,9 @@ class TrialRunner:
                     last_progress = time.monotonic()
                 self._rows = rows
                 if self._clock_report is not None:
+                    silent = _silent_part(self._clock_report)
+                    self._dump_stacks([proc for proc in self.nodes if _names_a_node_of(silent, proc)],
+                                      'silent in the stall')
                     raise TrialFailure(self._clock_report)
                 if time.monotonic() - last_progress > self.stall_timeout_s + 20.0:
                     raise TrialFailure(f'lockstep stalled at t = {rows * sc.control_period_s:.3f} s: '
@@ -601,6 +643,7 @@ class TrialRunner:
             try:
                 proc.popen.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
+                self._dump_stacks([proc], f'not stopped {timeout:g} s after SIGINT, killed')
                 proc.popen.kill()
                 proc.popen.wait()
             if proc in alive and proc.popen.returncode != 0 and not proc.reported:
@@ -608,6 +651,31 @@ class TrialRunner:
                           f'(log: {proc.log_path})')
                 status = status or EXIT_FAILURE
         return status
+
+
+    def _dump_stacks(self, procs, why):
+        """Have ``procs`` print their threads' Python stacks to their logs (SIGUSR1,
+        :func:`reference_generator.node_support.run_nodes`), and say where."""
+        procs = [proc for proc in procs if proc.popen is not None and proc.popen.poll() is None]
+        for proc in procs:
+            proc.popen.send_signal(signal.SIGUSR1)
+        if procs:
+            # The stack is printed by the signal handler itself; a moment for the write.
+            time.sleep(0.5)
+            for proc in procs:
+                self._say(f'{proc.label} ({why}): its Python stack is at the end of '
+                          f'{proc.log_path}')
+
+
+def _silent_part(report):
+    """The nodes a clock owner's stall report names as silent (all of it, if none)."""
+    found = re.search(r'silent \(published nothing when asked\): ([^;]*)', report)
+    return found.group(1) if found else report
+
+
+def _names_a_node_of(text, proc):
+    """Whether ``text`` names one of the nodes ``proc`` hosts (whole names only)."""
+    return any(re.search(re.escape(fqn) + r'(?![\w/])', text) for _, fqn in proc.hosted)
 
 
 def _fmt(value, unit):

@@ -5,6 +5,7 @@ on: declared parameters with descriptors, the QoS profiles of the project's topi
 the base lifecycle node, and the two time modes.
 """
 
+import faulthandler
 import math
 import os
 import signal
@@ -272,6 +273,9 @@ def run_nodes(make_nodes, args=None, start=None):
     The entry point of every executable: SIGINT or SIGTERM ends it with status 0.
     The signals only raise a flag that the spin loop checks: rclpy's own handler
     would shut the context down under a callback that is taking a message.
+    SIGUSR1 prints every thread's Python stack to stderr at once, even while the
+    process is stuck in C (the trial runner asks for it before it kills a process
+    that does not stop, or that stopped answering).
     ``make_nodes`` runs after ``rclpy.init(args)``, so every node it creates takes
     its parameters from the same ``--ros-args`` (a params file keyed by fully
     qualified names serves nodes in different namespaces alike). ``start``, if
@@ -282,6 +286,7 @@ def run_nodes(make_nodes, args=None, start=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     nodes = []
     executor = None
     status = 0
