@@ -24,7 +24,6 @@ import yaml
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -36,7 +35,7 @@ from formation_controller.params import dump_params, robot_namespace
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from reference_generator.conversions import RecordError, reference_from_msg
 from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
-                                              declare, run_node)
+                                              declare, run_node, start_at_once)
 from robot_sim_node.conversions import WORLD_FRAME, planar_state
 from robot_sim_node.frames import yaw_to_quaternion
 from robot_sim_node.radio import hears
@@ -187,14 +186,6 @@ class TrialMarkersNode(ProjectNode):
                                            self._stamp))
 
 
-def _start(node):
-    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-        print('trial_markers: could not start (see the log line above)', file=sys.stderr)
-        return 2
-    node.trigger_activate()
-    return 0
-
-
 def main(args=None):
     """Entry point of ``ros2 run formation_controller trial_markers``: with options (or
     none at all) it starts publishing at once; with only ``--ros-args`` it is a
@@ -213,7 +204,7 @@ def main(args=None):
     # A name of its own: a runner in the same domain drives '/trial_markers' through its
     # lifecycle, and would drive this one too.
     return run_node(partial(TrialMarkersNode, name=f'trial_markers_{os.getpid()}',
-                            parameter_overrides=overrides), args, start=_start)
+                            parameter_overrides=overrides), args, start=start_at_once('trial_markers'))
 
 
 if __name__ == '__main__':

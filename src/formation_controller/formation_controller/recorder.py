@@ -26,7 +26,6 @@ from functools import partial
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
-from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
@@ -37,7 +36,7 @@ from formation_controller.graph import (UnknownType, endpoint_qos, matching_subs
 from formation_controller.outputs import provenance_record
 from formation_controller.params import dump_params, robot_namespace
 from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
-                                              declare, run_node)
+                                              declare, run_node, start_at_once)
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
@@ -208,15 +207,6 @@ class TrialRecorderNode(ProjectNode):
         super().destroy_node()
 
 
-def _start(node):
-    """Standalone use: bring the recorder up at once, no lifecycle manager needed."""
-    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-        print('trial_recorder: could not start (see the log line above)', file=sys.stderr)
-        return 2
-    node.trigger_activate()
-    return 0
-
-
 def main(args=None):
     """Entry point of ``ros2 run formation_controller trial_recorder``.
 
@@ -251,7 +241,7 @@ def main(args=None):
     # A name of its own: a runner in the same domain drives '/trial_recorder' through its
     # lifecycle, and would drive this one too.
     return run_node(partial(TrialRecorderNode, name=f'trial_recorder_{os.getpid()}',
-                            parameter_overrides=overrides), args, start=_start)
+                            parameter_overrides=overrides), args, start=start_at_once('trial_recorder'))
 
 
 if __name__ == '__main__':

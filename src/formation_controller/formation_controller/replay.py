@@ -15,17 +15,16 @@ interrupted; 2 with one line for a bag that cannot be read.
 """
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
 
 import rclpy
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
 from formation_controller.bag import BagError, bag_contents, offered_qos, read_messages
 from formation_controller.graph import UnknownType, message_class, publisher_qos
+from reference_generator.node_support import init_with_stop_flag
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 
@@ -117,10 +116,7 @@ def main(argv=None):
     parser.add_argument('--loop', action='store_true',
                         help='play the bag again and again until interrupted')
     args = parser.parse_args(argv)
-    stop = []
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.append(True))
+    stop = init_with_stop_flag()
     node = Node('trial_replay')
     try:
         try:

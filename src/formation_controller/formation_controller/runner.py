@@ -42,7 +42,6 @@ from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.container import container_arguments, hosted_nodes, robot_id_list
@@ -55,7 +54,8 @@ from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulate import write_trial_outputs
 from formation_controller.simulation import progress_figures
 from reference_generator.conversions import RecordError, reference_from_msg
-from reference_generator.node_support import EXCHANGE_QOS, make_executor, quiet_subscription
+from reference_generator.node_support import (
+    EXCHANGE_QOS, init_with_stop_flag, make_executor, quiet_subscription)
 from robot_sim_node.conversions import planar_state
 
 EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -427,18 +427,13 @@ class TrialRunner:
                       f'discovery; beyond {LOCALHOST_PARTICIPANTS} some never match here (the '
                       'trial then stalls at t = 0): use --processes K (fewer processes) or '
                       '--network')
-        # SIGINT and SIGTERM only raise a flag, turned into KeyboardInterrupt where the
-        # runner checks its processes: raised asynchronously, the exception could land
-        # in a callback the executor runs from C++ (and once left the runner hanging),
-        # and rclpy's own handler would shut the context down under it.
-        self._signalled = []
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, lambda *_: self._signalled.append(True))
         init_args = None
         if self.enclave_prefix:
             init_args = ['trial', '--ros-args', '--enclave',
                          enclave_path(self.enclave_prefix, 'trial_runner')]
-        rclpy.init(args=init_args, signal_handler_options=SignalHandlerOptions.NO)
+        # SIGINT and SIGTERM only raise a flag, turned into KeyboardInterrupt where the
+        # runner checks its processes.
+        self._signalled = init_with_stop_flag(init_args)
         node = Node('trial_runner')
         self._executor = make_executor()
         self._executor.add_node(node)

@@ -12,7 +12,6 @@ topic never appeared or nothing came within ``--timeout-s``; 130 when interrupte
 """
 
 import argparse
-import signal
 import sys
 import time
 
@@ -20,10 +19,10 @@ import numpy as np
 import rclpy
 import yaml
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
 from formation_controller.graph import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class)
+from reference_generator.node_support import init_with_stop_flag
 
 EXIT_OK, EXIT_NOTHING, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -89,10 +88,7 @@ def main(argv=None):
                           help='give up if the topic has no publisher by then (default 10)')
     args = parser.parse_args(argv)
 
-    stop = []
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.append(True))
+    stop = init_with_stop_flag()
     node = Node('topics', start_parameter_services=False)
     try:
         if args.command == 'list':
