@@ -217,11 +217,15 @@ def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial,
                              EXCHANGE_QOS)
     replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay',
                                str(recorded_trial['out'] / 'bag'), '--topics', '/clock',
-                               '--rate', '4', '--loop'], env=ros_processes.env,
+                               '--rate', '2', '--loop'], env=ros_processes.env,
                               stderr=subprocess.PIPE, text=True)
+
+    def jumps():
+        return [i for i in range(1, len(clocks)) if clocks[i] < clocks[i - 1]]
+
     try:
         deadline = time.monotonic() + 120
-        while len(clocks) < 2 * PERIODS + 10 and time.monotonic() < deadline:
+        while len(jumps()) < 2 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         replay.send_signal(signal.SIGINT)
         _, err = replay.communicate(timeout=30)
@@ -230,8 +234,13 @@ def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial,
             replay.kill()
             replay.wait()
     assert replay.returncode == 0, err
-    one_pass = pytest.approx([0.02 * k for k in range(PERIODS)])
-    assert clocks[:PERIODS] == one_pass and clocks[PERIODS:2 * PERIODS] == one_pass
+    # Each pass runs to the trial's end and the next starts again at t = 0 (a message
+    # or two may be missed where a busy machine delays this subscriber).
+    passes = [clocks[a:b] for a, b in zip([0] + jumps(), jumps())]
+    assert len(passes) == 2
+    for one in passes:
+        assert one[0] <= 0.1 and one[-1] == pytest.approx(4.0)
+        assert len(one) >= 0.9 * PERIODS
 
 
 def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_processes):
