@@ -23,7 +23,7 @@ from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_controller.outputs import read_samples_csv
 from formation_controller.params import write_params_file
 from formation_controller import runner as trial_runner
-from formation_controller.runner import change_states
+from formation_controller.runner import TransitionFailed, change_states
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
 from reference_generator.conversions import pack_records, reference_to_msg, unpack_records
@@ -124,7 +124,8 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
 
 
 def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node, tmp_path):
-    """Both nodes of robot 1 by their console entry points, as in the README."""
+    """Both nodes of robot 1 by their console entry points, as in the README; a
+    transition they do not offer is refused without harm."""
     node, executor = ros_node
     scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
     params = tmp_path / 'params.yaml'
@@ -155,6 +156,14 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
     assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
     assert heard['radio/broadcast'].layout.dim[1].label == ','.join(BROADCAST_FIELDS)
     assert heard['internals'].layout.dim[1].label == ','.join(INTERNAL_FIELDS)
+    # A transition the active state does not offer (configure again, as a user may
+    # ask by hand) is refused, and both nodes live on.
+    for fqn in fqns:
+        with pytest.raises(TransitionFailed, match='refused'):
+            change_states(node, executor, [fqn], Transition.TRANSITION_CONFIGURE)
+    heard.clear()
+    assert spin_until(executor, lambda: len(heard) == 5, 10.0), sorted(heard)
+    assert all(proc.poll() is None for proc, _ in ros_processes.procs)
 
 
 class LosingLifecycleServer:

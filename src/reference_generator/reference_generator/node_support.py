@@ -133,6 +133,10 @@ class ProjectNode(LifecycleNode):
     that breaks its :class:`Param` rule is refused with the reason (rclpy itself
     refuses read-only ones, wrong types and values outside the descriptor's range),
     and an accepted one reaches :meth:`parameters_changed`.
+
+    A ``change_state`` request for a transition the current state does not offer
+    (``ros2 lifecycle set X configure`` twice) is answered ``success: false`` with a
+    warning; rclpy's own service raises there, which ends the process.
     """
 
     def subscribe(self, msg_type, topic, callback, qos, raw=False):
@@ -153,6 +157,19 @@ class ProjectNode(LifecycleNode):
         self._diagnostics = self.publisher(DiagnosticArray, '/diagnostics', EXCHANGE_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._parameters_set)
+        self._change_state = self._service_change_state.callback
+        self._service_change_state.callback = self._change_state_if_offered
+
+    def _change_state_if_offered(self, request, response):
+        offered = {t[0] for t in self._state_machine.available_transitions}
+        # A request by label is checked by rclpy itself.
+        if request.transition.label or request.transition.id in offered:
+            return self._change_state(request, response)
+        self.get_logger().warning(
+            f'change_state refused: transition {request.transition.id} is not offered in '
+            f'state {self._state_machine.current_state[1]!r}')
+        response.success = False
+        return response
 
     def _validate_parameters(self, params):
         for param in params:
