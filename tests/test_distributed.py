@@ -123,16 +123,26 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
     assert crossings >= 4
 
 
+def start_robot_1(ros_processes, tmp_path, *extra,
+                  executables=(('formation_controller', 'formation_controller'),)):
+    """Start robot 1's ``executables`` by their console entry points, in its namespace,
+    with swap4_realtime's realtime params file (and ``extra`` ROS arguments); returns
+    the scenario."""
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    for package, executable in executables:
+        ros_processes.start(package, executable, '-r', '__ns:=/robot_1', '--params-file',
+                            str(params), *extra)
+    return scenario
+
+
 def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node, tmp_path):
     """Both nodes of robot 1 by their console entry points, as in the README; a
     transition they do not offer is refused without harm."""
     node, executor = ros_node
-    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
-    params = tmp_path / 'params.yaml'
-    write_params_file(scenario, params, mode='realtime')
-    for package, executable in (('robot_sim_node', 'robot_sim'),
-                                ('formation_controller', 'formation_controller')):
-        ros_processes.start(package, executable, '-r', '__ns:=/robot_1', '--params-file', str(params))
+    scenario = start_robot_1(ros_processes, tmp_path, executables=(
+        ('robot_sim_node', 'robot_sim'), ('formation_controller', 'formation_controller')))
     heard = {}
     for topic, msg_type in (('odom', Odometry), ('joint_states', JointState),
                             ('cmd_wheel_torque', JointState), ('radio/broadcast', Float64MultiArray),
@@ -339,11 +349,7 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     """NaN, infinity, a wrong array length, a foreign layout and out-of-order stamps
     are refused and counted on /diagnostics; every command stays finite."""
     node, executor = ros_node
-    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
-    params = tmp_path / 'params.yaml'
-    write_params_file(scenario, params, mode='realtime')
-    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
-                        '--params-file', str(params))
+    scenario = start_robot_1(ros_processes, tmp_path)
     commands, diagnostics = [], []
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', commands.append, EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, EXCHANGE_QOS)
@@ -399,11 +405,7 @@ def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):
     ``(executor, scenario, commands, odom, reference)``, ``commands`` filling with
     ``(time.monotonic(), efforts)``."""
     node, executor = ros_node
-    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
-    params = tmp_path / 'params.yaml'
-    write_params_file(scenario, params, mode='realtime')
-    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
-                        '--params-file', str(params), '-p', override)
+    scenario = start_robot_1(ros_processes, tmp_path, '-p', override)
     commands = []
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque',
                              lambda msg: commands.append((time.monotonic(), tuple(msg.effort))),
@@ -489,11 +491,7 @@ def test_set_parameters_refuses_bad_values_with_a_reason_and_changes_nothing(
     from rcl_interfaces.srv import GetParameters, SetParameters
 
     node, executor = ros_node
-    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
-    params = tmp_path / 'params.yaml'
-    write_params_file(scenario, params, mode='realtime')
-    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
-                        '--params-file', str(params))
+    start_robot_1(ros_processes, tmp_path)
     fqn = '/robot_1/formation_controller'
     change_states(node, executor, [fqn], Transition.TRANSITION_CONFIGURE)
     setter = node.create_client(SetParameters, f'{fqn}/set_parameters')

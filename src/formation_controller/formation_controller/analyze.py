@@ -196,7 +196,6 @@ def _heard_topic(rid):
     return f'{robot_namespace(rid)}/radio/neighbour_broadcasts'
 
 
-
 def _nan_internals(t):
     record = dict.fromkeys(INTERNAL_FIELDS, math.nan)
     record.update(t=t, neighbours_heard=0.0)

@@ -204,7 +204,8 @@ def main(args=None):
     # A name of its own: a runner in the same domain drives '/trial_markers' through its
     # lifecycle, and would drive this one too.
     return run_node(partial(TrialMarkersNode, name=f'trial_markers_{os.getpid()}',
-                            parameter_overrides=overrides), args, start=start_at_once('trial_markers'))
+                            parameter_overrides=overrides), args,
+                    start=start_at_once('trial_markers'))
 
 
 if __name__ == '__main__':

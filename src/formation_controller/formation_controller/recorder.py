@@ -241,7 +241,8 @@ def main(args=None):
     # A name of its own: a runner in the same domain drives '/trial_recorder' through its
     # lifecycle, and would drive this one too.
     return run_node(partial(TrialRecorderNode, name=f'trial_recorder_{os.getpid()}',
-                            parameter_overrides=overrides), args, start=start_at_once('trial_recorder'))
+                            parameter_overrides=overrides), args,
+                    start=start_at_once('trial_recorder'))
 
 
 if __name__ == '__main__':

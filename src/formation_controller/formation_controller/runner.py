@@ -106,8 +106,8 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
     node that has not answered within :data:`ANSWER_WAIT_S` is asked for its state
     (its single-threaded executor answers after any transition it is running): in
     the target state it has done it; still in the start state, it never got the
-    request, which is sent again. Asking twice could be refused, or worse, so the
-    request is never repeated blindly.
+    request, which is sent again. A node that has moved on refuses the transition
+    a second time, so the request is never repeated blindly.
 
     Raises
     ------
@@ -583,8 +583,9 @@ class TrialRunner:
                 self._rows = rows
                 if self._clock_report is not None:
                     silent = _silent_part(self._clock_report)
-                    self._dump_stacks([proc for proc in self.nodes if _names_a_node_of(silent, proc)],
-                                      'silent in the stall')
+                    self._dump_stacks(
+                        [proc for proc in self.nodes if _names_a_node_of(silent, proc)],
+                        'silent in the stall')
                     raise TrialFailure(self._clock_report)
                 if time.monotonic() - last_progress > self.stall_timeout_s + 20.0:
                     raise TrialFailure(f'lockstep stalled at t = {rows * sc.control_period_s:.3f} s: '
@@ -647,10 +648,9 @@ class TrialRunner:
                 status = status or EXIT_FAILURE
         return status
 
-
     def _dump_stacks(self, procs, why):
         """Have ``procs`` print their threads' Python stacks to their logs (SIGUSR1,
-        :func:`reference_generator.node_support.run_nodes`), and say where."""
+        :func:`reference_generator.node_support.init_with_stop_flag`), and say where."""
         procs = [proc for proc in procs if proc.popen is not None and proc.popen.poll() is None]
         for proc in procs:
             proc.popen.send_signal(signal.SIGUSR1)
