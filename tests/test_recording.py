@@ -257,7 +257,10 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
     try:
         picture = ros_processes.run_module('formation_controller.topics', 'echo',
                                            '/trial/markers', '--count', '20', timeout=60)
-        listing = ros_processes.run_module('formation_controller.topics', 'list', '--wait-s', '3',
+        # A participant whose first announcements a busy peer misses is announced
+        # again every 3 s (Fast DDS's default period): 3 s of discovery once listed
+        # the marker node's subscription without the replay's publisher.
+        listing = ros_processes.run_module('formation_controller.topics', 'list', '--wait-s', '7',
                                            timeout=60)
         echo = ros_processes.run_module('formation_controller.topics', 'echo', '/robot_1/odom',
                                         '--count', '2', timeout=60)

@@ -75,7 +75,8 @@ def main(argv=None):
     sub = parser.add_subparsers(dest='command', required=True)
     listing = sub.add_parser('list', help='topics with types and publisher/subscriber counts')
     listing.add_argument('--wait-s', type=float, default=1.0,
-                         help='discovery time before listing (default 1)')
+                         help='discovery time before listing (default 1; a peer that '
+                         'missed the first announcements hears the next in 3 s)')
     echo = sub.add_parser('echo', help='print the messages of one topic as YAML')
     echo.add_argument('topic')
     echo.add_argument('--count', type=int, help='stop after this many messages')
