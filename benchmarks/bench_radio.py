@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from formation_controller.metrics import compute_metrics
+from formation_trials.metrics import compute_metrics
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
 
@@ -55,7 +55,7 @@ def realtime(seed, tmp):
     for loss in LOSSES:
         for delay in DELAYS:
             out = tmp / f'rt-{loss}-{delay}'
-            command = [sys.executable, '-m', 'formation_controller.runner',
+            command = [sys.executable, '-m', 'formation_trials.runner',
                        str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out),
                        '--realtime', '--quiet', '--loss', str(loss), '--delay-s', str(delay),
                        '--seed', str(seed)]

@@ -16,17 +16,18 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 
-from formation_controller import analyze, baginfo, compare, recover
-from formation_controller.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings,
+from formation_trials import analyze, baginfo, compare, recover
+from formation_trials.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings,
                                       bag_contents)
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
-from formation_controller.markers import marker_array
-from formation_controller.params import robot_namespace
+from formation_trials.markers import marker_array
+from formation_common.names import robot_namespace
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-from formation_controller.topics import message_to_plain, rate_figures
-from formation_controller.trial_figures import link_status, links
-from reference_generator.conversions import pack_records, reference_to_msg
+from formation_trials.topics import message_to_plain, rate_figures
+from formation_trials.trial_figures import link_status, links
+from formation_common.records import pack_records
+from reference_generator.conversions import reference_to_msg
 from robot_sim_node.conversions import odometry, stamp
 from trial_checks import scenario_file
 
@@ -148,7 +149,7 @@ def test_baginfo_lists_topics_counts_and_scenario(simulated_bag, capsys):
 
 WRITER = textwrap.dedent('''
     import sys, time
-    from formation_controller.bag import BagWriter
+    from formation_trials.bag import BagWriter
     writer = BagWriter(sys.argv[1])
     writer.add_topic('/counter', 'std_msgs/msg/String')
     sent = 0
@@ -254,7 +255,7 @@ def test_realtime_bag_is_sampled_by_receive_time(tmp_path):
 
 def test_analysis_of_a_simulate_output_directory(tmp_path):
     scenario_path = short_scenario(tmp_path, duration_s=0.4)
-    from formation_controller.simulate import main as simulate_main
+    from formation_trials.programs.simulate import main as simulate_main
     assert simulate_main([str(scenario_path), '--out', str(tmp_path / 'sim'), '--quiet']) == 0
     assert analyze.main([str(tmp_path / 'sim'), '--out', str(tmp_path / 'again'),
                          '--no-animation']) == 0
@@ -341,7 +342,7 @@ def test_recover_refuses_what_is_not_mcap(tmp_path, capsys):
 
 
 def test_compare_puts_runs_side_by_side(tmp_path, capsys):
-    from formation_controller.simulate import main as simulate_main
+    from formation_trials.programs.simulate import main as simulate_main
     base = short_scenario(tmp_path, duration_s=0.4)
     other = tmp_path / 'other.yaml'
     data = yaml.safe_load(base.read_text())

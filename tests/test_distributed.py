@@ -20,14 +20,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
-from formation_controller.outputs import read_samples_csv
-from formation_controller.params import write_params_file
-from formation_controller import runner as trial_runner
-from formation_controller.runner import TransitionFailed, change_states
+from formation_trials.outputs import read_samples_csv
+from formation_trials.params import write_params_file
+from formation_trials import runner as trial_runner
+from formation_trials.runner import TransitionFailed, change_states
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
-from reference_generator.conversions import pack_records, reference_to_msg, unpack_records
-from reference_generator.node_support import EXCHANGE_QOS
+from formation_common.records import pack_records, unpack_records
+from reference_generator.conversions import reference_to_msg
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
 from trial_checks import ROOT, largest_difference, scenario_file
 
@@ -250,7 +251,7 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     # 20 ms halves the wall time of 10 ms; swap4 converges at that period too.
     path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=120.0)
     out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_controller.runner', str(path), '--out', str(out),
+    result = ros_processes.run_module('formation_trials.runner', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
     assert result.returncode == 0, result.stderr[-3000:]
     worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
@@ -272,7 +273,7 @@ def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_
     path = scenario_file(tmp_path, 'swap4', duration_s=20.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
-        'formation_controller.runner', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
+        'formation_trials.runner', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
         '--delay-s', '0.05', '--seed', '1', timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     scenario = load_scenario(path)
@@ -293,7 +294,7 @@ def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     the end, and the formation closer at the end than at the start."""
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
-        'formation_controller.runner', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
+        'formation_trials.runner', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
         str(out), '--realtime', '--quiet', timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert 'exited' not in result.stderr and 'ended with code' not in result.stderr
@@ -318,7 +319,7 @@ def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
     """Interrupted (SIGINT) or killed (SIGKILL), the runner takes every node with it."""
     path = scenario_file(tmp_path, 'swap4', duration_s=60.0)
     out = tmp_path / 'trial'
-    runner = subprocess.Popen([sys.executable, '-m', 'formation_controller.runner', str(path),
+    runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.runner', str(path),
                                '--out', str(out), '--quiet'],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     params = str(out / 'params.yaml')
@@ -535,7 +536,7 @@ def test_set_parameters_refuses_bad_values_with_a_reason_and_changes_nothing(
 def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
     """With --enclave-prefix, each node starts with --enclave <prefix><its name>, and
     --print-enclaves lists them for `ros2 security create_enclave`."""
-    from formation_controller.runner import enclave_path, trial_nodes
+    from formation_trials.runner import enclave_path, trial_nodes
     scenario = load_scenario(ROOT / 'scenarios' / 'swap4.yaml')
     nodes = trial_nodes(scenario, 'lockstep')
     command = next(p for p in nodes if p.fqn == '/robot_2/robot_sim').command(
@@ -543,7 +544,7 @@ def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
     assert command[-2:] == ['--enclave', '/formation/robot_2/robot_sim']
     assert '--enclave' not in nodes[0].command(tmp_path / 'params.yaml')
     assert enclave_path('/formation/', '/range_relay') == '/formation/range_relay'
-    result = subprocess.run([sys.executable, '-m', 'formation_controller.runner',
+    result = subprocess.run([sys.executable, '-m', 'formation_trials.runner',
                              str(ROOT / 'scenarios' / 'swap4.yaml'), '--out', str(tmp_path),
                              '--print-enclaves', '--enclave-prefix', '/lab'],
                             capture_output=True, text=True, timeout=60, check=False)
@@ -582,7 +583,7 @@ def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_pat
     log = tmp_path / 'runner.log'
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
-            [sys.executable, '-m', 'formation_controller.runner', str(path), '--out', str(out),
+            [sys.executable, '-m', 'formation_trials.runner', str(path), '--out', str(out),
              '--stall-timeout-s', '3', '--enclave-prefix', '/formation'],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
@@ -619,7 +620,7 @@ def test_realtime_killed_controller_its_robot_coasts_and_is_avoided(ros_domain, 
     log = tmp_path / 'runner.log'
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
-            [sys.executable, '-m', 'formation_controller.runner',
+            [sys.executable, '-m', 'formation_trials.runner',
              str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out), '--realtime'],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')

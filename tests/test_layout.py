@@ -10,14 +10,14 @@ ROOT = Path(__file__).resolve().parents[1]
 CORE_MODULES = [
     'reference_generator.trajectories', 'robot_sim_node.physics', 'formation_controller.bump',
     'formation_controller.law', 'formation_controller.pairs', 'formation_controller.scenario',
-    'formation_controller.simulation', 'formation_controller.trace', 'formation_controller.metrics',
-    'formation_controller.outputs', 'formation_controller.plots', 'robot_sim_node.radio',
-    'robot_sim_node.frames', 'formation_controller.periods', 'formation_controller.trial_figures',
-    'formation_controller.bag',
+    'formation_controller.simulation', 'formation_controller.trace', 'formation_trials.metrics',
+    'formation_trials.outputs', 'formation_trials.plots', 'robot_sim_node.radio',
+    'robot_sim_node.frames', 'formation_trials.periods', 'formation_trials.trial_figures',
+    'formation_trials.bag',
 ]
 
 
-@pytest.mark.parametrize('name', ['formation_controller', 'robot_sim_node', 'reference_generator'])
+@pytest.mark.parametrize('name', ['formation_common', 'reference_generator', 'robot_sim_node', 'formation_controller', 'formation_trials'])
 def test_package_built_from_the_workspace(name):
     module = importlib.import_module(name)
     assert Path(module.__file__).resolve().is_relative_to(ROOT / 'src' / name)

@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from formation_controller import outputs
-from formation_controller.metrics import (compute_metrics, convergence_time, sample_indices,
+from formation_trials import outputs
+from formation_trials.metrics import (compute_metrics, convergence_time, sample_indices,
                                           wrap_angle)
-from formation_controller.outputs import (read_samples_csv, write_metrics_json, write_provenance,
+from formation_trials.outputs import (read_samples_csv, write_metrics_json, write_provenance,
                                           write_samples_csv)
-from formation_controller.plots import write_plots
+from formation_trials.plots import write_plots
 from formation_controller.trace import Trace
 
 PERIODS = 11
@@ -246,7 +246,8 @@ def test_provenance_has_its_keys(tmp_path):
         assert key in record, key
     assert record['command_line'] == "simulate 'my scenario.yaml' --out x"
     assert record['mode'] == 'centralized' and record['scenario'] == 'swap4'
-    assert set(record['packages']) == {'formation_controller', 'robot_sim_node', 'reference_generator'}
+    assert set(record['packages']) == {'formation_common', 'reference_generator', 'robot_sim_node',
+                                       'formation_controller', 'formation_trials'}
     assert {'numpy', 'matplotlib', 'PyYAML', 'rclpy'} <= set(record['versions'])
     assert record['versions']['numpy'] == np.__version__
     assert set(record['machine']) == {'node', 'platform', 'cpu_count'}

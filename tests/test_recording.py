@@ -18,13 +18,13 @@ from mcap_ros2.decoder import DecoderFactory
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from formation_controller import analyze, recover
-from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
-from formation_controller.recorder import trial_topics
+from formation_trials import analyze, recover
+from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
+from formation_trials.recorder import trial_topics
 from formation_controller.scenario import load_scenario
-from formation_controller.trial_figures import link_status, links
+from formation_trials.trial_figures import link_status, links
 from reference_generator.conversions import reference_from_msg
-from reference_generator.node_support import EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import seconds
 from trial_checks import scenario_file
 
@@ -58,11 +58,11 @@ def recorded_trial(tmp_path_factory):
     out = tmp / 'trial'
     killed_bag = tmp / 'killed'
     runner = subprocess.Popen(
-        [sys.executable, '-m', 'formation_controller.runner', str(scenario_path), '--out', str(out),
+        [sys.executable, '-m', 'formation_trials.runner', str(scenario_path), '--out', str(out),
          '--quiet'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     log = open(tmp / 'standalone.log', 'w')
     standalone = subprocess.Popen(
-        [sys.executable, '-m', 'formation_controller.recorder', str(killed_bag), '--all',
+        [sys.executable, '-m', 'formation_trials.recorder', str(killed_bag), '--all',
          '--flush-period-s', '0.5'], env=env, stdout=log, stderr=subprocess.STDOUT)
     killed_at_ns = None
     try:
@@ -184,7 +184,7 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
         (time.monotonic(), seconds(m.clock))), EXCHANGE_QOS)
     node.create_subscription(Float64MultiArray, '/reference', lambda m: references.append(m),
                              EXCHANGE_QOS)
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay', str(bag),
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.replay', str(bag),
                                '--rate', '2'], env=ros_processes.env, stderr=subprocess.PIPE,
                               text=True)
     try:
@@ -215,7 +215,7 @@ def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial,
     clocks = []
     node.create_subscription(Clock, '/clock', lambda m: clocks.append(seconds(m.clock)),
                              EXCHANGE_QOS)
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay',
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.replay',
                                str(recorded_trial['out'] / 'bag'), '--topics', '/clock',
                                '--rate', '2', '--loop'], env=ros_processes.env,
                               stderr=subprocess.PIPE, text=True)
@@ -247,24 +247,24 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
     """Also the live view: a marker node told nothing takes the scenario from the
     replayed /trial/scenario and draws the replayed robots."""
     bag = recorded_trial['out'] / 'bag'
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_controller.replay', str(bag),
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.replay', str(bag),
                                '--rate', '0.5', '--start-delay-s', '0', '--loop'],
                               env=ros_processes.env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    markers = subprocess.Popen([sys.executable, '-m', 'formation_controller.markers'],
+    markers = subprocess.Popen([sys.executable, '-m', 'formation_trials.markers'],
                                env=ros_processes.env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
     try:
-        picture = ros_processes.run_module('formation_controller.topics', 'echo',
+        picture = ros_processes.run_module('formation_trials.topics', 'echo',
                                            '/trial/markers', '--count', '20', timeout=60)
         # A participant whose first announcements a busy peer misses is announced
         # again every 3 s (Fast DDS's default period): 3 s of discovery once listed
         # the marker node's subscription without the replay's publisher.
-        listing = ros_processes.run_module('formation_controller.topics', 'list', '--wait-s', '7',
+        listing = ros_processes.run_module('formation_trials.topics', 'list', '--wait-s', '7',
                                            timeout=60)
-        echo = ros_processes.run_module('formation_controller.topics', 'echo', '/robot_1/odom',
+        echo = ros_processes.run_module('formation_trials.topics', 'echo', '/robot_1/odom',
                                         '--count', '2', timeout=60)
-        hz = ros_processes.run_module('formation_controller.topics', 'hz', '/robot_1/odom',
+        hz = ros_processes.run_module('formation_trials.topics', 'hz', '/robot_1/odom',
                                       '--duration-s', '2.5', timeout=60)
     finally:
         for proc in (replay, markers):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from formation_controller.metrics import compute_metrics
+from formation_trials.metrics import compute_metrics
 from formation_controller.scenario import load_scenario, parse_scenario
 from formation_controller.simulation import make_radio, simulate
 
@@ -177,7 +177,7 @@ def test_simulate_command_writes_every_output(tmp_path):
     scenario.write_text(yaml.safe_dump(data))
     out = tmp_path / 'out'
     result = subprocess.run(
-        [sys.executable, '-m', 'formation_controller.simulate', str(scenario), '--out', str(out),
+        [sys.executable, '-m', 'formation_trials.programs.simulate', str(scenario), '--out', str(out),
          '--quiet'], capture_output=True, text=True, timeout=120, check=False)
     assert result.returncode == 0, result.stderr
     for name in ('metrics.json', 'samples.csv', 'scenario.yaml', 'provenance.json', 'paths.png',
@@ -197,7 +197,7 @@ def test_simulate_command_refuses_bad_scenario_in_one_line(tmp_path):
     scenario = tmp_path / 'bad.yaml'
     scenario.write_text(yaml.safe_dump(data))
     result = subprocess.run(
-        [sys.executable, '-m', 'formation_controller.simulate', str(scenario), '--out',
+        [sys.executable, '-m', 'formation_trials.programs.simulate', str(scenario), '--out',
          str(tmp_path / 'out')], capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 2
     assert '(26)' in result.stderr

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from formation_controller.outputs import read_samples_csv, write_samples_csv
+from formation_trials.outputs import read_samples_csv, write_samples_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 

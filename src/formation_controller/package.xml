@@ -3,26 +3,19 @@
 <package format="3">
   <name>formation_controller</name>
   <version>0.1.0</version>
-  <description>Distributed formation-tracking controller for unicycle robots with wheel dynamics and limited communication ranges (K. D. Do's bump-function law), its scenario files and the centralized reference simulation.</description>
+  <description>The formation-tracking control law with bump-function collision potentials, its node, the scenario schema and the centralized simulation.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_common</exec_depend>
   <exec_depend>reference_generator</exec_depend>
   <exec_depend>robot_sim_node</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-pil</exec_depend>
-  <!-- rosbags and mcap come from PyPI (requirements.txt): rosdep has no key for them. -->
 
   <test_depend>python3-pytest</test_depend>
 

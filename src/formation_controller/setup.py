@@ -22,19 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'simulate = formation_controller.simulate:main',
             'formation_controller = formation_controller.node:main',
-            'trial_container = formation_controller.container:main',
-            'trial = formation_controller.runner:main',
-            'params = formation_controller.params:main',
-            'trial_recorder = formation_controller.recorder:main',
-            'recover = formation_controller.recover:main',
-            'baginfo = formation_controller.baginfo:main',
-            'replay = formation_controller.replay:main',
-            'topics = formation_controller.topics:main',
-            'analyze = formation_controller.analyze:main',
-            'compare = formation_controller.compare:main',
-            'trial_markers = formation_controller.markers:main',
         ],
     },
 )

@@ -3,16 +3,14 @@
 <package format="3">
   <name>reference_generator</name>
   <version>0.1.0</version>
-  <description>Common reference trajectories (circle, line, sinusoid, figure-eight) with analytic derivatives up to jerk.</description>
+  <description>Common reference trajectories (circle, line, sinusoid, figure-eight) with analytic derivatives up to jerk, and the node that publishes them.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -11,7 +11,7 @@ Its radio messages are record arrays (see :mod:`reference_generator.conversions`
 - ``internals``: :data:`INTERNAL_FIELDS`, one record per control instant.
 """
 
-from reference_generator.conversions import RecordError, pack_records, unpack_records
+from formation_common.records import RecordError, pack_records, unpack_records
 from robot_sim_node.conversions import STATE_FIELDS
 
 from formation_controller.law import RobotState, SharedTerms

@@ -47,9 +47,12 @@ from formation_controller import conversions
 from formation_controller.law import (
     ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share, stopping_torques)
 from formation_controller.neighbours import NeighbourMemory
-from reference_generator.conversions import RecordError, reference_from_msg
-from reference_generator.node_support import (
-    EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
+from formation_common.records import RecordError
+from reference_generator.conversions import reference_from_msg
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions as sim_conversions
 
 

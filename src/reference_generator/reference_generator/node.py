@@ -14,8 +14,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from reference_generator.conversions import reference_to_msg
-from reference_generator.node_support import (
-    EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import EXCHANGE_QOS
 from reference_generator.trajectories import CONFIG_KEYS, TrajectoryError, from_config
 
 _VECTOR_KEYS = {'center_m', 'start_m', 'velocity_mps'}

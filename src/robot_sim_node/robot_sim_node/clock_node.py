@@ -27,8 +27,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from reference_generator.node_support import (
-    EXCHANGE_QOS, Param, ProjectNode, declare, quiet_subscription, run_node)
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode, quiet_subscription
+from formation_common.parameters import Param, declare
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions
 
 #: How long [s] the watchdog listens for the nodes' histories before it names one.

@@ -26,10 +26,11 @@ from collections import defaultdict, deque
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
-from reference_generator.conversions import (
-    RecordError, pack_records, record_fields, unpack_records)
-from reference_generator.node_support import (
-    EXCHANGE_QOS, Param, ParameterError, ProjectNode, declare, run_node)
+from formation_common.records import RecordError, pack_records, record_fields, unpack_records
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions
 from robot_sim_node.radio import RadioError, RadioLinks
 

@@ -18,7 +18,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
-from reference_generator.node_support import EXCHANGE_QOS, Param, ProjectNode, declare, run_node
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, declare
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
 

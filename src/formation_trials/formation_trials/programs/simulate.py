@@ -7,34 +7,14 @@ where it stopped), 2 for a scenario that cannot be run.
 """
 
 import argparse
-import shutil
 import sys
 import time
 from pathlib import Path
 
-from formation_controller.metrics import compute_metrics
-from formation_controller.outputs import write_metrics_json, write_provenance, write_samples_csv
-from formation_controller.plots import write_plots
+from formation_trials.outputs import write_trial_outputs
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulation import make_radio, simulate
 from robot_sim_node.radio import RadioError
-
-
-def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None,
-                        extra_metrics=None):
-    """Write every output file of a trial to ``out_dir`` and return its metrics.
-
-    ``extra`` goes into provenance.json, ``extra_metrics`` into metrics.json.
-    """
-    out_dir.mkdir(parents=True, exist_ok=True)
-    metrics = {**compute_metrics(trace), **(extra_metrics or {})}
-    write_metrics_json(metrics, out_dir / 'metrics.json')
-    write_samples_csv(trace, out_dir / 'samples.csv')
-    shutil.copyfile(scenario_path, out_dir / 'scenario.yaml')
-    write_provenance(out_dir / 'provenance.json', command_line=command_line, mode=mode,
-                     extra=extra)
-    write_plots(trace, out_dir)
-    return metrics
 
 
 def _seconds(value):

@@ -12,19 +12,22 @@ import json
 import os
 import platform
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from .metrics import SAMPLE_COLUMNS, sample_rows
-from .trace import Trace
+from formation_controller.trace import Trace
+from formation_trials.metrics import SAMPLE_COLUMNS, compute_metrics, sample_rows
+from formation_trials.plots import write_plots
 
 #: Where git is asked for the project commit: the checkout this module lives in.
 _SOURCE_DIR = Path(__file__).resolve().parent
 
-_PROJECT_PACKAGES = ('formation_controller', 'robot_sim_node', 'reference_generator')
+_PROJECT_PACKAGES = ('formation_common', 'reference_generator', 'robot_sim_node',
+                     'formation_controller', 'formation_trials')
 # rclpy is looked up by both names: the ros-jazzy-rclpy wheel is what the venv pins,
 # while the rclpy metadata it ships carries the upstream package.xml version.
 _DEPENDENCIES = ('numpy', 'matplotlib', 'PyYAML', 'rclpy', 'ros-jazzy-rclpy')
@@ -188,3 +191,20 @@ def _git_state(directory: Path) -> tuple[str | None, bool | None]:
         # No git, or not a checkout (an installed copy, an unpacked archive).
         return None, None
     return commit, dirty
+
+
+def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None,
+                        extra_metrics=None):
+    """Write every output file of a trial to ``out_dir`` and return its metrics.
+
+    ``extra`` goes into provenance.json, ``extra_metrics`` into metrics.json.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics = {**compute_metrics(trace), **(extra_metrics or {})}
+    write_metrics_json(metrics, out_dir / 'metrics.json')
+    write_samples_csv(trace, out_dir / 'samples.csv')
+    shutil.copyfile(scenario_path, out_dir / 'scenario.yaml')
+    write_provenance(out_dir / 'provenance.json', command_line=command_line, mode=mode,
+                     extra=extra)
+    write_plots(trace, out_dir)
+    return metrics

@@ -9,7 +9,7 @@ the trial-wide nodes. They are the same lifecycle nodes, on the same topics, wit
 the same parameters (the params file is keyed by fully qualified node name, so one
 file serves every node of the process) as when each runs in its own process: only
 the process boundary moves. All of them are spun by one single-threaded executor
-(:func:`reference_generator.node_support.make_executor`), so callbacks never run
+(:func:`formation_common.executor.make_executor`), so callbacks never run
 concurrently and a lockstep trial gives the same result bit for bit.
 
 Why: a process costs about 70 MiB and its executor a fixed amount of CPU per
@@ -23,9 +23,9 @@ import sys
 from rclpy.utilities import remove_ros_args
 
 from formation_controller.node import FormationControllerNode
-from formation_controller.params import robot_namespace
+from formation_common.names import robot_namespace
 from reference_generator.node import ReferenceGeneratorNode
-from reference_generator.node_support import run_nodes
+from formation_common.executor import run_nodes
 from robot_sim_node.clock_node import LockstepClockNode
 from robot_sim_node.relay_node import RangeRelayNode
 from robot_sim_node.sim_node import RobotSimNode

@@ -5,7 +5,7 @@ by hand with the same file (``--ros-args --params-file params.yaml``). Keys are
 fully qualified (``/robot_1/formation_controller``): a bare node name is ignored for a
 node in a namespace.
 
-    python -m formation_controller.params SCENARIO [--mode lockstep|realtime] [--out FILE]
+    python -m formation_trials.params SCENARIO [--mode lockstep|realtime] [--out FILE]
 """
 
 import argparse
@@ -14,14 +14,10 @@ from pathlib import Path
 
 import yaml
 
+from formation_common.names import robot_namespace
 from formation_controller.scenario import ScenarioError, load_scenario
 
 MODES = ('lockstep', 'realtime')
-
-
-def robot_namespace(robot_id):
-    """``/robot_<id>``: the namespace of every node and topic of one robot."""
-    return f'/robot_{robot_id}'
 
 
 def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):

@@ -24,7 +24,7 @@ from matplotlib.patches import Circle
 
 from robot_sim_node.radio import hears
 
-from .trace import Trace
+from formation_controller.trace import Trace
 
 #: Instants shown by the snapshot and communication-graph figures.
 SNAPSHOTS = 6

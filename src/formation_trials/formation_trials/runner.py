@@ -4,7 +4,7 @@ Starts every node of the trial as its own process, the way ``ros2 run`` starts i
 (the reference generator, the range relay, each robot's dynamics node and controller,
 and in lockstep the clock owner), with the parameters generated from the scenario;
 or, with ``--processes``, several robots' nodes (or all nodes) per process in
-``trial_container`` processes (:mod:`formation_controller.container`).
+``trial_container`` processes (:mod:`formation_trials.container`).
 It configures them, waits until every topic has the publishers and subscribers it
 needs, activates them (the reference generator and the clock last, so the trial's
 time starts only when everything is active), records what the nodes publish, prints
@@ -44,18 +44,21 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from formation_controller.container import container_arguments, hosted_nodes, robot_id_list
+from formation_trials.container import container_arguments, hosted_nodes, robot_id_list
 from formation_controller.conversions import internals_from_msg
-from formation_controller.params import robot_namespace, write_params_file
-from formation_controller.periods import PeriodLog, build_trace, divergence
-from formation_controller.markers import write_markers_params
-from formation_controller.recorder import write_recorder_params
+from formation_common.names import robot_namespace
+from formation_trials.params import write_params_file
+from formation_trials.periods import PeriodLog, build_trace, divergence
+from formation_trials.markers import write_markers_params
+from formation_trials.recorder import write_recorder_params
 from formation_controller.scenario import ScenarioError, load_scenario
-from formation_controller.simulate import write_trial_outputs
+from formation_trials.outputs import write_trial_outputs
 from formation_controller.simulation import progress_figures
-from reference_generator.conversions import RecordError, reference_from_msg
-from reference_generator.node_support import (
-    EXCHANGE_QOS, init_with_stop_flag, make_executor, quiet_subscription)
+from formation_common.records import RecordError
+from reference_generator.conversions import reference_from_msg
+from formation_common.executor import init_with_stop_flag, make_executor
+from formation_common.lifecycle import quiet_subscription
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import planar_state
 
 EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -209,7 +212,7 @@ def enclave_path(prefix, name):
 
 def container_process(name, robot_ids, trial_nodes=()):
     """A ``trial_container`` process running those robots' nodes and trial-wide nodes."""
-    return NodeProcess('formation_controller', 'trial_container', name,
+    return NodeProcess('formation_trials', 'trial_container', name,
                        arguments=container_arguments(robot_ids, trial_nodes),
                        hosted=hosted_nodes(robot_ids, trial_nodes))
 
@@ -272,7 +275,7 @@ class ToolProcess(NodeProcess):
     with a params file of its own."""
 
     def __init__(self, executable, params_file):
-        super().__init__('formation_controller', executable, executable)
+        super().__init__('formation_trials', executable, executable)
         self.params_file = params_file
 
     def start(self, params_file, env, log_dir, enclave_prefix=None):
@@ -650,7 +653,7 @@ class TrialRunner:
 
     def _dump_stacks(self, procs, why):
         """Have ``procs`` print their threads' Python stacks to their logs (SIGUSR1,
-        :func:`reference_generator.node_support.init_with_stop_flag`), and say where."""
+        :func:`formation_common.executor.init_with_stop_flag`), and say where."""
         procs = [proc for proc in procs if proc.popen is not None and proc.popen.poll() is None]
         for proc in procs:
             proc.popen.send_signal(signal.SIGUSR1)

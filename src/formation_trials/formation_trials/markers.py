@@ -30,12 +30,16 @@ from rclpy.utilities import remove_ros_args
 from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from formation_controller.bag import SCENARIO_TOPIC
-from formation_controller.params import dump_params, robot_namespace
+from formation_trials.bag import SCENARIO_TOPIC
+from formation_common.names import robot_namespace
+from formation_trials.params import dump_params
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
-from reference_generator.conversions import RecordError, reference_from_msg
-from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
-                                              declare, run_node, start_at_once)
+from formation_common.records import RecordError
+from reference_generator.conversions import reference_from_msg
+from formation_common.executor import run_node, start_at_once
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import WORLD_FRAME, planar_state
 from robot_sim_node.frames import yaw_to_quaternion
 from robot_sim_node.radio import hears

@@ -22,9 +22,9 @@ from pathlib import Path
 import rclpy
 from rclpy.node import Node
 
-from formation_controller.bag import BagError, bag_contents, offered_qos, read_messages
-from formation_controller.graph import UnknownType, message_class, publisher_qos
-from reference_generator.node_support import init_with_stop_flag
+from formation_trials.bag import BagError, bag_contents, offered_qos, read_messages
+from formation_trials.qos_matching import UnknownType, message_class, publisher_qos
+from formation_common.executor import init_with_stop_flag
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 

@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation_controller.bag import BagError, recover
+from formation_trials.bag import BagError, recover
 
 
 def main(argv=None):

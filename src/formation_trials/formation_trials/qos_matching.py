@@ -7,7 +7,7 @@ import importlib
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 
-from formation_controller.bag import QosSettings
+from formation_trials.bag import QosSettings
 
 #: History kept by a recording or inspecting subscription: deep enough that a
 #: transient-local publisher's whole history (depth 100 on the project's topics) and
@@ -38,7 +38,7 @@ def message_class(type_name):
 
 
 def qos_settings(profile):
-    """:class:`~formation_controller.bag.QosSettings` of an rclpy ``QoSProfile``."""
+    """:class:`~formation_trials.bag.QosSettings` of an rclpy ``QoSProfile``."""
     return QosSettings(
         reliability='best_effort' if profile.reliability == ReliabilityPolicy.BEST_EFFORT
         else 'reliable',

@@ -30,18 +30,19 @@ from pathlib import Path
 import yaml
 from rclpy.serialization import deserialize_message
 
-from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
+from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
     read_messages
 from formation_controller.conversions import INTERNAL_FIELDS, broadcasts_from_msg, \
     internals_from_msg
-from formation_controller.graph import message_class
-from formation_controller.params import robot_namespace
-from formation_controller.periods import PeriodLog, build_trace, divergence
+from formation_trials.qos_matching import message_class
+from formation_common.names import robot_namespace
+from formation_trials.periods import PeriodLog, build_trace, divergence
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
-from formation_controller.simulate import write_trial_outputs
+from formation_trials.outputs import write_trial_outputs
 from formation_controller.simulation import simulate
-from formation_controller.trial_figures import write_trial_figures
-from reference_generator.conversions import RecordError, reference_from_msg
+from formation_trials.trial_figures import write_trial_figures
+from formation_common.records import RecordError
+from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import planar_state
 
 EXIT_OK, EXIT_UNSAFE, EXIT_INPUT = 0, 1, 2

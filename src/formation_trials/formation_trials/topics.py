@@ -20,9 +20,9 @@ import rclpy
 import yaml
 from rclpy.node import Node
 
-from formation_controller.graph import (UnknownType, endpoint_qos, matching_subscription_qos,
+from formation_trials.qos_matching import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class)
-from reference_generator.node_support import init_with_stop_flag
+from formation_common.executor import init_with_stop_flag
 
 EXIT_OK, EXIT_NOTHING, EXIT_INTERRUPTED = 0, 1, 130
 

@@ -16,7 +16,7 @@ from matplotlib.patches import Circle
 
 from .metrics import (CONVERGENCE_THRESHOLD_M, convergence_time, heading_errors,
                       pairwise_clearance, position_errors)
-from .trace import Trace
+from formation_controller.trace import Trace
 
 #: Points per line above which time series are thinned for plotting.
 MAX_POINTS = 2000

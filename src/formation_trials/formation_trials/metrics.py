@@ -10,7 +10,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .trace import Trace
+from formation_controller.trace import Trace
 
 #: A robot has converged once its position error stays below this [m] (issue 2).
 CONVERGENCE_THRESHOLD_M = 0.1

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import yaml
 
-from formation_controller.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents
+from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents
 
 
 def describe(contents):
-    """Lines describing :class:`~formation_controller.bag.BagContents`."""
+    """Lines describing :class:`~formation_trials.bag.BagContents`."""
     total = sum(count for _, count in contents.topics.values())
     span = max(0, contents.end_ns - contents.start_ns) * 1e-9 if total else 0.0
     lines = [f'bag:      {contents.path}', f'messages: {total} over {span:.3f} s of receive time']

@@ -29,14 +29,17 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
-from formation_controller.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, BagWriter,
+from formation_trials.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, BagWriter,
                                       QosSettings)
-from formation_controller.graph import (UnknownType, endpoint_qos, matching_subscription_qos,
+from formation_trials.qos_matching import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class, qos_settings)
-from formation_controller.outputs import provenance_record
-from formation_controller.params import dump_params, robot_namespace
-from reference_generator.node_support import (EXCHANGE_QOS, Param, ParameterError, ProjectNode,
-                                              declare, run_node, start_at_once)
+from formation_trials.outputs import provenance_record
+from formation_common.names import robot_namespace
+from formation_trials.params import dump_params
+from formation_common.executor import run_node, start_at_once
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import EXCHANGE_QOS
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5

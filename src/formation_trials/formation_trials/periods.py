@@ -12,7 +12,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from formation_controller.params import robot_namespace
+from formation_common.names import robot_namespace
 from formation_controller.simulation import absurd_speed, robot_lyapunov
 from formation_controller.trace import Trace
 

@@ -1,0 +1,74 @@
+"""The names of the project's ROS graph: time modes, namespaces, nodes, and every
+topic with its message type.
+
+Every topic name the packages use comes from here. A robot's topics are relative
+names, resolved inside the robot's namespace (``/robot_<id>/odom``): a node started
+with ``-r __ns:=/robot_1`` publishes them there, and a node outside the namespace
+(relay, clock, runner, tools) reaches them through :func:`robot_topic`. Types are
+the ``pkg/msg/Name`` strings ROS tools print, so the ROS-free modules (bag files,
+analysis) can name them too; :func:`formation_trials.qos_matching.message_class`
+turns one into its class.
+"""
+
+from dataclasses import dataclass
+
+#: The two time modes: ``lockstep`` (simulated time on /clock, advanced when every
+#: node has done its part of a period) and ``realtime`` (wall-clock timers).
+MODES = ('lockstep', 'realtime')
+
+#: The namespace of one robot's nodes and topics; ``{id}`` is its integer id.
+ROBOT_NAMESPACE_FORMAT = '/robot_{id}'
+
+#: The project's stamped records (see :mod:`formation_common.records`).
+RECORD_TYPE = 'std_msgs/msg/Float64MultiArray'
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A topic's name (absolute, or relative to a robot's namespace) and message type."""
+
+    name: str
+    type: str
+
+
+def robot_namespace(robot_id, namespace_format=ROBOT_NAMESPACE_FORMAT):
+    """The namespace of robot ``robot_id``: ``/robot_<id>`` by default."""
+    return namespace_format.format(id=robot_id)
+
+
+def robot_topic(robot_id, topic, namespace_format=ROBOT_NAMESPACE_FORMAT):
+    """The absolute name of robot ``robot_id``'s ``topic`` (a :class:`Topic` or a name)."""
+    name = topic.name if isinstance(topic, Topic) else topic
+    return f'{robot_namespace(robot_id, namespace_format)}/{name}'
+
+
+def robot_node(robot_id, node, namespace_format=ROBOT_NAMESPACE_FORMAT):
+    """The fully qualified name of robot ``robot_id``'s node ``node``."""
+    return f'{robot_namespace(robot_id, namespace_format)}/{node}'
+
+
+# Node names (a robot's nodes live in its namespace).
+REFERENCE_GENERATOR_NODE = 'reference_generator'
+RELAY_NODE = 'range_relay'
+CLOCK_NODE = 'lockstep_clock'
+SIM_NODE = 'robot_sim'
+CONTROLLER_NODE = 'formation_controller'
+RECORDER_NODE = 'trial_recorder'
+MARKERS_NODE = 'trial_markers'
+
+# Topics of the whole trial.
+CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
+REFERENCE = Topic('/reference', RECORD_TYPE)
+DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+TRIAL_SCENARIO = Topic('/trial/scenario', 'std_msgs/msg/String')
+TRIAL_PROVENANCE = Topic('/trial/provenance', 'std_msgs/msg/String')
+TRIAL_MARKERS = Topic('/trial/markers', 'visualization_msgs/msg/MarkerArray')
+
+# Topics of one robot, relative to its namespace.
+ODOM = Topic('odom', 'nav_msgs/msg/Odometry')
+JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState')
+CMD_WHEEL_TORQUE = Topic('cmd_wheel_torque', 'sensor_msgs/msg/JointState')
+BROADCAST = Topic('radio/broadcast', RECORD_TYPE)
+NEIGHBOUR_STATES = Topic('radio/neighbour_states', RECORD_TYPE)
+NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', RECORD_TYPE)
+INTERNALS = Topic('internals', RECORD_TYPE)

@@ -1,0 +1,79 @@
+"""Declared parameters: descriptors with ranges, read-only structure, values checked
+with one clear reason when refused."""
+
+import math
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+
+class ParameterError(ValueError):
+    """A parameter value that a node refuses at configuration."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A parameter to declare: name, default (its type is the parameter's type), meaning.
+
+    ``low``/``high`` become the descriptor's inclusive range (numbers and number
+    arrays are checked element by element at configuration); ``positive`` refuses
+    zero as well; ``read_only`` marks structure that must not change while running;
+    ``finite=False`` lets NaN stand for "not set".
+    """
+
+    name: str
+    default: object
+    description: str
+    low: float | None = None
+    high: float | None = None
+    positive: bool = False
+    read_only: bool = True
+    length: int | None = None
+    finite: bool = True
+
+
+def declare(node, params):
+    """Declare ``params`` on ``node`` and return ``{name: value}``, checked.
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter, for a value out of range, of the wrong length, or
+        not finite.
+    """
+    values = {}
+    for spec in params:
+        descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        if spec.low is not None or spec.high is not None:
+            scalar = spec.default[0] if isinstance(spec.default, list) and spec.default else spec.default
+            if isinstance(scalar, int) and not isinstance(scalar, bool):
+                descriptor.integer_range = [IntegerRange(
+                    from_value=int(spec.low if spec.low is not None else -2**62),
+                    to_value=int(spec.high if spec.high is not None else 2**62), step=0)]
+            else:
+                descriptor.floating_point_range = [FloatingPointRange(
+                    from_value=float(spec.low if spec.low is not None else -1e300),
+                    to_value=float(spec.high if spec.high is not None else 1e300), step=0.0)]
+        value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        values[spec.name] = check(spec, value)
+        if not spec.read_only and hasattr(node, 'tunable'):
+            node.tunable[spec.name] = spec
+    return values
+
+
+def check(spec, value):
+    items = list(value) if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
+    if items is not None and spec.length is not None and len(items) != spec.length:
+        raise ParameterError(f'{spec.name} must have {spec.length} entries, got {len(items)}')
+    for item in (items if items is not None else [value]):
+        if spec.finite and isinstance(item, float) and not math.isfinite(item):
+            raise ParameterError(f'{spec.name} must be finite, got {item}')
+        if isinstance(item, (int, float)) and not isinstance(item, bool):
+            if spec.low is not None and item < spec.low or spec.high is not None and item > spec.high:
+                raise ParameterError(
+                    f'{spec.name} = {item} is outside [{spec.low}, {spec.high}]')
+            if spec.positive and not item > 0:
+                raise ParameterError(f'{spec.name} must be > 0, got {item}')
+    return items if items is not None else value
+
+

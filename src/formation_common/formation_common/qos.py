@@ -1,0 +1,12 @@
+"""The QoS profiles of the project's topics."""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: Every topic that takes part in the lockstep exchange: nothing may be lost, a
+#: receiver that is briefly behind must still get every period, and one whose
+#: subscription matched a moment after the first message (discovery at start-up)
+#: still gets it (transient local): otherwise the exchange waits forever. /clock
+#: uses it too; rclpy's own time source subscribes volatile, which it also serves.
+EXCHANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -1,0 +1,35 @@
+from setuptools import find_packages, setup
+
+package_name = 'formation_trials'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Formation control project',
+    maintainer_email='formation@example.org',
+    description='Runs, records, replays and analyses formation-control trials',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'trial = formation_trials.runner:main',
+            'trial_container = formation_trials.container:main',
+            'params = formation_trials.params:main',
+            'trial_recorder = formation_trials.recorder:main',
+            'trial_markers = formation_trials.markers:main',
+            'simulate = formation_trials.programs.simulate:main',
+            'analyze = formation_trials.analyze:main',
+            'compare = formation_trials.compare:main',
+            'replay = formation_trials.replay:main',
+            'topics = formation_trials.topics:main',
+            'baginfo = formation_trials.baginfo:main',
+            'recover = formation_trials.recover:main',
+        ],
+    },
+)
