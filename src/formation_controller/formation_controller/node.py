@@ -47,6 +47,7 @@ from formation_controller import conversions
 from formation_controller.law import (
     ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share, stopping_torques)
 from formation_controller.neighbours import NeighbourMemory
+from formation_common import names
 from formation_common.records import RecordError
 from reference_generator.conversions import reference_from_msg
 from formation_common.executor import run_node
@@ -60,7 +61,7 @@ class FormationControllerNode(ProjectNode):
     """Lifecycle node around :class:`formation_controller.law.RobotController`."""
 
     def __init__(self, **kwargs):
-        super().__init__('formation_controller', **kwargs)
+        super().__init__(names.CONTROLLER_NODE, **kwargs)
         self._stopped_reason = None
         self._violation = None
 
@@ -122,13 +123,14 @@ class FormationControllerNode(ProjectNode):
         self._heard_broadcasts = {}
         self._k = 0
         self._local = None
-        self._pub_broadcast = self.publisher(Float64MultiArray, 'radio/broadcast', EXCHANGE_QOS)
-        self._pub_cmd = self.publisher(JointState, 'cmd_wheel_torque', EXCHANGE_QOS)
-        self._pub_internals = self.publisher(Float64MultiArray, 'internals', EXCHANGE_QOS)
-        self.subscribe(Odometry, 'odom', self._on_odom, EXCHANGE_QOS)
-        self.subscribe(Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
-        self.subscribe(Float64MultiArray, 'radio/neighbour_states', self._on_states, EXCHANGE_QOS)
-        self.subscribe(Float64MultiArray, 'radio/neighbour_broadcasts', self._on_broadcasts,
+        self._pub_broadcast = self.publisher(Float64MultiArray, names.BROADCAST.name, EXCHANGE_QOS)
+        self._pub_cmd = self.publisher(JointState, names.CMD_WHEEL_TORQUE.name, EXCHANGE_QOS)
+        self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
+        self.subscribe(Odometry, names.ODOM.name, self._on_odom, EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_states,
+                       EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, names.NEIGHBOUR_BROADCASTS.name, self._on_broadcasts,
                        EXCHANGE_QOS)
 
     def activate(self):
@@ -172,9 +174,10 @@ class FormationControllerNode(ProjectNode):
     def _on_odom(self, msg):
         t, x, y, yaw, v, w = sim_conversions.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
-            self.reject('odom', f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            self.reject(names.ODOM.name, f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
-        if self._store('odom', self._own, t, RobotState(x, y, yaw, v, w)) and self.mode == 'realtime':
+        stored = self._store(names.ODOM.name, self._own, t, RobotState(x, y, yaw, v, w))
+        if stored and self.mode == 'realtime':
             self._state_received_ns = time.monotonic_ns()
             self._step_realtime()
 
@@ -182,23 +185,24 @@ class FormationControllerNode(ProjectNode):
         try:
             ref = reference_from_msg(msg)
         except RecordError as err:
-            self.reject('/reference', str(err))
+            self.reject(names.REFERENCE.name, str(err))
             return
-        if self._store('/reference', self._ref, ref.t, ref):
+        if self._store(names.REFERENCE.name, self._ref, ref.t, ref):
             self._reference_received_ns = self.get_clock().now().nanoseconds
 
     def _on_states(self, msg):
-        self._on_bundle(msg, conversions.states_from_msg, self._heard_states, 'neighbour_states')
+        self._on_bundle(msg, conversions.states_from_msg, self._heard_states,
+                        names.NEIGHBOUR_STATES.name)
 
     def _on_broadcasts(self, msg):
         self._on_bundle(msg, conversions.broadcasts_from_msg, self._heard_broadcasts,
-                        'neighbour_broadcasts')
+                        names.NEIGHBOUR_BROADCASTS.name)
 
-    def _on_bundle(self, msg, parse, store, name):
+    def _on_bundle(self, msg, parse, store, topic):
         try:
             records = parse(msg)
         except RecordError as err:
-            self.reject(f'radio/{name}', str(err))
+            self.reject(topic, str(err))
             return
         # In lockstep the relay completes a round only once this robot's own part of
         # it is in (its odometry for the states, its broadcast for the broadcasts),

@@ -35,7 +35,7 @@ from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag
 from formation_controller.conversions import INTERNAL_FIELDS, broadcasts_from_msg, \
     internals_from_msg
 from formation_trials.qos_matching import message_class
-from formation_common.names import robot_namespace
+from formation_common import names
 from formation_trials.periods import PeriodLog, build_trace, divergence
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_trials.outputs import write_trial_outputs
@@ -47,8 +47,8 @@ from robot_sim_node.conversions import planar_state
 
 EXIT_OK, EXIT_UNSAFE, EXIT_INPUT = 0, 1, 2
 
-ODOM_TYPE = 'nav_msgs/msg/Odometry'
-RECORD_TYPE = 'std_msgs/msg/Float64MultiArray'
+ODOM_TYPE = names.ODOM.type
+RECORD_TYPE = names.RECORD_TYPE
 
 
 class AnalysisError(Exception):
@@ -152,7 +152,7 @@ def analyse_bag(path, scenario_path=None):
         provenance = json.loads(contents.texts[PROVENANCE_TOPIC])
     mode = provenance.get('mode')
     if mode not in ('lockstep', 'realtime'):
-        mode = 'lockstep' if '/clock' in contents.topics else 'realtime'
+        mode = 'lockstep' if names.CLOCK.name in contents.topics else 'realtime'
 
     def present(topic, kind):
         found = contents.topics.get(topic)
@@ -164,17 +164,17 @@ def analyse_bag(path, scenario_path=None):
             return False
         return True
 
-    if not present('/reference', RECORD_TYPE):
+    if not present(names.REFERENCE.name, RECORD_TYPE):
         raise AnalysisError(f'{path}: nothing to analyse: ' + '; '.join(notes))
     robots = [spec for spec in scenario.robots
-              if present(f'{robot_namespace(spec.id)}/odom', ODOM_TYPE)]
+              if present(names.robot_topic(spec.id, names.ODOM), ODOM_TYPE)]
     if not robots:
         raise AnalysisError(f'{path}: nothing to analyse: no robot odometry ({"; ".join(notes)})')
     if len(robots) < len(scenario.robots):
         notes.append(f'analysed robots {[s.id for s in robots]} only')
         scenario = dataclasses.replace(scenario, robots=tuple(robots))
     without_internals = [spec.id for spec in robots
-                         if not present(f'{robot_namespace(spec.id)}/internals', RECORD_TYPE)]
+                         if not present(names.robot_topic(spec.id, names.INTERNALS), RECORD_TYPE)]
     if without_internals:
         notes.append(f'no internals of robots {without_internals}: their estimates, torques '
                      'and phi_II are not available')
@@ -194,7 +194,7 @@ def analyse_bag(path, scenario_path=None):
 
 
 def _heard_topic(rid):
-    return f'{robot_namespace(rid)}/radio/neighbour_broadcasts'
+    return names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS)
 
 
 def _nan_internals(t):
@@ -213,12 +213,11 @@ def _fill_log(path, scenario, mode, without_internals, relayed, notes):
     the relay sends each robot one message per period, so a robot's n-th is period n.
     """
     log = PeriodLog(scenario)
-    by_topic = {'/reference': ('reference', None)}
+    by_topic = {names.REFERENCE.name: ('reference', None)}
     for spec in scenario.robots:
-        ns = robot_namespace(spec.id)
-        by_topic[f'{ns}/odom'] = ('odom', spec.id)
+        by_topic[names.robot_topic(spec.id, names.ODOM)] = ('odom', spec.id)
         if spec.id not in without_internals:
-            by_topic[f'{ns}/internals'] = ('internals', spec.id)
+            by_topic[names.robot_topic(spec.id, names.INTERNALS)] = ('internals', spec.id)
         else:
             log.latest['internals'][spec.id] = _nan_internals(0.0)
     for rid in relayed:

@@ -28,10 +28,12 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
 
+from formation_common import names
+
 #: Topics on which the recorder stores what a bag needs to be analysed alone.
-SCENARIO_TOPIC = '/trial/scenario'
-PROVENANCE_TOPIC = '/trial/provenance'
-STRING_TYPE = 'std_msgs/msg/String'
+SCENARIO_TOPIC = names.TRIAL_SCENARIO.name
+PROVENANCE_TOPIC = names.TRIAL_PROVENANCE.name
+STRING_TYPE = names.TRIAL_SCENARIO.type
 
 #: rosbag2 metadata version that Jazzy writes.
 BAG_VERSION = 9

@@ -23,6 +23,7 @@ import sys
 from rclpy.utilities import remove_ros_args
 
 from formation_controller.node import FormationControllerNode
+from formation_common import names
 from formation_common.names import robot_namespace
 from reference_generator.node import ReferenceGeneratorNode
 from formation_common.executor import run_nodes
@@ -34,14 +35,14 @@ from robot_sim_node.sim_node import RobotSimNode
 TRIAL_NODES = {'reference_generator': ReferenceGeneratorNode, 'range_relay': RangeRelayNode,
                'lockstep_clock': LockstepClockNode}
 #: The nodes of one robot, by executable name, in the order they are created.
-ROBOT_NODES = {'robot_sim': RobotSimNode, 'formation_controller': FormationControllerNode}
+ROBOT_NODES = {names.SIM_NODE: RobotSimNode, names.CONTROLLER_NODE: FormationControllerNode}
 
 
 def hosted_nodes(robot_ids, trial_nodes=()):
     """``[(executable, fully qualified name)]`` of the nodes one container runs."""
     out = [(name, f'/{name}') for name in trial_nodes]
     for rid in robot_ids:
-        out += [(name, f'{robot_namespace(rid)}/{name}') for name in ROBOT_NODES]
+        out += [(name, names.robot_node(rid, name)) for name in ROBOT_NODES]
     return out
 
 

@@ -31,7 +31,7 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_trials.bag import SCENARIO_TOPIC
-from formation_common.names import robot_namespace
+from formation_common import names
 from formation_trials.params import dump_params
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_common.records import RecordError
@@ -44,7 +44,7 @@ from robot_sim_node.conversions import WORLD_FRAME, planar_state
 from robot_sim_node.frames import yaw_to_quaternion
 from robot_sim_node.radio import hears
 
-MARKER_TOPIC = '/trial/markers'
+MARKER_TOPIC = names.TRIAL_MARKERS.name
 
 #: What a late viewer gets at once: the last picture (transient local, depth 1).
 MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -128,7 +128,7 @@ def marker_array(scenario, states, reference, stamp):
 
 def write_markers_params(path, scenario_path):
     """The params file of the marker node a trial runner starts."""
-    Path(path).write_text(dump_params({'/trial_markers': {'ros__parameters': {
+    Path(path).write_text(dump_params({'/' + names.MARKERS_NODE: {'ros__parameters': {
         'scenario_file': str(scenario_path)}}}))
 
 
@@ -169,9 +169,9 @@ class TrialMarkersNode(ProjectNode):
     def _use(self, scenario):
         self._scenario = scenario
         for spec in scenario.robots:
-            self.subscribe(Odometry, f'{robot_namespace(spec.id)}/odom',
+            self.subscribe(Odometry, names.robot_topic(spec.id, names.ODOM),
                            partial(self._on_odom, spec.id), EXCHANGE_QOS)
-        self.subscribe(Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
+        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS)
 
     def _on_odom(self, rid, msg):
         _, x, y, yaw, _, _ = planar_state(msg)
@@ -182,7 +182,7 @@ class TrialMarkersNode(ProjectNode):
         try:
             self._reference = reference_from_msg(msg)
         except RecordError as err:
-            self.reject('/reference', str(err))
+            self.reject(names.REFERENCE.name, str(err))
 
     def _publish(self):
         if self._scenario is not None and self._states and self._pub.is_activated:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from formation_common.names import robot_namespace
+from formation_common import names
 from formation_controller.scenario import ScenarioError, load_scenario
 
 MODES = ('lockstep', 'realtime')
@@ -46,20 +46,20 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
     trajectory = {f'trajectory.{key}': _plain(value)
                   for key, value in scenario.reference_config.items()}
     out = {
-        '/reference_generator': {**common, **trajectory},
-        '/range_relay': {**common, 'robot_ids': ids,
+        '/' + names.REFERENCE_GENERATOR_NODE: {**common, **trajectory},
+        '/' + names.RELAY_NODE: {**common, 'robot_ids': ids,
                          'comm_radii_m': [spec.comm_radius for spec in scenario.robots],
                          **(relay or {})},
     }
     if mode == 'lockstep':
-        out['/lockstep_clock'] = {**common, 'robot_ids': ids, 'n_periods': scenario.n_periods}
+        clock = {**common, 'robot_ids': ids, 'n_periods': scenario.n_periods}
         if stall_timeout_s is not None:
-            out['/lockstep_clock']['stall_timeout_s'] = float(stall_timeout_s)
+            clock['stall_timeout_s'] = float(stall_timeout_s)
+        out['/' + names.CLOCK_NODE] = clock
     gains = scenario.controller
     for spec in scenario.robots:
-        ns = robot_namespace(spec.id)
         phys = spec.physical
-        out[f'{ns}/robot_sim'] = {
+        out[names.robot_node(spec.id, names.SIM_NODE)] = {
             **common, 'robot_id': spec.id, 'integration_step_s': scenario.integration_step_s,
             'initial_pose': list(spec.initial_pose),
             'torque_limit_nm': spec.torque_limit or 0.0,
@@ -71,7 +71,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
         pairs = {'pairs.ids': [o.id for o in others],
                  'pairs.a_m': [scenario.pair(spec.id, o.id).a for o in others],
                  'pairs.b_m': [scenario.pair(spec.id, o.id).b for o in others]} if others else {}
-        out[f'{ns}/formation_controller'] = {
+        out[names.robot_node(spec.id, names.CONTROLLER_NODE)] = {
             **common, 'robot_id': spec.id, 'offset_m': list(spec.offset),
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
             'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi, 'gains.L_diag': list(gains.L_diag),

@@ -12,7 +12,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from formation_common.names import robot_namespace
+from formation_common import names
 from formation_controller.simulation import absurd_speed, robot_lyapunov
 from formation_controller.trace import Trace
 
@@ -76,9 +76,9 @@ class PeriodLog:
 
     def missing(self, k):
         """Who has not been heard of for period ``k``, for a stall report."""
-        out = [] if k in self.reference else ['/reference']
-        out += [f'{robot_namespace(r)}/odom' for r in self.ids if r not in self.odom.get(k, {})]
-        out += [f'{robot_namespace(r)}/internals' for r in self.ids
+        out = [] if k in self.reference else [names.REFERENCE.name]
+        out += [names.robot_topic(r, names.ODOM) for r in self.ids if r not in self.odom.get(k, {})]
+        out += [names.robot_topic(r, names.INTERNALS) for r in self.ids
                 if r not in self.internals.get(k, {})]
         return out
 

@@ -34,7 +34,7 @@ from formation_trials.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, Ba
 from formation_trials.qos_matching import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class, qos_settings)
 from formation_trials.outputs import provenance_record
-from formation_common.names import robot_namespace
+from formation_common import names
 from formation_trials.params import dump_params
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
@@ -45,21 +45,17 @@ from formation_common.qos import EXCHANGE_QOS
 DISCOVERY_PERIOD_S = 0.5
 
 
+#: What a trial publishes for each robot, in the order the bag lists it.
+ROBOT_TOPICS = (names.ODOM, names.JOINT_STATES, names.CMD_WHEEL_TORQUE, names.BROADCAST,
+                names.NEIGHBOUR_STATES, names.NEIGHBOUR_BROADCASTS, names.INTERNALS)
+
+
 def trial_topics(scenario, mode):
     """``[(topic, type)]`` of everything a trial publishes, in a stable order."""
-    out = [('/reference', 'std_msgs/msg/Float64MultiArray'),
-           ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
-    if mode == 'lockstep':
-        out.append(('/clock', 'rosgraph_msgs/msg/Clock'))
+    trial_wide = [names.REFERENCE, names.DIAGNOSTICS] + ([names.CLOCK] if mode == 'lockstep' else [])
+    out = [(topic.name, topic.type) for topic in trial_wide]
     for spec in scenario.robots:
-        ns = robot_namespace(spec.id)
-        out += [(f'{ns}/odom', 'nav_msgs/msg/Odometry'),
-                (f'{ns}/joint_states', 'sensor_msgs/msg/JointState'),
-                (f'{ns}/cmd_wheel_torque', 'sensor_msgs/msg/JointState'),
-                (f'{ns}/radio/broadcast', 'std_msgs/msg/Float64MultiArray'),
-                (f'{ns}/radio/neighbour_states', 'std_msgs/msg/Float64MultiArray'),
-                (f'{ns}/radio/neighbour_broadcasts', 'std_msgs/msg/Float64MultiArray'),
-                (f'{ns}/internals', 'std_msgs/msg/Float64MultiArray')]
+        out += [(names.robot_topic(spec.id, topic), topic.type) for topic in ROBOT_TOPICS]
     return out
 
 
@@ -67,7 +63,7 @@ def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_f
                           command_line, provenance_extra):
     """The recorder's params file: every topic of the trial, the scenario and provenance."""
     topics = trial_topics(scenario, mode)
-    Path(path).write_text(dump_params({'/trial_recorder': {'ros__parameters': {
+    Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
         'types': [kind for _, kind in topics], 'linger_s': 3.0,
         'scenario_file': str(scenario_path), 'params_file': str(params_file),

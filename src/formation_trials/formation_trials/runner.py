@@ -46,6 +46,7 @@ from std_msgs.msg import Float64MultiArray
 
 from formation_trials.container import container_arguments, hosted_nodes, robot_id_list
 from formation_controller.conversions import internals_from_msg
+from formation_common import names
 from formation_common.names import robot_namespace
 from formation_trials.params import write_params_file
 from formation_trials.periods import PeriodLog, build_trace, divergence
@@ -259,14 +260,13 @@ def expected_endpoints(scenario, mode, recorded=False):
     """``(topic, publishers, subscribers)`` every trial needs before it may start;
     ``recorded``: the recorder subscribes to each of them too."""
     lockstep = mode == 'lockstep'
-    out = [('/reference', 1, len(scenario.robots) + 1)]
+    out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
     if lockstep:
-        out.append(('/clock', 1, len(scenario.robots) + 1))
+        out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
     for spec in scenario.robots:
-        ns = robot_namespace(spec.id)
-        out += [(f'{ns}/odom', 1, 3 + lockstep), (f'{ns}/cmd_wheel_torque', 1, 1),
-                (f'{ns}/radio/broadcast', 1, 1), (f'{ns}/radio/neighbour_states', 1, 1),
-                (f'{ns}/radio/neighbour_broadcasts', 1, 1), (f'{ns}/internals', 1, 1)]
+        out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
+            (names.ODOM, 3 + lockstep), (names.CMD_WHEEL_TORQUE, 1), (names.BROADCAST, 1),
+            (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1), (names.INTERNALS, 1))]
     return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 
@@ -289,12 +289,12 @@ class Recorder(PeriodLog):
         super().__init__(scenario)
         self._say = say
         for rid in self.ids:
-            ns = robot_namespace(rid)
-            quiet_subscription(node, Odometry, f'{ns}/odom',
+            quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
                                lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
-            quiet_subscription(node, Float64MultiArray, f'{ns}/internals',
+            quiet_subscription(node, Float64MultiArray, names.robot_topic(rid, names.INTERNALS),
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
-        quiet_subscription(node, Float64MultiArray, '/reference', self._on_reference, EXCHANGE_QOS)
+        quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
+                           EXCHANGE_QOS)
 
     def _on_odom(self, rid, msg):
         t, *state = planar_state(msg)
@@ -306,7 +306,7 @@ class Recorder(PeriodLog):
         except RecordError as err:
             # Not recorded: the period then stays incomplete, and the stall report
             # names this topic.
-            self._say(f'{robot_namespace(rid)}/internals refused: {err}')
+            self._say(f'{names.robot_topic(rid, names.INTERNALS)} refused: {err}')
             return
         self.add_internals(rid, record)
 
@@ -448,7 +448,7 @@ class TrialRunner:
             for proc in self.nodes:
                 proc.start(params_file, env, log_dir, self.enclave_prefix)
             recorder = Recorder(node, self.scenario, self._say)
-            quiet_subscription(node, DiagnosticArray, '/diagnostics', self._on_diagnostics,
+            quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
                                EXCHANGE_QOS)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
             hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
@@ -563,7 +563,7 @@ class TrialRunner:
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
-            if status.name == '/lockstep_clock' and status.level == DiagnosticStatus.ERROR:
+            if status.name == '/' + names.CLOCK_NODE and status.level == DiagnosticStatus.ERROR:
                 self._clock_report = status.message
 
     def _monitor(self, node, recorder):
@@ -594,7 +594,7 @@ class TrialRunner:
                     raise TrialFailure(f'lockstep stalled at t = {rows * sc.control_period_s:.3f} s: '
                                        f'nothing from {", ".join(recorder.missing(rows))} for '
                                        f'{self.stall_timeout_s + 20.0:g} s, and no word from '
-                                       '/lockstep_clock')
+                                       f'/{names.CLOCK_NODE}')
             else:
                 now = time.monotonic()
                 while now >= next_sample and rows < n_rows:

@@ -14,6 +14,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from reference_generator.conversions import reference_to_msg
+from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
@@ -28,7 +29,7 @@ class ReferenceGeneratorNode(ProjectNode):
     """Lifecycle node sampling one :class:`reference_generator.trajectories.Trajectory`."""
 
     def __init__(self, **kwargs):
-        super().__init__('reference_generator', **kwargs)
+        super().__init__(names.REFERENCE_GENERATOR_NODE, **kwargs)
         self._timer = None
         self._start_ns = None
 
@@ -55,9 +56,9 @@ class ReferenceGeneratorNode(ProjectNode):
         except TrajectoryError as err:
             raise ParameterError(str(err)) from None
         self._publish_period = p['publish_period_s'] or self.period
-        self._pub = self.publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+        self._pub = self.publisher(Float64MultiArray, names.REFERENCE.name, EXCHANGE_QOS)
         if self.mode == 'lockstep':
-            self.subscribe(Clock, '/clock', self._on_clock, EXCHANGE_QOS)
+            self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS)
         self.get_logger().info(f'reference: {self._trajectory}')
 
     def activate(self):

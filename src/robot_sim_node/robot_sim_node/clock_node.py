@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode, quiet_subscription
 from formation_common.parameters import Param, declare
@@ -41,7 +42,7 @@ class LockstepClockNode(ProjectNode):
     """Lifecycle node publishing ``/clock`` one control period at a time."""
 
     def __init__(self, **kwargs):
-        super().__init__('lockstep_clock', **kwargs)
+        super().__init__(names.CLOCK_NODE, **kwargs)
         self._k = 0
         self._seen = defaultdict(set)
         self._watchdog = None
@@ -60,9 +61,9 @@ class LockstepClockNode(ProjectNode):
         self._ids = {int(i) for i in p['robot_ids']}
         self._n_periods = p['n_periods']
         self._stall_ns = p['stall_timeout_s'] * 1e9
-        self._clock_pub = self.publisher(Clock, '/clock', EXCHANGE_QOS)
+        self._clock_pub = self.publisher(Clock, names.CLOCK.name, EXCHANGE_QOS)
         for rid in sorted(self._ids):
-            self.subscribe(Odometry, f'/robot_{rid}/odom',
+            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
 
     def parameters_changed(self, values):
@@ -143,14 +144,17 @@ class _Histories:
         self._ids = ids
         self.latest = {}          # topic -> latest stamp [s], or -1.0 for any message
         self._subs = []
-        self._listen(Float64MultiArray, '/reference', self._record_time)
+        self._listen(Float64MultiArray, names.REFERENCE.name, self._record_time)
         for rid in ids:
-            ns = f'/robot_{rid}'
-            self._listen(Odometry, f'{ns}/odom', self._header_time)
-            self._listen(Float64MultiArray, f'{ns}/radio/broadcast', self._record_time)
-            self._listen(JointState, f'{ns}/cmd_wheel_torque', self._header_time)
-            self._listen(Float64MultiArray, f'{ns}/radio/neighbour_states', self._any)
-            self._listen(Float64MultiArray, f'{ns}/radio/neighbour_broadcasts', self._any)
+            self._listen(Odometry, names.robot_topic(rid, names.ODOM), self._header_time)
+            self._listen(Float64MultiArray, names.robot_topic(rid, names.BROADCAST),
+                         self._record_time)
+            self._listen(JointState, names.robot_topic(rid, names.CMD_WHEEL_TORQUE),
+                         self._header_time)
+            self._listen(Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES),
+                         self._any)
+            self._listen(Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS),
+                         self._any)
 
     def _listen(self, msg_type, topic, stamp_of):
         def heard(msg):
@@ -171,13 +175,15 @@ class _Histories:
 
     def _outputs(self):
         """``{node fqn: [its output topics]}``."""
-        out = {'/reference_generator': ['/reference'],
-               '/range_relay': [f'/robot_{r}/radio/{name}' for r in self._ids
-                                for name in ('neighbour_states', 'neighbour_broadcasts')]}
+        out = {'/' + names.REFERENCE_GENERATOR_NODE: [names.REFERENCE.name],
+               '/' + names.RELAY_NODE: [names.robot_topic(r, topic) for r in self._ids
+                                        for topic in (names.NEIGHBOUR_STATES,
+                                                      names.NEIGHBOUR_BROADCASTS)]}
         for rid in self._ids:
-            ns = f'/robot_{rid}'
-            out[f'{ns}/robot_sim'] = [f'{ns}/odom']
-            out[f'{ns}/formation_controller'] = [f'{ns}/radio/broadcast', f'{ns}/cmd_wheel_torque']
+            out[names.robot_node(rid, names.SIM_NODE)] = [names.robot_topic(rid, names.ODOM)]
+            out[names.robot_node(rid, names.CONTROLLER_NODE)] = [
+                names.robot_topic(rid, names.BROADCAST),
+                names.robot_topic(rid, names.CMD_WHEEL_TORQUE)]
         return out
 
     def silent(self):
@@ -189,20 +195,21 @@ class _Histories:
         """For the robots ``waiting`` at period time ``t``: the first node of the
         period's chain (dynamics state, reference, controller phase 1, relay,
         controller phase 2, dynamics) whose output for ``t`` is missing."""
-        out = [f'/robot_{rid}/robot_sim' for rid in self._ids
-               if self.latest.get(f'/robot_{rid}/odom', -1.0) < t - 1e-9]
+        out = [names.robot_node(rid, names.SIM_NODE) for rid in self._ids
+               if self.latest.get(names.robot_topic(rid, names.ODOM), -1.0) < t - 1e-9]
         if out:
             return out
         for rid in waiting:
-            ns = f'/robot_{rid}'
-            if self.latest.get('/reference', -1.0) < t - 1e-9:
-                culprit = '/reference_generator'
-            elif self.latest.get(f'{ns}/cmd_wheel_torque', -1.0) >= t - 1e-9:
-                culprit = f'{ns}/robot_sim'
-            elif self.latest.get(f'{ns}/radio/broadcast', -1.0) >= t - 1e-9:
-                culprit = f'/range_relay or a neighbour of {ns} (its broadcasts of round 2)'
+            ns = names.robot_namespace(rid)
+            if self.latest.get(names.REFERENCE.name, -1.0) < t - 1e-9:
+                culprit = '/' + names.REFERENCE_GENERATOR_NODE
+            elif self.latest.get(names.robot_topic(rid, names.CMD_WHEEL_TORQUE), -1.0) >= t - 1e-9:
+                culprit = names.robot_node(rid, names.SIM_NODE)
+            elif self.latest.get(names.robot_topic(rid, names.BROADCAST), -1.0) >= t - 1e-9:
+                culprit = f'/{names.RELAY_NODE} or a neighbour of {ns} (its broadcasts of round 2)'
             else:
-                culprit = f'{ns}/formation_controller or /range_relay (round 1)'
+                culprit = (f'{names.robot_node(rid, names.CONTROLLER_NODE)} or '
+                           f'/{names.RELAY_NODE} (round 1)')
             if culprit not in out:
                 out.append(culprit)
         return out

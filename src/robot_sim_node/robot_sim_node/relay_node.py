@@ -26,6 +26,7 @@ from collections import defaultdict, deque
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
+from formation_common import names
 from formation_common.records import RecordError, pack_records, record_fields, unpack_records
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
@@ -45,7 +46,7 @@ class RangeRelayNode(ProjectNode):
     """
 
     def __init__(self, **kwargs):
-        super().__init__('range_relay', **kwargs)
+        super().__init__(names.RELAY_NODE, **kwargs)
         self._timer = None
 
     def configure(self):
@@ -88,15 +89,14 @@ class RangeRelayNode(ProjectNode):
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
         for rid in self._ids:
-            ns = f'/robot_{rid}'
-            self.subscribe(Odometry, f'{ns}/odom', lambda msg, rid=rid: self._on_odom(rid, msg),
+            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM), lambda msg, rid=rid: self._on_odom(rid, msg),
                            EXCHANGE_QOS)
-            self.subscribe(Float64MultiArray, f'{ns}/radio/broadcast',
+            self.subscribe(Float64MultiArray, names.robot_topic(rid, names.BROADCAST),
                            lambda msg, rid=rid: self._on_broadcast(rid, msg), EXCHANGE_QOS)
             self._out[STATES][rid] = self.publisher(
-                Float64MultiArray, f'{ns}/radio/neighbour_states', EXCHANGE_QOS)
+                Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES), EXCHANGE_QOS)
             self._out[BROADCASTS][rid] = self.publisher(
-                Float64MultiArray, f'{ns}/radio/neighbour_broadcasts', EXCHANGE_QOS)
+                Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS), EXCHANGE_QOS)
 
     def activate(self):
         if self.mode == 'realtime':
@@ -110,7 +110,7 @@ class RangeRelayNode(ProjectNode):
     def _on_odom(self, rid, msg):
         t, x, y, yaw, v, w = conversions.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
-            self.reject(f'/robot_{rid}/odom', f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
         self._heard(STATES, rid, (t, rid, x, y, yaw, v, w))
 
@@ -125,7 +125,7 @@ class RangeRelayNode(ProjectNode):
             if len(rows) != 1 or rows[0][1] != rid:
                 raise RecordError(f'expected one record of robot {rid}')
         except RecordError as err:
-            self.reject(f'/robot_{rid}/radio/broadcast', str(err))
+            self.reject(names.robot_topic(rid, names.BROADCAST), str(err))
             return
         self._fields[BROADCASTS] = fields
         self._heard(BROADCASTS, rid, rows[0])

@@ -18,6 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
+from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
@@ -39,7 +40,7 @@ class RobotSimNode(ProjectNode):
     """Lifecycle node around :class:`robot_sim_node.physics.RobotPhysics`."""
 
     def __init__(self, **kwargs):
-        super().__init__('robot_sim', **kwargs)
+        super().__init__(names.SIM_NODE, **kwargs)
         self._plant = None
         self._k = 0
         self._command = None
@@ -68,11 +69,11 @@ class RobotSimNode(ProjectNode):
             raise ValueError(str(err)) from None
         self._substeps = substeps_for(self.period, p['integration_step_s'])
         self._ns = self.get_namespace()
-        self._odom = self.publisher(Odometry, 'odom', EXCHANGE_QOS)
-        self._wheels = self.publisher(JointState, 'joint_states', EXCHANGE_QOS)
-        self.subscribe(JointState, 'cmd_wheel_torque', self._on_command, EXCHANGE_QOS)
+        self._odom = self.publisher(Odometry, names.ODOM.name, EXCHANGE_QOS)
+        self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
+        self.subscribe(JointState, names.CMD_WHEEL_TORQUE.name, self._on_command, EXCHANGE_QOS)
         if self.mode == 'lockstep':
-            self.subscribe(Clock, '/clock', self._on_clock, EXCHANGE_QOS)
+            self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS)
         self._id = p['robot_id']
         self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
         self._received_ns = None
@@ -102,18 +103,18 @@ class RobotSimNode(ProjectNode):
         try:
             t, tau_right, tau_left = conversions.torques(msg)
         except conversions.CommandError as err:
-            self.reject('cmd_wheel_torque', str(err))
+            self.reject(names.CMD_WHEEL_TORQUE.name, str(err))
             return
         if self.mode == 'lockstep':
             if self.period_index(t) != self._k:
-                self.reject('cmd_wheel_torque', f'command for t = {t:.3f} s, but the period now is '
+                self.reject(names.CMD_WHEEL_TORQUE.name, f'command for t = {t:.3f} s, but the period now is '
                                                 f't = {self._k * self.period:.3f} s')
                 return
             self._command = (tau_right, tau_left)
             self._step()
         else:
             if self._command_t is not None and t < self._command_t:
-                self.reject('cmd_wheel_torque', f'stamp t = {t:.3f} s is older than the last, '
+                self.reject(names.CMD_WHEEL_TORQUE.name, f'stamp t = {t:.3f} s is older than the last, '
                                                 f'{self._command_t:.3f} s')
                 return
             self._command = (tau_right, tau_left)
