@@ -38,16 +38,19 @@ Pair constants default to ``a_ij = R_i + R_j`` and ``b_ij = min(Rc_i, Rc_j,
 """
 
 import copy
-import math
-import numbers
-from collections.abc import Mapping
 from dataclasses import dataclass, field
+from collections.abc import Mapping
 from types import MappingProxyType
 
 import yaml
 from reference_generator.trajectories import Trajectory, TrajectoryError, from_config
 from robot_sim_node.physics import PhysicalParams, PhysicsError, substeps_for
 
+from formation_controller.assumptions import (
+    check_initial_clearance, check_k0, check_offset_spacing, check_pair)
+from formation_controller.config_fields import (
+    ScenarioError, check_keys, describe, expect_integer, expect_mapping, expect_number,
+    expect_numbers, quote_names)
 from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
 
@@ -67,14 +70,6 @@ _MIN_BUMP_ORDER = 3
 # Relative slack when asking whether one period is a whole number of another: the
 # ratio of two decimal floats such as 150 / 0.01 is off by a few ulps.
 _WHOLE_TOLERANCE = 1e-9
-
-
-class ScenarioError(ValueError):
-    """A scenario that is malformed or breaks an assumption of the paper.
-
-    The message names the offending key or the violated condition (with its
-    equation number in the paper) and the robots involved.
-    """
 
 
 @dataclass(frozen=True)
@@ -281,16 +276,16 @@ def parse_scenario(data, source='<scenario>'):
 
 
 def _parse(data):
-    top = _mapping(data, 'top level')
-    _keys(top, 'top level', _TOP_REQUIRED, _TOP_OPTIONAL)
+    top = expect_mapping(data, 'top level')
+    check_keys(top, 'top level', _TOP_REQUIRED, _TOP_OPTIONAL)
     name = top['name']
     if not isinstance(name, str) or not name:
-        raise ScenarioError(f'name: must be a non-empty string, got {_describe(name)}')
-    timing = {key: _number(top[key], key, positive=True)
+        raise ScenarioError(f'name: must be a non-empty string, got {describe(name)}')
+    timing = {key: expect_number(top[key], key, positive=True)
               for key in ('duration_s', 'control_period_s', 'sample_period_s', 'integration_step_s',
                           'neighbour_hold_s')
               if key in top}
-    reference_block = _mapping(top['reference'], 'reference')
+    reference_block = expect_mapping(top['reference'], 'reference')
     try:
         reference = from_config(reference_block)
     except TrajectoryError as err:
@@ -303,14 +298,14 @@ def _parse(data):
         optional['divergence'] = _divergence(top['divergence'])
     defaults = {}
     if 'robot_defaults' in top:
-        block = _mapping(top['robot_defaults'], 'robot_defaults')
-        _keys(block, 'robot_defaults', (), _ROBOT_SHARED_KEYS)
+        block = expect_mapping(top['robot_defaults'], 'robot_defaults')
+        check_keys(block, 'robot_defaults', (), _ROBOT_SHARED_KEYS)
         defaults = _shared_robot_fields(block, 'robot_defaults')
     robots = _robots(top['robots'], defaults)
-    _check_offset_spacing(robots)
+    check_offset_spacing(robots)
     pairs = _pairs(top.get('pairs', []), robots)
-    _check_initial_clearance(robots, pairs)
-    _check_k0(controller.k0, reference.max_speed)
+    check_initial_clearance(robots, pairs)
+    check_k0(controller.k0, reference.max_speed)
     return Scenario(
         name=name,
         reference=reference,
@@ -324,26 +319,26 @@ def _parse(data):
 
 
 def _controller(value):
-    block = _mapping(value, 'controller')
-    _keys(block, 'controller', _CONTROLLER_KEYS)
-    p = _integer(block['p'], 'controller.p')
+    block = expect_mapping(value, 'controller')
+    check_keys(block, 'controller', _CONTROLLER_KEYS)
+    p = expect_integer(block['p'], 'controller.p')
     if p < _MIN_BUMP_ORDER:
         raise ScenarioError(
             f'bump order (21): controller.p = {p}, but beta_ij must be at least '
             f'{_MIN_BUMP_ORDER} times differentiable, p >= {_MIN_BUMP_ORDER} (all robots)')
     return ControllerGains(
-        k0=_number(block['k0'], 'controller.k0', positive=True),
-        k_phi=_number(block['k_phi'], 'controller.k_phi', positive=True),
-        L_diag=_numbers(block['L_diag'], 'controller.L_diag', 2, positive=True),
-        gamma_diag=_numbers(block['gamma_diag'], 'controller.gamma_diag', _THETA_SIZE, positive=True),
+        k0=expect_number(block['k0'], 'controller.k0', positive=True),
+        k_phi=expect_number(block['k_phi'], 'controller.k_phi', positive=True),
+        L_diag=expect_numbers(block['L_diag'], 'controller.L_diag', 2, positive=True),
+        gamma_diag=expect_numbers(block['gamma_diag'], 'controller.gamma_diag', _THETA_SIZE, positive=True),
         p=p,
     )
 
 
 def _divergence(value):
-    block = _mapping(value, 'divergence')
-    _keys(block, 'divergence', (), _DIVERGENCE_KEYS)
-    return DivergenceLimits(**{key: _number(item, f'divergence.{key}', positive=True)
+    block = expect_mapping(value, 'divergence')
+    check_keys(block, 'divergence', (), _DIVERGENCE_KEYS)
+    return DivergenceLimits(**{key: expect_number(item, f'divergence.{key}', positive=True)
                                for key, item in block.items()})
 
 
@@ -356,24 +351,24 @@ def _shared_robot_fields(block, where):
     fields = {}
     for key in ('safety_radius_m', 'comm_radius_m'):
         if key in block:
-            fields[key] = _number(block[key], f'{where}.{key}', positive=True)
+            fields[key] = expect_number(block[key], f'{where}.{key}', positive=True)
     if 'physical' in block:
-        physical = _mapping(block['physical'], f'{where}.physical')
-        _keys(physical, f'{where}.physical', (), _PHYSICAL_KEYS)
-        fields['physical'] = {key: _number(item, f'{where}.physical.{key}')
+        physical = expect_mapping(block['physical'], f'{where}.physical')
+        check_keys(physical, f'{where}.physical', (), _PHYSICAL_KEYS)
+        fields['physical'] = {key: expect_number(item, f'{where}.physical.{key}')
                               for key, item in physical.items()}
     if 'theta_hat0' in block:
-        fields['theta_hat0'] = _numbers(block['theta_hat0'], f'{where}.theta_hat0', _THETA_SIZE)
+        fields['theta_hat0'] = expect_numbers(block['theta_hat0'], f'{where}.theta_hat0', _THETA_SIZE)
     if 'torque_limit_nm' in block:
         limit = block['torque_limit_nm']
         fields['torque_limit_nm'] = (
-            None if limit is None else _number(limit, f'{where}.torque_limit_nm', positive=True))
+            None if limit is None else expect_number(limit, f'{where}.torque_limit_nm', positive=True))
     return fields
 
 
 def _robots(value, defaults):
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f'robots: must be a list of robots, got {_describe(value)}')
+        raise ScenarioError(f'robots: must be a list of robots, got {describe(value)}')
     if not value:
         raise ScenarioError('robots: a scenario needs at least one robot')
     first_index = {}
@@ -389,14 +384,14 @@ def _robots(value, defaults):
 
 
 def _robot(value, where, defaults):
-    block = _mapping(value, where)
+    block = expect_mapping(value, where)
     if 'id' not in block:
         raise ScenarioError(f"{where}: missing key 'id'")
-    robot_id = _integer(block['id'], f'{where}.id')
+    robot_id = expect_integer(block['id'], f'{where}.id')
     if robot_id < 0:
         raise ScenarioError(f'{where}.id: must not be negative (it names ROS namespaces), got {robot_id}')
     where = f'robot {robot_id}'
-    _keys(block, where, _ROBOT_OWN_KEYS, _ROBOT_SHARED_KEYS)
+    check_keys(block, where, _ROBOT_OWN_KEYS, _ROBOT_SHARED_KEYS)
     own = _shared_robot_fields(block, where)
     fields = {**defaults, **own}
     if 'physical' in defaults or 'physical' in own:
@@ -407,7 +402,7 @@ def _robot(value, where, defaults):
     missing = [key for key in _PHYSICAL_KEYS if key not in fields['physical']]
     if missing:
         raise ScenarioError(
-            f'{where}.physical: missing key {_names(missing)} (give it on the robot or in robot_defaults)')
+            f'{where}.physical: missing key {quote_names(missing)} (give it on the robot or in robot_defaults)')
     try:
         physical = PhysicalParams(**fields['physical'])
     except PhysicsError as err:
@@ -419,8 +414,8 @@ def _robot(value, where, defaults):
             f'not more than safety_radius_m = {safety:g} m')
     return RobotSpec(
         id=robot_id,
-        offset=_numbers(block['offset_m'], f'{where}.offset_m', 2),
-        initial_pose=_numbers(block['initial_pose'], f'{where}.initial_pose', 3),
+        offset=expect_numbers(block['offset_m'], f'{where}.offset_m', 2),
+        initial_pose=expect_numbers(block['initial_pose'], f'{where}.initial_pose', 3),
         safety_radius=safety,
         comm_radius=comm,
         physical=physical,
@@ -429,33 +424,21 @@ def _robot(value, where, defaults):
     )
 
 
-def _check_offset_spacing(robots):
-    for k, ri in enumerate(robots):
-        for rj in robots[k + 1:]:
-            spacing = math.hypot(ri.offset[0] - rj.offset[0], ri.offset[1] - rj.offset[1])
-            contact = ri.safety_radius + rj.safety_radius
-            if spacing <= contact:
-                shown, bound = _distinct(spacing, contact)
-                raise ScenarioError(
-                    f'offset spacing (10): robots {ri.id} and {rj.id} have slots {shown} m apart, '
-                    f'not more than R_{ri.id} + R_{rj.id} = {bound} m')
-
-
 def _pairs(value, robots):
     """Pair constants for every pair of robots, defaults filled in, each checked."""
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f'pairs: must be a list of pair entries, got {_describe(value)}')
+        raise ScenarioError(f'pairs: must be a list of pair entries, got {describe(value)}')
     known = {spec.id for spec in robots}
     overrides = {}
     entry_of = {}
     for index, entry in enumerate(value):
         where = f'pairs[{index}]'
-        block = _mapping(entry, where)
-        _keys(block, where, ('ids',), _PAIR_OPTIONAL)
+        block = expect_mapping(entry, where)
+        check_keys(block, where, ('ids',), _PAIR_OPTIONAL)
         ids = block['ids']
         if not isinstance(ids, (list, tuple)) or len(ids) != 2:
-            raise ScenarioError(f'{where}.ids: must be a list of two robot ids, got {_describe(ids)}')
-        i, j = (_integer(item, f'{where}.ids[{k}]') for k, item in enumerate(ids))
+            raise ScenarioError(f'{where}.ids: must be a list of two robot ids, got {describe(ids)}')
+        i, j = (expect_integer(item, f'{where}.ids[{k}]') for k, item in enumerate(ids))
         if i == j:
             raise ScenarioError(f'{where}.ids: names robot {i} twice; a pair needs two robots')
         for robot_id in (i, j):
@@ -466,7 +449,7 @@ def _pairs(value, robots):
             raise ScenarioError(
                 f'{where}: robots {key[0]} and {key[1]} already have constants in pairs[{entry_of[key]}]')
         entry_of[key] = index
-        overrides[key] = {name: _number(block[name], f'{where}.{name}', positive=True)
+        overrides[key] = {name: expect_number(block[name], f'{where}.{name}', positive=True)
                           for name in _PAIR_OPTIONAL if name in block}
     pairs = {}
     for k, ri in enumerate(robots):
@@ -476,53 +459,9 @@ def _pairs(value, robots):
                                             ri.comm_radius, rj.comm_radius, ri.offset, rj.offset)
             chosen = overrides.get(key, {})
             constants = PairConstants(a=chosen.get('a_m', widest.a), b=chosen.get('b_m', widest.b))
-            _check_pair(ri.id, rj.id, constants, widest, set(chosen))
+            check_pair(ri.id, rj.id, constants, widest, set(chosen))
             pairs[key] = constants
     return pairs
-
-
-def _check_pair(i, j, constants, widest, overridden):
-    sub = _subscript(i, j)
-    origin = f' (set in pairs: {_names(sorted(overridden))})' if overridden else ' (defaults)'
-    if constants.a < widest.a:
-        shown, bound = _distinct(constants.a, widest.a)
-        raise ScenarioError(
-            f'pair constant a (21): robots {i} and {j} have a_{sub} = {shown} m, '
-            f'less than R_{i} + R_{j} = {bound} m{origin}')
-    if constants.b > widest.b:
-        shown, bound = _distinct(constants.b, widest.b)
-        raise ScenarioError(
-            f'pair constant b (21): robots {i} and {j} have b_{sub} = {shown} m, '
-            f'more than min(Rc_{i}, Rc_{j}, |l_{i} - l_{j}|) = {bound} m{origin}')
-    if constants.b <= constants.a:
-        shown_b, shown_a = _distinct(constants.b, constants.a)
-        raise ScenarioError(
-            f'pair constants (21), Definition 1: robots {i} and {j} have b_{sub} = {shown_b} m, '
-            f'not more than a_{sub} = {shown_a} m{origin}')
-
-
-def _check_initial_clearance(robots, pairs):
-    for k, ri in enumerate(robots):
-        for rj in robots[k + 1:]:
-            gap = math.hypot(ri.initial_pose[0] - rj.initial_pose[0],
-                             ri.initial_pose[1] - rj.initial_pose[1])
-            a = pairs[(ri.id, rj.id)].a
-            if gap <= a:
-                shown, bound = _distinct(gap, a)
-                raise ScenarioError(
-                    f'initial clearance (7): robots {ri.id} and {rj.id} start {shown} m apart, '
-                    f'not more than a_{_subscript(ri.id, rj.id)} = {bound} m')
-
-
-def _check_k0(k0, max_speed):
-    # psi = tanh, whose bound is 1, so (26) reads k0 < 1 / (2 u_od_max).
-    bound = 1.0 / (2.0 * max_speed)
-    if k0 >= bound:
-        shown, limit = _distinct(k0, bound)
-        raise ScenarioError(
-            f'k0 bound (26): controller.k0 = {shown} is not below 1 / (2 u_od_max) = {limit}, '
-            f"u_od_max = {max_speed:.3f} m/s being the reference's maximum speed "
-            f'(the gain is shared by all robots)')
 
 
 def _whole_multiple(value, unit, key):
@@ -533,75 +472,3 @@ def _whole_multiple(value, unit, key):
             f'{key} = {value:g} s is not a whole number (at least 1) of control periods '
             f'(control_period_s = {unit:g} s)')
     return count
-
-
-def _mapping(value, where):
-    if not isinstance(value, Mapping):
-        raise ScenarioError(f'{where}: must be a mapping, got {_describe(value)}')
-    return value
-
-
-def _keys(block, where, required, optional=()):
-    allowed = (*required, *optional)
-    unknown = [key for key in block if key not in allowed]
-    if unknown:
-        raise ScenarioError(f'{where}: unknown key {_names(unknown)} (allowed: {", ".join(allowed)})')
-    missing = [key for key in required if key not in block]
-    if missing:
-        raise ScenarioError(f'{where}: missing key {_names(missing)}')
-
-
-def _number(value, where, *, positive=False):
-    # bool is an int in Python, but `yes` in YAML is never meant as 1.
-    if not isinstance(value, numbers.Real) or isinstance(value, bool):
-        raise ScenarioError(f'{where}: must be a number, got {_describe(value)}')
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f'{where}: must be finite, got {value}')
-    if positive and value <= 0.0:
-        raise ScenarioError(f'{where}: must be positive, got {value:g}')
-    return value
-
-
-def _numbers(value, where, length, *, positive=False):
-    if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f'{where}: must be a list of {length} numbers, got {_describe(value)}')
-    if len(value) != length:
-        raise ScenarioError(f'{where}: must have {length} entries, got {len(value)}')
-    return tuple(_number(item, f'{where}[{k}]', positive=positive) for k, item in enumerate(value))
-
-
-def _integer(value, where):
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool):
-        raise ScenarioError(f'{where}: must be an integer, got {_describe(value)}')
-    return int(value)
-
-
-def _describe(value):
-    text = f'{value!r} ({type(value).__name__})'
-    # PyYAML follows YAML 1.1, which reads 1e-3 (no dot) as a string.
-    if isinstance(value, str) and 'e' in value.lower() and any(c.isdigit() for c in value):
-        try:
-            float(value)
-        except ValueError:
-            return text
-        return f'{text}; YAML 1.1 reads an exponent without a dot as text, write e.g. 1.0e-3'
-    return text
-
-
-def _names(keys):
-    return ', '.join(repr(key) for key in keys)
-
-
-def _subscript(i, j):
-    # a_13 is unambiguous only while both ids are single digits.
-    return f'{i}{j}' if i < 10 and j < 10 else f'{i},{j}'
-
-
-def _distinct(*values):
-    """Format values with two decimals, or more where two would hide a difference."""
-    for digits in range(2, 17):
-        texts = [f'{value:.{digits}f}' for value in values]
-        if len(set(texts)) == len(set(values)):
-            return texts
-    return [repr(value) for value in values]
