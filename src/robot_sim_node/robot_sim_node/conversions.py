@@ -17,7 +17,7 @@ from robot_sim_node.frames import yaw_from_quaternion, yaw_to_quaternion
 WORLD_FRAME = 'map'
 WHEELS = ('right_wheel_joint', 'left_wheel_joint')
 #: Record layout of ``radio/neighbour_states``: a robot's odometry as its neighbours
-#: hear it (see :mod:`reference_generator.conversions` for the record form).
+#: hear it (see :mod:`formation_common.records` for the record form).
 STATE_FIELDS = ('t', 'id', 'x', 'y', 'phi', 'v', 'w')
 
 
