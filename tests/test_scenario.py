@@ -3,6 +3,7 @@
 import copy
 import dataclasses
 import math
+import os
 import random
 from pathlib import Path
 
@@ -447,3 +448,35 @@ def test_load_names_the_path_on_validation_errors(tmp_path, swap4):
     path.write_text(yaml.safe_dump(swap4), encoding='utf-8')
     with pytest.raises(ScenarioError, match=r'fast\.yaml: k0 bound \(26\)'):
         load_scenario(path)
+
+
+def test_a_trial_too_long_or_too_large_is_refused_before_anything_is_allocated(swap4):
+    refused({**swap4, 'duration_s': 1e12}, 'duration_s = 1e+12 s', 'more than the 86400 s')
+    refused({**swap4, 'duration_s': 80000.0, 'control_period_s': 0.001},
+            '8e+07 periods', 'more than the 1e+07')
+    many = [{**swap4['robots'][0], 'id': k} for k in range(1, 202)]
+    refused({**swap4, 'robots': many}, '201 robots, more than the 200')
+
+
+def test_an_error_quotes_only_a_short_prefix_of_a_huge_value(swap4):
+    message = refused({**swap4, 'name': ['x' * 10_000] * 1000}, 'name: must be a non-empty string')
+    assert len(message) < 300, message
+
+
+def test_a_scenario_file_is_read_within_bounds(tmp_path):
+    fifo = tmp_path / 'fifo.yaml'
+    os.mkfifo(fifo)
+    with pytest.raises(ScenarioError, match='fifo.yaml: not a regular file'):
+        load_scenario(fifo)
+    with pytest.raises(ScenarioError, match='not a regular file'):
+        load_scenario(tmp_path)
+    big = tmp_path / 'big.yaml'
+    big.write_text('# ' + 'x' * (2 << 20) + '\n', encoding='utf-8')
+    with pytest.raises(ScenarioError, match='big.yaml: .* bytes, more than'):
+        load_scenario(big)
+    syntax = tmp_path / 'syntax.yaml'
+    syntax.write_text('name: swap4\nrobots: [1, 2\n', encoding='utf-8')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(syntax)
+    assert str(info.value).startswith(f'{syntax}:3:1: not valid YAML')
+    assert '\n' not in str(info.value)

@@ -2,6 +2,7 @@
 :class:`ScenarioError` that names where it is and what it got."""
 
 import math
+import reprlib
 import numbers
 from collections.abc import Mapping
 
@@ -56,8 +57,20 @@ def expect_integer(value, where):
     return int(value)
 
 
+# An error message quotes a short prefix of a value, which may be megabytes long
+# (reprlib bounds the work, the cut the length).
+_QUOTE = reprlib.Repr()
+_QUOTE.maxstring = _QUOTE.maxother = 40
+_QUOTE.maxlist = _QUOTE.maxdict = _QUOTE.maxtuple = 4
+_QUOTE.maxlevel = 3
+_QUOTED_CHARACTERS = 80
+
+
 def describe(value):
-    text = f'{value!r} ({type(value).__name__})'
+    quoted = _QUOTE.repr(value)
+    if len(quoted) > _QUOTED_CHARACTERS:
+        quoted = quoted[:_QUOTED_CHARACTERS] + '...'
+    text = f'{quoted} ({type(value).__name__})'
     # PyYAML follows YAML 1.1, which reads 1e-3 (no dot) as a string.
     if isinstance(value, str) and 'e' in value.lower() and any(c.isdigit() for c in value):
         try:

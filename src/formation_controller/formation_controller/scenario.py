@@ -42,10 +42,10 @@ from dataclasses import dataclass, field
 from collections.abc import Mapping
 from types import MappingProxyType
 
-import yaml
 from reference_generator.trajectories import Trajectory, TrajectoryError, from_config
 from robot_sim_node.physics import PhysicalParams, PhysicsError, substeps_for
 
+from formation_common.bounded_yaml import YamlError, read_yaml_file
 from formation_controller.assumptions import (
     check_initial_clearance, check_k0, check_offset_spacing, check_pair)
 from formation_controller.config_fields import (
@@ -54,6 +54,12 @@ from formation_controller.config_fields import (
 from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
 
+#: Bounds of what a scenario may ask for, so a typing slip (``duration_s: 1e12``)
+#: is refused instead of allocating without end: a day of trial time, ten million
+#: control periods, and the 200 robots the range relay is measured at.
+MAX_DURATION_S = 86_400.0
+MAX_PERIODS = 10_000_000
+MAX_ROBOTS = 200
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
 _TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
                  'robot_defaults', 'pairs')
@@ -237,16 +243,15 @@ def load_scenario(path):
     Raises
     ------
     ScenarioError
-        If the file cannot be read, is not YAML, or is not a valid scenario; the
-        message starts with the path.
+        If the file cannot be read within the bounds of
+        :func:`formation_common.bounded_yaml.read_yaml_file` (a regular file, at most
+        1 MiB, aliases expanding to at most 100,000 nodes), is not YAML, or is not a
+        valid scenario; the message is one line that starts with the path.
     """
     try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f'{path}: cannot read the scenario: {err}') from err
-    except yaml.YAMLError as err:
-        raise ScenarioError(f'{path}: not valid YAML: {err}') from err
+        data = read_yaml_file(path)
+    except YamlError as err:
+        raise ScenarioError(str(err)) from None
     return parse_scenario(data, source=str(path))
 
 
@@ -285,6 +290,7 @@ def _parse(data):
               for key in ('duration_s', 'control_period_s', 'sample_period_s', 'integration_step_s',
                           'neighbour_hold_s')
               if key in top}
+    _check_size(timing)
     reference_block = expect_mapping(top['reference'], 'reference')
     try:
         reference = from_config(reference_block)
@@ -316,6 +322,17 @@ def _parse(data):
         **timing,
         **optional,
     )
+
+
+def _check_size(timing):
+    duration = timing['duration_s']
+    if duration > MAX_DURATION_S:
+        raise ScenarioError(f'duration_s = {duration:g} s is more than the {MAX_DURATION_S:g} s '
+                            'a scenario may last')
+    periods = duration / timing['control_period_s']
+    if periods > MAX_PERIODS:
+        raise ScenarioError(f'duration_s / control_period_s = {periods:.4g} periods, more than '
+                            f'the {MAX_PERIODS:g} a trial may hold')
 
 
 def _controller(value):
@@ -371,6 +388,9 @@ def _robots(value, defaults):
         raise ScenarioError(f'robots: must be a list of robots, got {describe(value)}')
     if not value:
         raise ScenarioError('robots: a scenario needs at least one robot')
+    if len(value) > MAX_ROBOTS:
+        raise ScenarioError(f'robots: {len(value)} robots, more than the {MAX_ROBOTS} a scenario '
+                            'may hold')
     first_index = {}
     robots = []
     for index, entry in enumerate(value):

@@ -20,7 +20,6 @@ import sys
 from functools import partial
 from pathlib import Path
 
-import yaml
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -32,6 +31,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_trials.bag import SCENARIO_TOPIC
 from formation_common import names
+from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.params import dump_params
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_common.records import RecordError
@@ -162,8 +162,9 @@ class TrialMarkersNode(ProjectNode):
     def _on_scenario(self, msg):
         if self._scenario is None:
             try:
-                self._use(parse_scenario(yaml.safe_load(msg.data), source=SCENARIO_TOPIC))
-            except (ScenarioError, yaml.YAMLError) as err:
+                self._use(parse_scenario(load_yaml_text(msg.data, SCENARIO_TOPIC),
+                                         source=SCENARIO_TOPIC))
+            except (ScenarioError, YamlError) as err:
                 self.reject(SCENARIO_TOPIC, str(err))
 
     def _use(self, scenario):
