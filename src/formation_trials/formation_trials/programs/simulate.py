@@ -21,6 +21,11 @@ def _seconds(value):
     return 'never' if value is None else f'{value:.2f} s'
 
 
+def _clearance(value):
+    # A robot alone has no pair, so no clearance.
+    return 'none (one robot)' if value is None else f'{value:.3f} m'
+
+
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(
@@ -56,7 +61,7 @@ def main(argv=None):
             'wall_time_s': wall,
             'relay': {'delay_s': args.delay_s, 'loss_probability': args.loss, 'seed': args.seed}})
     print(f'simulate: {trace.t[-1]:.1f} s simulated in {wall:.1f} s wall; '
-          f'min clearance {metrics["min_clearance_m"]:.3f} m, '
+          f'min clearance {_clearance(metrics["min_clearance_m"])}, '
           f'final position error {metrics["final_position_error_m"]:.3g} m, '
           f'convergence time {_seconds(metrics["convergence_time_s"])}', file=sys.stderr)
     print(f'simulate: metrics, samples and plots in {args.out}', file=sys.stderr)
