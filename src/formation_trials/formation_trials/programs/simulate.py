@@ -1,9 +1,12 @@
 """``simulate SCENARIO --out DIR``: the centralized simulation of one scenario.
 
 Writes ``metrics.json``, ``samples.csv``, the PNG plots, a copy of the scenario and
-``provenance.json`` to DIR. Exit status: 0 for a trial without collision or
+``provenance.json`` to DIR (the rules of :mod:`formation_trials.run_dirs`: a new or
+empty DIR, ``--force`` to replace a previous run, a fresh timestamped directory
+without ``--out``). Exit status: 0 for a trial without collision or
 divergence, 1 when it collided or diverged (the outputs are still written, up to
-where it stopped), 2 for a scenario that cannot be run.
+where it stopped), 2 for a scenario that cannot be run or an output directory that
+may not be written.
 """
 
 import argparse
@@ -11,7 +14,8 @@ import sys
 import time
 from pathlib import Path
 
-from formation_trials.outputs import write_trial_outputs
+from formation_trials.outputs import write_provenance, write_trial_outputs
+from formation_trials.run_dirs import MARKER, RunDirError, prepare_run_dir
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulation import make_radio, simulate
 from robot_sim_node.radio import RadioError
@@ -31,7 +35,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         prog='simulate', description='Centralized simulation of a formation scenario.')
     parser.add_argument('scenario', type=Path, help='scenario YAML file')
-    parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument('--out', type=Path,
+                        help='output directory, new or empty (default: a fresh '
+                             'out/<scenario>/<UTC time> under the current directory, '
+                             'with out/<scenario>/latest pointing at it)')
+    parser.add_argument('--force', action='store_true',
+                        help="replace the previous run's output in --out")
     parser.add_argument('--delay-s', type=float, default=0.0,
                         help='radio delay of every link [s], rounded to whole periods')
     parser.add_argument('--loss', type=float, default=0.0, help='radio loss probability per link')
@@ -42,9 +51,15 @@ def main(argv=None):
     try:
         scenario = load_scenario(args.scenario)
         radio = make_radio(scenario, args.delay_s, args.loss, args.seed)
-    except (ScenarioError, RadioError) as err:
+        out = prepare_run_dir(args.out, scenario_name=scenario.name, root=Path('out'),
+                              force=args.force)
+    except (ScenarioError, RadioError, RunDirError) as err:
         print(f'simulate: {err}', file=sys.stderr)
         return 2
+    command_line = [parser.prog, *(sys.argv[1:] if argv is None else argv)]
+    relay = {'delay_s': args.delay_s, 'loss_probability': args.loss, 'seed': args.seed}
+    write_provenance(out / MARKER, command_line=command_line, mode='centralized',
+                     extra={'relay': relay, 'finished': False})
 
     def progress(t, clearance, error):
         print(f'  t = {t:7.1f} s   min clearance {clearance:7.3f} m   '
@@ -56,15 +71,13 @@ def main(argv=None):
     trace = simulate(scenario, progress=None if args.quiet else progress, radio=radio)
     wall = time.perf_counter() - start
     metrics = write_trial_outputs(
-        trace, args.scenario, args.out, command_line=[parser.prog, *sys.argv[1:]],
-        mode='centralized', extra={
-            'wall_time_s': wall,
-            'relay': {'delay_s': args.delay_s, 'loss_probability': args.loss, 'seed': args.seed}})
+        trace, args.scenario, out, command_line=command_line, mode='centralized',
+        extra={'wall_time_s': wall, 'relay': relay, 'finished': True})
     print(f'simulate: {trace.t[-1]:.1f} s simulated in {wall:.1f} s wall; '
           f'min clearance {_clearance(metrics["min_clearance_m"])}, '
           f'final position error {metrics["final_position_error_m"]:.3g} m, '
           f'convergence time {_seconds(metrics["convergence_time_s"])}', file=sys.stderr)
-    print(f'simulate: metrics, samples and plots in {args.out}', file=sys.stderr)
+    print(f'simulate: metrics, samples and plots in {out}', file=sys.stderr)
     if metrics['diverged']:
         print(f'simulate: DIVERGED: {metrics["diverged"]}', file=sys.stderr)
         return 1
