@@ -43,6 +43,14 @@ from formation_common.qos import EXCHANGE_QOS
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
+#: When told to stop, the recorder takes what is in flight until nothing has arrived
+#: for QUIET_S, but for DRAIN_LIMIT_S at most: a publisher that never stops (a
+#: stranger on a recorded topic) must not keep the bag from closing.
+QUIET_S = 0.2
+DRAIN_LIMIT_S = 2.0
+#: The ``custom_data`` key of ``metadata.yaml`` that lists the topics still publishing
+#: when the bag was closed (comma-separated; absent when none were).
+STILL_PUBLISHING_KEY = 'still_publishing_at_close'
 
 
 #: What a trial publishes for each robot, in the order the bag lists it.
@@ -83,6 +91,7 @@ class TrialRecorderNode(ProjectNode):
         self._unrecordable = set()
         self._all = False
         self._linger_s = 0.0
+        self._last_ns = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.written = 0
 
@@ -160,7 +169,9 @@ class TrialRecorderNode(ProjectNode):
             matching_subscription_qos(offered), raw=True)
 
     def _on_message(self, topic, data):
-        self._bag.write(topic, time.time_ns(), data)
+        now = time.time_ns()
+        self._bag.write(topic, now, data)
+        self._last_ns[topic] = now
         self.written += 1
 
     def _discover(self):
@@ -182,19 +193,28 @@ class TrialRecorderNode(ProjectNode):
 
     def before_stop(self, executor):
         """Take what is still in flight before closing the bag: wait (up to ``linger_s``)
-        until the recorded topics have no publisher left, then drain."""
+        until the recorded topics have no publisher left, then drain (a bounded drain:
+        :data:`DRAIN_LIMIT_S`). Topics that still deliver then are logged and listed
+        in ``metadata.yaml`` under :data:`STILL_PUBLISHING_KEY`."""
         if self._bag is None:
             return
         deadline = time.monotonic() + self._linger_s
         while time.monotonic() < deadline and any(
                 self.count_publishers(topic) for topic in self._recorded):
             executor.spin_once(timeout_sec=0.05)
-        quiet_until = time.monotonic() + 0.2
-        while time.monotonic() < quiet_until:
+        start = time.monotonic()
+        quiet_until = start + QUIET_S
+        while time.monotonic() < min(quiet_until, start + DRAIN_LIMIT_S):
             before = self.written
             executor.spin_once(timeout_sec=0.05)
             if self.written != before:
-                quiet_until = time.monotonic() + 0.2
+                quiet_until = time.monotonic() + QUIET_S
+        recent = time.time_ns() - 2 * QUIET_S * 1e9
+        busy = sorted(topic for topic, last in self._last_ns.items() if last > recent)
+        if busy:
+            self.get_logger().warning(
+                f'closing the bag while {len(busy)} topic(s) still publish: {", ".join(busy)}')
+            self._bag.set_custom_data(STILL_PUBLISHING_KEY, ','.join(busy))
 
     def destroy_node(self):
         if self._bag is not None:
