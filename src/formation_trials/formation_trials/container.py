@@ -86,7 +86,7 @@ def _node_list(text):
 
 
 def main(args=None):
-    """Entry point of ``ros2 run formation_controller trial_container``."""
+    """Entry point of ``ros2 run formation_trials trial_container``."""
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(prog='trial_container', description=__doc__.splitlines()[0])
     parser.add_argument('--robots', type=robot_id_list, default=[],

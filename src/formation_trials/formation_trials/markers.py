@@ -192,7 +192,7 @@ class TrialMarkersNode(ProjectNode):
 
 
 def main(args=None):
-    """Entry point of ``ros2 run formation_controller trial_markers``: with options (or
+    """Entry point of ``ros2 run formation_trials trial_markers``: with options (or
     none at all) it starts publishing at once; with only ``--ros-args`` it is a
     lifecycle node waiting to be configured."""
     full = args if args is not None else sys.argv

@@ -227,7 +227,7 @@ class TrialRecorderNode(ProjectNode):
 
 
 def main(args=None):
-    """Entry point of ``ros2 run formation_controller trial_recorder``.
+    """Entry point of ``ros2 run formation_trials trial_recorder``.
 
     Without arguments (beyond ``--ros-args``) it is a lifecycle node waiting to be
     configured; with a bag path it records at once.

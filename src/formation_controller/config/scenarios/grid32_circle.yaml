@@ -3,7 +3,7 @@
 # to the side of its slot (the whole block shifted by (-0.8, -1.2) m plus up to
 # 0.4 m per axis drawn with seed 32), heading within 0.4 rad of the reference's;
 # starting far from the slots makes the sampled law diverge (see the design note
-# and "What the shipped gains are good for" in the README). Each robot hears the
+# and "What the shipped gains are good for" in docs/performance.md). Each robot hears the
 # robots of its own and the adjacent rows and columns (4 m and 5.7 m < Rc = 6 m),
 # so a robot has 3 to 8 neighbours in range. The 20 ms period keeps a lockstep
 # trial of all 32 robots affordable on a small machine.
