@@ -1,5 +1,6 @@
-"""Fixtures for tests that start ROS processes: a domain of their own, localhost-only
-discovery, an rclpy context for the test itself, and processes ended by PID."""
+"""Fixtures for tests that start ROS processes (a domain of their own, localhost-only
+discovery, an rclpy context for the test itself, processes ended by PID) and the data
+several test files share: swap4 as plain data and a bag of its simulation."""
 
 import os
 import random
@@ -9,8 +10,9 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from trial_checks import SCENARIOS, short_scenario, write_bag_of_simulation
 
 
 class RosProcesses:
@@ -83,3 +85,19 @@ def ros_node(ros_domain):
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def swap4():
+    """The swap4 scenario as plain data, a fresh copy for each test to edit."""
+    with open(SCENARIOS / 'swap4.yaml', encoding='utf-8') as stream:
+        return yaml.safe_load(stream)
+
+
+@pytest.fixture(scope='session')
+def simulated_bag(tmp_path_factory):
+    """``(bag directory, scenario path, Trace)``: a bag of 1 s of swap4's simulation."""
+    tmp = tmp_path_factory.mktemp('simbag')
+    scenario_path = short_scenario(tmp)
+    trace = write_bag_of_simulation(tmp / 'bag', scenario_path)
+    return tmp / 'bag', scenario_path, trace

@@ -1,46 +1,26 @@
-"""Scenario files: the shipped ones load, and every broken assumption is refused."""
+"""Scenario files (scenario): the shipped ones load, what is optional takes its default,
+overrides reach the robots and pairs they name, and a file that breaks the schema is
+refused naming where. The refusals of typed values are in test_config_fields.py, those
+of the paper's assumptions in test_assumptions.py."""
 
 import copy
 import dataclasses
 import math
-import random
 from pathlib import Path
 
 import pytest
 import yaml
 
-from formation_controller.pairs import PairConstants, default_pair_constants
+from formation_controller.pairs import PairConstants
 from formation_controller.scenario import (
     DivergenceLimits,
     ScenarioError,
     load_scenario,
     parse_scenario,
 )
+from trial_checks import SCENARIOS, R2, delete_at, refusal, refused, robot, set_at
 
-SCENARIOS = Path(__file__).resolve().parents[1] / 'src' / 'formation_controller' / 'config' / 'scenarios'
 SHIPPED = ('swap4', 'line6_sine', 'wedge8_figure_eight')
-
-
-@pytest.fixture
-def swap4():
-    """The swap4 scenario as plain data, a fresh copy for each test to edit."""
-    with open(SCENARIOS / 'swap4.yaml', encoding='utf-8') as stream:
-        return yaml.safe_load(stream)
-
-
-def robot(data, robot_id):
-    """The entry of ``robot_id`` in ``data['robots']``."""
-    return next(entry for entry in data['robots'] if entry['id'] == robot_id)
-
-
-def refused(data, *fragments):
-    """Parse ``data``, expect a ScenarioError whose message holds every fragment."""
-    with pytest.raises(ScenarioError) as info:
-        parse_scenario(data)
-    message = str(info.value)
-    for fragment in fragments:
-        assert fragment in message, message
-    return message
 
 
 # --- the shipped scenarios ---------------------------------------------------------
@@ -224,182 +204,85 @@ def test_ints_are_fine_for_floats(swap4):
     assert scenario.robot(1).initial_pose == (12.0, -3.0, 2.0)
 
 
-def test_default_pair_constants_are_bitwise_symmetric():
-    rng = random.Random(20240601)
-    for _ in range(2000):
-        R_i, R_j = rng.uniform(0.1, 2.0), rng.uniform(0.1, 2.0)
-        Rc_i, Rc_j = R_i + rng.uniform(0.1, 8.0), R_j + rng.uniform(0.1, 8.0)
-        l_i = (rng.uniform(-20, 20), rng.uniform(-20, 20))
-        l_j = (rng.uniform(-20, 20), rng.uniform(-20, 20))
-        ij = default_pair_constants(R_i, R_j, Rc_i, Rc_j, l_i, l_j)
-        ji = default_pair_constants(R_j, R_i, Rc_j, Rc_i, l_j, l_i)
-        assert (ij.a.hex(), ij.b.hex()) == (ji.a.hex(), ji.b.hex())
-    assert default_pair_constants(1.0, 1.0, 6.0, 6.0, (2.5, 2.5), (-2.5, 2.5)) == PairConstants(2.0, 5.0)
-    far = default_pair_constants(1.0, 0.5, 6.0, 3.0, (0.0, 0.0), (30.0, 40.0))
-    assert far == PairConstants(1.5, 3.0)
-
-
 # --- what is refused ---------------------------------------------------------------
-
-def _parent(data, path):
-    """The container that holds ``path[-1]``; a ``('robot', id)`` step picks a robot by id."""
-    node = data
-    for key in path[:-1]:
-        node = robot(data, key[1]) if isinstance(key, tuple) else node[key]
-    return node
-
-
-def _set(path, value):
-    """An edit that sets the entry at ``path`` to ``value``."""
-    def edit(data):
-        _parent(data, path)[path[-1]] = value
-    return edit
-
-
-def _delete(path):
-    """An edit that removes the entry at ``path``."""
-    def edit(data):
-        del _parent(data, path)[path[-1]]
-    return edit
-
-
-R2 = ('robot', 2)
-
-
-def _case(name, edit, *fragments):
-    """A refusal: ``edit`` breaks swap4, and the message must hold every fragment."""
-    return pytest.param(edit, fragments, id=name)
-
 
 REFUSALS = [
     # unknown keys, at every level
-    _case('unknown-top', _set(('colour',), 'red'), 'top level', "unknown key 'colour'"),
-    _case('unknown-controller', _set(('controller', 'k1'), 1.0), 'controller', "unknown key 'k1'"),
-    _case('unknown-divergence', _set(('divergence', 'max_accel'), 1.0), 'divergence', "'max_accel'"),
-    _case('unknown-defaults', _set(('robot_defaults', 'colour'), 1), 'robot_defaults', "'colour'"),
-    _case('unknown-defaults-physical', _set(('robot_defaults', 'physical', 'mass'), 1.0),
-          'robot_defaults.physical', "'mass'"),
-    _case('unknown-robot', _set((R2, 'speed'), 1.0), 'robot 2', "unknown key 'speed'"),
-    _case('unknown-robot-physical', _set((R2, 'physical'), {'d33': 1.0}), 'robot 2.physical', "'d33'"),
-    _case('unknown-pair', _set(('pairs',), [{'ids': [1, 2], 'c_m': 3.0}]), 'pairs[0]', "'c_m'"),
-    _case('unknown-reference', _set(('reference', 'phase'), 0.0), 'reference', 'phase'),
+    refusal('unknown-top', set_at(('colour',), 'red'), 'top level', "unknown key 'colour'"),
+    refusal('unknown-controller', set_at(('controller', 'k1'), 1.0),
+            'controller', "unknown key 'k1'"),
+    refusal('unknown-divergence', set_at(('divergence', 'max_accel'), 1.0),
+            'divergence', "'max_accel'"),
+    refusal('unknown-defaults', set_at(('robot_defaults', 'colour'), 1),
+            'robot_defaults', "'colour'"),
+    refusal('unknown-defaults-physical', set_at(('robot_defaults', 'physical', 'mass'), 1.0),
+            'robot_defaults.physical', "'mass'"),
+    refusal('unknown-robot', set_at((R2, 'speed'), 1.0), 'robot 2', "unknown key 'speed'"),
+    refusal('unknown-robot-physical', set_at((R2, 'physical'), {'d33': 1.0}),
+            'robot 2.physical', "'d33'"),
+    refusal('unknown-pair', set_at(('pairs',), [{'ids': [1, 2], 'c_m': 3.0}]),
+            'pairs[0]', "'c_m'"),
+    refusal('unknown-reference', set_at(('reference', 'phase'), 0.0), 'reference', 'phase'),
     # missing required keys
-    *[_case(f'missing-{key}', _delete((key,)), 'top level', f"missing key '{key}'")
+    *[refusal(f'missing-{key}', delete_at((key,)), 'top level', f"missing key '{key}'")
       for key in ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')],
-    *[_case(f'missing-{key}', _delete(('controller', key)), 'controller', f"missing key '{key}'")
+    *[refusal(f'missing-{key}', delete_at(('controller', key)),
+              'controller', f"missing key '{key}'")
       for key in ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')],
-    _case('missing-offset', _delete((R2, 'offset_m')), 'robot 2', "missing key 'offset_m'"),
-    _case('missing-pose', _delete((R2, 'initial_pose')), 'robot 2', "missing key 'initial_pose'"),
-    _case('missing-id', _delete((R2, 'id')), 'robots[1]', "missing key 'id'"),
-    _case('missing-safety-radius', _delete(('robot_defaults', 'safety_radius_m')),
-          'robot 1', "missing key 'safety_radius_m'"),
-    _case('missing-theta', _delete(('robot_defaults', 'theta_hat0')), 'robot 1', "'theta_hat0'"),
-    _case('missing-physical', _delete(('robot_defaults', 'physical')), 'robot 1', "'physical'"),
-    _case('missing-physical-key', _delete(('robot_defaults', 'physical', 'Iw')),
-          'robot 1.physical', "missing key 'Iw'"),
-    _case('missing-pair-ids', _set(('pairs',), [{'a_m': 2.0}]), 'pairs[0]', "missing key 'ids'"),
-    # wrong types
-    _case('bool-duration', _set(('duration_s',), True), 'duration_s', 'must be a number', 'bool'),
-    _case('bool-k0', _set(('controller', 'k0'), False), 'controller.k0', 'must be a number'),
-    _case('str-period', _set(('control_period_s',), '0.01'), 'control_period_s', 'must be a number'),
-    _case('yaml-exponent', _set(('integration_step_s',), '1e-3'), 'integration_step_s', '1.0e-3'),
-    _case('float-p', _set(('controller', 'p'), 3.0), 'controller.p', 'must be an integer'),
-    _case('bool-p', _set(('controller', 'p'), True), 'controller.p', 'must be an integer'),
-    _case('float-id', _set((R2, 'id'), 2.0), 'robots[1].id', 'must be an integer'),
-    _case('negative-id', _set((R2, 'id'), -2), 'robots[1].id', 'negative'),
-    _case('float-pair-id', _set(('pairs',), [{'ids': [1, 2.0]}]), 'pairs[0].ids[1]', 'must be an integer'),
-    _case('int-name', _set(('name',), 7), 'name', 'string'),
-    _case('list-controller', _set(('controller',), [0.9, 1.0]), 'controller', 'must be a mapping'),
-    _case('str-reference', _set(('reference',), 'circle'), 'reference', 'must be a mapping'),
-    _case('dict-robots', _set(('robots',), {'id': 1}), 'robots', 'must be a list'),
-    _case('list-robot', _set(('robots',), [[1, 2]]), 'robots[0]', 'must be a mapping'),
-    _case('dict-pairs', _set(('pairs',), {'ids': [1, 2]}), 'pairs', 'must be a list'),
-    _case('scalar-offset', _set((R2, 'offset_m'), 2.5), 'robot 2.offset_m', 'list of 2 numbers'),
-    _case('scalar-physical', _set((R2, 'physical'), 3.0), 'robot 2.physical', 'must be a mapping'),
-    _case('null-physical', _set(('robot_defaults', 'physical', 'd11'), None),
-          'robot_defaults.physical.d11', 'number'),
-    _case('str-torque-limit', _set(('robot_defaults', 'torque_limit_nm'), 'none'),
-          'torque_limit_nm', 'number'),
-    # wrong list lengths
-    _case('len-offset', _set((R2, 'offset_m'), [1.0, 2.0, 3.0]), 'robot 2.offset_m', '2 entries'),
-    _case('len-pose', _set((R2, 'initial_pose'), [17.5, -2.5]), 'robot 2.initial_pose', '3 entries'),
-    _case('len-L', _set(('controller', 'L_diag'), [20.0]), 'controller.L_diag', '2 entries'),
-    _case('len-gamma', _set(('controller', 'gamma_diag'), [2] * 7), 'controller.gamma_diag', '6 entries'),
-    _case('len-theta', _set((R2, 'theta_hat0'), [0] * 5), 'robot 2.theta_hat0', '6 entries'),
-    _case('len-pair-ids', _set(('pairs',), [{'ids': [1, 2, 3]}]), 'pairs[0].ids', 'two robot ids'),
-    # non-finite numbers
-    _case('inf-duration', _set(('duration_s',), math.inf), 'duration_s', 'finite'),
-    _case('nan-pose', _set((R2, 'initial_pose'), [math.nan, 0.0, 0.0]), 'robot 2.initial_pose[0]', 'finite'),
-    _case('inf-theta', _set((R2, 'theta_hat0'), [0, 0, -math.inf, 0, 0, 0]),
-          'robot 2.theta_hat0[2]', 'finite'),
-    _case('nan-mass', _set((R2, 'physical'), {'mc': math.nan}), 'robot 2.physical.mc', 'finite'),
-    _case('nan-reference', _set(('reference', 'radius_m'), math.nan), 'reference', 'finite'),
-    # non-positive durations, periods, radii, gains
-    *[_case(f'nonpositive-{key}-{value}', _set((key,), value), key, 'positive')
-      for key in ('duration_s', 'control_period_s', 'sample_period_s', 'integration_step_s')
-      for value in (0.0, -1.0)],
-    _case('zero-R', _set((R2, 'safety_radius_m'), 0.0), 'robot 2.safety_radius_m', 'positive'),
-    _case('negative-Rc', _set((R2, 'comm_radius_m'), -6.0), 'robot 2.comm_radius_m', 'positive'),
-    *[_case(f'zero-{key}', _set(('controller', key), 0.0), f'controller.{key}', 'positive')
-      for key in ('k0', 'k_phi')],
-    _case('zero-L', _set(('controller', 'L_diag'), [20.0, 0.0]), 'controller.L_diag[1]', 'positive'),
-    _case('negative-gamma', _set(('controller', 'gamma_diag'), [2, 2, 2, -2, 2, 2]),
-          'controller.gamma_diag[3]', 'positive'),
-    _case('zero-divergence', _set(('divergence', 'max_speed_mps'), 0),
-          'divergence.max_speed_mps', 'positive'),
-    _case('zero-torque', _set((R2, 'torque_limit_nm'), 0.0), 'robot 2.torque_limit_nm', 'positive'),
-    _case('negative-b', _set(('pairs',), [{'ids': [1, 2], 'b_m': -4.0}]), 'pairs[0].b_m', 'positive'),
+    refusal('missing-offset', delete_at((R2, 'offset_m')), 'robot 2', "missing key 'offset_m'"),
+    refusal('missing-pose', delete_at((R2, 'initial_pose')),
+            'robot 2', "missing key 'initial_pose'"),
+    refusal('missing-id', delete_at((R2, 'id')), 'robots[1]', "missing key 'id'"),
+    refusal('missing-safety-radius', delete_at(('robot_defaults', 'safety_radius_m')),
+            'robot 1', "missing key 'safety_radius_m'"),
+    refusal('missing-theta', delete_at(('robot_defaults', 'theta_hat0')),
+            'robot 1', "'theta_hat0'"),
+    refusal('missing-physical', delete_at(('robot_defaults', 'physical')),
+            'robot 1', "'physical'"),
+    refusal('missing-physical-key', delete_at(('robot_defaults', 'physical', 'Iw')),
+            'robot 1.physical', "missing key 'Iw'"),
+    refusal('missing-pair-ids', set_at(('pairs',), [{'a_m': 2.0}]),
+            'pairs[0]', "missing key 'ids'"),
+    # values the schema checks itself
+    refusal('negative-id', set_at((R2, 'id'), -2), 'robots[1].id', 'negative'),
+    refusal('int-name', set_at(('name',), 7), 'name', 'string'),
+    refusal('dict-robots', set_at(('robots',), {'id': 1}), 'robots', 'must be a list'),
+    refusal('dict-pairs', set_at(('pairs',), {'ids': [1, 2]}), 'pairs', 'must be a list'),
+    refusal('len-pair-ids', set_at(('pairs',), [{'ids': [1, 2, 3]}]),
+            'pairs[0].ids', 'two robot ids'),
     # physics and reference refusals, passed on with the robot or block named
-    _case('physics-error', _set((R2, 'physical'), {'r': -0.15}), 'robot 2.physical', 'r must be > 0'),
-    _case('reference-zero-speed', _set(('reference', 'speed_mps'), 0.0), 'reference', 'nonzero'),
-    _case('reference-unknown-type', _set(('reference', 'type'), 'spiral'), 'reference', 'spiral'),
+    refusal('physics-error', set_at((R2, 'physical'), {'r': -0.15}),
+            'robot 2.physical', 'r must be > 0'),
+    refusal('reference-zero-speed', set_at(('reference', 'speed_mps'), 0.0),
+            'reference', 'nonzero'),
+    refusal('reference-unknown-type', set_at(('reference', 'type'), 'spiral'),
+            'reference', 'spiral'),
+    refusal('nan-reference', set_at(('reference', 'radius_m'), math.nan), 'reference', 'finite'),
     # robots
-    _case('no-robots', _set(('robots',), []), 'robots', 'at least one robot'),
-    _case('duplicate-id', _set((R2, 'id'), 3), 'duplicate id 3', 'robots[1]', 'robots[2]'),
+    refusal('no-robots', set_at(('robots',), []), 'robots', 'at least one robot'),
+    refusal('duplicate-id', set_at((R2, 'id'), 3), 'duplicate id 3', 'robots[1]', 'robots[2]'),
     # Assumption 1.1
-    _case('Rc-equal-R', _set((R2, 'comm_radius_m'), 1.0), 'Assumption 1.1', 'robot 2', 'comm_radius_m = 1 m'),
-    _case('Rc-below-R', _set((R2, 'safety_radius_m'), 7.0), 'Assumption 1.1', 'robot 2'),
-    # (7) initial clearance against a_ij
-    _case('initial-clearance', _set((('robot', 3), 'initial_pose'), [12.5, -0.7, 1.5708]),
-          'initial clearance (7): robots 1 and 3 start 1.80 m apart, not more than a_13 = 2.00 m'),
-    _case('initial-clearance-equal', _set((('robot', 4), 'initial_pose'), [12.5, -0.5, 0.0]),
-          'initial clearance (7)', 'robots 1 and 4', '2.00 m apart', 'a_14 = 2.00 m'),
-    # (10) offset spacing
-    _case('offset-spacing-equal', _set((R2, 'offset_m'), [0.5, 2.5]),
-          'offset spacing (10)', 'robots 1 and 2', '2.00 m apart', 'R_1 + R_2 = 2.00 m'),
-    _case('offset-spacing-less', _set((('robot', 4), 'offset_m'), [-1.5, -2.0]),
-          'offset spacing (10)', 'robots 3 and 4'),
-    # (26) k0 bound: 1 / (2 * 0.5 m/s) = 1
-    _case('k0-at-bound', _set(('controller', 'k0'), 1.0), 'k0 bound (26)', 'controller.k0 = 1.00', '= 1.00'),
-    _case('k0-above-bound', _set(('controller', 'k0'), 1.5), 'k0 bound (26)', '0.500 m/s'),
-    _case('k0-faster-reference', _set(('reference', 'speed_mps'), 0.6), 'k0 bound (26)', '0.600 m/s'),
-    # pair constants (21)
-    _case('a-too-small', _set(('pairs',), [{'ids': [1, 2], 'a_m': 1.9}]),
-          'pair constant a (21)', 'robots 1 and 2', 'a_12 = 1.90 m', 'R_1 + R_2 = 2.00 m'),
-    _case('b-above-spacing', _set(('pairs',), [{'ids': [4, 3], 'b_m': 5.5}]),
-          'pair constant b (21)', 'robots 3 and 4', 'b_34 = 5.50 m', '|l_3 - l_4|) = 5.00 m'),
-    _case('b-above-Rc', _set(('pairs',), [{'ids': [1, 3], 'b_m': 6.5}]),
-          'pair constant b (21)', 'robots 1 and 3', 'min(Rc_1, Rc_3', '= 6.00 m'),
-    _case('b-equal-a', _set(('pairs',), [{'ids': [1, 2], 'a_m': 4.0, 'b_m': 4.0}]),
-          'pair constants (21)', 'robots 1 and 2', 'b_12 = 4.00 m', 'not more than a_12 = 4.00 m'),
-    _case('b-below-a', _set(('pairs',), [{'ids': [1, 2], 'a_m': 4.5, 'b_m': 4.0}]),
-          'pair constants (21)', 'robots 1 and 2'),
-    _case('b-below-a-by-default', _set(('robot_defaults', 'comm_radius_m'), 1.5),
-          'pair constants (21)', 'robots 1 and 2', 'b_12 = 1.50 m', 'a_12 = 2.00 m', 'defaults'),
-    _case('p-below-3', _set(('controller', 'p'), 2), 'bump order (21)', 'controller.p = 2', 'p >= 3'),
+    refusal('Rc-equal-R', set_at((R2, 'comm_radius_m'), 1.0),
+            'Assumption 1.1', 'robot 2', 'comm_radius_m = 1 m'),
+    refusal('Rc-below-R', set_at((R2, 'safety_radius_m'), 7.0), 'Assumption 1.1', 'robot 2'),
+    # the bump order of (21)
+    refusal('p-below-3', set_at(('controller', 'p'), 2),
+            'bump order (21)', 'controller.p = 2', 'p >= 3'),
     # pairs entries
-    _case('pair-unknown-robot', _set(('pairs',), [{'ids': [1, 5], 'b_m': 4.0}]),
-          'pairs[0].ids', 'no robot 5', 'pair 1, 5'),
-    _case('pair-same-robot', _set(('pairs',), [{'ids': [2, 2], 'b_m': 4.0}]),
-          'pairs[0].ids', 'robot 2 twice'),
-    _case('pair-twice', _set(('pairs',), [{'ids': [1, 2], 'b_m': 4.0}, {'ids': [2, 1], 'a_m': 2.5}]),
-          'pairs[1]', 'robots 1 and 2', 'pairs[0]'),
+    refusal('pair-unknown-robot', set_at(('pairs',), [{'ids': [1, 5], 'b_m': 4.0}]),
+            'pairs[0].ids', 'no robot 5', 'pair 1, 5'),
+    refusal('pair-same-robot', set_at(('pairs',), [{'ids': [2, 2], 'b_m': 4.0}]),
+            'pairs[0].ids', 'robot 2 twice'),
+    refusal('pair-twice',
+            set_at(('pairs',), [{'ids': [1, 2], 'b_m': 4.0}, {'ids': [2, 1], 'a_m': 2.5}]),
+            'pairs[1]', 'robots 1 and 2', 'pairs[0]'),
     # whole numbers of control periods
-    _case('sample-period-fraction', _set(('sample_period_s',), 0.015),
-          'sample_period_s = 0.015', 'whole number'),
-    _case('sample-period-below-control', _set(('sample_period_s',), 0.005),
-          'sample_period_s = 0.005', 'whole number'),
-    _case('duration-fraction', _set(('duration_s',), 150.005), 'duration_s = 150.005', 'whole number'),
+    refusal('sample-period-fraction', set_at(('sample_period_s',), 0.015),
+            'sample_period_s = 0.015', 'whole number'),
+    refusal('sample-period-below-control', set_at(('sample_period_s',), 0.005),
+            'sample_period_s = 0.005', 'whole number'),
+    refusal('duration-fraction', set_at(('duration_s',), 150.005),
+            'duration_s = 150.005', 'whole number'),
 ]
 
 

@@ -1,25 +1,16 @@
 """Closed-loop behaviour of the centralized simulation: the Lyapunov function of the
-paper, collision avoidance, convergence, divergence detection and the CLI."""
+paper, collision avoidance, convergence, divergence detection. The simulate program's
+tests are in test_simulate.py."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from formation_trials.metrics import compute_metrics
-from formation_controller.scenario import load_scenario, parse_scenario
+from formation_controller.scenario import parse_scenario
 from formation_controller.simulation import make_radio, simulate
-
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / 'scenarios'
-
-
-def scenario_data(name):
-    return yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())
+from trial_checks import scenario_data
 
 
 def run(data):
@@ -168,38 +159,3 @@ def test_one_robot_alone_tracks():
     metrics = compute_metrics(run(data))
     assert metrics['min_clearance_m'] is None
     assert metrics['final_position_error_m'] < 0.1
-
-
-def test_simulate_command_writes_every_output(tmp_path):
-    data = scenario_data('swap4')
-    data['duration_s'] = 1.0
-    scenario = tmp_path / 'short.yaml'
-    scenario.write_text(yaml.safe_dump(data))
-    out = tmp_path / 'out'
-    result = subprocess.run(
-        [sys.executable, '-m', 'formation_trials.programs.simulate', str(scenario), '--out', str(out),
-         '--quiet'], capture_output=True, text=True, timeout=120, check=False)
-    assert result.returncode == 0, result.stderr
-    for name in ('metrics.json', 'samples.csv', 'scenario.yaml', 'provenance.json', 'paths.png',
-                 'errors.png', 'clearance.png', 'lyapunov.png', 'parameters.png', 'torques.png'):
-        assert (out / name).stat().st_size > 0, name
-    lines = (out / 'samples.csv').read_text().splitlines()
-    assert lines[0] == 't,id,x,y,yaw,v,w,x_ref,y_ref'
-    assert len(lines) == 1 + 4 * 11
-    provenance = json.loads((out / 'provenance.json').read_text())
-    assert provenance['mode'] == 'centralized'
-    assert load_scenario(out / 'scenario.yaml').name == 'swap4'
-
-
-def test_simulate_command_refuses_bad_scenario_in_one_line(tmp_path):
-    data = scenario_data('swap4')
-    data['controller']['k0'] = 1.5
-    scenario = tmp_path / 'bad.yaml'
-    scenario.write_text(yaml.safe_dump(data))
-    result = subprocess.run(
-        [sys.executable, '-m', 'formation_trials.programs.simulate', str(scenario), '--out',
-         str(tmp_path / 'out')], capture_output=True, text=True, timeout=60, check=False)
-    assert result.returncode == 2
-    assert '(26)' in result.stderr
-    assert 'Traceback' not in result.stderr
-    assert len(result.stderr.strip().splitlines()) == 1
