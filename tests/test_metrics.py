@@ -21,7 +21,8 @@ def test_wrap_angle_lands_in_half_open_interval():
     angles = np.linspace(-20.0, 20.0, 2001)
     wrapped = wrap_angle(angles)
     assert np.all((wrapped > -np.pi) & (wrapped <= np.pi))
-    assert np.allclose(np.cos(wrapped), np.cos(angles)) and np.allclose(np.sin(wrapped), np.sin(angles))
+    assert np.allclose(np.cos(wrapped), np.cos(angles))
+    assert np.allclose(np.sin(wrapped), np.sin(angles))
 
 
 def test_metrics_of_the_synthetic_trial():
@@ -106,7 +107,8 @@ def test_convergence_time_cases():
 
 
 def test_diverged_trace_is_reported_and_its_last_period_sampled():
-    trace = make_trace(diverged={'robot': np.int64(2), 't_s': np.float64(1.0), 'reason': 'w = 400 rad/s'})
+    trace = make_trace(diverged={'robot': np.int64(2), 't_s': np.float64(1.0),
+                                 'reason': 'w = 400 rad/s'})
     metrics = compute_metrics(trace)
     assert metrics['diverged'] == {'robot': 2, 't_s': 1.0, 'reason': 'w = 400 rad/s'}
     assert type(metrics['diverged']['robot']) is int

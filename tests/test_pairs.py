@@ -16,6 +16,7 @@ def test_default_pair_constants_are_bitwise_symmetric():
         ij = default_pair_constants(R_i, R_j, Rc_i, Rc_j, l_i, l_j)
         ji = default_pair_constants(R_j, R_i, Rc_j, Rc_i, l_j, l_i)
         assert (ij.a.hex(), ij.b.hex()) == (ji.a.hex(), ji.b.hex())
-    assert default_pair_constants(1.0, 1.0, 6.0, 6.0, (2.5, 2.5), (-2.5, 2.5)) == PairConstants(2.0, 5.0)
+    assert (default_pair_constants(1.0, 1.0, 6.0, 6.0, (2.5, 2.5), (-2.5, 2.5))
+            == PairConstants(2.0, 5.0))
     far = default_pair_constants(1.0, 0.5, 6.0, 3.0, (0.0, 0.0), (30.0, 40.0))
     assert far == PairConstants(1.5, 3.0)

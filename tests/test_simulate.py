@@ -18,8 +18,8 @@ def test_simulate_command_writes_every_output(tmp_path):
     scenario.write_text(yaml.safe_dump(data))
     out = tmp_path / 'out'
     result = subprocess.run(
-        [sys.executable, '-m', 'formation_trials.programs.simulate', str(scenario), '--out', str(out),
-         '--quiet'], capture_output=True, text=True, timeout=120, check=False)
+        [sys.executable, '-m', 'formation_trials.programs.simulate', str(scenario),
+         '--out', str(out), '--quiet'], capture_output=True, text=True, timeout=120, check=False)
     assert result.returncode == 0, result.stderr
     for name in ('metrics.json', 'samples.csv', 'scenario.yaml', 'provenance.json', 'paths.png',
                  'errors.png', 'clearance.png', 'lyapunov.png', 'parameters.png', 'torques.png'):
