@@ -56,6 +56,10 @@ CONTROLLER_NODE = 'formation_controller'
 RECORDER_NODE = 'trial_recorder'
 MARKERS_NODE = 'trial_markers'
 
+#: The robot's wheel joints, named in every interface, never indexed: the right wheel
+#: is wheel 1 of the paper, whose speed is ``(v + b w) / r``.
+WHEEL_JOINTS = ('right_wheel_joint', 'left_wheel_joint')
+
 # Topics of the whole trial.
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 REFERENCE = Topic('/reference', RECORD_TYPE)

@@ -12,10 +12,11 @@ from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
+from formation_common import names
 from robot_sim_node.frames import yaw_from_quaternion, yaw_to_quaternion
 
 WORLD_FRAME = 'map'
-WHEELS = ('right_wheel_joint', 'left_wheel_joint')
+WHEELS = names.WHEEL_JOINTS
 #: Record layout of ``radio/neighbour_states``: a robot's odometry as its neighbours
 #: hear it (see :mod:`formation_common.records` for the record form).
 STATE_FIELDS = ('t', 'id', 'x', 'y', 'phi', 'v', 'w')

@@ -15,7 +15,7 @@ This module imports neither rclpy nor message types.
 
 from xml.sax.saxutils import quoteattr
 
-from robot_sim_node.conversions import WHEELS
+from formation_common.names import WHEEL_JOINTS
 
 #: Drawing sizes that the dynamics do not fix [m]: the body's length and height,
 #: and the wheels' width.
@@ -43,7 +43,7 @@ def robot_urdf(params, name='formation_robot'):
         f'{_inertia(params.Ic / 2, params.Ic / 2, params.Ic)}</inertial>',
         '  </link>',
     ]
-    for joint, side in zip(WHEELS, (-1.0, 1.0)):
+    for joint, side in zip(WHEEL_JOINTS, (-1.0, 1.0)):
         link = joint.replace('_joint', '')
         parts += [
             f'  <link name="{link}">',
