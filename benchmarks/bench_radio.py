@@ -55,7 +55,7 @@ def realtime(seed, tmp):
     for loss in LOSSES:
         for delay in DELAYS:
             out = tmp / f'rt-{loss}-{delay}'
-            command = [sys.executable, '-m', 'formation_trials.runner',
+            command = [sys.executable, '-m', 'formation_trials.programs.run',
                        str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out),
                        '--realtime', '--quiet', '--loss', str(loss), '--delay-s', str(delay),
                        '--seed', str(seed)]

@@ -223,8 +223,8 @@ def run_trial(scenario, out, *, realtime=False, processes='per-node', probe=Fals
     """One runner trial; its metrics, the steady-state CPU shares, start-up time and
     (``probe``) the state-to-torque latencies."""
     domain = random.Random().randrange(101, 201)
-    command = [sys.executable, '-m', 'formation_trials.runner', str(scenario), '--out', str(out),
-               '--domain-id', str(domain), '--processes', str(processes)]
+    command = [sys.executable, '-m', 'formation_trials.programs.run', str(scenario),
+               '--out', str(out), '--domain-id', str(domain), '--processes', str(processes)]
     command += ['--realtime'] if realtime else []
     ids = [r['id'] for r in yaml.safe_load(scenario.read_text())['robots']]
     listener = Probe(domain, ids) if probe else None

@@ -24,7 +24,7 @@ def trial(scenario, changes, mode, out):
     path = out / 'scenario.yaml'
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data))
-    command = [sys.executable, '-m', 'formation_trials.runner', str(path), '--out',
+    command = [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out',
                str(out / 'trial'), '--quiet'] + (['--realtime'] if mode == 'realtime' else [])
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     metrics_file = out / 'trial' / 'metrics.json'

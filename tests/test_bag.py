@@ -16,11 +16,12 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 
-from formation_trials import analyze, baginfo, compare, recover
+from formation_trials import analyze
 from formation_trials.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings,
                                       bag_contents)
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_trials.markers import marker_array
+from formation_trials.programs import analyze as analyze_program, baginfo, compare, recover
 from formation_common.names import robot_namespace
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
@@ -180,7 +181,7 @@ def test_bag_of_a_writer_killed_by_sigkill_is_recovered(tmp_path):
             proc.kill()
             proc.wait()
     assert not (bag / 'metadata.yaml').exists()
-    assert analyze.main([str(bag), '--out', str(tmp_path / 'a')]) == 2
+    assert analyze_program.main([str(bag), '--out', str(tmp_path / 'a')]) == 2
 
     assert recover.main([str(bag)]) == 0
     recovered = tmp_path / 'bag.recovered'
@@ -194,7 +195,7 @@ def test_bag_of_a_writer_killed_by_sigkill_is_recovered(tmp_path):
 def test_analysis_of_a_bag_equals_the_simulation_it_holds(simulated_bag, tmp_path):
     path, _, trace = simulated_bag
     out = tmp_path / 'analysis'
-    assert analyze.main([str(path), '--out', str(out)]) == 0
+    assert analyze_program.main([str(path), '--out', str(out)]) == 0
     metrics = json.loads((out / 'metrics.json').read_text())
     result = analyze.analyse_bag(path)
     assert np.array_equal(result.trace.x, trace.x) and np.array_equal(result.trace.y, trace.y)
@@ -232,7 +233,7 @@ def test_the_communication_graph_tells_lost_links_from_delivered_ones(simulated_
         delivered, missing = link_status(result.trace, radii, k, result.heard)
         assert by_id(missing) == {(j, i) for kk, j, i in lost if kk == k}
         assert by_id(delivered) == in_range[k] - by_id(missing)
-    assert analyze.main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+    assert analyze_program.main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
                          '--no-animation']) == 0
     assert (tmp_path / 'out' / 'comm_graph.png').stat().st_size > 0
     assert analyze.analyse_bag(simulated_bag[0]).heard is None
@@ -257,7 +258,7 @@ def test_analysis_of_a_simulate_output_directory(tmp_path):
     scenario_path = short_scenario(tmp_path, duration_s=0.4)
     from formation_trials.programs.simulate import main as simulate_main
     assert simulate_main([str(scenario_path), '--out', str(tmp_path / 'sim'), '--quiet']) == 0
-    assert analyze.main([str(tmp_path / 'sim'), '--out', str(tmp_path / 'again'),
+    assert analyze_program.main([str(tmp_path / 'sim'), '--out', str(tmp_path / 'again'),
                          '--no-animation']) == 0
     assert (json.loads((tmp_path / 'sim' / 'metrics.json').read_text())
             == json.loads((tmp_path / 'again' / 'metrics.json').read_text()))
@@ -299,7 +300,7 @@ def test_bad_sources_get_one_line_and_status_2(simulated_bag, tmp_path, capsys):
     }
     said = {}
     for label, source in cases.items():
-        assert analyze.main([str(source), '--out', out]) == 2, label
+        assert analyze_program.main([str(source), '--out', out]) == 2, label
         said[label] = one_error_line(capsys)
     print('\n' + '\n'.join(f'{label}: {line}' for label, line in said.items()))
 
@@ -308,7 +309,7 @@ def test_bag_without_scenario_asks_for_one(tmp_path, capsys):
     writer = BagWriter(tmp_path / 'bag')
     writer.add_topic('/reference', 'std_msgs/msg/Float64MultiArray', [EXCHANGE])
     writer.close()
-    assert analyze.main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out')]) == 2
+    assert analyze_program.main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out')]) == 2
     assert '--scenario' in one_error_line(capsys)
 
 
@@ -317,7 +318,7 @@ def test_bag_lacking_topics_is_analysed_as_far_as_it_goes(tmp_path, capsys):
     write_bag_of_simulation(tmp_path / 'bag', scenario_path,
                             skip=('/robot_3/odom', '/robot_2/internals'))
     out = tmp_path / 'out'
-    assert analyze.main([str(tmp_path / 'bag'), '--out', str(out), '--no-animation']) == 0
+    assert analyze_program.main([str(tmp_path / 'bag'), '--out', str(out), '--no-animation']) == 0
     err = capsys.readouterr().err
     assert 'missing: /robot_3/odom' in err and 'missing: /robot_2/internals' in err
     assert 'Traceback' not in err
@@ -327,7 +328,7 @@ def test_bag_lacking_topics_is_analysed_as_far_as_it_goes(tmp_path, capsys):
     assert metrics['lyapunov_initial'] is None   # robot 2's internals are not there
 
     write_bag_of_simulation(tmp_path / 'no_reference', scenario_path, skip=('/reference',))
-    assert analyze.main([str(tmp_path / 'no_reference'), '--out', str(out)]) == 2
+    assert analyze_program.main([str(tmp_path / 'no_reference'), '--out', str(out)]) == 2
     assert 'missing: /reference' in one_error_line(capsys)
 
 

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
@@ -22,8 +22,10 @@ from std_msgs.msg import Float64MultiArray
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_trials.outputs import read_samples_csv
 from formation_trials.params import write_params_file
-from formation_trials import runner as trial_runner
-from formation_trials.runner import TransitionFailed, change_states
+from formation_trials import lifecycle_client
+from formation_trials.lifecycle_client import TransitionFailed, change_states
+from formation_trials.trial import stall_report
+from formation_common import names
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
 from formation_common.records import pack_records, unpack_records
@@ -233,7 +235,7 @@ class LosingLifecycleServer:
 def test_a_lost_lifecycle_answer_is_recovered_without_asking_twice_blindly(
         ros_node, monkeypatch, transitions_first):
     node, executor = ros_node
-    monkeypatch.setattr(trial_runner, 'ANSWER_WAIT_S', 0.5)
+    monkeypatch.setattr(lifecycle_client, 'ANSWER_WAIT_S', 0.5)
     server = LosingLifecycleServer(transitions_first)
     try:
         change_states(node, executor, ['/fake'], Transition.TRANSITION_CONFIGURE, timeout=30.0)
@@ -251,7 +253,7 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     # 20 ms halves the wall time of 10 ms; swap4 converges at that period too.
     path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=120.0)
     out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_trials.runner', str(path), '--out', str(out),
+    result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
     assert result.returncode == 0, result.stderr[-3000:]
     worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
@@ -273,7 +275,7 @@ def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_
     path = scenario_file(tmp_path, 'swap4', duration_s=20.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
-        'formation_trials.runner', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
+        'formation_trials.programs.run', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
         '--delay-s', '0.05', '--seed', '1', timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     scenario = load_scenario(path)
@@ -294,7 +296,7 @@ def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     the end, and the formation closer at the end than at the start."""
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
-        'formation_trials.runner', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
+        'formation_trials.programs.run', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
         str(out), '--realtime', '--quiet', timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert 'exited' not in result.stderr and 'ended with code' not in result.stderr
@@ -319,7 +321,7 @@ def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
     """Interrupted (SIGINT) or killed (SIGKILL), the runner takes every node with it."""
     path = scenario_file(tmp_path, 'swap4', duration_s=60.0)
     out = tmp_path / 'trial'
-    runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.runner', str(path),
+    runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run', str(path),
                                '--out', str(out), '--quiet'],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     params = str(out / 'params.yaml')
@@ -536,7 +538,7 @@ def test_set_parameters_refuses_bad_values_with_a_reason_and_changes_nothing(
 def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
     """With --enclave-prefix, each node starts with --enclave <prefix><its name>, and
     --print-enclaves lists them for `ros2 security create_enclave`."""
-    from formation_trials.runner import enclave_path, trial_nodes
+    from formation_trials.processes import enclave_path, trial_nodes
     scenario = load_scenario(ROOT / 'scenarios' / 'swap4.yaml')
     nodes = trial_nodes(scenario, 'lockstep')
     command = next(p for p in nodes if p.fqn == '/robot_2/robot_sim').command(
@@ -544,7 +546,7 @@ def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
     assert command[-2:] == ['--enclave', '/formation/robot_2/robot_sim']
     assert '--enclave' not in nodes[0].command(tmp_path / 'params.yaml')
     assert enclave_path('/formation/', '/range_relay') == '/formation/range_relay'
-    result = subprocess.run([sys.executable, '-m', 'formation_trials.runner',
+    result = subprocess.run([sys.executable, '-m', 'formation_trials.programs.run',
                              str(ROOT / 'scenarios' / 'swap4.yaml'), '--out', str(tmp_path),
                              '--print-enclaves', '--enclave-prefix', '/lab'],
                             capture_output=True, text=True, timeout=60, check=False)
@@ -553,6 +555,38 @@ def test_runner_passes_sros2_enclaves_to_every_node(tmp_path):
     assert listed[0] == '/lab/trial_runner' and '/lab/trial_recorder' in listed
     assert {enclave_path('/lab', p.fqn) for p in nodes} <= set(listed)
     assert len(listed) == 2 + len(nodes)
+
+
+def clock_status(silent, behind, level=DiagnosticStatus.ERROR, name='/lockstep_clock'):
+    return DiagnosticStatus(
+        level=level, name=name, message='lockstep stalled at t = 1.000 s: ... /robot_4/robot_sim',
+        values=[KeyValue(key=names.STALL_AT_KEY, value='1.000000'),
+                KeyValue(key=names.STALL_SILENT_KEY, value=silent),
+                KeyValue(key=names.STALL_BEHIND_KEY, value=behind)])
+
+
+def test_the_runner_blames_the_nodes_the_clock_owners_stall_values_name():
+    """Whom a stall report blames comes from the status's values, never its text: the
+    silent nodes (whole names), or, with none silent, the first nodes behind."""
+    report = stall_report(DiagnosticArray(status=[
+        DiagnosticStatus(level=DiagnosticStatus.OK, name='/robot_1/robot_sim', message='ok'),
+        clock_status('/robot_2/formation_controller,/range_relay', '/robot_2/robot_sim')]))
+    assert report.silent == ('/robot_2/formation_controller', '/range_relay')
+    assert report.message.startswith('lockstep stalled at t = 1.000 s')
+    assert report.blames(['/robot_2/robot_sim', '/robot_2/formation_controller'])
+    assert report.blames(['/range_relay'])
+    assert not report.blames(['/robot_2/robot_sim'])     # behind, but silent ones are known
+    assert not report.blames(['/robot_4/robot_sim'])     # only in the text
+    assert not report.blames(['/robot_2/formation'])
+    behind = stall_report(DiagnosticArray(status=[
+        clock_status('', '/robot_1/formation_controller or /range_relay (round 1); '
+                         '/range_relay or a neighbour of /robot_3 (its broadcasts of round 2)')]))
+    assert behind.silent == ()
+    assert behind.blames(['/robot_1/formation_controller']) and behind.blames(['/range_relay'])
+    assert not behind.blames(['/robot_3/robot_sim']) and not behind.blames(['/robot_1'])
+    assert stall_report(DiagnosticArray(status=[
+        clock_status('/range_relay', '', level=DiagnosticStatus.WARN),
+        clock_status('/range_relay', '', name='/robot_1/robot_sim')])) is None
 
 
 def wait_for_line(stream_path, text, timeout):
@@ -583,7 +617,7 @@ def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_pat
     log = tmp_path / 'runner.log'
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
-            [sys.executable, '-m', 'formation_trials.runner', str(path), '--out', str(out),
+            [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
              '--stall-timeout-s', '3', '--enclave-prefix', '/formation'],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
@@ -620,7 +654,7 @@ def test_realtime_killed_controller_its_robot_coasts_and_is_avoided(ros_domain, 
     log = tmp_path / 'runner.log'
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
-            [sys.executable, '-m', 'formation_trials.runner',
+            [sys.executable, '-m', 'formation_trials.programs.run',
              str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out), '--realtime'],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')

@@ -10,7 +10,7 @@ import yaml
 from formation_trials.container import robot_id_list
 from formation_trials.metrics import compute_metrics
 from formation_trials.params import write_params_file
-from formation_trials.runner import trial_nodes
+from formation_trials.processes import trial_nodes
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from trial_checks import ROOT, largest_difference, scenario_file
@@ -47,7 +47,7 @@ def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_p
     """Containers of 3, 3 and 2 robots beside the reference, relay and clock processes."""
     path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=2.0)
     out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_trials.runner', str(path), '--out', str(out),
+    result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', '--no-bag', '--processes', '3', timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '6 processes' in result.stderr
@@ -59,7 +59,7 @@ def test_one_process_lockstep_8_robots_20s_equals_centralized_simulation(ros_pro
     sample within 1e-6 m of the centralized simulation (measured: 0.0)."""
     path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=20.0)
     out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_trials.runner', str(path), '--out', str(out),
+    result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', '--no-bag', '--processes', 'one', timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '1 processes' in result.stderr
@@ -80,7 +80,7 @@ def test_robots_started_elsewhere_join_the_trial(ros_processes, tmp_path):
     remote = ros_processes.start('formation_trials', 'trial_container', '--params-file',
                                  str(params), '--', '--robots', '5,6,7,8')
     out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_trials.runner', str(path), '--out', str(out),
+    result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', '--processes', 'one', '--remote-robots', '5,6,7,8',
                                       timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]

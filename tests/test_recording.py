@@ -18,9 +18,10 @@ from mcap_ros2.decoder import DecoderFactory
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from formation_trials import analyze, recover
+from formation_trials import analyze
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
 from formation_trials.recorder import trial_topics
+from formation_trials.programs import analyze as analyze_program, recover
 from formation_controller.scenario import load_scenario
 from formation_trials.trial_figures import link_status, links
 from reference_generator.conversions import reference_from_msg
@@ -58,8 +59,8 @@ def recorded_trial(tmp_path_factory):
     out = tmp / 'trial'
     killed_bag = tmp / 'killed'
     runner = subprocess.Popen(
-        [sys.executable, '-m', 'formation_trials.runner', str(scenario_path), '--out', str(out),
-         '--quiet'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        [sys.executable, '-m', 'formation_trials.programs.run', str(scenario_path),
+         '--out', str(out), '--quiet'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     log = open(tmp / 'standalone.log', 'w')
     standalone = subprocess.Popen(
         [sys.executable, '-m', 'formation_trials.recorder', str(killed_bag), '--all',
@@ -132,7 +133,7 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
 def test_analysis_of_the_bag_equals_the_runners_own_outputs(recorded_trial, tmp_path):
     out = recorded_trial['out']
     again = tmp_path / 'again'
-    assert analyze.main([str(out / 'bag'), '--out', str(again), '--no-animation']) == 0
+    assert analyze_program.main([str(out / 'bag'), '--out', str(again), '--no-animation']) == 0
     mine = json.loads((again / 'metrics.json').read_text())
     runner = json.loads((out / 'metrics.json').read_text())
     assert set(mine) == set(runner)
@@ -142,7 +143,7 @@ def test_analysis_of_the_bag_equals_the_runners_own_outputs(recorded_trial, tmp_
     assert set(mine[timing]) == set(runner[timing])
     assert (again / 'samples.csv').read_bytes() == (out / 'samples.csv').read_bytes()
     # The output directory of the trial is analysed through its bag as well.
-    assert analyze.main([str(out), '--out', str(tmp_path / 'dir'), '--no-animation']) == 0
+    assert analyze_program.main([str(out), '--out', str(tmp_path / 'dir'), '--no-animation']) == 0
 
 
 def test_a_lossless_trials_deliveries_are_every_link_in_range(recorded_trial):
@@ -184,7 +185,7 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
         (time.monotonic(), seconds(m.clock))), EXCHANGE_QOS)
     node.create_subscription(Float64MultiArray, '/reference', lambda m: references.append(m),
                              EXCHANGE_QOS)
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.replay', str(bag),
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.replay', str(bag),
                                '--rate', '2'], env=ros_processes.env, stderr=subprocess.PIPE,
                               text=True)
     try:
@@ -215,7 +216,7 @@ def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial,
     clocks = []
     node.create_subscription(Clock, '/clock', lambda m: clocks.append(seconds(m.clock)),
                              EXCHANGE_QOS)
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.replay',
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.replay',
                                str(recorded_trial['out'] / 'bag'), '--topics', '/clock',
                                '--rate', '2', '--loop'], env=ros_processes.env,
                               stderr=subprocess.PIPE, text=True)
@@ -247,7 +248,7 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
     """Also the live view: a marker node told nothing takes the scenario from the
     replayed /trial/scenario and draws the replayed robots."""
     bag = recorded_trial['out'] / 'bag'
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.replay', str(bag),
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.replay', str(bag),
                                '--rate', '0.5', '--start-delay-s', '0', '--loop'],
                               env=ros_processes.env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -255,16 +256,16 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
                                env=ros_processes.env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
     try:
-        picture = ros_processes.run_module('formation_trials.topics', 'echo',
+        picture = ros_processes.run_module('formation_trials.programs.topics', 'echo',
                                            '/trial/markers', '--count', '20', timeout=60)
         # A participant whose first announcements a busy peer misses is announced
         # again every 3 s (Fast DDS's default period): 3 s of discovery once listed
         # the marker node's subscription without the replay's publisher.
-        listing = ros_processes.run_module('formation_trials.topics', 'list', '--wait-s', '7',
-                                           timeout=60)
-        echo = ros_processes.run_module('formation_trials.topics', 'echo', '/robot_1/odom',
+        listing = ros_processes.run_module('formation_trials.programs.topics', 'list',
+                                           '--wait-s', '7', timeout=60)
+        echo = ros_processes.run_module('formation_trials.programs.topics', 'echo', '/robot_1/odom',
                                         '--count', '2', timeout=60)
-        hz = ros_processes.run_module('formation_trials.topics', 'hz', '/robot_1/odom',
+        hz = ros_processes.run_module('formation_trials.programs.topics', 'hz', '/robot_1/odom',
                                       '--duration-s', '2.5', timeout=60)
     finally:
         for proc in (replay, markers):

@@ -55,6 +55,7 @@ SIM_NODE = 'robot_sim'
 CONTROLLER_NODE = 'formation_controller'
 RECORDER_NODE = 'trial_recorder'
 MARKERS_NODE = 'trial_markers'
+RUNNER_NODE = 'trial_runner'
 
 # Topics of the whole trial.
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
@@ -72,3 +73,12 @@ BROADCAST = Topic('radio/broadcast', RECORD_TYPE)
 NEIGHBOUR_STATES = Topic('radio/neighbour_states', RECORD_TYPE)
 NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', RECORD_TYPE)
 INTERNALS = Topic('internals', RECORD_TYPE)
+
+# The keys of the values of the clock owner's stall report (its ERROR status on
+# /diagnostics), which the runner reads.
+#: The period time [s] at which the lockstep exchange stalled.
+STALL_AT_KEY = 'stalled_at_s'
+#: The nodes that published nothing when asked: fully qualified names, comma-separated.
+STALL_SILENT_KEY = 'silent'
+#: The first node behind in the chain of each waiting robot's period, '; '-separated.
+STALL_BEHIND_KEY = 'behind'

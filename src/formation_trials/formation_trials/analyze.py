@@ -1,29 +1,28 @@
-"""``analyze SOURCE --out DIR``: the outputs of a trial, from its recording.
+"""The outputs of a trial, rebuilt from its recording: :func:`analyse_source`,
+:func:`write_analysis`.
 
-SOURCE is one of
+A source is one of
 
 - a bag (its directory or its ``.mcap`` file) recorded by the trial runner or by
   ``trial_recorder``: the scenario, true parameters included, is read from the
-  bag's ``/trial/scenario`` (or given with ``--scenario``), the trial from
+  bag's ``/trial/scenario`` (or given as ``scenario_path``), the trial from
   ``/reference`` and each robot's ``odom`` and ``internals``, and who heard whom
   from each robot's ``radio/neighbour_broadcasts`` (what the relay delivered);
 - the output directory of a distributed trial (its ``bag/`` is analysed);
 - the output directory of ``simulate``: the centralized simulation of its
   ``scenario.yaml`` runs again (it repeats bit for bit).
 
-DIR receives what a trial writes (``metrics.json`` of the same schema,
-``samples.csv``, the plots, ``scenario.yaml``, ``provenance.json``) and the pictures
-of :mod:`~.trial_figures` (formation snapshots, communication graph, animation).
-Exit status: 0, 1 for a trial that collided or diverged, 2 with one line naming the
-problem for a SOURCE that cannot be analysed. A bag lacking some topics is analysed
-as far as it goes, and what was missing is said.
+The output directory receives what a trial writes (``metrics.json`` of the same
+schema, ``samples.csv``, the plots, ``scenario.yaml``, ``provenance.json``) and the
+pictures of :mod:`~.trial_figures` (formation snapshots, communication graph,
+animation). A bag lacking some topics is analysed as far as it goes, and what was
+missing is said in :attr:`Analysis.notes`. The command line is
+:mod:`formation_trials.programs.analyze`.
 """
 
-import argparse
 import dataclasses
 import json
 import math
-import sys
 import tempfile
 from pathlib import Path
 
@@ -37,15 +36,13 @@ from formation_controller.conversions import INTERNAL_FIELDS, broadcasts_from_ms
 from formation_trials.qos_matching import message_class
 from formation_common import names
 from formation_trials.periods import PeriodLog, build_trace, divergence
-from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
+from formation_controller.scenario import load_scenario, parse_scenario
 from formation_trials.outputs import write_trial_outputs
 from formation_controller.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
 from formation_common.records import RecordError
 from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import planar_state
-
-EXIT_OK, EXIT_UNSAFE, EXIT_INPUT = 0, 1, 2
 
 ODOM_TYPE = names.ODOM.type
 RECORD_TYPE = names.RECORD_TYPE
@@ -298,35 +295,3 @@ def write_analysis(analysis, source, out_dir, command_line, animation=True):
     write_trial_figures(analysis.trace, radii, out_dir, animation=animation,
                         heard=analysis.heard)
     return metrics
-
-
-def main(argv=None):
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(
-        prog='analyze', description='metrics.json and figures of a recorded trial (a bag) or '
-        'of a simulate output directory.')
-    parser.add_argument('source', type=Path, help='bag directory, .mcap file, or output directory')
-    parser.add_argument('--out', type=Path, required=True, help='output directory')
-    parser.add_argument('--scenario', type=Path,
-                        help='scenario file, for a bag that does not carry its own')
-    parser.add_argument('--no-animation', action='store_true', help='skip animation.gif')
-    args = parser.parse_args(argv)
-    try:
-        analysis = analyse_source(args.source, args.scenario)
-    except (BagError, AnalysisError, ScenarioError, OSError) as err:
-        print(f'analyze: {err}', file=sys.stderr)
-        return EXIT_INPUT
-    for note in analysis.notes:
-        print(f'analyze: {note}', file=sys.stderr)
-    metrics = write_analysis(analysis, args.source, args.out,
-                             ['analyze', *(argv if argv is not None else sys.argv[1:])],
-                             animation=not args.no_animation)
-    clearance = metrics['min_clearance_m']
-    print(f'analyze: {analysis.scenario.name} ({analysis.mode}): {metrics["periods"]} periods, '
-          f'min clearance {"none" if clearance is None else f"{clearance:.3f} m"}; '
-          f'outputs in {args.out}', file=sys.stderr)
-    return EXIT_UNSAFE if metrics['diverged'] or metrics['collisions'] else EXIT_OK
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -1,18 +1,15 @@
-"""``baginfo BAG``: what a bag holds, as ``ros2 bag info`` prints it (for the venv).
+"""What a bag holds, in lines as ``ros2 bag info`` prints them: :func:`describe`.
 
 Topics with their types and message counts, the receive-time span, and the
-scenario and mode the bag carries. Exit status 0, or 2 with one line for a path
-that is not a readable bag.
+scenario and mode the bag carries. The command line is
+:mod:`formation_trials.programs.baginfo`.
 """
 
-import argparse
 import json
-import sys
-from pathlib import Path
 
 import yaml
 
-from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents
+from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC
 
 
 def describe(contents):
@@ -31,22 +28,3 @@ def describe(contents):
     lines += [f'  {topic:<{width}}  {kind:<36}  {count}'
               for topic, (kind, count) in sorted(contents.topics.items())]
     return lines
-
-
-def main(argv=None):
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog='baginfo', description='Topics, counts, span and '
-                                     'scenario of a rosbag2 bag.')
-    parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
-    args = parser.parse_args(argv)
-    try:
-        contents = bag_contents(args.bag)
-    except BagError as err:
-        print(f'baginfo: {err}', file=sys.stderr)
-        return 2
-    print('\n'.join(describe(contents)))
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

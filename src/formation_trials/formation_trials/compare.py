@@ -1,19 +1,17 @@
-"""``compare DIR DIR [...] --out OUT``: two or more runs side by side.
+"""Two or more runs side by side: :class:`Run`, :func:`write_comparison`.
 
-Each DIR is the output directory of ``run``, ``simulate`` or ``analyze`` (its
+A run is the output directory of ``run``, ``simulate`` or ``analyze`` (its
 ``metrics.json``, ``samples.csv`` and ``scenario.yaml``): lockstep against realtime,
-two gain settings, one commit against another. OUT receives ``comparison.png``
-(largest tracking error and minimum clearance against time, and the paths, one
-line style per run) and the table of their metrics as ``comparison.csv`` and
-``comparison.md`` (also printed). Exit status 0, or 2 with one line naming a
-directory that is not a run's output.
+two gain settings, one commit against another. The comparison is
+``comparison.png`` (largest tracking error and minimum clearance against time, and
+the paths, one line style per run) and the table of their metrics as
+``comparison.csv`` and ``comparison.md``. The command line is
+:mod:`formation_trials.programs.compare`.
 """
 
-import argparse
 import csv
 import itertools
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -180,33 +178,3 @@ def write_comparison(runs, out_dir):
     text = '\n'.join(lines) + '\n'
     (out_dir / 'comparison.md').write_text(text, encoding='utf-8')
     return text
-
-
-def main(argv=None):
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog='compare', description='Two or more runs side by '
-                                     'side: one figure and one table of their metrics.')
-    parser.add_argument('runs', type=Path, nargs='+', help='output directories of runs')
-    parser.add_argument('--out', type=Path, required=True, help='output directory')
-    parser.add_argument('--labels', nargs='+', help='one label per run (default: directory names)')
-    args = parser.parse_args(argv)
-    if len(args.runs) < 2:
-        print('compare: give two or more run directories', file=sys.stderr)
-        return 2
-    if args.labels and len(args.labels) != len(args.runs):
-        print(f'compare: {len(args.labels)} labels for {len(args.runs)} runs', file=sys.stderr)
-        return 2
-    labels = args.labels or [None] * len(args.runs)
-    try:
-        runs = [Run(directory, label) for directory, label in zip(args.runs, labels)]
-    except RunError as err:
-        print(f'compare: {err}', file=sys.stderr)
-        return 2
-    print(write_comparison(runs, args.out), end='')
-    print(f'compare: comparison.png, comparison.csv and comparison.md in {args.out}',
-          file=sys.stderr)
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""``replay BAG [--rate R] [--topics T ...] [--loop]``: publishes a recorded bag again.
+"""A recorded bag published again: :class:`Replay`.
 
 Every message goes out as it was recorded (the CDR bytes, not re-encoded), on its
 topic with the QoS its publishers offered, at its recorded time: message n is
@@ -7,26 +7,16 @@ bag holds ``/clock``, which is replayed like any topic, so nodes and tools with
 ``use_sim_time`` see the trial's own time; ``/trial/scenario`` and
 ``/trial/provenance`` are replayed too (transient local), so the analysis or a
 marker node started later still gets them. RViz, Foxglove or any subscriber sees
-a past trial as if it were live. ``--loop`` starts the bag again after its last
-message until interrupted (as ``ros2 bag play --loop``; a lockstep bag's ``/clock``
-then jumps back to the trial's start each time). Exit status 0 at the end of the
-bag, or when a looping replay is interrupted; 130 when a single play is
-interrupted; 2 with one line for a bag that cannot be read.
+a past trial as if it were live. Looping starts the bag again after its last
+message until stopped (as ``ros2 bag play --loop``; a lockstep bag's ``/clock``
+then jumps back to the trial's start each time). The command line is
+:mod:`formation_trials.programs.replay`.
 """
 
-import argparse
-import sys
 import time
-from pathlib import Path
-
-import rclpy
-from rclpy.node import Node
 
 from formation_trials.bag import BagError, bag_contents, offered_qos, read_messages
 from formation_trials.qos_matching import UnknownType, message_class, publisher_qos
-from formation_common.executor import init_with_stop_flag
-
-EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 
 
 class Replay:
@@ -100,50 +90,3 @@ class Replay:
             self.publishers[topic].publish(data)
             self.published += 1
         return True
-
-
-def main(argv=None):
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog='replay', description='Publish a recorded bag again '
-                                     'with its recorded timing.')
-    parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
-    parser.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
-    parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
-    parser.add_argument('--start-delay-s', type=float, default=1.0,
-                        help='wait before the first message, for subscribers to match (default 1)')
-    parser.add_argument('--linger-s', type=float, default=1.0,
-                        help='keep the publishers after the last message (default 1)')
-    parser.add_argument('--loop', action='store_true',
-                        help='play the bag again and again until interrupted')
-    args = parser.parse_args(argv)
-    stop = init_with_stop_flag()
-    node = Node('trial_replay')
-    try:
-        try:
-            replay = Replay(node, args.bag, set(args.topics) if args.topics else None, args.rate)
-        except BagError as err:
-            print(f'replay: {err}', file=sys.stderr)
-            return EXIT_INPUT
-        for line in replay.skipped:
-            print(f'replay: not replayed: {line}', file=sys.stderr)
-        print(f'replay: {len(replay.publishers)} topics from {args.bag} at rate {args.rate:g}',
-              file=sys.stderr)
-        try:
-            finished = replay.run(lambda: bool(stop), args.start_delay_s, args.loop)
-        except BagError as err:
-            print(f'replay: {err}', file=sys.stderr)
-            return EXIT_INPUT
-        if finished:
-            # Reliable delivery of the last messages needs the publishers alive a moment.
-            end = time.monotonic() + args.linger_s
-            while not stop and time.monotonic() < end:
-                time.sleep(0.05)
-        print(f'replay: {replay.published} messages published', file=sys.stderr)
-        return EXIT_OK if finished or args.loop else EXIT_INTERRUPTED
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-if __name__ == '__main__':
-    sys.exit(main())

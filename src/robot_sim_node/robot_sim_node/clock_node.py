@@ -129,9 +129,9 @@ class LockstepClockNode(ProjectNode):
         histories.close()
         msg = DiagnosticArray(status=[DiagnosticStatus(
             level=DiagnosticStatus.ERROR, name=self.get_fully_qualified_name(), message=text,
-            values=[KeyValue(key='stalled_at_s', value=f'{t:.6f}'),
-                    KeyValue(key='silent', value=','.join(culprits)),
-                    KeyValue(key='behind', value='; '.join(behind))])])
+            values=[KeyValue(key=names.STALL_AT_KEY, value=f'{t:.6f}'),
+                    KeyValue(key=names.STALL_SILENT_KEY, value=','.join(culprits)),
+                    KeyValue(key=names.STALL_BEHIND_KEY, value='; '.join(behind))])])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(msg)
 

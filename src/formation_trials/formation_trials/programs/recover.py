@@ -3,8 +3,8 @@
 An MCAP writer puts the index, the summary and ``metadata.yaml`` only at close;
 a recorder killed mid-trial leaves chunks without them, which neither rosbags nor
 ``ros2 bag`` opens. This rewrites every complete chunk into a new, complete bag
-(default ``BAG.recovered`` beside it). Exit status 0, or 2 with one line naming the
-problem.
+(default ``BAG.recovered`` beside it; :func:`formation_trials.bag.recover`). Exit
+status 0, or 2 with one line naming the problem.
 """
 
 import argparse

@@ -1,0 +1,173 @@
+"""The runner's lifecycle client: drives the transitions of many lifecycle nodes at once.
+
+There is no ``ros2 lifecycle`` in the venv, and the runner needs more than one
+blocking call per node: every node of a trial is asked at once (a trial has up to
+hundreds), and a lost answer must be recovered without running a transition twice.
+:class:`ServiceCaller` is the one service helper (find the service within a deadline,
+await an answer for a while, call again), in the spirit of ros2_control's
+``controller_manager`` ``service_caller``; :func:`change_states` builds the
+lifecycle protocol on it. Kept apart from the trial so that it can be tested
+against a fake lifecycle server, without processes.
+"""
+
+import enum
+import time
+
+import rclpy
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+
+#: The primary state each transition the runner asks for starts from and ends in.
+TRANSITION_STATES = {
+    Transition.TRANSITION_CONFIGURE: (State.PRIMARY_STATE_UNCONFIGURED,
+                                      State.PRIMARY_STATE_INACTIVE),
+    Transition.TRANSITION_ACTIVATE: (State.PRIMARY_STATE_INACTIVE, State.PRIMARY_STATE_ACTIVE),
+    Transition.TRANSITION_DEACTIVATE: (State.PRIMARY_STATE_ACTIVE, State.PRIMARY_STATE_INACTIVE),
+}
+
+#: Seconds without an answer before the runner asks a node for its state.
+ANSWER_WAIT_S = 5.0
+
+
+class TransitionFailed(Exception):
+    """A lifecycle node that offered no service or refused a transition."""
+
+    def __init__(self, fqn, reason):
+        super().__init__(f'{fqn}: {reason}')
+        self.fqn = fqn
+        self.reason = reason
+
+
+class Fate(enum.Enum):
+    """What became of a request that has gone unanswered for a while."""
+
+    #: Nothing is known: wait on.
+    UNKNOWN = 'unknown'
+    #: The server did it; only its answer was lost.
+    CARRIED_OUT = 'carried out'
+    #: The server never got it: send it again.
+    NOT_RECEIVED = 'not received'
+
+
+class ServiceCaller:
+    """A client of one service whose every wait ends by one ``deadline`` (monotonic s).
+
+    As ros2_control's ``service_caller``, it waits for the service, awaits each
+    answer for a bounded time and calls again; unlike it, a request is sent before
+    its answer is awaited (so that many servers work at once), and it is sent again
+    only when the caller knows it never arrived: a request that is not idempotent
+    is never repeated blindly.
+    """
+
+    def __init__(self, node, executor, srv_type, name, deadline):
+        self._node = node
+        self._executor = executor
+        self.client = node.create_client(srv_type, name)
+        self.deadline = deadline
+
+    def destroy(self):
+        """Remove the client from its node."""
+        self._node.destroy_client(self.client)
+
+    def wait_for_service(self, waiting=None):
+        """Whether the service appeared by the deadline; ``waiting()`` is called
+        every 0.2 s meanwhile."""
+        while not self.client.wait_for_service(timeout_sec=0.2):
+            if waiting is not None:
+                waiting()
+            if time.monotonic() > self.deadline:
+                return False
+        return True
+
+    def send(self, request):
+        """Send ``request``; its future."""
+        return self.client.call_async(request)
+
+    def _spin(self, future, seconds):
+        rclpy.spin_until_future_complete(
+            self._node, future, executor=self._executor,
+            timeout_sec=max(0.1, min(seconds, self.deadline - time.monotonic())))
+        return future.done()
+
+    def call(self, request, seconds):
+        """The answer to ``request`` within ``seconds`` (and the deadline), or None."""
+        future = self.send(request)
+        return future.result() if self._spin(future, seconds) else None
+
+    def answer(self, future, request, answer_wait_s, fate):
+        """The answer to ``future``, a call of ``request``.
+
+        After every ``answer_wait_s`` without it, ``fate()`` says what became of the
+        request (:class:`Fate`): not received, it is sent again in place of the
+        first; carried out, there is no answer to wait for and None is returned.
+
+        Raises
+        ------
+        TimeoutError
+            At the deadline without an answer.
+        """
+        while not self._spin(future, answer_wait_s):
+            if time.monotonic() >= self.deadline:
+                raise TimeoutError(self.client.srv_name)
+            verdict = fate()
+            if verdict is Fate.CARRIED_OUT:
+                return None
+            if verdict is Fate.NOT_RECEIVED:
+                self.client.remove_pending_request(future)
+                future = self.send(request)
+        return future.result()
+
+
+def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
+    """Ask the lifecycle nodes ``fqns`` for ``transition``, all at once; wait for all.
+
+    ``waiting`` is called while services are awaited (the runner checks its
+    processes there). An answer can be lost: the service may reply before it has
+    matched this client's response reader (seen under load, once in a CI run). A
+    node that has not answered within :data:`ANSWER_WAIT_S` is asked for its state
+    (its single-threaded executor answers after any transition it is running): in
+    the target state it has done it; still in the start state, it never got the
+    request, which is sent again. A node that has moved on refuses the transition
+    a second time, so the request is never repeated blindly.
+
+    Raises
+    ------
+    TransitionFailed
+        Naming the first node that offers no ``change_state`` service within
+        ``timeout`` or does not succeed.
+    """
+    deadline = time.monotonic() + timeout
+    changers = {fqn: ServiceCaller(node, executor, ChangeState, f'{fqn}/change_state', deadline)
+                for fqn in fqns}
+    getters = {fqn: ServiceCaller(node, executor, GetState, f'{fqn}/get_state', deadline)
+               for fqn in fqns}
+    start_state, goal_state = TRANSITION_STATES[transition]
+    request = ChangeState.Request()
+    request.transition.id = transition
+
+    def fate(fqn):
+        state = getters[fqn].call(GetState.Request(), ANSWER_WAIT_S)
+        if state is None:
+            return Fate.UNKNOWN
+        current = state.current_state.id
+        if current == goal_state:
+            return Fate.CARRIED_OUT
+        return Fate.NOT_RECEIVED if current == start_state else Fate.UNKNOWN
+
+    try:
+        for fqn in fqns:
+            for caller in (changers[fqn], getters[fqn]):
+                if not caller.wait_for_service(waiting):
+                    raise TransitionFailed(fqn, 'no lifecycle service')
+        futures = {fqn: changers[fqn].send(request) for fqn in fqns}
+        for fqn in fqns:
+            try:
+                answer = changers[fqn].answer(futures[fqn], request, ANSWER_WAIT_S,
+                                              lambda fqn=fqn: fate(fqn))
+            except TimeoutError:
+                raise TransitionFailed(fqn, 'no answer') from None
+            if answer is not None and not answer.success:
+                raise TransitionFailed(fqn, 'refused')
+    finally:
+        for caller in (*changers.values(), *getters.values()):
+            caller.destroy()

@@ -1,0 +1,188 @@
+"""The processes of a trial: which there are, how each starts, and how they are stopped.
+
+A trial's nodes run in child processes started as ``ros2 run`` starts them (one node
+each, or many in a ``trial_container``), each with its log file, dying with the
+runner (``PR_SET_PDEATHSIG``). This module lays them out (:func:`trial_nodes`),
+starts them, has them print their Python stacks (SIGUSR1, handled by
+:func:`formation_common.executor.init_with_stop_flag`), and stops them: SIGINT, a
+grace period, then SIGKILL. It knows nothing of ROS beyond the command line, so the
+layout can be tested without starting anything; the trial itself is
+:mod:`formation_trials.trial`.
+"""
+
+import ctypes
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from ament_index_python.packages import get_package_prefix
+
+from formation_common.names import robot_namespace
+from formation_trials.container import container_arguments, hosted_nodes
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent():
+    # Runs in the child before exec: if the runner dies, even by SIGKILL, the
+    # kernel sends the child SIGTERM, so no node outlives its trial.
+    ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+class NodeProcess:
+    """One process of the trial, started as ``ros2 run`` would start it.
+
+    ``hosted`` lists the ``(executable, fully qualified name)`` of the lifecycle
+    nodes it runs (default: the one node ``namespace/name`` of ``executable``);
+    ``label`` names the process in logs and messages.
+    """
+
+    def __init__(self, package, executable, name, namespace='', arguments=(), hosted=None):
+        self.package = package
+        self.executable = executable
+        self.fqn = f'{namespace}/{name}'
+        self.label = self.fqn if hosted is None else name
+        self.namespace = namespace
+        self.arguments = list(arguments)
+        self.hosted = hosted or [(executable, self.fqn)]
+        self.popen = None
+        self.log_path = None
+        self.reported = False
+
+    def command(self, params_file, enclave_prefix=None):
+        """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
+        command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
+                                self.executable), *self.arguments,
+                   '--ros-args', '--params-file', str(params_file)]
+        if self.namespace:
+            command += ['-r', f'__ns:={self.namespace}']
+        if enclave_prefix:
+            # One enclave per process: a container's nodes share its participant.
+            command += ['--enclave', enclave_path(enclave_prefix, '/' + self.label.strip('/'))]
+        return command
+
+    def start(self, params_file, env, log_dir, enclave_prefix=None):
+        command = self.command(params_file, enclave_prefix)
+        self.log_path = log_dir / (self.label.strip('/').replace('/', '.') + '.log')
+        with open(self.log_path, 'w') as log:
+            self.popen = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                          stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+
+
+class ToolProcess(NodeProcess):
+    """The bag recorder or the marker publisher: a lifecycle node like the others,
+    with a params file of its own."""
+
+    def __init__(self, executable, params_file):
+        super().__init__('formation_trials', executable, executable)
+        self.params_file = params_file
+
+    def start(self, params_file, env, log_dir, enclave_prefix=None):
+        super().start(self.params_file, env, log_dir, enclave_prefix)
+
+
+def enclave_path(prefix, name):
+    """The SROS2 enclave of the process ``name`` (a node's fully qualified name, or a
+    container's) under ``prefix`` (e.g. ``/formation``)."""
+    return '/' + '/'.join(part for part in (prefix + '/' + name).split('/') if part)
+
+
+def container_process(name, robot_ids, trial_nodes=()):
+    """A ``trial_container`` process running those robots' nodes and trial-wide nodes."""
+    return NodeProcess('formation_trials', 'trial_container', name,
+                       arguments=container_arguments(robot_ids, trial_nodes),
+                       hosted=hosted_nodes(robot_ids, trial_nodes))
+
+
+def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
+    """The processes of a trial, in start order.
+
+    ``processes``: ``'per-node'`` (every node its own process), ``'one'`` (every node
+    in one ``trial_container``) or an integer K (robots K at a time in a
+    ``trial_container``; the reference generator, relay and clock their own). The
+    robots of ``remote_robots`` get no process: theirs run elsewhere.
+
+    Raises
+    ------
+    ValueError
+        For any other ``processes``.
+    """
+    if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
+        raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
+    ids = [spec.id for spec in scenario.robots if spec.id not in remote_robots]
+    if processes == 'one':
+        trial_wide = ['reference_generator', 'range_relay']
+        if mode == 'lockstep':
+            trial_wide.append('lockstep_clock')
+        return [container_process('trial_container', ids, trial_wide)]
+    nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
+             NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
+    if processes == 'per-node':
+        for rid in ids:
+            ns = robot_namespace(rid)
+            nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
+                      NodeProcess('formation_controller', 'formation_controller',
+                                  'formation_controller', ns)]
+    else:
+        for start in range(0, len(ids), processes):
+            group = ids[start:start + processes]
+            nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group))
+    if mode == 'lockstep':
+        nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
+    return nodes
+
+
+def tail(path, lines=15):
+    """The last ``lines`` lines of the log at ``path`` ('' if it cannot be read)."""
+    try:
+        return ''.join(Path(path).read_text(errors='replace').splitlines(True)[-lines:])
+    except OSError:
+        return ''
+
+
+def dump_stacks(procs, why, say):
+    """Have ``procs`` print their threads' Python stacks to their logs (SIGUSR1,
+    :func:`formation_common.executor.init_with_stop_flag`), and ``say`` where."""
+    procs = [proc for proc in procs if proc.popen is not None and proc.popen.poll() is None]
+    for proc in procs:
+        proc.popen.send_signal(signal.SIGUSR1)
+    if procs:
+        # The stack is printed by the signal handler itself; a moment for the write.
+        time.sleep(0.5)
+        for proc in procs:
+            say(f'{proc.label} ({why}): its Python stack is at the end of {proc.log_path}')
+
+
+def stop_processes(procs, say):
+    """Stop every started process of ``procs``: SIGINT, then SIGKILL after a grace
+    period (a process that needs it first prints its stack, :func:`dump_stacks`).
+
+    Returns whether a process that was alive ended with a non-zero code not reported
+    before (each is said).
+    """
+    # Destroying a node takes up to ~0.2 s on a loaded machine (each of its
+    # endpoints unmatches from the others of its process): a process of 67
+    # nodes needed over 10 s.
+    timeout = 10.0 + 0.3 * max(len(proc.hosted) for proc in procs)
+    started = [proc for proc in procs if proc.popen is not None]
+    alive = {proc for proc in started if proc.popen.poll() is None}
+    for proc in alive:
+        proc.popen.send_signal(signal.SIGINT)
+        # A frozen (stopped) process takes its SIGINT once continued.
+        proc.popen.send_signal(signal.SIGCONT)
+    deadline = time.monotonic() + timeout
+    failed = False
+    for proc in started:
+        try:
+            proc.popen.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            dump_stacks([proc], f'not stopped {timeout:g} s after SIGINT, killed', say)
+            proc.popen.kill()
+            proc.popen.wait()
+        if proc in alive and proc.popen.returncode != 0 and not proc.reported:
+            say(f'process {proc.label} ended with code {proc.popen.returncode} '
+                f'(log: {proc.log_path})')
+            failed = True
+    return failed

@@ -1,0 +1,91 @@
+"""``trial SCENARIO --out DIR [--realtime]``: one distributed trial, end to end.
+
+Every node of the trial in its own process (or ``--processes``: several robots per
+``trial_container``), configured, activated, followed and stopped; the outputs of
+the centralized simulation written to DIR from what the nodes published, and every
+topic recorded to ``DIR/bag``. The trial is :class:`formation_trials.trial.TrialRunner`;
+this is only its command line.
+
+Exit status: 0 for a clean trial; 1 for a collision or divergence; 2 for a scenario
+that cannot be run; 3 when a node could not start or be configured, a process died,
+or the lockstep exchange stalled; 130 when interrupted.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from formation_controller.scenario import ScenarioError
+from formation_trials.container import robot_id_list
+from formation_trials.trial import EXIT_OK, EXIT_SCENARIO, TrialRunner
+
+
+def _process_layout(text):
+    if text in ('per-node', 'one'):
+        return text
+    try:
+        robots = int(text)
+    except ValueError:
+        robots = 0
+    if robots < 1:
+        raise argparse.ArgumentTypeError(
+            f'expected per-node, one or a number of robots >= 1, got {text!r}')
+    return robots
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog='trial',
+                                     description='Run one distributed formation trial.')
+    parser.add_argument('scenario', type=Path)
+    parser.add_argument('--out', type=Path, required=True)
+    parser.add_argument('--realtime', action='store_true',
+                        help='wall-clock timers instead of lockstep sim time')
+    parser.add_argument('--delay-s', type=float, default=0.0,
+                        help='radio delay of every link [s]')
+    parser.add_argument('--loss', type=float, default=0.0, help='radio loss probability per link')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the radio loss draws')
+    parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: drawn per trial)')
+    parser.add_argument('--network', action='store_true',
+                        help='discover across machines (default: this machine only)')
+    parser.add_argument('--stall-timeout-s', type=float, default=10.0,
+                        help='lockstep: wall seconds without a complete period before the '
+                             'trial ends, naming the silent node (default 10)')
+    parser.add_argument('--enclave-prefix',
+                        help='SROS2: start each node with --enclave PREFIX/<namespace>/<node>')
+    parser.add_argument('--print-enclaves', action='store_true',
+                        help='print the enclave of every node of the trial (with '
+                             '--enclave-prefix) and exit, for `ros2 security create_enclave`')
+    parser.add_argument('--processes', type=_process_layout, default='per-node',
+                        help="per-node (default: every node its own process), one (every node "
+                             "in one process) or K (K robots' nodes per process)")
+    parser.add_argument('--remote-robots', type=robot_id_list, default=[], metavar='IDS',
+                        help='comma-separated robots whose nodes run elsewhere (another '
+                             'machine): waited for, driven and recorded, never started or '
+                             'stopped')
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    parser.add_argument('--no-bag', action='store_true',
+                        help='do not record the trial to DIR/bag')
+    parser.add_argument('--markers', action='store_true',
+                        help='publish /trial/markers (MarkerArray) for RViz or Foxglove')
+    args = parser.parse_args(argv)
+    try:
+        runner = TrialRunner(args.scenario, args.out, 'realtime' if args.realtime else 'lockstep',
+                             relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
+                                    'seed': args.seed},
+                             domain_id=args.domain_id, network=args.network,
+                             stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
+                             processes=args.processes, remote_robots=args.remote_robots,
+                             enclave_prefix=args.enclave_prefix, record=not args.no_bag,
+                             markers=args.markers)
+    except ScenarioError as err:
+        print(f'trial: {err}', file=sys.stderr)
+        return EXIT_SCENARIO
+    if args.print_enclaves:
+        print('\n'.join(runner.enclaves(args.enclave_prefix or '/formation')))
+        return EXIT_OK
+    return runner.run(command_line=['trial', *(argv if argv is not None else sys.argv[1:])])
+
+
+if __name__ == '__main__':
+    sys.exit(main())

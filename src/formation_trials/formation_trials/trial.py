@@ -1,0 +1,488 @@
+"""One distributed trial, end to end: :class:`TrialRunner`.
+
+Starts every node of the trial as its own process, the way ``ros2 run`` starts it
+(the reference generator, the range relay, each robot's dynamics node and controller,
+and in lockstep the clock owner), with the parameters generated from the scenario;
+or several robots' nodes (or all nodes) per process in ``trial_container``
+processes (:mod:`formation_trials.container`); the layout and the processes are
+:mod:`formation_trials.processes`. It configures them (through
+:mod:`formation_trials.lifecycle_client`), waits until every topic has the
+publishers and subscribers it needs, activates them (the reference generator and
+the clock last, so the trial's time starts only when everything is active), follows
+what the nodes publish (:class:`TrialObserver`), prints a progress line, stops every
+process, and writes the same outputs as the centralized simulation, computed from
+what the nodes published. The command line is :mod:`formation_trials.programs.run`.
+
+A process that dies is reported at once, with its name and exit code. In lockstep
+the trial ends there (time cannot advance without it); in realtime it goes on to
+its end, so that what the others did about it is recorded, and the outputs are
+written either way. A lockstep period that does not complete is caught by the clock
+owner's watchdog (``stall_timeout_s``), whose report (:func:`stall_report`) names
+the silent node; the runner ends the trial on it.
+
+Exit status (:meth:`TrialRunner.run`): 0 for a clean trial; 1 for a collision or
+divergence; 3 when a node could not start or be configured, a process died, or the
+lockstep exchange stalled; 130 when interrupted; and, for the command line, 2 for a
+scenario that cannot be run (:class:`TrialRunner` raises ``ScenarioError``).
+"""
+
+import dataclasses
+import os
+import random
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import Transition
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from formation_trials.container import hosted_nodes
+from formation_controller.conversions import internals_from_msg
+from formation_common import names
+from formation_trials.lifecycle_client import TransitionFailed, change_states
+from formation_trials.params import write_params_file
+from formation_trials.periods import PeriodLog, build_trace, divergence
+from formation_trials.processes import ToolProcess, dump_stacks, enclave_path, stop_processes, \
+    tail, trial_nodes
+from formation_trials.markers import write_markers_params
+from formation_trials.recorder import write_recorder_params
+from formation_controller.scenario import ScenarioError, load_scenario
+from formation_trials.outputs import write_trial_outputs
+from formation_controller.simulation import progress_figures
+from formation_common.records import RecordError
+from reference_generator.conversions import reference_from_msg
+from formation_common.executor import init_with_stop_flag, make_executor
+from formation_common.lifecycle import quiet_subscription
+from formation_common.qos import EXCHANGE_QOS
+from robot_sim_node.conversions import planar_state
+
+EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
+#: lockstep trial of 36 participants started, one of 37 stalled at t = 0 (some
+#: participants never matched), and the same 37 started with --network.
+LOCALHOST_PARTICIPANTS = 36
+
+
+class TrialFailure(Exception):
+    """The trial could not run to its end; the message says which node and why."""
+
+
+@dataclasses.dataclass(frozen=True)
+class StallReport:
+    """The clock owner's report of a lockstep stall (its ERROR status on ``/diagnostics``).
+
+    Attributes
+    ----------
+    message : str
+        The line it logged, which ends the trial.
+    silent : tuple of str
+        Fully qualified names of the nodes that published nothing when asked.
+    behind : str
+        The first node behind in each waiting robot's chain: text that names nodes,
+        sometimes two alternatives (``/range_relay or a neighbour of ...``).
+    """
+
+    message: str
+    silent: tuple
+    behind: str
+
+    def blames(self, fqns):
+        """Whether the report blames one of the nodes ``fqns``: one named silent or,
+        with none silent, one named behind (whole names only)."""
+        if self.silent:
+            return any(fqn in self.silent for fqn in fqns)
+        return any(re.search(re.escape(fqn) + r'(?![\w/])', self.behind) for fqn in fqns)
+
+
+def stall_report(msg):
+    """The clock owner's :class:`StallReport` in the DiagnosticArray ``msg`` (the last
+    one, if several), or None."""
+    report = None
+    for status in msg.status:
+        if status.name == '/' + names.CLOCK_NODE and status.level == DiagnosticStatus.ERROR:
+            values = {value.key: value.value for value in status.values}
+            silent = values.get(names.STALL_SILENT_KEY, '')
+            report = StallReport(status.message, tuple(fqn for fqn in silent.split(',') if fqn),
+                                 values.get(names.STALL_BEHIND_KEY, ''))
+    return report
+
+
+def expected_endpoints(scenario, mode, recorded=False):
+    """``(topic, publishers, subscribers)`` every trial needs before it may start;
+    ``recorded``: the recorder subscribes to each of them too."""
+    lockstep = mode == 'lockstep'
+    out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
+    if lockstep:
+        out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
+    for spec in scenario.robots:
+        out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
+            (names.ODOM, 3 + lockstep), (names.CMD_WHEEL_TORQUE, 1), (names.BROADCAST, 1),
+            (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1), (names.INTERNALS, 1))]
+    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
+
+
+class TrialObserver(PeriodLog):
+    """What the runner hears of the trial, kept per control period (the bag is
+    :class:`formation_trials.recorder.TrialRecorderNode`'s)."""
+
+    def __init__(self, node, scenario, say):
+        super().__init__(scenario)
+        self._say = say
+        for rid in self.ids:
+            quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
+                               lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+            quiet_subscription(node, Float64MultiArray, names.robot_topic(rid, names.INTERNALS),
+                               lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
+        quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
+                           EXCHANGE_QOS)
+
+    def _on_odom(self, rid, msg):
+        t, *state = planar_state(msg)
+        self.add_odom(rid, t, tuple(state))
+
+    def _on_internals(self, rid, msg):
+        try:
+            record = internals_from_msg(msg)
+        except RecordError as err:
+            # Not recorded: the period then stays incomplete, and the stall report
+            # names this topic.
+            self._say(f'{names.robot_topic(rid, names.INTERNALS)} refused: {err}')
+            return
+        self.add_internals(rid, record)
+
+    def _on_reference(self, msg):
+        try:
+            ref = reference_from_msg(msg)
+        except RecordError as err:
+            self._say(f'/reference refused: {err}')
+            return
+        self.add_reference(ref)
+
+
+class TrialRunner:
+    """Runs one trial; see the module docstring.
+
+    Parameters
+    ----------
+    scenario_path : Path
+    out_dir : Path
+    mode : {'lockstep', 'realtime'}
+    relay : dict, optional
+        Range-relay parameters (delay_s, loss_probability, seed).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the trial; default: ``ROS_DOMAIN_ID`` if set, else one
+        drawn for this trial, so parallel trials on one machine do not meet.
+    network : bool
+        Open discovery to other machines (default: localhost only).
+    stall_timeout_s : float
+        Lockstep: wall seconds without a complete period before the clock owner
+        names the silent node and the trial ends (the runner itself gives up 20 s
+        later, should the clock owner be the silent one).
+    processes : {'per-node', 'one'} or int
+        How the nodes are spread over processes
+        (:func:`formation_trials.processes.trial_nodes`).
+    remote_robots : sequence of int
+        Robots whose nodes run in processes started elsewhere (another machine,
+        ``trial_container`` with the same params file): the runner waits for them,
+        drives their lifecycles and records them, but neither starts nor stops them.
+    enclave_prefix : str, optional
+        SROS2: start every process with ``--enclave <prefix>/<its name>`` and the
+        runner with ``<prefix>/trial_runner`` (:meth:`enclaves`).
+    record : bool
+        Record every topic of the trial to the bag ``out_dir/bag``.
+    markers : bool
+        Publish ``/trial/markers`` (MarkerArray) for RViz or Foxglove.
+    """
+
+    def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
+                 network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
+                 remote_robots=(), enclave_prefix=None, record=True, markers=False):
+        self.scenario_path = Path(scenario_path)
+        self.scenario = load_scenario(self.scenario_path)
+        self.out_dir = Path(out_dir)
+        self.mode = mode
+        self.relay = dict(relay or {})
+        env_domain = os.environ.get('ROS_DOMAIN_ID')
+        self.domain_id = domain_id if domain_id is not None else (
+            int(env_domain) if env_domain else random.Random().randrange(1, 101))
+        self.network = network
+        self.stall_timeout_s = stall_timeout_s
+        self.progress = progress
+        self.processes = processes
+        unknown = sorted(set(remote_robots) - {spec.id for spec in self.scenario.robots})
+        if unknown:
+            raise ScenarioError(f'remote robots {unknown} are not in the scenario')
+        self.remote_robots = sorted(remote_robots)
+        self.enclave_prefix = enclave_prefix
+        self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots)
+        self.record = record
+        if record:
+            self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml'))
+        self.markers = markers
+        if markers:
+            self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
+        self.died = []
+        self._stall = None
+
+    def enclaves(self, prefix):
+        """The SROS2 enclaves under ``prefix`` of the runner and of every process it
+        starts, for ``ros2 security create_enclave``."""
+        return [enclave_path(prefix, name)
+                for name in [names.RUNNER_NODE, *(proc.label for proc in self.nodes)]]
+
+    def _say(self, text):
+        print(f'trial: {text}', file=sys.stderr, flush=True)
+
+    def _environment(self):
+        env = dict(os.environ)
+        env['ROS_DOMAIN_ID'] = str(self.domain_id)
+        if self.network:
+            env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
+        else:
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env.pop('ROS_LOCALHOST_ONLY', None)
+        return env
+
+    def run(self, command_line=None):
+        """Run the trial to its end; return the exit status."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        log_dir = self.out_dir / 'logs'
+        log_dir.mkdir(exist_ok=True)
+        params_file = self.out_dir / 'params.yaml'
+        write_params_file(self.scenario, params_file, self.mode, self.relay,
+                          self.stall_timeout_s if self.mode == 'lockstep' else None)
+        env = self._environment()
+        if self.record:
+            # Like the other outputs, the bag of an earlier run into DIR is replaced.
+            shutil.rmtree(self.out_dir / 'bag', ignore_errors=True)
+            write_recorder_params(
+                self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
+                self.scenario_path.resolve(), params_file.resolve(),
+                ' '.join(command_line or ['trial']),
+                {'ros_domain_id': self.domain_id,
+                 'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}})
+        if self.markers:
+            write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
+        # The runner's own participant reads its discovery settings from the environment.
+        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
+            if key in env:
+                os.environ[key] = env[key]
+            else:
+                os.environ.pop(key, None)
+        self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
+                  f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
+                  + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else ''))
+        if not self.network and len(self.nodes) + 1 > LOCALHOST_PARTICIPANTS:
+            self._say(f'WARNING: {len(self.nodes) + 1} DDS participants with localhost-only '
+                      f'discovery; beyond {LOCALHOST_PARTICIPANTS} some never match here (the '
+                      'trial then stalls at t = 0): use --processes K (fewer processes) or '
+                      '--network')
+        init_args = None
+        if self.enclave_prefix:
+            init_args = ['trial', '--ros-args', '--enclave',
+                         enclave_path(self.enclave_prefix, names.RUNNER_NODE)]
+        # SIGINT and SIGTERM only raise a flag, turned into KeyboardInterrupt where the
+        # runner checks its processes.
+        self._signalled = init_with_stop_flag(init_args)
+        node = Node(names.RUNNER_NODE)
+        self._executor = make_executor()
+        self._executor.add_node(node)
+        status = EXIT_FAILURE
+        diverged = None
+        self._rows = 0
+        start_wall = time.monotonic()
+        try:
+            for proc in self.nodes:
+                proc.start(params_file, env, log_dir, self.enclave_prefix)
+            observer = TrialObserver(node, self.scenario, self._say)
+            quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
+                               EXCHANGE_QOS)
+            hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
+            hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
+            self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
+            self._wait_for_discovery(node)
+            # Everything that reacts to time first, then what starts it: the
+            # reference generator, then (lockstep) the clock, whose t = 0 tick the
+            # others must not miss.
+            starters = ('reference_generator', 'lockstep_clock')
+            groups = [[h for h in hosted if h[1] not in starters]]
+            groups += [[h for h in hosted if h[1] == name] for name in starters]
+            for group in groups:
+                if group:
+                    self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
+            start_wall = time.monotonic()
+            diverged = self._monitor(node, observer)
+            status = EXIT_UNSAFE if diverged else EXIT_OK
+            if self.died:
+                self._say(f'the trial ran to its end without {", ".join(self.died)}')
+                status = EXIT_FAILURE
+        except TrialFailure as err:
+            self._say(f'FAILED: {err}')
+            status = EXIT_FAILURE
+        except KeyboardInterrupt:
+            self._say('interrupted')
+            status = EXIT_INTERRUPTED
+        finally:
+            wall = time.monotonic() - start_wall
+            status = self._stop_all(status)
+            self._executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        # Whatever ended the trial, what was recorded up to there is written.
+        rows = self._rows
+        if rows > 0:
+            trace = build_trace(observer, rows, diverged)
+            metrics = write_trial_outputs(
+                trace, self.scenario_path, self.out_dir,
+                command_line=command_line or ['trial'], mode=self.mode,
+                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
+                       'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
+                       'processes': len(self.nodes), 'process_layout': self.processes,
+                       'remote_robots': self.remote_robots, 'died': self.died},
+                extra_metrics={'timing': observer.timing(wall)})
+            self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
+                      f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
+                      f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
+                      f'{_fmt(metrics["convergence_time_s"], "s")}')
+            self._say(f'metrics, samples and plots in {self.out_dir}')
+            if self.record:
+                self._say(f'every topic recorded in {self.out_dir / "bag"} '
+                          f'(./scripts/analyze, ./scripts/replay)')
+            if metrics['collisions'] and status == EXIT_OK:
+                self._say(f'{metrics["collisions"]} COLLISION samples')
+                status = EXIT_UNSAFE
+        return status
+
+    def _transition_all(self, node, transition, label, hosted, timeout=30.0):
+        """``hosted``: the ``(process, executable, fully qualified name)`` to change."""
+        try:
+            change_states(node, self._executor, [fqn for _, _, fqn in hosted], transition, timeout,
+                          waiting=self._check_processes)
+        except TransitionFailed as err:
+            proc = next(p for p, _, fqn in hosted if fqn == err.fqn)
+            if proc is None:
+                raise TrialFailure(f'{err.fqn} (started elsewhere) could not {label}: '
+                                   f'{err.reason}') from None
+            raise TrialFailure(f'{err.fqn} could not {label}: {err.reason} '
+                               f'(log: {proc.log_path}):\n' + tail(proc.log_path)) from None
+
+    def _wait_for_discovery(self, node, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        needed = expected_endpoints(self.scenario, self.mode, self.record)
+        while True:
+            short = [(topic, pubs, subs) for topic, pubs, subs in needed
+                     if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
+            if not short:
+                break
+            self._check_processes()
+            if time.monotonic() > deadline:
+                lines = ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
+                                  f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short)
+                raise TrialFailure(f'discovery incomplete after {timeout:g} s: {lines}')
+            self._executor.spin_once(timeout_sec=0.1)
+        # The runner sees the graph; give the other participants a moment to match
+        # the same endpoints before the first reliable message goes out.
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            self._executor.spin_once(timeout_sec=0.1)
+
+    def _check_processes(self, running=False):
+        """Report a process that died; raise unless the trial is ``running`` in realtime.
+
+        Raises
+        ------
+        KeyboardInterrupt
+            Once the runner was told to stop (SIGINT, SIGTERM).
+        """
+        if self._signalled:
+            raise KeyboardInterrupt
+        for proc in self.nodes:
+            code = proc.popen.poll()
+            if code is None or proc.reported:
+                continue
+            text = (f'process {proc.label} exited with code {code} (log: {proc.log_path}):\n'
+                    + tail(proc.log_path))
+            if not (running and self.mode == 'realtime'):
+                raise TrialFailure(text)
+            proc.reported = True
+            self.died.append(proc.label)
+            self._say(f'{text}the realtime trial goes on without it')
+
+    def _on_diagnostics(self, msg):
+        report = stall_report(msg)
+        if report is not None:
+            self._stall = report
+
+    def _monitor(self, node, observer):
+        sc = self.scenario
+        n_rows = sc.n_periods + 1
+        every = max(1, round(10.0 / sc.control_period_s))
+        limits = sc.divergence
+        printed = -1
+        last_progress = time.monotonic()
+        start = time.monotonic()
+        next_sample = start
+        while self._rows < n_rows:
+            rows = self._rows
+            self._executor.spin_once(timeout_sec=0.02)
+            self._check_processes(running=True)
+            if self.mode == 'lockstep':
+                while rows < n_rows and observer.complete(rows):
+                    rows += 1
+                    last_progress = time.monotonic()
+                self._rows = rows
+                if self._stall is not None:
+                    dump_stacks([proc for proc in self.nodes
+                                 if self._stall.blames([fqn for _, fqn in proc.hosted])],
+                                'silent in the stall', self._say)
+                    raise TrialFailure(self._stall.message)
+                if time.monotonic() - last_progress > self.stall_timeout_s + 20.0:
+                    raise TrialFailure(f'lockstep stalled at t = '
+                                       f'{rows * sc.control_period_s:.3f} s: nothing from '
+                                       f'{", ".join(observer.missing(rows))} for '
+                                       f'{self.stall_timeout_s + 20.0:g} s, and no word from '
+                                       f'/{names.CLOCK_NODE}')
+            else:
+                now = time.monotonic()
+                while now >= next_sample and rows < n_rows:
+                    if observer.sample_latest(rows):
+                        rows += 1
+                    next_sample += sc.control_period_s
+            shown = (rows - 1) // every * every
+            if self.progress and rows and shown > printed:
+                printed = shown
+                self._progress(observer, shown, time.monotonic() - start)
+            self._rows = rows
+            diverged = divergence(observer, rows - 1, limits) if rows else None
+            if diverged:
+                self._say(f'DIVERGED: robot {diverged["robot"]} at t = {diverged["t_s"]:.3f} s: '
+                          f'{diverged["reason"]}')
+                return diverged
+        return None
+
+    def _progress(self, observer, k, wall):
+        ref = observer.reference[k]
+        specs = self.scenario.robots
+        states = [observer.odom[k][s.id] for s in specs]
+        clearance, error = progress_figures(
+            [st[0] for st in states], [st[1] for st in states],
+            [ref.x + s.offset[0] for s in specs], [ref.y + s.offset[1] for s in specs],
+            [s.safety_radius for s in specs])
+        t = k * self.scenario.control_period_s
+        self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
+                  f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
+
+    def _stop_all(self, status):
+        if stop_processes(self.nodes, self._say):
+            status = status or EXIT_FAILURE
+        return status
+
+
+def _fmt(value, unit):
+    return 'none' if value is None else f'{value:.3f} {unit}'
