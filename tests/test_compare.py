@@ -4,7 +4,7 @@ import json
 
 import yaml
 
-from formation_trials import compare
+from formation_trials.programs import compare
 from trial_checks import short_scenario
 
 

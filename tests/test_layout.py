@@ -31,7 +31,10 @@ ROS_MODULES = frozenset({
     'formation_controller.conversions', 'formation_controller.node',
     'formation_trials.analyze', 'formation_trials.container', 'formation_trials.markers',
     'formation_trials.qos_matching', 'formation_trials.recorder', 'formation_trials.replay',
-    'formation_trials.runner', 'formation_trials.topics',
+    'formation_trials.lifecycle_client', 'formation_trials.processes', 'formation_trials.trial',
+    'formation_trials.topics', 'formation_trials.programs.analyze',
+    'formation_trials.programs.replay', 'formation_trials.programs.run',
+    'formation_trials.programs.topics',
 })
 
 #: rosdep keys of the third-party Python modules the packages import; any other
@@ -46,11 +49,6 @@ PIP_ONLY = ('rosbags', 'mcap')
 MAX_LINES = 500
 #: What the docstring of a longer module says, in the sentence that gives the reason.
 LONG_MODULE_MARKER = 'over 500 lines'
-#: Longer modules without a reason, each with why it is allowed for now.
-LONG_MODULE_EXCEPTIONS = {
-    # Being split into smaller modules on another branch; remove when that lands.
-    'src/formation_trials/formation_trials/runner.py',
-}
 
 
 def project_modules():
@@ -226,17 +224,12 @@ def test_topic_names_are_spelled_only_in_the_names_module():
 def test_no_module_over_500_lines_without_a_reason(path):
     lines = len(path.read_text().splitlines())
     relative = str(path.relative_to(ROOT))
-    if lines <= MAX_LINES or relative in LONG_MODULE_EXCEPTIONS:
+    if lines <= MAX_LINES:
         return
     docstring = ast.get_docstring(ast.parse(path.read_text())) or ''
     assert LONG_MODULE_MARKER in ' '.join(docstring.split()), \
         f'{relative} has {lines} lines: split it, or say why in its docstring ' \
         f'("... {LONG_MODULE_MARKER} because ...")'
-
-
-def test_long_module_exceptions_are_still_needed():
-    assert all(len((ROOT / name).read_text().splitlines()) > MAX_LINES
-               for name in LONG_MODULE_EXCEPTIONS)
 
 
 def ros_imports(name):

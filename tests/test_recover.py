@@ -6,7 +6,7 @@ import subprocess
 import sys
 import textwrap
 
-from formation_trials import analyze, recover
+from formation_trials.programs import analyze as analyze_program, recover
 from formation_trials.bag import bag_contents
 from trial_checks import read_ros2_messages
 
@@ -44,7 +44,7 @@ def test_bag_of_a_writer_killed_by_sigkill_is_recovered(tmp_path):
             proc.kill()
             proc.wait()
     assert not (bag / 'metadata.yaml').exists()
-    assert analyze.main([str(bag), '--out', str(tmp_path / 'a')]) == 2
+    assert analyze_program.main([str(bag), '--out', str(tmp_path / 'a')]) == 2
 
     assert recover.main([str(bag)]) == 0
     recovered = tmp_path / 'bag.recovered'
