@@ -25,5 +25,8 @@ setup(
             'range_relay = robot_sim_node.relay_node:main',
             'lockstep_clock = robot_sim_node.clock_node:main',
         ],
+        'formation_common.robot_loops': [
+            'wheel_speed_pi = robot_sim_node.wheel_speed_loop:WheelSpeedPI',
+        ],
     },
 )

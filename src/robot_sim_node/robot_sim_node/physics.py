@@ -13,6 +13,8 @@ and plain IEEE double arithmetic gives the same bits in every process that calls
 import math
 from dataclasses import dataclass
 
+from formation_common.robot_loop import LoopState
+
 _POSITIVE_FIELDS = ('r', 'b', 'mc', 'mw')
 _NON_NEGATIVE_FIELDS = ('a', 'Ic', 'Iw', 'Im', 'd11', 'd22')
 
@@ -375,6 +377,55 @@ class RobotPhysics:
                 f'tau_right = {tau1!r}, tau_left = {tau2!r} (state left unchanged)')
         s.x, s.y, s.phi, s.omega_right, s.omega_left = x, y, phi, w1, w2
         self.torque_limit_hits += hits
+
+    def step_with_loop(self, loop, t0, dt, substeps, brake=False):
+        """Advance by ``dt`` under a loop beside the motors, consulted every substep.
+
+        Each of the ``substeps`` RK4 steps of ``dt / substeps`` holds the torques
+        ``loop.torques(t, state)`` (``loop.brake`` with ``brake``) computed from the
+        state at its start ``t = t0 + i dt / substeps``: the loop runs at the
+        integration rate, as a drive runs faster than the network that sets its set
+        point. With a loop that returns constant torques the state is that of
+        :meth:`step`, bit for bit; the torques are clipped to ``+-torque_limit``
+        as there, each substep counting in :attr:`torque_limit_hits`.
+
+        Parameters
+        ----------
+        loop : formation_common.robot_loop.RobotLoop
+        t0 : float
+            Trial time [s] at which the period starts.
+        dt : float
+            Duration [s], finite and > 0.
+        substeps : int
+            Number of RK4 steps (and loop steps), >= 1.
+        brake : bool, optional
+            Consult ``loop.brake`` instead of ``loop.torques`` (a stale set point).
+
+        Returns
+        -------
+        tuple of float
+            ``(tau_right, tau_left)`` the loop asked for in the last substep.
+
+        Raises
+        ------
+        PhysicsError
+            As :meth:`step`, for a bad ``dt`` or ``substeps``, a non-finite torque
+            from the loop, or a diverging state; the substeps before it stay taken.
+        """
+        dt = _finite('dt', dt)
+        if not dt > 0.0:
+            raise PhysicsError(f'dt must be > 0, got {dt!r}')
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
+        h = dt / substeps
+        ask = loop.brake if brake else loop.torques
+        torques = (0.0, 0.0)
+        for i in range(substeps):
+            s = self.state
+            state = LoopState(s.x, s.y, s.phi, self.v, self.w, s.omega_right, s.omega_left)
+            torques = ask(t0 + i * h, state)
+            self.step(*torques, h, 1)
+        return torques
 
 
 def substeps_for(period, max_step):

@@ -1,0 +1,101 @@
+"""A velocity-controlled robot's own loop: a PI wheel-speed loop per wheel, as in a
+motor driver under ros2_control's diff_drive_controller.
+
+The set point is the body velocity ``(v, w)`` (what ``cmd_vel`` carries); it becomes
+the wheel speed set points ``(v + b w) / r`` (right, wheel 1) and ``(v - b w) / r``
+(left), and each wheel's torque is ``kp e + I``, ``e`` the wheel speed error, ``I``
+the integral term, limited to ``+-torque_limit_nm``.
+
+Anti-windup is conditional integration (clamping): the integral term holds while
+the wheel's torque is at its limit and the error would drive it further, and the
+term itself never leaves ``+-torque_limit_nm``. So a step the motor cannot follow
+does not charge the integrator, and the robot does not overshoot once the limit
+releases it. The integral is advanced by forward Euler: each call adds the previous
+call's error times the time since it (the loop runs once per integration substep,
+so that time is the substep).
+
+The default gains are for the project's robot (``scenarios/*.yaml``: wheel inertia
+``Mbar`` about 0.37-0.39 kg m^2 per wheel, wheel damping 5 N m s): ``ki / kp``
+places the PI zero on the damped wheel's own pole (``d / Mbar``, about 13 rad/s), so
+the closed loop is close to first order with the bandwidth ``kp / Mbar``, about
+100 rad/s (10 ms): ten times faster than the 10 ms network period can change the
+set point meaningfully, and well inside the 1 kHz loop rate.
+
+The module imports neither rclpy nor message types.
+"""
+
+import math
+
+from formation_common.robot_loop import RobotLoop, RobotLoopError
+
+#: The name this loop is registered under (entry-point group
+#: :data:`formation_common.robot_loop.ENTRY_POINT_GROUP`).
+NAME = 'wheel_speed_pi'
+
+
+class WheelSpeedPI(RobotLoop):
+    """PI wheel-speed loop with anti-windup; set point ``(v [m/s], w [rad/s])``."""
+
+    COMMAND_FIELDS = ('v', 'w')
+    PARAMETERS = {
+        'kp': (40.0, 'proportional gain per wheel [N m s/rad]'),
+        'ki': (520.0, 'integral gain per wheel [N m/rad]'),
+        'torque_limit_nm': (150.0, 'largest torque the loop asks of one wheel [N m]'),
+    }
+
+    def __init__(self, config, r, b):
+        super().__init__(config, r, b)
+        for name, value in self.config.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise RobotLoopError(f'{name} must be a finite number > 0, got {value!r}')
+        self._kp = float(self.config['kp'])
+        self._ki = float(self.config['ki'])
+        self._limit = float(self.config['torque_limit_nm'])
+        self._setpoints = (0.0, 0.0)
+        self._integral = [0.0, 0.0]
+        # (t, errors, integrating) of the previous call: what the next one integrates.
+        self._last = None
+
+    def set_command(self, t, values):
+        values = tuple(values)
+        if len(values) != len(self.COMMAND_FIELDS):
+            raise RobotLoopError(f'a set point is {self.COMMAND_FIELDS}, got {values!r}')
+        v, w = values
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise RobotLoopError(f'non-finite set point (v, w) = ({v}, {w})')
+        self._setpoints = ((v + self.b * w) / self.r, (v - self.b * w) / self.r)
+
+    def torques(self, t, state):
+        return self._pi(t, self._setpoints, state)
+
+    def brake(self, t, state):
+        """The loop with the set point zero: the drive stops the wheels itself."""
+        return self._pi(t, (0.0, 0.0), state)
+
+    def internals(self):
+        return {'omega_set_right': self._setpoints[0], 'omega_set_left': self._setpoints[1],
+                'integral_right': self._integral[0], 'integral_left': self._integral[1]}
+
+    def _pi(self, t, setpoints, state):
+        if self._last is not None:
+            t_last, errors, integrating = self._last
+            h = t - t_last
+            for n in (0, 1):
+                if integrating[n] and h > 0.0:
+                    self._integral[n] = _clip(self._integral[n] + self._ki * errors[n] * h,
+                                              self._limit)
+        errors = (setpoints[0] - state.omega_right, setpoints[1] - state.omega_left)
+        out = []
+        integrating = []
+        for e, integral in zip(errors, self._integral):
+            raw = self._kp * e + integral
+            tau = _clip(raw, self._limit)
+            # Saturated with an error that pushes further: integrating would wind up.
+            integrating.append(tau == raw or (raw > 0.0) != (e > 0.0))
+            out.append(tau)
+        self._last = (t, errors, integrating)
+        return out[0], out[1]
+
+
+def _clip(value, limit):
+    return max(-limit, min(limit, value))
