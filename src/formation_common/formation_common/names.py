@@ -16,6 +16,12 @@ from dataclasses import dataclass
 #: node has done its part of a period) and ``realtime`` (wall-clock timers).
 MODES = ('lockstep', 'realtime')
 
+#: What a controller sends its robot (its ``output`` parameter): wheel torques on
+#: ``cmd_wheel_torque`` (the project's simulated robot), the same torques in the joint
+#: order of a ros2_control JointGroupEffortController, or a body velocity set point
+#: for a velocity-controlled robot (what diff_drive_controller takes).
+OUTPUTS = ('wheel_torque', 'effort', 'velocity')
+
 #: The namespace of one robot's nodes and topics; ``{id}`` is its integer id.
 ROBOT_NAMESPACE_FORMAT = '/robot_{id}'
 
@@ -68,6 +74,8 @@ TRIAL_MARKERS = Topic('/trial/markers', 'visualization_msgs/msg/MarkerArray')
 ODOM = Topic('odom', 'nav_msgs/msg/Odometry')
 JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState')
 CMD_WHEEL_TORQUE = Topic('cmd_wheel_torque', 'sensor_msgs/msg/JointState')
+CMD_VEL = Topic('cmd_vel', 'geometry_msgs/msg/TwistStamped')
+EFFORT_COMMANDS = Topic('effort_controller/commands', 'std_msgs/msg/Float64MultiArray')
 BROADCAST = Topic('radio/broadcast', RECORD_TYPE)
 NEIGHBOUR_STATES = Topic('radio/neighbour_states', RECORD_TYPE)
 NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', RECORD_TYPE)

@@ -103,3 +103,19 @@ def torques(msg):
     if not (math.isfinite(tau_right) and math.isfinite(tau_left)):
         raise CommandError(f'non-finite wheel torque ({tau_right}, {tau_left})')
     return seconds(msg.header.stamp), tau_right, tau_left
+
+
+def velocity_command(msg):
+    """``(t, v, w)`` of a ``geometry_msgs/TwistStamped`` set point: ``linear.x`` [m/s]
+    and ``angular.z`` [rad/s] in the body frame; the other components are ignored, as
+    diff_drive_controller ignores them.
+
+    Raises
+    ------
+    CommandError
+        If ``v`` or ``w`` is not finite.
+    """
+    v, w = msg.twist.linear.x, msg.twist.angular.z
+    if not (math.isfinite(v) and math.isfinite(w)):
+        raise CommandError(f'non-finite velocity set point (v, w) = ({v}, {w})')
+    return seconds(msg.header.stamp), v, w
