@@ -9,10 +9,17 @@ Its radio messages are record arrays (see :mod:`reference_generator.conversions`
   :data:`BROADCAST_FIELDS`, the robot's state, its own reference ``q_id`` and the
   phase-1 terms of the law at time ``t`` (:class:`formation_controller.law.SharedTerms`);
 - ``internals``: :data:`INTERNAL_FIELDS`, one record per control instant.
+
+Its commands to the robot (parameter ``output``): the wheel-torque JointState of
+:func:`robot_sim_node.conversions.wheel_command`, :func:`effort_msg` and
+:func:`velocity_msg`.
 """
 
+from geometry_msgs.msg import TwistStamped
+from std_msgs.msg import Float64MultiArray
+
 from formation_common.records import RecordError, pack_records, unpack_records
-from robot_sim_node.conversions import STATE_FIELDS
+from robot_sim_node.conversions import STATE_FIELDS, stamp
 
 from formation_controller.law import RobotState, SharedTerms
 
@@ -83,6 +90,25 @@ def internals_from_msg(msg):
     if len(rows) != 1:
         raise RecordError(f'an internals message holds one record, got {len(rows)}')
     return dict(zip(INTERNAL_FIELDS, rows[0]))
+
+
+def effort_msg(joints, wheel_joints, tau_right, tau_left):
+    """The torques [N m] as a ros2_control JointGroupEffortController takes them: one
+    entry per name of ``joints`` (the controller's order), each the torque of the
+    wheel ``wheel_joints`` (``[right, left]``) names; no layout, no stamp."""
+    torque_of = dict(zip(wheel_joints, (tau_right, tau_left)))
+    return Float64MultiArray(data=[torque_of[name] for name in joints])
+
+
+def velocity_msg(t, frame_id, v, w):
+    """A body velocity set point: ``linear.x`` = ``v`` [m/s], ``angular.z`` = ``w``
+    [rad/s] in ``frame_id`` (the robot's base frame), stamped ``t`` [s]."""
+    msg = TwistStamped()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = frame_id
+    msg.twist.linear.x = v
+    msg.twist.angular.z = w
+    return msg
 
 
 def _robot_id(value):

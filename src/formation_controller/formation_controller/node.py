@@ -1,10 +1,12 @@
 """``formation_controller``: one robot's controller node.
 
-Inputs (in the robot's namespace unless absolute): ``odom`` (its own state),
-``/reference`` (the common reference), ``radio/neighbour_states`` and
-``radio/neighbour_broadcasts`` (what the range relay lets it hear). Outputs:
-``radio/broadcast`` (its state, reference and phase-1 terms), ``cmd_wheel_torque``
-(wheel torques for its dynamics node) and ``internals`` (everything worth analysing).
+Inputs (in the robot's namespace unless absolute): ``odom`` (its own state, in
+``world_frame``: odometry in another frame is refused), ``/reference`` (the common
+reference), ``radio/neighbour_states`` and ``radio/neighbour_broadcasts`` (what the
+range relay lets it hear). Outputs: ``radio/broadcast`` (its state, reference and
+phase-1 terms), its command to the robot (``cmd_wheel_torque`` by default; the
+``output`` parameter of :mod:`formation_controller.command_output`, see
+docs/real_robot.md) and ``internals`` (everything worth analysing).
 
 One control instant runs the two phases of :mod:`formation_controller.law`:
 
@@ -30,7 +32,9 @@ w to zero (:func:`formation_controller.law.stopping_torques`), says so once per
 episode, and runs the law again as soon as it can. In realtime, when its own state
 is older than ``state_timeout_s`` it has no state to brake with: it commands zero
 torque, so the robot coasts to rest under its damping, as its dynamics node does
-when commands stop.
+when commands stop. With the velocity output the stopping command is the set point
+``(0, 0)`` (within the acceleration limits), and without a state of its own that set
+point at once: the robot's own velocity loop brakes.
 """
 
 import math
@@ -38,12 +42,11 @@ import sys
 import time
 
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from rclpy.clock import Clock, ClockType
 
-from formation_controller import conversions
+from formation_controller import command_output, conversions
 from formation_controller.law import (
     ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share, stopping_torques)
 from formation_controller.neighbours import NeighbourMemory
@@ -92,6 +95,7 @@ class FormationControllerNode(ProjectNode):
             Param('state_timeout_s', 0.5,
                   'realtime: an own state older than this gives zero torque [s]', low=0.0,
                   positive=True, read_only=False),
+            *command_output.parameters(),
         ])
         ids = [int(j) for j in p['pairs.ids'] if j != -1]
         if not len(ids) == len(p['pairs.a_m']) == len(p['pairs.b_m']) and ids:
@@ -124,9 +128,11 @@ class FormationControllerNode(ProjectNode):
         self._k = 0
         self._local = None
         self._pub_broadcast = self.publisher(Float64MultiArray, names.BROADCAST.name, EXCHANGE_QOS)
-        self._pub_cmd = self.publisher(JointState, names.CMD_WHEEL_TORQUE.name, EXCHANGE_QOS)
+        self._world_frame = p['world_frame']
+        self._output = command_output.CommandOutput(self, p)
+        self._pub_cmd = self._output.publisher
         self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
-        self.subscribe(Odometry, names.ODOM.name, self._on_odom, EXCHANGE_QOS)
+        self.subscribe(Odometry, names.ODOM.name, self._on_odom, command_output.odom_qos(p))
         self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS)
         self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_states,
                        EXCHANGE_QOS)
@@ -172,6 +178,10 @@ class FormationControllerNode(ProjectNode):
         return True
 
     def _on_odom(self, msg):
+        if msg.header.frame_id != self._world_frame:
+            self.reject(names.ODOM.name, f'odometry in frame {msg.header.frame_id!r}, not in the '
+                                         f'world frame {self._world_frame!r}')
+            return
         t, x, y, yaw, v, w = sim_conversions.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
             self.reject(names.ODOM.name, f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
@@ -297,11 +307,11 @@ class FormationControllerNode(ProjectNode):
             self._stopped_reason = 'stale state'
         # Stamped as the last command: a later stamp would make the dynamics node
         # refuse, as out of order, the law's next command (stamped with its reference).
-        self._command(self._command_t, 0.0, 0.0)
+        self._output.stop_without_state(self._command_t)
 
-    def _command(self, t, tau_right, tau_left):
+    def _command(self, t, tau_right, tau_left, velocity=(0.0, 0.0)):
         self._command_t = t
-        self._pub_cmd.publish(sim_conversions.wheel_command(t, tau_right, tau_left))
+        self._output.send(t, tau_right, tau_left, velocity)
 
     def _trial_time_now(self):
         """Realtime: the trial time [s] now, on the reference generator's clock."""
@@ -344,7 +354,7 @@ class FormationControllerNode(ProjectNode):
         if self._stopped_reason is not None:
             self.get_logger().info('law running again')
             self._stopped_reason = None
-        self._command(t, out.tau_right, out.tau_left)
+        self._command(t, out.tau_right, out.tau_left, (local.shared.alpha_v, out.alpha_w))
         age = max((t - sent for sent, _ in used_terms), default=0.0)
         remembered = sum(kn.source != 'heard' for kn in self._known)
         self._pub_internals.publish(conversions.internals_msg(

@@ -26,6 +26,8 @@ The file form (YAML; units in the key names)::
                  Iw: 0.005, Im: 0.0025, d11: 5.0, d22: 5.0}
       theta_hat0: [0, 0, 0, 0, 0, 0]
       torque_limit_nm: null       # optional, per wheel; null = unbounded
+      output: wheel_torque        # optional: wheel_torque, or velocity (a velocity-
+                                  # controlled robot: formation_controller.velocity_output)
     robots:
       - {id: 1, offset_m: [2.5, 2.5], initial_pose: [12.5, -2.5, 1.5708]}
       - {id: 2, offset_m: [-2.5, 2.5], initial_pose: [17.5, -2.5, 1.5708],
@@ -60,7 +62,11 @@ _TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'd
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
 _DIVERGENCE_KEYS = ('max_speed_mps', 'max_yaw_rate_radps')
 _ROBOT_OWN_KEYS = ('id', 'offset_m', 'initial_pose')
-_ROBOT_SHARED_KEYS = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0', 'torque_limit_nm')
+_ROBOT_SHARED_KEYS = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0',
+                      'torque_limit_nm', 'output')
+# A simulated robot takes torques or a velocity set point; the effort output is for a
+# controller beside ros2_control on a real robot's own computer.
+_SIMULATED_OUTPUTS = ('wheel_torque', 'velocity')
 _ROBOT_SHARED_REQUIRED = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0')
 _PHYSICAL_KEYS = ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')
 _PAIR_OPTIONAL = ('a_m', 'b_m')
@@ -95,6 +101,10 @@ class RobotSpec:
         Initial estimate of Theta (36), six entries.
     torque_limit : float or None
         Per-wheel torque limit [N m]; None leaves the torque unbounded, as in the paper.
+    output : str
+        What its controller sends it: ``'wheel_torque'`` (the torque law drives the
+        wheels) or ``'velocity'`` (``alpha_v``, ``alpha_w`` to the robot's own
+        wheel-speed loop).
     """
 
     id: int
@@ -105,6 +115,7 @@ class RobotSpec:
     physical: PhysicalParams
     theta_hat0: tuple[float, ...]
     torque_limit: float | None = None
+    output: str = 'wheel_torque'
 
 
 @dataclass(frozen=True)
@@ -363,6 +374,11 @@ def _shared_robot_fields(block, where):
         limit = block['torque_limit_nm']
         fields['torque_limit_nm'] = (
             None if limit is None else expect_number(limit, f'{where}.torque_limit_nm', positive=True))
+    if 'output' in block:
+        if block['output'] not in _SIMULATED_OUTPUTS:
+            raise ScenarioError(f'{where}.output: must be one of {", ".join(_SIMULATED_OUTPUTS)}, '
+                                f'got {describe(block["output"])}')
+        fields['output'] = block['output']
     return fields
 
 
@@ -421,6 +437,7 @@ def _robot(value, where, defaults):
         physical=physical,
         theta_hat0=fields['theta_hat0'],
         torque_limit=fields.get('torque_limit_nm'),
+        output=fields.get('output', 'wheel_torque'),
     )
 
 

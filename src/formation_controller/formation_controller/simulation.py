@@ -12,7 +12,9 @@ ascending id order, and each robot remembers the
 broadcasts it heard as the controller nodes do (:mod:`formation_controller.neighbours`),
 so a neighbour that just left its range is used until forgotten. Each controller
 sees its heading as the distributed controllers do, through the quaternion of its
-odometry.
+odometry. A robot with ``output: velocity`` is driven as its two nodes drive it
+(:class:`formation_controller.velocity_output.VelocityRobot`): the limited
+``alpha_v``, ``alpha_w`` into its own wheel-speed loop.
 """
 
 import math
@@ -22,6 +24,7 @@ import numpy as np
 from formation_controller.law import RobotController, RobotState, known_lyapunov_share
 from formation_controller.neighbours import NeighbourMemory
 from formation_controller.trace import Trace
+from formation_controller.velocity_output import VelocityRobot
 from robot_sim_node.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 from robot_sim_node.radio import RadioLinks
@@ -92,6 +95,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     sent = {}
     plants = [RobotPhysics(spec.physical, *spec.initial_pose, torque_limit=spec.torque_limit)
               for spec in specs]
+    drives = [VelocityRobot(spec.physical.r, spec.physical.b, dt) if spec.output == 'velocity'
+              else None for spec in specs]
     mbar = [spec.physical.mbar() for spec in specs]
     theta_true = np.array([spec.physical.true_theta() for spec in specs])
     inv_gamma = [1.0 / g for g in scenario.controller.gamma_diag]
@@ -138,7 +143,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         if k == n_rows - 1:
             break
         try:
-            _advance(plants, outs, specs, dt, substeps, limits, (k + 1) * dt)
+            _advance(plants, outs, specs, dt, substeps, limits, (k + 1) * dt,
+                     (t, drives, locals_))
         except SimulationDiverged as stop:
             diverged = stop.report
             break
@@ -213,10 +219,17 @@ def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma)
             + 0.5 * sum((th - hat) ** 2 * ig for th, hat, ig in zip(theta_true, theta_hat, inv_gamma)))
 
 
-def _advance(plants, outs, specs, dt, substeps, limits, t_next):
-    for spec, plant, out in zip(specs, plants, outs):
+def _advance(plants, outs, specs, dt, substeps, limits, t_next, velocity):
+    """Step every plant over the period; ``velocity`` is ``(t, drives, locals_)``:
+    the period's start, a :class:`VelocityRobot` (or None) and the phase-1 terms of
+    each robot."""
+    t, drives, locals_ = velocity
+    for spec, plant, out, drive, local in zip(specs, plants, outs, drives, locals_):
         try:
-            plant.step(out.tau_right, out.tau_left, dt, substeps)
+            if drive is None:
+                plant.step(out.tau_right, out.tau_left, dt, substeps)
+            else:
+                drive.advance(plant, t, local.shared.alpha_v, out.alpha_w, dt, substeps)
         except PhysicsError as err:
             raise SimulationDiverged(spec.id, t_next, str(err)) from None
         reason = absurd_speed(plant.v, plant.w, limits)

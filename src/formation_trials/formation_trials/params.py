@@ -63,6 +63,8 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
             **common, 'robot_id': spec.id, 'integration_step_s': scenario.integration_step_s,
             'initial_pose': list(spec.initial_pose),
             'torque_limit_nm': spec.torque_limit or 0.0,
+            # The velocity output drives a velocity-controlled robot.
+            'input': 'velocity' if spec.output == 'velocity' else 'wheel_torque',
             **{f'physical.{name}': getattr(phys, name)
                for name in ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')},
         }
@@ -77,7 +79,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
             'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi, 'gains.L_diag': list(gains.L_diag),
             'gains.gamma_diag': list(gains.gamma_diag), 'gains.p': gains.p,
             'theta_hat0': list(spec.theta_hat0), 'neighbour_hold_s': scenario.neighbour_hold_s,
-            **pairs,
+            'output': spec.output, **pairs,
         }
     return out
 

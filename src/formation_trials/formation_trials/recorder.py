@@ -56,6 +56,8 @@ def trial_topics(scenario, mode):
     out = [(topic.name, topic.type) for topic in trial_wide]
     for spec in scenario.robots:
         out += [(names.robot_topic(spec.id, topic), topic.type) for topic in ROBOT_TOPICS]
+        if spec.output == 'velocity':
+            out.append((names.robot_topic(spec.id, names.CMD_VEL), names.CMD_VEL.type))
     return out
 
 

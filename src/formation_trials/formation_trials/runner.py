@@ -264,8 +264,9 @@ def expected_endpoints(scenario, mode, recorded=False):
     if lockstep:
         out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
     for spec in scenario.robots:
+        command = names.CMD_VEL if spec.output == 'velocity' else names.CMD_WHEEL_TORQUE
         out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
-            (names.ODOM, 3 + lockstep), (names.CMD_WHEEL_TORQUE, 1), (names.BROADCAST, 1),
+            (names.ODOM, 3 + lockstep), (command, 1), (names.BROADCAST, 1),
             (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1), (names.INTERNALS, 1))]
     return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
