@@ -13,7 +13,8 @@ CORE_MODULES = [
     'formation_controller.simulation', 'formation_controller.trace', 'formation_trials.metrics',
     'formation_trials.outputs', 'formation_trials.plots', 'robot_sim_node.radio',
     'robot_sim_node.frames', 'formation_trials.periods', 'formation_trials.trial_figures',
-    'formation_trials.bag',
+    'formation_trials.bag', 'robot_sim_node.wheel_speed_loop', 'robot_sim_node.odometry_noise',
+    'formation_controller.velocity_output',
 ]
 
 
