@@ -16,10 +16,13 @@ so that time is the substep).
 
 The default gains are for the project's robot (``scenarios/*.yaml``: wheel inertia
 ``Mbar`` about 0.37-0.39 kg m^2 per wheel, wheel damping 5 N m s): ``ki / kp``
-places the PI zero on the damped wheel's own pole (``d / Mbar``, about 13 rad/s), so
-the closed loop is close to first order with the bandwidth ``kp / Mbar``, about
-100 rad/s (10 ms): ten times faster than the 10 ms network period can change the
-set point meaningfully, and well inside the 1 kHz loop rate.
+(13 rad/s) places the PI zero near the damped wheel's own pole (``d / Mbar``,
+13-14 rad/s), so the closed loop is close to first order with the bandwidth
+``kp / Mbar``, about 100 rad/s: much faster than the formation law changes its set
+point, and well inside the 1 kHz loop rate. On the true physics a step to
+(0.5 m/s, 0.8 rad/s) is within 1 % after 0.17 s, without overshoot (the rest of
+the pole-zero pair settles slowly); the 150 N m limit lets a wheel hold the
+6 rad/s yaw rates the law asks for in the swap scenario.
 
 The module imports neither rclpy nor message types.
 """
