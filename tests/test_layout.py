@@ -29,6 +29,7 @@ ROS_MODULES = frozenset({
     'robot_sim_node.clock_node', 'robot_sim_node.conversions', 'robot_sim_node.relay_node',
     'robot_sim_node.sim_node',
     'formation_controller.conversions', 'formation_controller.node',
+    'formation_controller.command_output',
     'formation_trials.analyze', 'formation_trials.container', 'formation_trials.markers',
     'formation_trials.qos_matching', 'formation_trials.recorder', 'formation_trials.replay',
     'formation_trials.lifecycle_client', 'formation_trials.processes', 'formation_trials.trial',

@@ -26,6 +26,8 @@ The file form (YAML; units in the key names)::
                  Iw: 0.005, Im: 0.0025, d11: 5.0, d22: 5.0}
       theta_hat0: [0, 0, 0, 0, 0, 0]
       torque_limit_nm: null       # optional, per wheel; null = unbounded
+      output: wheel_torque        # optional: wheel_torque, or velocity (a velocity-
+                                  # controlled robot: formation_controller.velocity_output)
     robots:
       - {id: 1, offset_m: [2.5, 2.5], initial_pose: [12.5, -2.5, 1.5708]}
       - {id: 2, offset_m: [-2.5, 2.5], initial_pose: [17.5, -2.5, 1.5708],
@@ -43,74 +45,37 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 from reference_generator.trajectories import Trajectory, TrajectoryError, from_config
-from robot_sim_node.physics import PhysicalParams, PhysicsError, substeps_for
+from robot_sim_node.physics import substeps_for
 
 from formation_common.bounded_yaml import YamlError, read_yaml_file
 from formation_controller.assumptions import (
     check_initial_clearance, check_k0, check_offset_spacing, check_pair)
 from formation_controller.config_fields import (
     ScenarioError, check_keys, describe, expect_integer, expect_mapping, expect_number,
-    expect_numbers, quote_names)
+    expect_numbers)
 from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
+from formation_controller.robot_spec import (
+    ROBOT_SHARED_KEYS, THETA_SIZE, RobotSpec, parse_robots, shared_robot_fields)
 
 #: Bounds of what a scenario may ask for, so a typing slip (``duration_s: 1e12``)
-#: is refused instead of allocating without end: a day of trial time, ten million
-#: control periods, and the 200 robots the range relay is measured at.
+#: is refused instead of allocating without end: a day of trial time and ten
+#: million control periods (the robots are bounded in robot_spec).
 MAX_DURATION_S = 86_400.0
 MAX_PERIODS = 10_000_000
-MAX_ROBOTS = 200
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
 _TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
                  'robot_defaults', 'pairs')
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
 _DIVERGENCE_KEYS = ('max_speed_mps', 'max_yaw_rate_radps')
-_ROBOT_OWN_KEYS = ('id', 'offset_m', 'initial_pose')
-_ROBOT_SHARED_KEYS = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0', 'torque_limit_nm')
-_ROBOT_SHARED_REQUIRED = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0')
-_PHYSICAL_KEYS = ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')
+# A simulated robot takes torques or a velocity set point; the effort output is for a
+# controller beside ros2_control on a real robot's own computer.
 _PAIR_OPTIONAL = ('a_m', 'b_m')
-_THETA_SIZE = 6
 # Bump functions smoother than C^3 are needed: alpha_w_dot differentiates beta'''.
 _MIN_BUMP_ORDER = 3
 # Relative slack when asking whether one period is a whole number of another: the
 # ratio of two decimal floats such as 150 / 0.01 is off by a few ulps.
 _WHOLE_TOLERANCE = 1e-9
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """One robot of a scenario.
-
-    Attributes
-    ----------
-    id : int
-        Robot id, unique in the scenario and non-negative (it names ROS namespaces).
-    offset : tuple of float
-        Formation offset l_i [m]: the robot's slot is q_od + l_i.
-    initial_pose : tuple of float
-        (x [m], y [m], yaw [rad]) of P0 at t = 0.
-    safety_radius : float
-        R_i [m].
-    comm_radius : float
-        Rc_i [m], strictly larger than R_i.
-    physical : PhysicalParams
-        True wheel-level parameters, for the physics only (the controller does not
-        know the mass, inertia and damping terms).
-    theta_hat0 : tuple of float
-        Initial estimate of Theta (36), six entries.
-    torque_limit : float or None
-        Per-wheel torque limit [N m]; None leaves the torque unbounded, as in the paper.
-    """
-
-    id: int
-    offset: tuple[float, float]
-    initial_pose: tuple[float, float, float]
-    safety_radius: float
-    comm_radius: float
-    physical: PhysicalParams
-    theta_hat0: tuple[float, ...]
-    torque_limit: float | None = None
 
 
 @dataclass(frozen=True)
@@ -305,9 +270,9 @@ def _parse(data):
     defaults = {}
     if 'robot_defaults' in top:
         block = expect_mapping(top['robot_defaults'], 'robot_defaults')
-        check_keys(block, 'robot_defaults', (), _ROBOT_SHARED_KEYS)
-        defaults = _shared_robot_fields(block, 'robot_defaults')
-    robots = _robots(top['robots'], defaults)
+        check_keys(block, 'robot_defaults', (), ROBOT_SHARED_KEYS)
+        defaults = shared_robot_fields(block, 'robot_defaults')
+    robots = parse_robots(top['robots'], defaults)
     check_offset_spacing(robots)
     pairs = _pairs(top.get('pairs', []), robots)
     check_initial_clearance(robots, pairs)
@@ -347,7 +312,7 @@ def _controller(value):
         k0=expect_number(block['k0'], 'controller.k0', positive=True),
         k_phi=expect_number(block['k_phi'], 'controller.k_phi', positive=True),
         L_diag=expect_numbers(block['L_diag'], 'controller.L_diag', 2, positive=True),
-        gamma_diag=expect_numbers(block['gamma_diag'], 'controller.gamma_diag', _THETA_SIZE, positive=True),
+        gamma_diag=expect_numbers(block['gamma_diag'], 'controller.gamma_diag', THETA_SIZE, positive=True),
         p=p,
     )
 
@@ -357,91 +322,6 @@ def _divergence(value):
     check_keys(block, 'divergence', (), _DIVERGENCE_KEYS)
     return DivergenceLimits(**{key: expect_number(item, f'divergence.{key}', positive=True)
                                for key, item in block.items()})
-
-
-def _shared_robot_fields(block, where):
-    """Check the ``robot_defaults`` keys present in ``block``; return their values.
-
-    ``physical`` comes back as a dict of the entries given, so that a robot can
-    override some of them and keep the others.
-    """
-    fields = {}
-    for key in ('safety_radius_m', 'comm_radius_m'):
-        if key in block:
-            fields[key] = expect_number(block[key], f'{where}.{key}', positive=True)
-    if 'physical' in block:
-        physical = expect_mapping(block['physical'], f'{where}.physical')
-        check_keys(physical, f'{where}.physical', (), _PHYSICAL_KEYS)
-        fields['physical'] = {key: expect_number(item, f'{where}.physical.{key}')
-                              for key, item in physical.items()}
-    if 'theta_hat0' in block:
-        fields['theta_hat0'] = expect_numbers(block['theta_hat0'], f'{where}.theta_hat0', _THETA_SIZE)
-    if 'torque_limit_nm' in block:
-        limit = block['torque_limit_nm']
-        fields['torque_limit_nm'] = (
-            None if limit is None else expect_number(limit, f'{where}.torque_limit_nm', positive=True))
-    return fields
-
-
-def _robots(value, defaults):
-    if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f'robots: must be a list of robots, got {describe(value)}')
-    if not value:
-        raise ScenarioError('robots: a scenario needs at least one robot')
-    if len(value) > MAX_ROBOTS:
-        raise ScenarioError(f'robots: {len(value)} robots, more than the {MAX_ROBOTS} a scenario '
-                            'may hold')
-    first_index = {}
-    robots = []
-    for index, entry in enumerate(value):
-        spec = _robot(entry, f'robots[{index}]', defaults)
-        if spec.id in first_index:
-            raise ScenarioError(
-                f'robots: duplicate id {spec.id} (robots[{first_index[spec.id]}] and robots[{index}])')
-        first_index[spec.id] = index
-        robots.append(spec)
-    return tuple(sorted(robots, key=lambda spec: spec.id))
-
-
-def _robot(value, where, defaults):
-    block = expect_mapping(value, where)
-    if 'id' not in block:
-        raise ScenarioError(f"{where}: missing key 'id'")
-    robot_id = expect_integer(block['id'], f'{where}.id')
-    if robot_id < 0:
-        raise ScenarioError(f'{where}.id: must not be negative (it names ROS namespaces), got {robot_id}')
-    where = f'robot {robot_id}'
-    check_keys(block, where, _ROBOT_OWN_KEYS, _ROBOT_SHARED_KEYS)
-    own = _shared_robot_fields(block, where)
-    fields = {**defaults, **own}
-    if 'physical' in defaults or 'physical' in own:
-        fields['physical'] = {**defaults.get('physical', {}), **own.get('physical', {})}
-    for key in _ROBOT_SHARED_REQUIRED:
-        if key not in fields:
-            raise ScenarioError(f'{where}: missing key {key!r} (give it on the robot or in robot_defaults)')
-    missing = [key for key in _PHYSICAL_KEYS if key not in fields['physical']]
-    if missing:
-        raise ScenarioError(
-            f'{where}.physical: missing key {quote_names(missing)} (give it on the robot or in robot_defaults)')
-    try:
-        physical = PhysicalParams(**fields['physical'])
-    except PhysicsError as err:
-        raise ScenarioError(f'{where}.physical: {err}') from err
-    safety, comm = fields['safety_radius_m'], fields['comm_radius_m']
-    if comm <= safety:
-        raise ScenarioError(
-            f'communication radius (Assumption 1.1): robot {robot_id} has comm_radius_m = {comm:g} m, '
-            f'not more than safety_radius_m = {safety:g} m')
-    return RobotSpec(
-        id=robot_id,
-        offset=expect_numbers(block['offset_m'], f'{where}.offset_m', 2),
-        initial_pose=expect_numbers(block['initial_pose'], f'{where}.initial_pose', 3),
-        safety_radius=safety,
-        comm_radius=comm,
-        physical=physical,
-        theta_hat0=fields['theta_hat0'],
-        torque_limit=fields.get('torque_limit_nm'),
-    )
 
 
 def _pairs(value, robots):
