@@ -20,7 +20,7 @@ from formation_common.qos import EXCHANGE_QOS
 from formation_controller.conversions import internals_from_msg
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-from formation_trials.runner import TransitionFailed, change_states
+from formation_trials.lifecycle_client import TransitionFailed, change_states
 from reference_generator.conversions import reference_to_msg
 from robot_sim_node.conversions import odometry, planar_state, seconds
 from test_distributed import spin_until, start_robot_1, wait_for_subscribers
@@ -47,7 +47,7 @@ def test_velocity_output_drives_velocity_controlled_robots_through_swap4(ros_pro
     no noise and no offset: the nodes' defaults change nothing)."""
     path = velocity_swap4(tmp_path, 60.0, 0.02)
     out = tmp_path / 'trial'
-    result = ros_processes.run_module('formation_trials.runner', str(path), '--out', str(out),
+    result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
     assert result.returncode == 0, result.stderr[-3000:]
     worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
