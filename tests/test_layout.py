@@ -13,7 +13,9 @@ CORE_MODULES = [
     'formation_controller.simulation', 'formation_controller.trace', 'formation_trials.metrics',
     'formation_trials.outputs', 'formation_trials.plots', 'robot_sim_node.radio',
     'robot_sim_node.frames', 'formation_trials.periods', 'formation_trials.trial_figures',
-    'formation_trials.bag',
+    'formation_trials.bag', 'formation_common.robot_loop', 'formation_controller.torque_law',
+    'formation_controller.robot_loop', 'formation_controller.prediction',
+    'formation_controller.realization', 'formation_controller.neighbours',
 ]
 
 

@@ -1,4 +1,5 @@
-"""The neighbour memory: which neighbours a robot uses when it did not hear them."""
+"""The neighbour memory: which neighbours a robot uses when it did not hear them, and
+neighbours predicted to the instant of use."""
 
 import math
 
@@ -6,6 +7,7 @@ import pytest
 
 from formation_controller.law import LawError, RobotState, SharedTerms
 from formation_controller.neighbours import NeighbourMemory, terms_at_rest
+from formation_controller.prediction import advance_state, advance_terms
 
 PAIRS = {2: (2.0, 4.0), 3: (2.0, 4.0)}
 
@@ -20,7 +22,8 @@ def terms(robot_id, alpha_v=0.4):
 
 def test_heard_now_is_used_as_heard_and_waits_for_its_terms():
     memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25)
-    known, forgotten = memory.select(0.0, (0.0, 0.0), {3: state(3.0, 0.0), 2: state(0.0, 3.0)})
+    known, forgotten = memory.select(0.0, (0.0, 0.0), {3: (0.0, state(3.0, 0.0)),
+                                                        2: (0.0, state(0.0, 3.0))})
     assert [kn.neighbour.id for kn in known] == [2, 3]
     assert all(kn.terms is None and kn.source == 'heard' and kn.age == 0.0 for kn in known)
     assert known[0].neighbour.a == 2.0 and known[0].neighbour.b == 4.0
@@ -72,7 +75,7 @@ def test_older_records_never_replace_newer_ones_and_strangers_are_ignored():
     memory.hear_broadcast(0.4, state(1.0, 0.0), terms(2, alpha_v=0.1))
     memory.hear_broadcast(0.5, state(1.0, 0.0), terms(9))
     memory.hear_state(0.5, 9, state(1.0, 0.0))
-    known, _ = memory.select(0.6, (0.0, 0.0), {9: state(1.0, 1.0)})
+    known, _ = memory.select(0.6, (0.0, 0.0), {9: (0.6, state(1.0, 1.0))})
     assert [(kn.neighbour.id, kn.terms.alpha_v) for kn in known] == [(2, 0.5)]
 
 
@@ -80,3 +83,64 @@ def test_older_records_never_replace_newer_ones_and_strangers_are_ignored():
 def test_bad_hold_times_are_refused(hold, silent):
     with pytest.raises(LawError, match='must be finite and > 0'):
         NeighbourMemory(PAIRS, hold, silent)
+
+
+# --- prediction to the instant of use ----------------------------------------------
+
+def on_arc(x0, y0, phi0, v, w, t):
+    """The exact pose of a unicycle after ``t`` on an arc of constant v, w."""
+    if w == 0.0:
+        return RobotState(x0 + v * t * math.cos(phi0), y0 + v * t * math.sin(phi0), phi0, v, w)
+    phi = phi0 + w * t
+    return RobotState(x0 + v / w * (math.sin(phi) - math.sin(phi0)),
+                      y0 - v / w * (math.cos(phi) - math.cos(phi0)), phi, v, w)
+
+
+@pytest.mark.parametrize('v, w', [(0.5, 0.3), (1.2, -2.5), (0.7, 0.0), (-0.4, 1e-3), (0.0, 1.0)])
+@pytest.mark.parametrize('dt', [0.02, 0.16, 1.5])
+def test_prediction_is_exact_on_an_arc_of_constant_v_w(v, w, dt):
+    start = on_arc(1.0, -2.0, 0.4, v, w, 0.0)
+    predicted = advance_state(start, dt)
+    expected = on_arc(1.0, -2.0, 0.4, v, w, dt)
+    for name in ('x', 'y', 'phi', 'v', 'w'):
+        assert getattr(predicted, name) == pytest.approx(getattr(expected, name), abs=1e-12)
+
+
+def test_fresh_information_is_not_touched():
+    s = state(1.0, 2.0)
+    assert advance_state(s, 0.0) is s
+    t = terms(2)
+    assert advance_terms(t, 0.0) is t
+
+
+def test_terms_advance_by_the_rates_they_carry_and_the_others_hold():
+    t = advance_terms(terms(2), 0.5)
+    assert t.omega == pytest.approx((1.05, 2.1)) and t.alpha_v == pytest.approx(0.425)
+    assert (t.omega_dot, t.alpha_phi, t.alpha_v_dot, t.phi_e_a_omega) == (
+        (0.1, 0.2), 0.3, 0.05, (0.01, 0.02))
+
+
+def test_memory_predicts_heard_and_remembered_states_and_decides_on_the_prediction():
+    memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25, predict=True)
+    moving = RobotState(3.0, 0.0, 0.0, 1.0, 0.0)   # straight along +x at 1 m/s
+    known, _ = memory.select(0.5, (0.0, 0.0), {3: (0.4, moving)})
+    assert known[0].age == pytest.approx(0.1)
+    assert known[0].neighbour.x == pytest.approx(3.1) and known[0].terms is None
+    memory.hear_broadcast(0.0, moving, terms(2))
+    (kn,), _ = memory.select(0.5, (0.0, 0.0))
+    assert kn.neighbour.x == pytest.approx(3.5)
+    assert kn.terms == advance_terms(terms(2), 0.5)
+    # Predicted beyond b_ij = 4 m: dropped, although its last broadcast was within.
+    assert memory.select(1.0, (0.0, 0.0)) == ([], [])
+    # Without prediction the same broadcast is used where it was.
+    memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25)
+    memory.hear_broadcast(0.0, moving, terms(2))
+    (kn,), _ = memory.select(1.0, (0.0, 0.0))
+    assert kn.neighbour.x == 3.0 and kn.terms == terms(2)
+
+
+def test_memory_with_prediction_changes_nothing_for_fresh_states():
+    heard = {3: (0.7, state(3.0, 0.0)), 2: (0.7, state(0.0, 3.0))}
+    plain = NeighbourMemory(PAIRS, 1.0, 0.25).select(0.7, (0.0, 0.0), heard)
+    predicted = NeighbourMemory(PAIRS, 1.0, 0.25, predict=True).select(0.7, (0.0, 0.0), heard)
+    assert predicted == plain

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from formation_controller.pairs import PairConstants, default_pair_constants
+from formation_controller.realization import TorqueLoop
 from formation_controller.scenario import (
     DivergenceLimits,
     ScenarioError,
@@ -18,7 +19,7 @@ from formation_controller.scenario import (
 )
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'src' / 'formation_controller' / 'config' / 'scenarios'
-SHIPPED = ('swap4', 'line6_sine', 'wedge8_figure_eight')
+SHIPPED = ('swap4', 'line6_sine', 'wedge8_figure_eight', 'sparse5_circle')
 
 
 @pytest.fixture
@@ -49,7 +50,7 @@ def refused(data, *fragments):
 def test_shipped_scenario_loads(name):
     scenario = load_scenario(SCENARIOS / f'{name}.yaml')
     assert scenario.name == name
-    assert scenario.sample_every == 10
+    assert scenario.sample_period_s == 0.1
     assert [spec.id for spec in scenario.robots] == list(range(1, len(scenario.robots) + 1))
 
 
@@ -121,6 +122,22 @@ def test_optional_keys_take_their_defaults(swap4):
     assert scenario.integration_step_s == 0.001
     assert scenario.divergence == DivergenceLimits()
     assert all(spec.torque_limit is None for spec in scenario.robots)
+    assert scenario.torque_loop == TorqueLoop('controller', 0.001)
+    assert scenario.neighbour_prediction is False
+
+
+def test_torque_loop_at_robot_takes_one_substep_per_loop_step(swap4):
+    swap4.update(control_period_s=0.02, integration_step_s=0.002,
+                 torque_loop={'at': 'robot', 'period_s': 0.0005}, neighbour_prediction=True)
+    scenario = parse_scenario(swap4)
+    assert scenario.torque_loop.at_robot and scenario.torque_loop.period_s == 0.0005
+    assert scenario.substeps == 40
+    assert scenario.neighbour_prediction is True
+    # The period alone, or the site alone, keeps the other default.
+    swap4['torque_loop'] = {'at': 'robot'}
+    assert parse_scenario(swap4).substeps == 20
+    swap4['torque_loop'] = {'period_s': 0.003}
+    assert parse_scenario(swap4).substeps == 10   # at the controller: integration_step_s
 
 
 def test_one_robot_is_enough(swap4):
@@ -400,6 +417,23 @@ REFUSALS = [
     _case('sample-period-below-control', _set(('sample_period_s',), 0.005),
           'sample_period_s = 0.005', 'whole number'),
     _case('duration-fraction', _set(('duration_s',), 150.005), 'duration_s = 150.005', 'whole number'),
+    # where the torque loop runs, and prediction
+    _case('torque-loop-not-mapping', _set(('torque_loop',), 'robot'), 'torque_loop', 'mapping'),
+    _case('torque-loop-unknown-key', _set(('torque_loop',), {'at': 'robot', 'rate_hz': 1000}),
+          'torque_loop', "unknown key 'rate_hz'"),
+    _case('torque-loop-unknown-site', _set(('torque_loop',), {'at': 'motor'}),
+          'torque_loop.at', 'controller, robot', "'motor'"),
+    _case('torque-loop-period-zero', _set(('torque_loop',), {'at': 'robot', 'period_s': 0.0}),
+          'torque_loop.period_s', 'positive'),
+    _case('torque-loop-period-fraction',
+          _set(('torque_loop',), {'at': 'robot', 'period_s': 0.0007}),
+          'torque_loop.period_s = 0.0007', 'control_period_s = 0.01', 'whole number'),
+    _case('torque-loop-period-above-step',
+          _set(('torque_loop',), {'at': 'robot', 'period_s': 0.002}),
+          'torque_loop.period_s = 0.002', 'integration_step_s = 0.001', 'one RK4 substep'),
+    _case('prediction-not-bool', _set(('neighbour_prediction',), 'yes please'),
+          'neighbour_prediction', 'true or false'),
+    _case('prediction-int', _set(('neighbour_prediction',), 1), 'neighbour_prediction'),
 ]
 
 

@@ -24,5 +24,10 @@ setup(
         'console_scripts': [
             'formation_controller = formation_controller.node:main',
         ],
+        # The robot-side loops this package offers, loaded by name by the dynamics
+        # node (formation_common.robot_loop), which never imports this package.
+        'formation_common.robot_loops': [
+            'formation_torque = formation_controller.robot_loop:FormationTorqueLoop',
+        ],
     },
 )

@@ -22,6 +22,7 @@ without ROS.
 
 import abc
 import importlib.metadata
+import math
 from dataclasses import dataclass
 
 #: The entry-point group robot-side loops are registered in.
@@ -55,10 +56,18 @@ class RobotLoop(abc.ABC):
 
     Subclasses set :attr:`COMMAND_FIELDS` (the named floats of one set point, in the
     order of the command record after its stamp ``t``) and :attr:`PARAMETERS`, and
-    implement the four methods. A loop is built from ``config``, a mapping that
-    holds every name of :attr:`PARAMETERS` (the node declares them as ROS
-    parameters ``robot_loop.<name>``), and from the robot's wheel radius ``r`` and
-    half axle ``b`` [m], which a real robot's loop knows too.
+    implement the three abstract methods. A loop is built from ``config``, a mapping
+    that holds every name of :attr:`PARAMETERS` (the node declares them as ROS
+    parameters ``robot_loop.<name>``), from the robot's wheel radius ``r`` and half
+    axle ``b`` [m], which a real robot's loop knows too, and from ``period_s`` [s],
+    the time between two calls of :meth:`torques` (or :meth:`brake`): the physics
+    substep, over which each answer is held.
+
+    Raises
+    ------
+    RobotLoopError
+        If ``config`` lacks a parameter, or ``r``, ``b`` or ``period_s`` is not a
+        finite number > 0.
     """
 
     #: Names of a set point's values (after its stamp ``t``).
@@ -67,13 +76,18 @@ class RobotLoop(abc.ABC):
     #: of the default is the parameter's type.
     PARAMETERS: dict = {}
 
-    def __init__(self, config, r, b):
+    def __init__(self, config, r, b, period_s):
         missing = [name for name in self.PARAMETERS if name not in config]
         if missing:
             raise RobotLoopError(f'{type(self).__name__}: missing parameters {missing}')
+        for name, value in (('r', r), ('b', b), ('period_s', period_s)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise RobotLoopError(f'{type(self).__name__}: {name} must be a finite number '
+                                     f'> 0, got {value!r}')
         self.config = {name: config[name] for name in self.PARAMETERS}
         self.r = r
         self.b = b
+        self.period_s = period_s
 
     @abc.abstractmethod
     def set_command(self, t, values):
@@ -83,7 +97,9 @@ class RobotLoop(abc.ABC):
     @abc.abstractmethod
     def torques(self, t, state):
         """``(tau_right, tau_left)`` [N m] for the substep that starts at trial time
-        ``t`` [s], from the robot's own :class:`LoopState` and the latest set point."""
+        ``t`` [s], from the robot's own :class:`LoopState` and the latest set point;
+        called once per substep, in order, so a loop may advance its own state
+        (an integrator, an estimate) by :attr:`period_s` here."""
 
     @abc.abstractmethod
     def brake(self, t, state):
@@ -91,7 +107,8 @@ class RobotLoop(abc.ABC):
         robot's own state: what the loop applies once its set point is stale."""
 
     def internals(self):
-        """``{name: value}`` the loop wants published and recorded (default: none)."""
+        """``{name: float}`` the loop wants published and recorded, as they are now
+        (default: none); the same names at every call."""
         return {}
 
 

@@ -9,9 +9,13 @@ has two phases, in the centralized simulation and in the distributed nodes alike
 1. :func:`local_terms` from the robot's own state, the reference and its neighbours'
    states: ``Omega``, ``Omega_dot``, ``alpha_phi``, ``alpha_v``, ``alpha_v_dot``,
    ``phi_e``. Its :class:`SharedTerms` go to the neighbours.
-2. :func:`control` from those terms and the neighbours' :class:`SharedTerms`:
-   ``alpha_w``, its exact time derivative, ``kappa``, the wheel torques (38) and the
-   adaptive update of Theta_hat.
+2. :func:`kinematic_command` from those terms and the neighbours' :class:`SharedTerms`:
+   ``alpha_w``, its exact time derivative and ``kappa``, which with ``alpha_v``,
+   ``alpha_v_dot`` and ``phi_e`` make the :class:`KinematicCommand`; then the wheel
+   torques (38) and the adaptive update of Theta_hat
+   (:func:`formation_controller.torque_law.torque_law`), either here, once per period
+   (:func:`control`, the single-rate law), or beside the robot every integration
+   substep (:mod:`formation_controller.robot_loop`).
 
 All arithmetic is scalar ``math`` on floats, with neighbours summed in the order
 given (ascending id by convention): the same inputs give the same bits in any
@@ -24,7 +28,7 @@ from dataclasses import dataclass
 
 from formation_controller.bump import Bump
 from formation_controller.heading import heading_terms, sinc_terms, wrap_angle
-
+from formation_controller.torque_law import KinematicCommand, torque_law
 
 
 class LawError(ValueError):
@@ -258,8 +262,8 @@ def local_terms(robot_id, offset, gains, bump, state, ref, neighbours, phi_e_pre
         pairs=tuple(pairs), ref=ref)
 
 
-def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
-    """Phase 2: ``alpha_w`` (33), its exact derivative, ``kappa``, the torques and update (38).
+def kinematic_command(local, neighbour_terms, gains):
+    """Phase 2, the network-rate part: ``alpha_w`` (33), its exact derivative and ``kappa``.
 
     Parameters
     ----------
@@ -268,14 +272,12 @@ def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
     neighbour_terms : sequence of SharedTerms
         The phase-1 terms of the neighbours of ``local``, same robots, same order.
     gains : ControllerGains
-    wheel_radius, half_axle : float
-        ``r`` and ``b`` [m]: the dimensions the controller knows (Assumption 1.3).
-    theta_hat : sequence of float
-        The current estimate Theta_hat (6 entries).
 
     Returns
     -------
-    ControlOutput
+    KinematicCommand
+        What the torque law (38) tracks: ``alpha_v, alpha_w``, their exact time
+        derivatives, ``kappa`` and ``phi_e``, all holding for the instant of ``local``.
 
     Raises
     ------
@@ -364,40 +366,49 @@ def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
                    + hz[2] * ref.phi_dot + a_ph * ref.phi_ddot
                    + hz[3] * ref.u_dot + a_u * ref.u_ddot)
 
-    ve = st.v - av
-    we = st.w - alpha_w
-    th = theta_hat
-    # Phi Theta_hat with Phi of (36)
-    f1 = st.w * st.w * th[0] - av * th[1] - avd * th[2]
-    f2 = -st.w * st.v * th[3] - alpha_w * th[4] - alpha_w_dot * th[5]
-    l1, l2 = gains.L_diag
-    u1 = -l1 * ve - f1 - (k_x * cphi + k_y * sphi)
-    u2 = -l2 * we - f2 - phi_e
-    gm = gains.gamma_diag
-    theta_hat_dot = (gm[0] * st.w * st.w * ve, -gm[1] * av * ve, -gm[2] * avd * ve,
-                     -gm[3] * st.w * st.v * we, -gm[4] * alpha_w * we, -gm[5] * alpha_w_dot * we)
+    return KinematicCommand(alpha_v=av, alpha_w=alpha_w, alpha_v_dot=avd,
+                            alpha_w_dot=alpha_w_dot, kappa=(k_x, k_y), phi_e=phi_e)
+
+
+def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
+    """Phase 2 of the single-rate law: :func:`kinematic_command`, then the torques and
+    update (38) from the same instant's state.
+
+    Parameters
+    ----------
+    local : LocalTerms
+        This robot's phase-1 result.
+    neighbour_terms : sequence of SharedTerms
+        The phase-1 terms of the neighbours of ``local``, same robots, same order.
+    gains : ControllerGains
+    wheel_radius, half_axle : float
+        ``r`` and ``b`` [m]: the dimensions the controller knows (Assumption 1.3).
+    theta_hat : sequence of float
+        The current estimate Theta_hat (6 entries).
+
+    Returns
+    -------
+    ControlOutput
+
+    Raises
+    ------
+    LawError
+        If ``neighbour_terms`` are not those of the phase-1 neighbours.
+    """
+    command = kinematic_command(local, neighbour_terms, gains)
+    st = local.state
+    out = torque_law(st.v, st.w, st.phi, command, gains.L_diag, gains.gamma_diag,
+                     wheel_radius, half_axle, theta_hat)
     return ControlOutput(
-        tau_right=(u1 + half_axle * u2) / wheel_radius,
-        tau_left=(u1 - half_axle * u2) / wheel_radius,
-        theta_hat_dot=theta_hat_dot, alpha_w=alpha_w, alpha_w_dot=alpha_w_dot,
-        kappa=(k_x, k_y), varpi_e=(ve, we))
+        tau_right=out.tau_right, tau_left=out.tau_left, theta_hat_dot=out.theta_hat_dot,
+        alpha_w=command.alpha_w, alpha_w_dot=command.alpha_w_dot, kappa=command.kappa,
+        varpi_e=out.varpi_e)
 
 
 def known_lyapunov_share(local):
     """Robot ``i``'s share of phi_II (37) that needs no true parameter:
     ``gamma_i + beta_i / 2 + phi_e_i^2 / 2``."""
     return local.goal + 0.5 * local.beta_sum + 0.5 * local.phi_e ** 2
-
-
-def stopping_torques(state, gains, wheel_radius, half_axle):
-    """Wheel torques that drive ``v`` and ``w`` to zero: ``B (-L varpi)``.
-
-    The velocity loop of (38) with zero virtual controls and no model terms: the
-    documented safe action of a controller that cannot run the law.
-    """
-    u1 = -gains.L_diag[0] * state.v
-    u2 = -gains.L_diag[1] * state.w
-    return (u1 + half_axle * u2) / wheel_radius, (u1 - half_axle * u2) / wheel_radius
 
 
 class RobotController:
@@ -460,3 +471,13 @@ class RobotController:
         used = self.theta_hat
         self.theta_hat = tuple(th + dt * d for th, d in zip(used, out.theta_hat_dot))
         return out, used
+
+    def kinematic(self, local, neighbour_terms):
+        """Run :func:`kinematic_command`: phase 2 when the torque law runs beside the
+        robot (the estimate then lives there, and is left as it is here).
+
+        Returns
+        -------
+        KinematicCommand
+        """
+        return kinematic_command(local, neighbour_terms, self.gains)

@@ -24,12 +24,19 @@ least ``b_ij`` away: its potential and every derivative the law uses are exactly
 zero there, so dropping it changes nothing, whereas keeping a robot that merely
 left the radio range would keep a ghost. Forgetting one within ``b_ij`` after
 ``hold_s`` is the single remaining switch, and it is logged by the nodes.
+
+With ``predict`` on, every state used is first advanced from its stamp to the
+instant of use along the neighbour's own ``v, w``
+(:func:`formation_controller.prediction.advance_state`), and a remembered
+broadcast's terms by their rates: the hold and the ``b_ij`` test above then work
+on the predicted state. A state heard for this very instant is used as it is.
 """
 
 import math
 from dataclasses import dataclass
 
 from formation_controller.law import LawError, NeighbourState, SharedTerms
+from formation_controller.prediction import advance_state, advance_terms
 
 
 def terms_at_rest(robot_id):
@@ -46,10 +53,12 @@ class Known:
     ----------
     neighbour : formation_controller.law.NeighbourState
     terms : formation_controller.law.SharedTerms or None
-        None when the neighbour was heard for this very instant (its terms of this
-        instant come in round 2).
+        None when the neighbour was heard this instant (its terms, of the state's
+        stamp, come in round 2); predicted like the state when the memory predicts.
     age : float
-        How old the state used is [s] (0 when heard for this instant).
+        How much older than the instant of use the state's stamp is [s] (0 when
+        heard for this very instant); with prediction the state has been advanced
+        over this age.
     source : {'heard', 'broadcast', 'state'}
         Rule 1, 2 or 3 of the module docstring.
     """
@@ -72,6 +81,9 @@ class NeighbourMemory:
     silent_s : float
         A neighbour whose latest broadcast is more than this [s] older than its
         latest relayed state counts as one whose controller is silent (rule 3).
+    predict : bool, optional
+        Advance every state (and remembered terms) to the instant of use
+        (module docstring); default False.
 
     Raises
     ------
@@ -79,13 +91,14 @@ class NeighbourMemory:
         If ``hold_s`` or ``silent_s`` is not a positive finite number.
     """
 
-    def __init__(self, pairs, hold_s, silent_s):
+    def __init__(self, pairs, hold_s, silent_s, predict=False):
         for name, value in (('hold_s', hold_s), ('silent_s', silent_s)):
             if not (math.isfinite(value) and value > 0.0):
                 raise LawError(f'{name} must be finite and > 0, got {value!r}')
         self._pairs = dict(pairs)
         self.hold_s = float(hold_s)
         self.silent_s = float(silent_s)
+        self.predict = bool(predict)
         self._broadcast = {}    # j -> (t, RobotState, SharedTerms)
         self._state = {}        # j -> (t, RobotState)
 
@@ -111,7 +124,8 @@ class NeighbourMemory:
         own_xy : tuple of float
             The robot's own position [m], to forget those at least ``b_ij`` away.
         heard_now : dict, optional
-            ``{j: RobotState}`` heard for this very instant (lockstep round 1);
+            ``{j: (t_j, RobotState)}`` heard this instant (lockstep round 1), each
+            with the stamp ``t_j`` it holds for (``t`` unless the link delays it);
             ids without pair constants are ignored.
 
         Returns
@@ -128,7 +142,11 @@ class NeighbourMemory:
                 continue
             a, b = self._pairs[j]
             if j in heard_now:
-                known.append(Known(_neighbour(j, heard_now[j], a, b), None, 0.0, 'heard'))
+                sent, state = heard_now[j]
+                age = t - sent
+                if self.predict:
+                    state = advance_state(state, age)
+                known.append(Known(_neighbour(j, state, a, b), None, age, 'heard'))
                 continue
             entry = self._recall(t, j)
             if entry is None:
@@ -139,9 +157,13 @@ class NeighbourMemory:
                 self._state.pop(j, None)
                 continue
             sent, state, terms, source = entry
+            age = t - sent
+            if self.predict:
+                state = advance_state(state, age)
+                terms = advance_terms(terms, age)
             if math.dist(own_xy, (state.x, state.y)) >= b:
                 continue
-            known.append(Known(_neighbour(j, state, a, b), terms, t - sent, source))
+            known.append(Known(_neighbour(j, state, a, b), terms, age, source))
         return known, forgotten
 
     def _recall(self, t, j):

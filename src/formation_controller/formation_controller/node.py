@@ -26,7 +26,7 @@ off, and a robot whose controller died (its dynamics still publish) is still avo
 
 If the law cannot run (a neighbour within a_ij, or in realtime a reference older
 than ``reference_timeout_s``), the controller commands the torques that bring v and
-w to zero (:func:`formation_controller.law.stopping_torques`), says so once per
+w to zero (:func:`formation_controller.torque_law.stopping_torques`), says so once per
 episode, and runs the law again as soon as it can. In realtime, when its own state
 is older than ``state_timeout_s`` it has no state to brake with: it commands zero
 torque, so the robot coasts to rest under its damping, as its dynamics node does
@@ -45,7 +45,8 @@ from rclpy.clock import Clock, ClockType
 
 from formation_controller import conversions
 from formation_controller.law import (
-    ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share, stopping_torques)
+    ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share)
+from formation_controller.torque_law import stopping_torques
 from formation_controller.neighbours import NeighbourMemory
 from formation_common import names
 from formation_common.records import RecordError
@@ -224,9 +225,9 @@ class FormationControllerNode(ProjectNode):
 
     def _heard_now(self, records):
         heard = {}
-        for _, j, state in records:
+        for sent, j, state in records:
             if j in self._pairs:
-                heard[j] = state
+                heard[j] = (sent, state)
             else:
                 self.get_logger().warning(f'heard robot {j}, which has no pair constants: ignored',
                                           throttle_duration_sec=5.0)
@@ -355,8 +356,8 @@ class FormationControllerNode(ProjectNode):
         if kind != self._stopped_reason:
             self.get_logger().error(f't = {t:.3f} s: {detail}; commanding v, w -> 0')
             self._stopped_reason = kind
-        tau_right, tau_left = stopping_torques(own, self._gains, self._ctrl.wheel_radius,
-                                               self._ctrl.half_axle)
+        tau_right, tau_left = stopping_torques(own.v, own.w, self._gains.L_diag,
+                                               self._ctrl.wheel_radius, self._ctrl.half_axle)
         self._command(t, tau_right, tau_left)
 
 

@@ -15,6 +15,8 @@ The file form (YAML; units in the key names)::
     sample_period_s: 0.1          # optional, default 0.1
     integration_step_s: 0.001     # optional, default 0.001 (largest RK4 substep)
     neighbour_hold_s: 3.0         # optional, default 3.0 (memory of a silent neighbour)
+    torque_loop: {at: controller, period_s: 0.001}   # optional, this default
+    neighbour_prediction: false   # optional, this default
     reference: {type: circle, center_m: [0.0, 0.0], radius_m: 15.0, speed_mps: 0.5}
     controller: {k0: 0.9, k_phi: 1.0, L_diag: [20.0, 20.0],
                  gamma_diag: [2, 2, 2, 2, 2, 2], p: 3}
@@ -35,6 +37,14 @@ The file form (YAML; units in the key names)::
 
 Pair constants default to ``a_ij = R_i + R_j`` and ``b_ij = min(Rc_i, Rc_j,
 |l_i - l_j|)`` (see :mod:`formation_controller.pairs`).
+
+``torque_loop`` says where the torque law (38) runs: ``at: controller`` (default)
+once per control period, the physics holding the torques (the single-rate law);
+``at: robot`` beside the robot every ``period_s`` on its own state (which needs
+``control_period_s`` a whole number of ``period_s``, and ``period_s`` no longer than
+``integration_step_s``: one RK4 substep per loop step). ``neighbour_prediction``
+advances neighbours from their stamp to the instant of use. See
+:mod:`formation_controller.realization`.
 """
 
 import copy
@@ -53,10 +63,11 @@ from formation_controller.config_fields import (
     expect_numbers, quote_names)
 from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
+from formation_controller.realization import TorqueLoop, parse_prediction, parse_torque_loop
 
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
 _TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
-                 'robot_defaults', 'pairs')
+                 'robot_defaults', 'pairs', 'torque_loop', 'neighbour_prediction')
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
 _DIVERGENCE_KEYS = ('max_speed_mps', 'max_yaw_rate_radps')
 _ROBOT_OWN_KEYS = ('id', 'offset_m', 'initial_pose')
@@ -157,6 +168,10 @@ class Scenario:
         ``(i, j) -> PairConstants`` for every unordered pair, ``i < j``.
     divergence : DivergenceLimits
         When a simulation gives up.
+    torque_loop : formation_controller.realization.TorqueLoop
+        Where the torque law runs.
+    neighbour_prediction : bool
+        Whether neighbours are predicted to the instant of use.
     """
 
     name: str
@@ -171,6 +186,8 @@ class Scenario:
     robots: tuple[RobotSpec, ...]
     pairs: Mapping[tuple[int, int], PairConstants]
     divergence: DivergenceLimits = field(default_factory=DivergenceLimits)
+    torque_loop: TorqueLoop = field(default_factory=TorqueLoop)
+    neighbour_prediction: bool = False
 
     def __post_init__(self):
         # Time is k * control_period_s for integer k, so a trial and its samples
@@ -191,7 +208,10 @@ class Scenario:
 
     @property
     def substeps(self):
-        """int: RK4 substeps per control period, so none exceeds ``integration_step_s``."""
+        """int: RK4 substeps per control period, so none exceeds ``integration_step_s``;
+        with the torque loop at the robot, one per loop step."""
+        if self.torque_loop.at_robot:
+            return self.torque_loop.substeps(self.control_period_s)
         return substeps_for(self.control_period_s, self.integration_step_s)
 
     def robot(self, robot_id):
@@ -296,6 +316,12 @@ def _parse(data):
     optional = {}
     if 'divergence' in top:
         optional['divergence'] = _divergence(top['divergence'])
+    if 'torque_loop' in top:
+        optional['torque_loop'] = parse_torque_loop(
+            top['torque_loop'], timing['control_period_s'],
+            timing.get('integration_step_s', Scenario.integration_step_s))
+    if 'neighbour_prediction' in top:
+        optional['neighbour_prediction'] = parse_prediction(top['neighbour_prediction'])
     defaults = {}
     if 'robot_defaults' in top:
         block = expect_mapping(top['robot_defaults'], 'robot_defaults')

@@ -12,7 +12,20 @@ ascending id order, and each robot remembers the
 broadcasts it heard as the controller nodes do (:mod:`formation_controller.neighbours`),
 so a neighbour that just left its range is used until forgotten. Each controller
 sees its heading as the distributed controllers do, through the quaternion of its
-odometry.
+odometry. With ``neighbour_prediction`` the states and terms of a delayed link or
+of the memory are advanced to the instant of use
+(:mod:`formation_controller.prediction`).
+
+Where the torque loop runs (``torque_loop.at``, :mod:`formation_controller.realization`):
+
+- ``controller``: phase 2 gives the wheel torques, held over the period (the
+  single-rate law; Theta_hat advances once per period in the controller);
+- ``robot``: phase 2 gives the kinematic command, which each robot's
+  :class:`~formation_controller.robot_loop.FormationTorqueLoop` holds to first
+  order; the loop is consulted inside the physics integration, once per substep of
+  ``torque_loop.period_s``, and Theta_hat lives in it. The trace's torque of a
+  period is then the loop's torque at its start, its Theta_hat the loop's estimate
+  there.
 """
 
 import math
@@ -21,6 +34,9 @@ import numpy as np
 
 from formation_controller.law import RobotController, RobotState, known_lyapunov_share
 from formation_controller.neighbours import NeighbourMemory
+from formation_controller.prediction import advance_terms
+from formation_controller.realization import loop_config
+from formation_controller.robot_loop import FormationTorqueLoop
 from formation_controller.trace import Trace
 from robot_sim_node.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
@@ -51,8 +67,19 @@ def make_memories(scenario):
             if other.id != spec.id:
                 pc = scenario.pair(spec.id, other.id)
                 pairs[other.id] = (pc.a, pc.b)
-        out.append(NeighbourMemory(pairs, scenario.neighbour_hold_s, scenario.neighbour_hold_s))
+        out.append(NeighbourMemory(pairs, scenario.neighbour_hold_s, scenario.neighbour_hold_s,
+                                   predict=scenario.neighbour_prediction))
     return out
+
+
+def make_loops(scenario):
+    """One :class:`FormationTorqueLoop` per robot of ``scenario`` (id order), stepped
+    once per physics substep; None when the torque loop runs in the controller."""
+    if not scenario.torque_loop.at_robot:
+        return None
+    h = scenario.control_period_s / scenario.substeps
+    return [FormationTorqueLoop(loop_config(spec, scenario.controller), spec.physical.r,
+                                spec.physical.b, h) for spec in scenario.robots]
 
 
 def make_radio(scenario, delay_s=0.0, loss_probability=0.0, seed=0):
@@ -88,6 +115,7 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     substeps = scenario.substeps
     controllers = make_controllers(scenario)
     memories = make_memories(scenario)
+    loops = make_loops(scenario)
     radio = radio if radio is not None else make_radio(scenario)
     sent = {}
     plants = [RobotPhysics(spec.physical, *spec.initial_pose, torque_limit=spec.torque_limit)
@@ -112,8 +140,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     for k in range(n_rows):
         t = k * dt
         try:
-            lyap, row = _period(scenario, k, specs, controllers, memories, plants, radio, sent,
-                                mbar, theta_true, inv_gamma)
+            lyap, row = _period(scenario, k, specs, controllers, memories, loops, plants, radio,
+                                sent, mbar, theta_true, inv_gamma)
         except SimulationDiverged as stop:
             diverged = stop.report
             break
@@ -128,7 +156,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
             rec['y_ref'][k, n] = ref.y + specs[n].offset[1]
             rec['phi_e'][k, n] = loc.phi_e
             theta_hat[k, n] = used[n]
-            torque[k, n] = (outs[n].tau_right, outs[n].tau_left)
+            if loops is None:
+                torque[k, n] = (outs[n].tau_right, outs[n].tau_left)
         heading_ref[k] = ref.phi
         lyapunov[k] = lyap
         rows = k + 1
@@ -136,12 +165,18 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
             progress(t, *progress_figures(rec['x'][k], rec['y'][k], rec['x_ref'][k],
                                           rec['y_ref'][k], radius))
         if k == n_rows - 1:
+            if loops is not None:
+                # The torque the loops would command at the trial's last instant.
+                torque[k] = [loop.torques(t, plant.loop_state())
+                             for loop, plant in zip(loops, plants)]
             break
         try:
-            _advance(plants, outs, specs, dt, substeps, limits, (k + 1) * dt)
+            first = _advance(plants, outs, loops, specs, k, dt, substeps, limits)
         except SimulationDiverged as stop:
             diverged = stop.report
             break
+        if loops is not None:
+            torque[k] = first
 
     return Trace(
         robot_ids=tuple(spec.id for spec in specs), safety_radius=radius,
@@ -154,12 +189,13 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         sample_every=scenario.sample_every, diverged=diverged)
 
 
-def _period(scenario, k, specs, controllers, memories, plants, radio, sent, mbar, theta_true,
-            inv_gamma):
+def _period(scenario, k, specs, controllers, memories, loops, plants, radio, sent, mbar,
+            theta_true, inv_gamma):
     """Both phases for every robot in period ``k``; returns phi_II and the row.
 
     ``sent`` keeps ``{period: {id: (RobotState, SharedTerms)}}`` of the periods a
-    delayed link may still deliver.
+    delayed link may still deliver. With ``loops``, phase 2 hands each loop its
+    kinematic command instead of computing torques.
     """
     dt = scenario.control_period_s
     t = k * dt
@@ -174,7 +210,7 @@ def _period(scenario, k, specs, controllers, memories, plants, radio, sent, mbar
     for spec, ctrl, memory, me in zip(specs, controllers, memories, states):
         delivered = radio.deliveries(spec.id, k)
         deliveries.append(delivered)
-        heard = {j: sent[k_sent][j][0] for j, k_sent in delivered}
+        heard = {j: (k_sent * dt, sent[k_sent][j][0]) for j, k_sent in delivered}
         known, _ = memory.select(t, (me.x, me.y), heard)
         known_by_robot.append(known)
         try:
@@ -187,14 +223,22 @@ def _period(scenario, k, specs, controllers, memories, plants, radio, sent, mbar
     lyap = 0.0
     for n, (ctrl, loc, known) in enumerate(zip(controllers, locals_, known_by_robot)):
         period_of = dict(deliveries[n])
-        terms = [sent[period_of[kn.neighbour.id]][kn.neighbour.id][1] if kn.terms is None
-                 else kn.terms for kn in known]
-        out, theta_used = ctrl.phase2(loc, terms, dt)
-        if not (math.isfinite(out.tau_right) and math.isfinite(out.tau_left)):
-            raise SimulationDiverged(specs[n].id, t, 'non-finite torque command')
+        terms = [_heard_terms(sent[period_of[kn.neighbour.id]][kn.neighbour.id][1], kn,
+                              memories[n].predict) if kn.terms is None else kn.terms
+                 for kn in known]
+        if loops is None:
+            out, theta_used = ctrl.phase2(loc, terms, dt)
+            if not (math.isfinite(out.tau_right) and math.isfinite(out.tau_left)):
+                raise SimulationDiverged(specs[n].id, t, 'non-finite torque command')
+            varpi_e = out.varpi_e
+        else:
+            out = ctrl.kinematic(loc, terms)
+            loops[n].set_command(t, command_values(out))
+            theta_used = loops[n].theta_hat
+            varpi_e = (loc.state.v - out.alpha_v, loc.state.w - out.alpha_w)
         outs.append(out)
         used.append(theta_used)
-        lyap += robot_lyapunov(known_lyapunov_share(loc), out.varpi_e, theta_used, mbar[n],
+        lyap += robot_lyapunov(known_lyapunov_share(loc), varpi_e, theta_used, mbar[n],
                                theta_true[n], inv_gamma)
         for j, k_sent in deliveries[n]:
             memories[n].hear_broadcast(k_sent * dt, *sent[k_sent][j])
@@ -205,6 +249,18 @@ def _period(scenario, k, specs, controllers, memories, plants, radio, sent, mbar
     return lyap, (ref, states, locals_, outs, used)
 
 
+def _heard_terms(terms, known, predict):
+    """The round-2 terms of a neighbour heard this instant, advanced like its state."""
+    return advance_terms(terms, known.age) if predict else terms
+
+
+def command_values(command):
+    """A :class:`~formation_controller.torque_law.KinematicCommand` as the values of
+    :attr:`FormationTorqueLoop.COMMAND_FIELDS`."""
+    return (command.alpha_v, command.alpha_w, command.alpha_v_dot, command.alpha_w_dot,
+            *command.kappa, command.phi_e)
+
+
 def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma):
     """Robot ``i``'s term of phi_II (37): its known share plus
     ``(varpi_e^T Mbar varpi_e + Theta_tilde^T Gamma^-1 Theta_tilde) / 2`` with the true values."""
@@ -213,15 +269,23 @@ def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma)
             + 0.5 * sum((th - hat) ** 2 * ig for th, hat, ig in zip(theta_true, theta_hat, inv_gamma)))
 
 
-def _advance(plants, outs, specs, dt, substeps, limits, t_next):
-    for spec, plant, out in zip(specs, plants, outs):
+def _advance(plants, outs, loops, specs, k, dt, substeps, limits):
+    """Every robot's physics over period ``k``: the held torques of ``outs``, or, with
+    ``loops``, each loop consulted every substep; returns the loops' first torques."""
+    t, t_next = k * dt, (k + 1) * dt
+    first = []
+    for n, (spec, plant) in enumerate(zip(specs, plants)):
         try:
-            plant.step(out.tau_right, out.tau_left, dt, substeps)
+            if loops is None:
+                plant.step(outs[n].tau_right, outs[n].tau_left, dt, substeps)
+            else:
+                first.append(plant.step_with_loop(loops[n].torques, t, dt, substeps))
         except PhysicsError as err:
             raise SimulationDiverged(spec.id, t_next, str(err)) from None
         reason = absurd_speed(plant.v, plant.w, limits)
         if reason:
             raise SimulationDiverged(spec.id, t_next, reason)
+    return first
 
 
 def absurd_speed(v, w, limits):

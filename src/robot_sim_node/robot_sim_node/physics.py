@@ -13,6 +13,8 @@ and plain IEEE double arithmetic gives the same bits in every process that calls
 import math
 from dataclasses import dataclass
 
+from formation_common.robot_loop import LoopState
+
 _POSITIVE_FIELDS = ('r', 'b', 'mc', 'mw')
 _NON_NEGATIVE_FIELDS = ('a', 'Ic', 'Iw', 'Im', 'd11', 'd22')
 
@@ -217,7 +219,8 @@ class WheelState:
 
 
 class RobotPhysics:
-    """One robot's wheel-level dynamics, stepped with held wheel torques.
+    """One robot's wheel-level dynamics, stepped with held wheel torques (:meth:`step`)
+    or with a loop beside the motors consulted every substep (:meth:`step_with_loop`).
 
     The integrated state is ``[x, y, phi, omega_right, omega_left]`` under::
 
@@ -294,6 +297,12 @@ class RobotPhysics:
         """Yaw rate, ``r (omega_right - omega_left) / (2 b)`` [rad/s], > 0 turning left."""
         return self._yaw_gain * (self.state.omega_right - self.state.omega_left)
 
+    def loop_state(self):
+        """The current state as a loop beside the motors measures it
+        (:class:`formation_common.robot_loop.LoopState`)."""
+        s = self.state
+        return LoopState(s.x, s.y, s.phi, self.v, self.w, s.omega_right, s.omega_left)
+
     def _rates(self, phi, w1, w2, tau1, tau2):
         """Time derivative of ``[x, y, phi, omega_right, omega_left]``."""
         phi_dot = self._yaw_gain * (w1 - w2)
@@ -338,8 +347,83 @@ class RobotPhysics:
             raise PhysicsError(f'dt must be > 0, got {dt!r}')
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
+        tau1, tau2, hits = self._clip(tau1, tau2)
+        h = dt / substeps
+        s = self.state
+        x, y, phi, w1, w2 = s.x, s.y, s.phi, s.omega_right, s.omega_left
+        rk4 = self._rk4
+        for _ in range(substeps):
+            x, y, phi, w1, w2 = rk4(x, y, phi, w1, w2, tau1, tau2, h)
+        self._commit(x, y, phi, w1, w2, dt, tau1, tau2)
+        self.torque_limit_hits += hits
+
+    def step_with_loop(self, torques, t, dt, substeps):
+        """Advance by ``dt`` with a loop beside the motors consulted every substep.
+
+        The torque loop of section 7 of the design note: before each of the
+        ``substeps`` RK4 steps of ``h = dt / substeps`` (the substep that starts at
+        ``t + s h``), ``torques`` is asked for the wheel torques from the robot's
+        current state, and they are held over that substep.
+
+        Parameters
+        ----------
+        torques : callable
+            ``torques(t_s, state) -> (tau_right, tau_left)`` [N m], with ``state`` a
+            :class:`formation_common.robot_loop.LoopState`, for instance
+            :meth:`formation_common.robot_loop.RobotLoop.torques`. The torques are
+            clipped to ``+-torque_limit`` as in :meth:`step`, each clipped wheel of
+            each substep adding one to :attr:`torque_limit_hits`.
+        t : float
+            Trial time [s] at the start of the step.
+        dt : float
+            Duration [s], finite and > 0.
+        substeps : int
+            Number of RK4 steps (and of loop steps), >= 1.
+
+        Returns
+        -------
+        tuple of float
+            ``(tau_right, tau_left)`` of the first substep, as commanded (before any
+            limit): the torque that holds for ``t``.
+
+        Raises
+        ------
+        PhysicsError
+            As :meth:`step`, or if the loop returns a non-finite torque; the state
+            and the hit count are then left as they were (the loop's own state is
+            the loop's).
+        """
+        t = _finite('t', t)
+        dt = _finite('dt', dt)
+        if not dt > 0.0:
+            raise PhysicsError(f'dt must be > 0, got {dt!r}')
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
+        h = dt / substeps
+        s = self.state
+        x, y, phi, w1, w2 = s.x, s.y, s.phi, s.omega_right, s.omega_left
+        half_r = self._half_r
+        yaw_gain = self._yaw_gain
         hits = 0
+        first = None
+        for n in range(substeps):
+            state = LoopState(x, y, phi, half_r * (w1 + w2), yaw_gain * (w1 - w2), w1, w2)
+            tau_right, tau_left = torques(t + n * h, state)
+            tau1 = _finite('tau_right', tau_right)
+            tau2 = _finite('tau_left', tau_left)
+            if first is None:
+                first = (tau1, tau2)
+            tau1, tau2, clipped = self._clip(tau1, tau2)
+            hits += clipped
+            x, y, phi, w1, w2 = self._rk4(x, y, phi, w1, w2, tau1, tau2, h)
+        self._commit(x, y, phi, w1, w2, dt, *first)
+        self.torque_limit_hits += hits
+        return first
+
+    def _clip(self, tau1, tau2):
+        """The torques within ``+-torque_limit`` and how many of them were clipped."""
         limit = self._torque_limit
+        hits = 0
         if limit is not None:
             if abs(tau1) > limit:
                 tau1 = math.copysign(limit, tau1)
@@ -347,34 +431,34 @@ class RobotPhysics:
             if abs(tau2) > limit:
                 tau2 = math.copysign(limit, tau2)
                 hits += 1
+        return tau1, tau2, hits
 
-        h = dt / substeps
+    def _rk4(self, x, y, phi, w1, w2, tau1, tau2, h):
+        """One classic RK4 step of ``h`` under held torques."""
         half_h = 0.5 * h
         sixth_h = h / 6.0
-        s = self.state
-        x, y, phi, w1, w2 = s.x, s.y, s.phi, s.omega_right, s.omega_left
         rates = self._rates
         # x and y do not feed back into the rates, so only phi and the wheel speeds
         # need the intermediate RK4 stages.
-        for _ in range(substeps):
-            ax, ay, ap, a1, a2 = rates(phi, w1, w2, tau1, tau2)
-            bx, by, bp, b1, b2 = rates(phi + half_h * ap, w1 + half_h * a1, w2 + half_h * a2,
-                                       tau1, tau2)
-            cx, cy, cp, c1, c2 = rates(phi + half_h * bp, w1 + half_h * b1, w2 + half_h * b2,
-                                       tau1, tau2)
-            ex, ey, ep, e1, e2 = rates(phi + h * cp, w1 + h * c1, w2 + h * c2, tau1, tau2)
-            x += sixth_h * (ax + 2.0 * (bx + cx) + ex)
-            y += sixth_h * (ay + 2.0 * (by + cy) + ey)
-            phi += sixth_h * (ap + 2.0 * (bp + cp) + ep)
-            w1 += sixth_h * (a1 + 2.0 * (b1 + c1) + e1)
-            w2 += sixth_h * (a2 + 2.0 * (b2 + c2) + e2)
+        ax, ay, ap, a1, a2 = rates(phi, w1, w2, tau1, tau2)
+        bx, by, bp, b1, b2 = rates(phi + half_h * ap, w1 + half_h * a1, w2 + half_h * a2,
+                                   tau1, tau2)
+        cx, cy, cp, c1, c2 = rates(phi + half_h * bp, w1 + half_h * b1, w2 + half_h * b2,
+                                   tau1, tau2)
+        ex, ey, ep, e1, e2 = rates(phi + h * cp, w1 + h * c1, w2 + h * c2, tau1, tau2)
+        return (x + sixth_h * (ax + 2.0 * (bx + cx) + ex),
+                y + sixth_h * (ay + 2.0 * (by + cy) + ey),
+                phi + sixth_h * (ap + 2.0 * (bp + cp) + ep),
+                w1 + sixth_h * (a1 + 2.0 * (b1 + c1) + e1),
+                w2 + sixth_h * (a2 + 2.0 * (b2 + c2) + e2))
 
+    def _commit(self, x, y, phi, w1, w2, dt, tau1, tau2):
         if not all(map(math.isfinite, (x, y, phi, w1, w2))):
             raise PhysicsError(
                 f'integration diverged: state became non-finite over dt = {dt!r} with '
                 f'tau_right = {tau1!r}, tau_left = {tau2!r} (state left unchanged)')
+        s = self.state
         s.x, s.y, s.phi, s.omega_right, s.omega_left = x, y, phi, w1, w2
-        self.torque_limit_hits += hits
 
 
 def substeps_for(period, max_step):

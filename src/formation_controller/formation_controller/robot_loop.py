@@ -1,0 +1,120 @@
+"""The torque law (38) beside the robot: the fast half of the law split at (38).
+
+Section 7 of ``design/control_law.md``. Each control period the controller sends the
+:class:`~formation_controller.torque_law.KinematicCommand` of instant ``t_k``
+(``alpha_v, alpha_w, alpha_v_dot, alpha_w_dot, kappa, phi_e``); every loop step of
+``h`` (one physics substep) for ``t`` in ``[t_k, t_k+1)`` this loop computes, with
+the robot's own current ``v, w, phi``::
+
+    alpha_v(t) = alpha_v(t_k) + alpha_v_dot(t_k) (t - t_k)     (first-order hold)
+    alpha_w(t) = alpha_w(t_k) + alpha_w_dot(t_k) (t - t_k)
+    tau        = (38) with alpha_v(t), alpha_w(t), the held rates, kappa(t_k), phi_e(t_k)
+    Theta_hat += h Gamma Phi^T varpi_e
+
+so the velocity loop, the fast one (time constant ~15 ms with L = 20), is closed on
+a fresh state every ``h`` instead of once per network period. At ``t = t_k`` the
+torque is bit for bit that of the single-rate law with the same estimate.
+
+Registered in the entry-point group ``formation_common.robot_loops`` as
+``formation_torque``; the dynamics node loads it by that name.
+"""
+
+import math
+
+from formation_common.robot_loop import RobotLoop, RobotLoopError
+from formation_controller.torque_law import KinematicCommand, stopping_torques, torque_law
+
+_THETA_SIZE = 6
+
+
+class FormationTorqueLoop(RobotLoop):
+    """Torque law (38) and the update law of Theta_hat, one step per substep.
+
+    Parameters (``config``)
+    -----------------------
+    L_diag : list of float
+        Diagonal of ``L_i`` (2 entries > 0).
+    gamma_diag : list of float
+        Diagonal of ``Gamma_i`` (6 entries > 0).
+    theta_hat0 : list of float
+        Initial estimate Theta_hat (6 finite entries).
+
+    Before its first command, and when the node finds its command stale, the loop
+    is asked to :meth:`brake`: ``B (-L varpi)`` on the robot's own ``v, w``
+    (:func:`formation_controller.torque_law.stopping_torques`), with Theta_hat
+    left as it is, since no law runs then.
+    """
+
+    COMMAND_FIELDS = ('alpha_v', 'alpha_w', 'alpha_v_dot', 'alpha_w_dot', 'kappa_x', 'kappa_y',
+                      'phi_e')
+    PARAMETERS = {
+        'L_diag': ([20.0, 20.0], 'diagonal of L_i'),
+        'gamma_diag': ([2.0] * _THETA_SIZE, 'diagonal of Gamma_i'),
+        'theta_hat0': ([0.0] * _THETA_SIZE, 'initial estimate of Theta'),
+    }
+
+    def __init__(self, config, r, b, period_s):
+        super().__init__(config, r, b, period_s)
+        self._l_diag = _numbers(self.config['L_diag'], 'L_diag', 2, positive=True)
+        self._gamma = _numbers(self.config['gamma_diag'], 'gamma_diag', _THETA_SIZE,
+                               positive=True)
+        self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
+        self._t_k = None
+        self._command = None
+
+    def set_command(self, t, values):
+        """Hold the kinematic command ``values`` (:attr:`COMMAND_FIELDS`) of instant ``t``.
+
+        Raises
+        ------
+        RobotLoopError
+            For a wrong number of values or a non-finite one.
+        """
+        values = tuple(values)
+        if len(values) != len(self.COMMAND_FIELDS):
+            raise RobotLoopError(f'a command has {len(self.COMMAND_FIELDS)} values '
+                                 f'({", ".join(self.COMMAND_FIELDS)}), got {len(values)}')
+        if not all(math.isfinite(value) for value in (t, *values)):
+            raise RobotLoopError(f'non-finite command at t = {t}: {values}')
+        av, aw, avd, awd, k_x, k_y, phi_e = values
+        self._t_k = t
+        self._command = (av, aw, avd, awd, (k_x, k_y), phi_e)
+
+    def torques(self, t, state):
+        """(38) at ``t`` on ``state`` with the alphas held to first order; then
+        Theta_hat advances by one step.
+
+        Raises
+        ------
+        RobotLoopError
+            Before the first command.
+        """
+        if self._command is None:
+            raise RobotLoopError('no command yet: brake instead')
+        av, aw, avd, awd, kappa, phi_e = self._command
+        since = t - self._t_k
+        command = KinematicCommand(alpha_v=av + avd * since, alpha_w=aw + awd * since,
+                                   alpha_v_dot=avd, alpha_w_dot=awd, kappa=kappa, phi_e=phi_e)
+        out = torque_law(state.v, state.w, state.phi, command, self._l_diag, self._gamma,
+                         self.r, self.b, self.theta_hat)
+        h = self.period_s
+        self.theta_hat = tuple(th + h * d for th, d in zip(self.theta_hat, out.theta_hat_dot))
+        return out.tau_right, out.tau_left
+
+    def brake(self, t, state):
+        """``B (-L varpi)``: v and w to zero, Theta_hat frozen."""
+        return stopping_torques(state.v, state.w, self._l_diag, self.r, self.b)
+
+    def internals(self):
+        """The estimate Theta_hat: ``theta_hat_0`` ... ``theta_hat_5``."""
+        return {f'theta_hat_{n}': value for n, value in enumerate(self.theta_hat)}
+
+
+def _numbers(value, name, size, positive=False):
+    values = tuple(value)
+    if len(values) != size or not all(
+            isinstance(v, (int, float)) and math.isfinite(v) and (v > 0 or not positive)
+            for v in values):
+        what = 'finite numbers > 0' if positive else 'finite numbers'
+        raise RobotLoopError(f'{name} must be {size} {what}, got {value!r}')
+    return tuple(float(v) for v in values)

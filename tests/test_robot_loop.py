@@ -1,0 +1,165 @@
+"""The torque law beside the robot: the same torque as the single-rate law at the
+command's instant, the first-order hold after it, the brake, the plugin seam, and the
+physics stepped with a loop consulted every substep."""
+
+import math
+
+import pytest
+
+from formation_common.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
+from formation_controller.law import kinematic_command
+from formation_controller.robot_loop import FormationTorqueLoop
+from formation_controller.simulation import command_values
+from formation_controller.torque_law import KinematicCommand, torque_law
+from robot_sim_node.physics import PhysicsError, RobotPhysics
+from test_law import GAINS, PHYS, THETA_HAT, group
+
+H = 0.001
+
+
+def loop_for(rid, theta_hat=None):
+    config = {'L_diag': list(GAINS.L_diag), 'gamma_diag': list(GAINS.gamma_diag),
+              'theta_hat0': list(theta_hat or THETA_HAT[rid])}
+    return FormationTorqueLoop(config, PHYS.r, PHYS.b, H)
+
+
+def loop_state(st, w1=0.0, w2=0.0):
+    return LoopState(st.x, st.y, st.phi, st.v, st.w, w1, w2)
+
+
+def commands_at(t):
+    _, states, locals_, outs = group(t)
+    commands = {rid: kinematic_command(loc, [locals_[p.id].shared for p in loc.pairs], GAINS)
+                for rid, loc in locals_.items()}
+    return states, commands, outs
+
+
+def test_loop_torque_at_the_commands_instant_is_the_single_rate_torque_bit_for_bit():
+    states, commands, outs = commands_at(0.4)
+    for rid, command in commands.items():
+        loop = loop_for(rid)
+        loop.set_command(0.4, command_values(command))
+        tau = loop.torques(0.4, loop_state(states[rid]))
+        assert tau == (outs[rid].tau_right, outs[rid].tau_left)
+        # ... and the estimate advanced by one loop step of the same update law.
+        assert loop.theta_hat == tuple(th + H * d for th, d in
+                                       zip(THETA_HAT[rid], outs[rid].theta_hat_dot))
+        assert loop.internals() == {f'theta_hat_{n}': v for n, v in enumerate(loop.theta_hat)}
+
+
+def test_between_commands_the_alphas_are_held_to_first_order():
+    states, commands, _ = commands_at(0.0)
+    command = commands[2]
+    loop = loop_for(2)
+    loop.set_command(0.0, command_values(command))
+    st = states[2]
+    theta = loop.theta_hat
+    t = 0.013
+    tau = loop.torques(t, loop_state(st))
+    held = KinematicCommand(alpha_v=command.alpha_v + command.alpha_v_dot * t,
+                            alpha_w=command.alpha_w + command.alpha_w_dot * t,
+                            alpha_v_dot=command.alpha_v_dot, alpha_w_dot=command.alpha_w_dot,
+                            kappa=command.kappa, phi_e=command.phi_e)
+    expected = torque_law(st.v, st.w, st.phi, held, GAINS.L_diag, GAINS.gamma_diag, PHYS.r,
+                          PHYS.b, theta)
+    assert tau == (expected.tau_right, expected.tau_left)
+    # The hold is what it is meant to be: the alphas a command at t would send, to
+    # first order (the robots of the test group move on arcs): the error shrinks
+    # fourfold when the gap is halved.
+    for name in ('alpha_v', 'alpha_w'):
+        def error(gap):
+            sent = getattr(command, name) + getattr(command, name + '_dot') * gap
+            return abs(sent - getattr(commands_at(gap)[1][2], name))
+        assert error(t / 2) / error(t) == pytest.approx(0.25, abs=0.03)
+
+
+def test_a_loop_without_a_command_refuses_torques_and_brakes():
+    loop = loop_for(1)
+    state = LoopState(0.0, 0.0, 0.0, 0.5, -0.2, 0.0, 0.0)
+    with pytest.raises(RobotLoopError, match='no command'):
+        loop.torques(0.0, state)
+    theta = loop.theta_hat
+    assert loop.brake(0.0, state) == pytest.approx(
+        ((-20.0 * 0.5 + 0.75 * 15.0 * 0.2) / 0.15, (-20.0 * 0.5 - 0.75 * 15.0 * 0.2) / 0.15))
+    assert loop.theta_hat == theta
+
+
+def test_brake_brings_a_fast_spinning_robot_to_rest_and_never_adds_energy():
+    plant = RobotPhysics(PHYS, 0.0, 0.0, 0.3, v=1.5, w=-2.0)
+    loop = loop_for(1)
+    energies = []
+    for k in range(300):
+        plant.step_with_loop(loop.brake, k * 0.01, 0.01, 10)
+        p = plant.params
+        w1, w2 = plant.state.omega_right, plant.state.omega_left
+        energies.append(0.5 * (p.m11 * (w1 * w1 + w2 * w2) + 2.0 * p.m12 * w1 * w2))
+    assert all(b <= a for a, b in zip(energies, energies[1:]))
+    assert abs(plant.v) < 1e-6 and abs(plant.w) < 1e-6
+
+
+@pytest.mark.parametrize('values, match', [
+    ((0.1,) * 6, 'has 7 values'), ((0.1, math.nan, 0, 0, 0, 0, 0), 'non-finite')])
+def test_bad_commands_are_refused(values, match):
+    with pytest.raises(RobotLoopError, match=match):
+        loop_for(1).set_command(0.0, values)
+
+
+@pytest.mark.parametrize('change, match', [
+    ({'L_diag': [20.0]}, 'L_diag must be 2'), ({'gamma_diag': [2.0] * 5 + [0.0]}, 'gamma_diag'),
+    ({'theta_hat0': [0.0] * 5 + [math.inf]}, 'theta_hat0'), ({'L_diag': None}, None)])
+def test_bad_loop_parameters_are_refused(change, match):
+    config = {'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6, 'theta_hat0': [0.0] * 6}
+    config.update(change)
+    if change == {'L_diag': None}:
+        del config['L_diag']
+        match = 'missing parameters'
+    with pytest.raises(RobotLoopError, match=match):
+        FormationTorqueLoop(config, 0.15, 0.75, H)
+    with pytest.raises(RobotLoopError, match='period_s must be'):
+        FormationTorqueLoop({'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6,
+                             'theta_hat0': [0.0] * 6}, 0.15, 0.75, 0.0)
+
+
+def test_the_loop_is_installed_under_its_name_in_the_entry_point_group():
+    cls = load_robot_loop('formation_torque')
+    assert cls is FormationTorqueLoop and issubclass(cls, RobotLoop)
+    with pytest.raises(RobotLoopError, match='no robot loop named'):
+        load_robot_loop('no_such_loop')
+
+
+# --- the physics with a loop consulted every substep -------------------------------
+
+def test_a_loop_holding_one_torque_gives_the_held_torque_step_bit_for_bit():
+    held = RobotPhysics(PHYS, 1.0, 2.0, 0.3, v=0.4, w=0.2, torque_limit=5.0)
+    looped = RobotPhysics(PHYS, 1.0, 2.0, 0.3, v=0.4, w=0.2, torque_limit=5.0)
+    held.step(7.0, -3.0, 0.02, 20)
+    first = looped.step_with_loop(lambda t, s: (7.0, -3.0), 0.0, 0.02, 20)
+    assert first == (7.0, -3.0)
+    assert (looped.state, looped.v, looped.w) == (held.state, held.v, held.w)
+    # Clipped at every substep, and counted so.
+    assert (held.torque_limit_hits, looped.torque_limit_hits) == (1, 20)
+
+
+def test_the_loop_is_consulted_at_each_substep_start_on_the_current_state():
+    plant = RobotPhysics(PHYS, 0.0, 0.0, 0.0, v=1.0)
+    seen = []
+
+    def torques(t, state):
+        seen.append((t, state))
+        return (-2.0, -2.0) if len(seen) > 2 else (1.0, 1.0)
+
+    first = plant.step_with_loop(torques, 0.5, 0.004, 4)
+    assert first == (1.0, 1.0)
+    assert [t for t, _ in seen] == [0.5 + n * 0.001 for n in range(4)]
+    assert seen[0][1] == LoopState(0.0, 0.0, 0.0, 1.0, 0.0, 1.0 / PHYS.r, 1.0 / PHYS.r)
+    assert [s.x for _, s in seen] == sorted(s.x for _, s in seen) and seen[3][1].x > 0.0
+    assert plant.loop_state().x > seen[3][1].x
+
+
+def test_a_non_finite_loop_torque_leaves_the_state_as_it_was():
+    plant = RobotPhysics(PHYS, 0.0, 0.0, 0.0, v=1.0)
+    before = plant.loop_state()
+    answers = iter([(1.0, 1.0), (math.nan, 0.0)])
+    with pytest.raises(PhysicsError, match='tau_right'):
+        plant.step_with_loop(lambda t, s: next(answers), 0.0, 0.002, 2)
+    assert plant.loop_state() == before and plant.torque_limit_hits == 0
