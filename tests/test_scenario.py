@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from formation_controller.pairs import PairConstants
+from formation_controller.realization import TorqueLoop
 from formation_controller.scenario import (
     DivergenceLimits,
     ScenarioError,
@@ -21,7 +22,7 @@ from formation_controller.scenario import (
 )
 from trial_checks import SCENARIOS, R2, delete_at, refusal, refused, robot, set_at
 
-SHIPPED = ('swap4', 'line6_sine', 'wedge8_figure_eight')
+SHIPPED = ('swap4', 'line6_sine', 'wedge8_figure_eight', 'sparse5_circle')
 
 
 # --- the shipped scenarios ---------------------------------------------------------
@@ -30,7 +31,7 @@ SHIPPED = ('swap4', 'line6_sine', 'wedge8_figure_eight')
 def test_shipped_scenario_loads(name):
     scenario = load_scenario(SCENARIOS / f'{name}.yaml')
     assert scenario.name == name
-    assert scenario.sample_every == 10
+    assert scenario.sample_period_s == 0.1
     assert [spec.id for spec in scenario.robots] == list(range(1, len(scenario.robots) + 1))
 
 
@@ -102,6 +103,22 @@ def test_optional_keys_take_their_defaults(swap4):
     assert scenario.integration_step_s == 0.001
     assert scenario.divergence == DivergenceLimits()
     assert all(spec.torque_limit is None for spec in scenario.robots)
+    assert scenario.torque_loop == TorqueLoop('controller', 0.001)
+    assert scenario.neighbour_prediction is False
+
+
+def test_torque_loop_at_robot_takes_one_substep_per_loop_step(swap4):
+    swap4.update(control_period_s=0.02, integration_step_s=0.002,
+                 torque_loop={'at': 'robot', 'period_s': 0.0005}, neighbour_prediction=True)
+    scenario = parse_scenario(swap4)
+    assert scenario.torque_loop.at_robot and scenario.torque_loop.period_s == 0.0005
+    assert scenario.substeps == 40
+    assert scenario.neighbour_prediction is True
+    # The period alone, or the site alone, keeps the other default.
+    swap4['torque_loop'] = {'at': 'robot'}
+    assert parse_scenario(swap4).substeps == 20
+    swap4['torque_loop'] = {'period_s': 0.003}
+    assert parse_scenario(swap4).substeps == 10   # at the controller: integration_step_s
 
 
 def test_one_robot_is_enough(swap4):
@@ -284,6 +301,23 @@ REFUSALS = [
             'sample_period_s = 0.005', 'whole number'),
     refusal('duration-fraction', set_at(('duration_s',), 150.005),
             'duration_s = 150.005', 'whole number'),
+    # where the torque loop runs, and prediction
+    refusal('torque-loop-not-mapping', set_at(('torque_loop',), 'robot'), 'torque_loop', 'mapping'),
+    refusal('torque-loop-unknown-key', set_at(('torque_loop',), {'at': 'robot', 'rate_hz': 1000}),
+            'torque_loop', "unknown key 'rate_hz'"),
+    refusal('torque-loop-unknown-site', set_at(('torque_loop',), {'at': 'motor'}),
+            'torque_loop.at', 'controller, robot', "'motor'"),
+    refusal('torque-loop-period-zero', set_at(('torque_loop',), {'at': 'robot', 'period_s': 0.0}),
+            'torque_loop.period_s', 'positive'),
+    refusal('torque-loop-period-fraction',
+            set_at(('torque_loop',), {'at': 'robot', 'period_s': 0.0007}),
+            'torque_loop.period_s = 0.0007', 'control_period_s = 0.01', 'whole number'),
+    refusal('torque-loop-period-above-step',
+            set_at(('torque_loop',), {'at': 'robot', 'period_s': 0.002}),
+            'torque_loop.period_s = 0.002', 'integration_step_s = 0.001', 'one RK4 substep'),
+    refusal('prediction-not-bool', set_at(('neighbour_prediction',), 'yes please'),
+            'neighbour_prediction', 'true or false'),
+    refusal('prediction-int', set_at(('neighbour_prediction',), 1), 'neighbour_prediction'),
 ]
 
 
@@ -363,3 +397,9 @@ def test_a_scenario_file_is_read_within_bounds(tmp_path):
         load_scenario(syntax)
     assert str(info.value).startswith(f'{syntax}:3:1: not valid YAML')
     assert '\n' not in str(info.value)
+
+
+def test_a_velocity_robot_cannot_take_the_torque_loop(swap4):
+    swap4['torque_loop'] = {'at': 'robot', 'period_s': 0.001}
+    robot(swap4, 3)['output'] = 'velocity'
+    refused(swap4, 'torque_loop.at: robot', 'robots [3] have output: velocity')

@@ -26,7 +26,7 @@ SUBSTEPS = 10
 
 
 def pi_loop(**changes):
-    return WheelSpeedPI({**DEFAULTS, **changes}, ROBOT.r, ROBOT.b)
+    return WheelSpeedPI({**DEFAULTS, **changes}, ROBOT.r, ROBOT.b, PERIOD / SUBSTEPS)
 
 
 def run(plant, loop, seconds, set_point=None, brake=False):
@@ -35,7 +35,7 @@ def run(plant, loop, seconds, set_point=None, brake=False):
     for k in range(round(seconds / PERIOD)):
         if set_point is not None:
             loop.set_command(k * PERIOD, set_point)
-        plant.step_with_loop(loop, k * PERIOD, PERIOD, SUBSTEPS, brake=brake)
+        plant.step_with_loop(loop.brake if brake else loop.torques, k * PERIOD, PERIOD, SUBSTEPS)
         out.append((plant.v, plant.w))
     return out
 
@@ -103,7 +103,7 @@ def test_the_loop_refuses_bad_set_points_and_gains():
     with pytest.raises(RobotLoopError, match='kp'):
         pi_loop(kp=-1.0)
     with pytest.raises(RobotLoopError, match='missing'):
-        WheelSpeedPI({'kp': 1.0}, ROBOT.r, ROBOT.b)
+        WheelSpeedPI({'kp': 1.0}, ROBOT.r, ROBOT.b, PERIOD / SUBSTEPS)
 
 
 class HeldTorques(RobotLoop):
@@ -112,7 +112,7 @@ class HeldTorques(RobotLoop):
     COMMAND_FIELDS = ('tau_right', 'tau_left')
 
     def __init__(self, torques):
-        super().__init__({}, ROBOT.r, ROBOT.b)
+        super().__init__({}, ROBOT.r, ROBOT.b, PERIOD / SUBSTEPS)
         self.values = torques
         self.asked = []
 
@@ -133,7 +133,7 @@ def test_step_with_a_loop_of_held_torques_is_the_plain_step_bit_for_bit():
     loop = HeldTorques((12.5, 40.0))
     for k in range(20):
         plain.step(12.5, 40.0, PERIOD, SUBSTEPS)
-        assert looped.step_with_loop(loop, k * PERIOD, PERIOD, SUBSTEPS) == (12.5, 40.0)
+        assert looped.step_with_loop(loop.torques, k * PERIOD, PERIOD, SUBSTEPS) == (12.5, 40.0)
     assert looped.state == plain.state
     # Consulted every substep, on the state at its start; the actuator limit still
     # clips, and counts once per substep (one wheel over the limit here).

@@ -115,15 +115,17 @@ class VelocityRobot:
         Wheel radius and half axle [m] (the loop's own knowledge of its robot).
     period : float
         The control period [s].
+    substeps : int
+        Integration substeps per period, one loop step each.
     """
 
-    def __init__(self, r, b, period):
+    def __init__(self, r, b, period, substeps):
         self.limiter = VelocityLimiter(VelocityLimits(), period)
         loop_class = load_robot_loop(VELOCITY_LOOP)
         self.loop = loop_class({name: default for name, (default, _) in
-                                loop_class.PARAMETERS.items()}, r, b)
+                                loop_class.PARAMETERS.items()}, r, b, period / substeps)
 
     def advance(self, plant, t, alpha_v, alpha_w, dt, substeps):
         """Send ``(alpha_v, alpha_w)`` of time ``t`` [s] and step ``plant`` over ``dt``."""
         self.loop.set_command(t, self.limiter.limit(t, alpha_v, alpha_w))
-        plant.step_with_loop(self.loop, t, dt, substeps)
+        plant.step_with_loop(self.loop.torques, t, dt, substeps)

@@ -139,7 +139,7 @@ class RobotSimNode(ProjectNode):
         config = declare(self, [Param(f'robot_loop.{key}', default, text)
                                 for key, (default, text) in loop_class.PARAMETERS.items()])
         return loop_class({key.removeprefix('robot_loop.'): value for key, value in config.items()},
-                          params.r, params.b)
+                          params.r, params.b, self.period / self._substeps)
 
     def activate(self):
         if self.mode == 'realtime':
@@ -213,7 +213,7 @@ class RobotSimNode(ProjectNode):
 
     def _actuate(self, command, fresh):
         """Step the physics over the current period; returns the torques applied (of
-        its last substep, under a loop)."""
+        its first substep, under a loop)."""
         if self._loop is None:
             tau_right, tau_left = command if fresh else (0.0, 0.0)
             self._plant.step(tau_right, tau_left, self.period, self._substeps)
@@ -221,8 +221,8 @@ class RobotSimNode(ProjectNode):
         t = self._k * self.period
         if fresh:
             self._loop.set_command(t, command)
-        return self._plant.step_with_loop(self._loop, t, self.period, self._substeps,
-                                          brake=not fresh)
+        return self._plant.step_with_loop(self._loop.torques if fresh else self._loop.brake, t,
+                                          self.period, self._substeps)
 
     def _command_fresh(self):
         """Realtime: whether the last command is recent enough to act on."""

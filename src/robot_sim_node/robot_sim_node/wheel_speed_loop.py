@@ -46,8 +46,8 @@ class WheelSpeedPI(RobotLoop):
         'torque_limit_nm': (150.0, 'largest torque the loop asks of one wheel [N m]'),
     }
 
-    def __init__(self, config, r, b):
-        super().__init__(config, r, b)
+    def __init__(self, config, r, b, period_s):
+        super().__init__(config, r, b, period_s)
         for name, value in self.config.items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise RobotLoopError(f'{name} must be a finite number > 0, got {value!r}')
