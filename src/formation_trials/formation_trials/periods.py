@@ -23,10 +23,21 @@ class PeriodLog:
     Parameters
     ----------
     scenario : formation_controller.scenario.Scenario
+    first_valid : bool, optional
+        Keep the first value of each period and refuse a later, different one (the
+        lockstep rule: one trusted source per input, and a stranger publishing on
+        the same topic cannot replace what the trial's own node sent). Otherwise a
+        later value replaces an earlier one (a realtime bag filed by receive time).
+
+    Every ``add_*`` returns None when the value was taken, or why it was refused:
+    a non-finite value, a period outside the trial, or (``first_valid``) a second,
+    different value for a period already heard. An identical repeat (a
+    transient-local re-delivery) is taken silently.
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, first_valid=False):
         self.scenario = scenario
+        self.first_valid = first_valid
         self.ids = [spec.id for spec in scenario.robots]
         self.period = scenario.control_period_s
         self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
@@ -39,23 +50,59 @@ class PeriodLog:
     def _k(self, t):
         return round(t / self.period)
 
+    def _check(self, t, values):
+        """Why a value for trial time ``t`` (``values``: its numbers) is refused
+        whatever the period holds, or None."""
+        if not all(math.isfinite(v) for v in (t, *values)):
+            return f'non-finite value at t = {t}'
+        if not 0 <= self._k(t) <= self.scenario.n_periods:
+            return (f'stamp t = {t:.3f} s is outside the trial '
+                    f'(0 to {self.scenario.duration_s:g} s)')
+        return None
+
+    def _second(self, k, previous, value):
+        """Why ``value`` may not follow ``previous`` in period ``k``, or None."""
+        if self.first_valid and previous is not None and previous != value:
+            return f'a second, different value for t = {k * self.period:.3f} s (the first is kept)'
+        return None
+
     def add_odom(self, rid, t, state):
         """Robot ``rid``'s ``(x, y, yaw, v, w)`` at trial time ``t``."""
-        self.latest['odom'][rid] = state
-        self.odom[self._k(t)][rid] = state
+        refused = self._check(t, state)
+        if refused is None:
+            k = self._k(t)
+            refused = self._second(k, self.odom.get(k, {}).get(rid), state)
+            if refused is None:
+                self.latest['odom'][rid] = state
+                self.odom[k][rid] = state
+        return refused
 
     def add_internals(self, rid, record):
         """Robot ``rid``'s internals record (a dict keyed by the internals fields)."""
-        self.latest['internals'][rid] = record
-        self.internals[self._k(record['t'])][rid] = record
-        self.control_steps[rid] += 1
-        if record['neighbours_heard']:
-            self.neighbour_ages.append(record['neighbour_age_s'])
+        refused = self._check(record['t'], record.values())
+        if refused is None:
+            k = self._k(record['t'])
+            previous = self.internals.get(k, {}).get(rid)
+            refused = self._second(k, previous, record)
+            if refused is None:
+                self.latest['internals'][rid] = record
+                self.internals[k][rid] = record
+                if previous is None:
+                    self.control_steps[rid] += 1
+                    if record['neighbours_heard']:
+                        self.neighbour_ages.append(record['neighbour_age_s'])
+        return refused
 
     def add_reference(self, ref):
         """A :class:`~reference_generator.trajectories.ReferenceSample`."""
-        self.latest['reference'] = ref
-        self.reference[self._k(ref.t)] = ref
+        refused = self._check(ref.t, [getattr(ref, name) for name in ref.__dataclass_fields__])
+        if refused is None:
+            k = self._k(ref.t)
+            refused = self._second(k, self.reference.get(k), ref)
+            if refused is None:
+                self.latest['reference'] = ref
+                self.reference[k] = ref
+        return refused
 
     def timing(self, wall_s):
         """Achieved control rate per robot and the age of the neighbour terms used."""

@@ -9,7 +9,8 @@ processes (:mod:`formation_trials.container`); the layout and the processes are
 :mod:`formation_trials.lifecycle_client`), waits until every topic has the
 publishers and subscribers it needs, activates them (the reference generator and
 the clock last, so the trial's time starts only when everything is active), follows
-what the nodes publish (:class:`TrialObserver`), prints a progress line, stops every
+what the nodes publish (:class:`formation_trials.observer.TrialObserver`), prints a
+progress line, stops every
 process, and writes the same outputs as the centralized simulation, computed from
 what the nodes published. The command line is :mod:`formation_trials.programs.run`.
 
@@ -28,7 +29,6 @@ scenario that cannot be run (:class:`TrialRunner` raises ``ScenarioError``).
 
 import dataclasses
 import os
-import random
 import re
 import shutil
 import sys
@@ -38,29 +38,27 @@ from pathlib import Path
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
 
+from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.container import hosted_nodes
-from formation_controller.conversions import internals_from_msg
+from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
 from formation_trials.lifecycle_client import TransitionFailed, change_states
 from formation_trials.params import write_params_file
-from formation_trials.periods import PeriodLog, build_trace, divergence
+from formation_trials.run_dirs import MARKER
+from formation_trials.periods import build_trace, divergence
 from formation_trials.processes import ToolProcess, dump_stacks, enclave_path, stop_processes, \
     tail, trial_nodes
 from formation_trials.markers import write_markers_params
-from formation_trials.recorder import write_recorder_params
+from formation_trials.observer import TrialObserver
+from formation_trials.recorder import STILL_PUBLISHING_KEY, write_recorder_params
 from formation_controller.scenario import ScenarioError, load_scenario
-from formation_trials.outputs import write_trial_outputs
+from formation_trials.outputs import write_provenance, write_trial_outputs
 from formation_controller.simulation import progress_figures
-from formation_common.records import RecordError
-from reference_generator.conversions import reference_from_msg
 from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription
 from formation_common.qos import EXCHANGE_QOS
-from robot_sim_node.conversions import planar_state
 
 EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
@@ -128,44 +126,6 @@ def expected_endpoints(scenario, mode, recorded=False):
     return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 
-class TrialObserver(PeriodLog):
-    """What the runner hears of the trial, kept per control period (the bag is
-    :class:`formation_trials.recorder.TrialRecorderNode`'s)."""
-
-    def __init__(self, node, scenario, say):
-        super().__init__(scenario)
-        self._say = say
-        for rid in self.ids:
-            quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
-                               lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
-            quiet_subscription(node, Float64MultiArray, names.robot_topic(rid, names.INTERNALS),
-                               lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
-        quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
-                           EXCHANGE_QOS)
-
-    def _on_odom(self, rid, msg):
-        t, *state = planar_state(msg)
-        self.add_odom(rid, t, tuple(state))
-
-    def _on_internals(self, rid, msg):
-        try:
-            record = internals_from_msg(msg)
-        except RecordError as err:
-            # Not recorded: the period then stays incomplete, and the stall report
-            # names this topic.
-            self._say(f'{names.robot_topic(rid, names.INTERNALS)} refused: {err}')
-            return
-        self.add_internals(rid, record)
-
-    def _on_reference(self, msg):
-        try:
-            ref = reference_from_msg(msg)
-        except RecordError as err:
-            self._say(f'/reference refused: {err}')
-            return
-        self.add_reference(ref)
-
-
 class TrialRunner:
     """Runs one trial; see the module docstring.
 
@@ -210,8 +170,9 @@ class TrialRunner:
         self.mode = mode
         self.relay = dict(relay or {})
         env_domain = os.environ.get('ROS_DOMAIN_ID')
-        self.domain_id = domain_id if domain_id is not None else (
-            int(env_domain) if env_domain else random.Random().randrange(1, 101))
+        #: The domain asked for (None: draw a free one); claimed when the trial runs.
+        self.requested_domain = domain_id if domain_id is not None else (env_domain or None)
+        self.domain_id = None
         self.network = network
         self.stall_timeout_s = stall_timeout_s
         self.progress = progress
@@ -251,8 +212,30 @@ class TrialRunner:
         return env
 
     def run(self, command_line=None):
-        """Run the trial to its end; return the exit status."""
+        """Run the trial to its end; return the exit status.
+
+        The trial's ROS_DOMAIN_ID is claimed for as long as it runs
+        (:mod:`formation_trials.domains`); one that a trial running on this machine
+        holds gives :data:`EXIT_SCENARIO` and one line.
+        """
+        try:
+            claim = claim_domain(self.requested_domain)
+        except DomainError as err:
+            self._say(str(err))
+            return EXIT_SCENARIO
+        self.domain_id = claim.domain_id
+        try:
+            return self._run(command_line or ['trial'])
+        finally:
+            claim.release()
+
+    def _run(self, command_line):
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}
+        # Written first, and again at the end: a run that did not finish says so.
+        write_provenance(self.out_dir / MARKER, command_line=command_line, mode=self.mode,
+                         extra={'ros_domain_id': self.domain_id, 'relay': relay,
+                                'finished': False})
         log_dir = self.out_dir / 'logs'
         log_dir.mkdir(exist_ok=True)
         params_file = self.out_dir / 'params.yaml'
@@ -266,8 +249,7 @@ class TrialRunner:
                 self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
                 self.scenario_path.resolve(), params_file.resolve(),
                 ' '.join(command_line or ['trial']),
-                {'ros_domain_id': self.domain_id,
-                 'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}})
+                {'ros_domain_id': self.domain_id, 'relay': relay})
         if self.markers:
             write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
         # The runner's own participant reads its discovery settings from the environment.
@@ -301,7 +283,7 @@ class TrialRunner:
         try:
             for proc in self.nodes:
                 proc.start(params_file, env, log_dir, self.enclave_prefix)
-            observer = TrialObserver(node, self.scenario, self._say)
+            observer = TrialObserver(node, self.scenario, self._say, self.mode)
             quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
                                EXCHANGE_QOS)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
@@ -342,10 +324,12 @@ class TrialRunner:
             metrics = write_trial_outputs(
                 trace, self.scenario_path, self.out_dir,
                 command_line=command_line or ['trial'], mode=self.mode,
-                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id,
-                       'relay': {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay},
+                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id, 'relay': relay,
+                       'finished': status not in (EXIT_FAILURE, EXIT_INTERRUPTED),
+                       'exit_status': status,
                        'processes': len(self.nodes), 'process_layout': self.processes,
-                       'remote_robots': self.remote_robots, 'died': self.died},
+                       'remote_robots': self.remote_robots, 'died': self.died,
+                       'runner_refused': dict(sorted(observer.refused.items()))},
                 extra_metrics={'timing': observer.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -353,12 +337,32 @@ class TrialRunner:
                       f'{_fmt(metrics["convergence_time_s"], "s")}')
             self._say(f'metrics, samples and plots in {self.out_dir}')
             if self.record:
-                self._say(f'every topic recorded in {self.out_dir / "bag"} '
-                          f'(./scripts/analyze, ./scripts/replay)')
+                self._report_bag()
             if metrics['collisions'] and status == EXIT_OK:
                 self._say(f'{metrics["collisions"]} COLLISION samples')
                 status = EXIT_UNSAFE
         return status
+
+    def _report_bag(self):
+        """Say whether the bag was closed, and which topics still published then."""
+        bag = self.out_dir / 'bag'
+        metadata = bag / 'metadata.yaml'
+        if not metadata.exists():
+            self._say(f'the bag in {bag} was not closed (its recorder was stopped): '
+                      f'./scripts/recover {bag} completes it')
+            return
+        try:
+            info = load_yaml_text(metadata.read_text(), str(metadata)) or {}
+        except YamlError as err:
+            self._say(f'the bag in {bag} has a metadata.yaml that cannot be read: {err}')
+            return
+        custom = info.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
+        busy = custom.get(STILL_PUBLISHING_KEY)
+        if busy:
+            self._say(f'recorded in {bag}; still publishing when it closed (the rest of what '
+                      f'they sent is not in it): {busy.replace(",", ", ")}')
+        else:
+            self._say(f'every topic recorded in {bag} (./scripts/analyze, ./scripts/replay)')
 
     def _transition_all(self, node, transition, label, hosted, timeout=30.0):
         """``hosted``: the ``(process, executable, fully qualified name)`` to change."""

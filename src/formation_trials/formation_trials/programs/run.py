@@ -6,8 +6,14 @@ the centralized simulation written to DIR from what the nodes published, and eve
 topic recorded to ``DIR/bag``. The trial is :class:`formation_trials.trial.TrialRunner`;
 this is only its command line.
 
+Outputs follow :mod:`formation_trials.run_dirs` (a new or empty ``--out``, ``--force``
+to replace a previous run, a fresh timestamped directory without ``--out``); the
+trial's ROS_DOMAIN_ID follows :mod:`formation_trials.domains` (one trial per domain on
+this machine).
+
 Exit status: 0 for a clean trial; 1 for a collision or divergence; 2 for a scenario
-that cannot be run; 3 when a node could not start or be configured, a process died,
+that cannot be run, an output directory that may not be written or a domain that
+may not be used; 3 when a node could not start or be configured, a process died,
 or the lockstep exchange stalled; 130 when interrupted.
 """
 
@@ -15,8 +21,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation_controller.scenario import ScenarioError
+from formation_controller.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
+from formation_trials.domains import DomainError, check_domain
+from formation_trials.run_dirs import RunDirError, prepare_run_dir
 from formation_trials.trial import EXIT_OK, EXIT_SCENARIO, TrialRunner
 
 
@@ -38,14 +46,21 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog='trial',
                                      description='Run one distributed formation trial.')
     parser.add_argument('scenario', type=Path)
-    parser.add_argument('--out', type=Path, required=True)
+    parser.add_argument('--out', type=Path,
+                        help='output directory, new or empty (default: a fresh '
+                             'out/<scenario>/<UTC time> under the current directory, '
+                             'with out/<scenario>/latest pointing at it)')
+    parser.add_argument('--force', action='store_true',
+                        help="replace the previous run's output in --out")
     parser.add_argument('--realtime', action='store_true',
                         help='wall-clock timers instead of lockstep sim time')
     parser.add_argument('--delay-s', type=float, default=0.0,
                         help='radio delay of every link [s]')
     parser.add_argument('--loss', type=float, default=0.0, help='radio loss probability per link')
     parser.add_argument('--seed', type=int, default=0, help='seed of the radio loss draws')
-    parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: drawn per trial)')
+    parser.add_argument('--domain-id',
+                        help='ROS_DOMAIN_ID, 0-232 and not held by a trial running on this '
+                             'machine (default: a free one drawn from 1-100)')
     parser.add_argument('--network', action='store_true',
                         help='discover across machines (default: this machine only)')
     parser.add_argument('--stall-timeout-s', type=float, default=10.0,
@@ -70,15 +85,20 @@ def main(argv=None):
                         help='publish /trial/markers (MarkerArray) for RViz or Foxglove')
     args = parser.parse_args(argv)
     try:
-        runner = TrialRunner(args.scenario, args.out, 'realtime' if args.realtime else 'lockstep',
+        domain_id = None if args.domain_id is None else check_domain(args.domain_id)
+        out = args.out
+        if not args.print_enclaves:
+            out = prepare_run_dir(args.out, scenario_name=load_scenario(args.scenario).name,
+                                  root=Path('out'), force=args.force)
+        runner = TrialRunner(args.scenario, out, 'realtime' if args.realtime else 'lockstep',
                              relay={'delay_s': args.delay_s, 'loss_probability': args.loss,
                                     'seed': args.seed},
-                             domain_id=args.domain_id, network=args.network,
+                             domain_id=domain_id, network=args.network,
                              stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
                              processes=args.processes, remote_robots=args.remote_robots,
                              enclave_prefix=args.enclave_prefix, record=not args.no_bag,
                              markers=args.markers)
-    except ScenarioError as err:
+    except (ScenarioError, RunDirError, DomainError) as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
     if args.print_enclaves:

@@ -1,0 +1,85 @@
+"""What the trial runner hears of a trial: :class:`TrialObserver`.
+
+The runner's view of the trial is held to the same checks as the nodes': an
+odometry message in another frame than the world frame, or with a value that is not
+finite, is refused; so is a record whose layout is wrong; and in lockstep the first
+valid value of each period is kept, so a second publisher on a topic cannot replace
+what the trial's own node sent (:class:`formation_trials.periods.PeriodLog`). What
+is refused is said once per topic and counted, and ``samples.csv`` and
+``metrics.json`` hold only what was taken.
+"""
+
+from collections import Counter
+
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray
+
+from formation_common import names
+from formation_common.lifecycle import quiet_subscription
+from formation_common.qos import EXCHANGE_QOS
+from formation_common.records import RecordError
+from formation_controller.conversions import internals_from_msg
+from formation_trials.periods import PeriodLog
+from reference_generator.conversions import reference_from_msg
+from robot_sim_node.conversions import WORLD_FRAME, planar_state
+
+
+class TrialObserver(PeriodLog):
+    """What the runner hears of the trial, kept per control period (the bag is
+    :class:`formation_trials.recorder.TrialRecorderNode`'s).
+
+    Attributes
+    ----------
+    refused : collections.Counter
+        Messages refused, by topic.
+    """
+
+    def __init__(self, node, scenario, say, mode='lockstep'):
+        super().__init__(scenario, first_valid=mode == 'lockstep')
+        self._say = say
+        self.refused = Counter()
+        for rid in self.ids:
+            quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
+                               lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+            quiet_subscription(node, Float64MultiArray, names.robot_topic(rid, names.INTERNALS),
+                               lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
+        quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
+                           EXCHANGE_QOS)
+
+    def _refuse(self, topic, reason):
+        self.refused[topic] += 1
+        if self.refused[topic] == 1:
+            self._say(f'{topic} refused (said once; counted in provenance.json): {reason}')
+
+    def _on_odom(self, rid, msg):
+        topic = names.robot_topic(rid, names.ODOM)
+        if msg.header.frame_id != WORLD_FRAME:
+            self._refuse(topic, f'frame {msg.header.frame_id[:40]!r}, not {WORLD_FRAME!r}')
+            return
+        t, *state = planar_state(msg)
+        refused = self.add_odom(rid, t, tuple(state))
+        if refused:
+            self._refuse(topic, refused)
+
+    def _on_internals(self, rid, msg):
+        topic = names.robot_topic(rid, names.INTERNALS)
+        try:
+            record = internals_from_msg(msg)
+        except RecordError as err:
+            # Not recorded: the period then stays incomplete, and the stall report
+            # names this topic.
+            self._refuse(topic, str(err))
+            return
+        refused = self.add_internals(rid, record)
+        if refused:
+            self._refuse(topic, refused)
+
+    def _on_reference(self, msg):
+        try:
+            ref = reference_from_msg(msg)
+        except RecordError as err:
+            self._refuse(names.REFERENCE.name, str(err))
+            return
+        refused = self.add_reference(ref)
+        if refused:
+            self._refuse(names.REFERENCE.name, refused)

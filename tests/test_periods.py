@@ -1,0 +1,46 @@
+"""PeriodLog: what the runner and the analysis keep of each period, and what they refuse."""
+
+import math
+
+from formation_controller.scenario import parse_scenario
+from formation_trials.periods import PeriodLog
+from reference_generator.trajectories import ReferenceSample
+from trial_checks import scenario_data
+
+SCENARIO = parse_scenario({**scenario_data('swap4'), 'duration_s': 1.0})
+
+
+def reference(t, x):
+    fields = ReferenceSample.__dataclass_fields__
+    return ReferenceSample(**{name: 0.5 for name in fields} | {'t': t, 'x': x})
+
+
+def test_in_lockstep_the_first_valid_value_of_a_period_is_kept():
+    log = PeriodLog(SCENARIO, first_valid=True)
+    assert log.add_odom(1, 0.01, (1.0, 2.0, 0.0, 0.5, 0.0)) is None
+    # The same message again (a transient-local re-delivery) is taken silently ...
+    assert log.add_odom(1, 0.01, (1.0, 2.0, 0.0, 0.5, 0.0)) is None
+    # ... a stranger's different one is refused, and the first stays.
+    refused = log.add_odom(1, 0.01, (4.0, 2.0, 0.0, 0.5, 0.0))
+    assert 'second, different value for t = 0.010 s' in refused
+    assert log.odom[1][1] == (1.0, 2.0, 0.0, 0.5, 0.0)
+    assert log.add_reference(reference(0.0, 15.0)) is None
+    assert log.add_reference(reference(0.0, 115.0)) is not None
+    assert log.reference[0].x == 15.0
+
+
+def test_non_finite_values_and_stamps_outside_the_trial_are_refused_in_both_modes():
+    for first_valid in (True, False):
+        log = PeriodLog(SCENARIO, first_valid=first_valid)
+        assert 'non-finite' in log.add_odom(1, 0.0, (math.nan, 0.0, 0.0, 0.0, 0.0))
+        assert 'non-finite' in log.add_odom(1, math.inf, (0.0, 0.0, 0.0, 0.0, 0.0))
+        assert 'outside the trial' in log.add_odom(1, 5.0, (0.0, 0.0, 0.0, 0.0, 0.0))
+        assert 'outside the trial' in log.add_reference(reference(-1.0, 15.0))
+        assert not log.odom and not log.reference
+
+
+def test_without_the_first_valid_rule_a_later_value_replaces_an_earlier_one():
+    log = PeriodLog(SCENARIO)
+    log.add_odom(2, 0.5, (1.0, 1.0, 0.0, 0.0, 0.0))
+    assert log.add_odom(2, 0.5, (3.0, 1.0, 0.0, 0.0, 0.0)) is None
+    assert log.odom[50][2] == (3.0, 1.0, 0.0, 0.0, 0.0)
