@@ -16,6 +16,7 @@ come (a stopped or dead process serves none), or else the first node in the chai
 of period k that has not published its part.
 """
 
+import math
 import sys
 import time
 from collections import defaultdict
@@ -83,7 +84,13 @@ class LockstepClockNode(ProjectNode):
             self._watchdog = None
 
     def _on_odom(self, rid, msg):
-        k = self.period_index(conversions.seconds(msg.header.stamp))
+        t, *state = conversions.planar_state(msg)
+        if not all(math.isfinite(value) for value in (t, *state)):
+            # Not a state of the trial (a stranger's, or broken): it must not count
+            # towards completing a period.
+            self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state {state}')
+            return
+        k = self.period_index(t)
         if k <= self._k or self._stalled:
             return
         self._seen[k].add(rid)

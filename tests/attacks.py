@@ -1,0 +1,30 @@
+"""The attack driver: a stranger in a trial's domain, a plain rclpy node that plays one
+attack on a running trial (any process on a machine without DDS security can be one).
+Each attack is a topic, a message and a schedule; the tests assert what the trial does
+about it."""
+
+import time
+
+from formation_common.qos import EXCHANGE_QOS
+
+
+def wait_for_subscribers(node, executor, topic, count, timeout_s):
+    """Spin until ``topic`` has ``count`` subscribers; False if it never did."""
+    deadline = time.monotonic() + timeout_s
+    while node.count_subscribers(topic) < count:
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.1)
+    return True
+
+
+def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
+    """Publish each of ``messages`` on ``topic``, one every ``period_s`` of wall time,
+    spinning ``executor`` in between; the publisher stays until the test ends."""
+    publisher = node.create_publisher(msg_type, topic, qos)
+    for msg in messages:
+        publisher.publish(msg)
+        end = time.monotonic() + period_s
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=period_s / 4)
+    return publisher
