@@ -8,16 +8,6 @@ import time
 from formation_common.qos import EXCHANGE_QOS
 
 
-def wait_for_subscribers(node, executor, topic, count, timeout_s):
-    """Spin until ``topic`` has ``count`` subscribers; False if it never did."""
-    deadline = time.monotonic() + timeout_s
-    while node.count_subscribers(topic) < count:
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.1)
-    return True
-
-
 def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
     """Publish each of ``messages`` on ``topic``, one every ``period_s`` of wall time,
     spinning ``executor`` in between; the publisher stays until the test ends."""

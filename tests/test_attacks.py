@@ -8,11 +8,11 @@ import sys
 
 from nav_msgs.msg import Odometry
 
-from attacks import play, wait_for_subscribers
+from attacks import play
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from robot_sim_node.conversions import odometry
-from trial_checks import largest_difference, short_scenario
+from trial_checks import largest_difference, short_scenario, wait_for_subscribers
 
 
 def test_nan_odometry_from_a_stranger_is_refused_and_the_trial_equals_the_clean_run(
@@ -25,7 +25,7 @@ def test_nan_odometry_from_a_stranger_is_refused_and_the_trial_equals_the_clean_
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         # The controller, the relay, the clock and the runner each subscribe to it.
-        assert wait_for_subscribers(node, executor, '/robot_1/odom', 4, 60.0)
+        assert wait_for_subscribers(node, executor, ['/robot_1/odom'], timeout=60.0, count=4)
         poisoned = [odometry(0.02 * k, '/robot_1', math.nan, 0.0, 0.0, math.nan, 0.0)
                     for k in range(1, 100, 7)]
         play(node, executor, Odometry, '/robot_1/odom', poisoned, 0.05)

@@ -32,22 +32,9 @@ from formation_common.records import pack_records, unpack_records
 from reference_generator.conversions import reference_to_msg
 from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
-from trial_checks import ROOT, largest_difference, scenario_file
+from trial_checks import ROOT, largest_difference, scenario_file, spin_until, wait_for_subscribers
 
 PERIOD = 0.01
-
-
-def spin_until(executor, condition, timeout):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.05)
-    return True
-
-
-def wait_for_subscribers(node, executor, topics, timeout=20.0):
-    return spin_until(executor, lambda: all(node.count_subscribers(t) >= 1 for t in topics), timeout)
 
 
 def relay_params(path, radii):

@@ -23,8 +23,8 @@ from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import TransitionFailed, change_states
 from reference_generator.conversions import reference_to_msg
 from robot_sim_node.conversions import odometry, planar_state, seconds
-from test_distributed import spin_until, start_robot_1, wait_for_subscribers
-from trial_checks import ROOT, largest_difference
+from test_distributed import start_robot_1
+from trial_checks import ROOT, largest_difference, spin_until, wait_for_subscribers
 
 PERIOD = 0.02   # swap4_realtime's control period, which start_robot_1 runs
 

@@ -3,6 +3,7 @@ Trace, bags written from the centralized simulation and read back independently,
 the comparison of a trial's samples with the centralized simulation."""
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -251,3 +252,21 @@ def largest_difference(out, central, tmp_path):
         worst = max(worst, np.max(np.hypot(trial[rid]['x'] - reference[rid]['x'],
                                            trial[rid]['y'] - reference[rid]['y'])))
     return worst
+
+
+# --- waiting on a live graph ------------------------------------------------------------
+
+def spin_until(executor, condition, timeout):
+    """Spin ``executor`` until ``condition()`` holds; False if it did not within ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def wait_for_subscribers(node, executor, topics, timeout=20.0, count=1):
+    """Spin until every one of ``topics`` has at least ``count`` subscribers."""
+    return spin_until(executor, lambda: all(node.count_subscribers(t) >= count for t in topics),
+                      timeout)

@@ -26,7 +26,6 @@ import math
 import tempfile
 from pathlib import Path
 
-import yaml
 from rclpy.serialization import deserialize_message
 
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
@@ -36,7 +35,8 @@ from formation_controller.conversions import INTERNAL_FIELDS, broadcasts_from_ms
 from formation_trials.qos_matching import message_class
 from formation_common import names
 from formation_trials.periods import PeriodLog, build_trace, divergence
-from formation_controller.scenario import load_scenario, parse_scenario
+from formation_common.bounded_yaml import YamlError, load_yaml_text
+from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_trials.outputs import write_trial_outputs
 from formation_controller.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
@@ -138,12 +138,17 @@ def analyse_bag(path, scenario_path=None):
     contents = bag_contents(path)
     notes = []
     if scenario_path is not None:
+        scenario = load_scenario(scenario_path)
         text = Path(scenario_path).read_text(encoding='utf-8')
     elif SCENARIO_TOPIC in contents.texts:
         text = contents.texts[SCENARIO_TOPIC]
+        source = f'{path}:{SCENARIO_TOPIC}'
+        try:
+            scenario = parse_scenario(load_yaml_text(text, source), source=source)
+        except YamlError as err:
+            raise ScenarioError(str(err)) from None
     else:
         raise AnalysisError(f'{path}: the bag carries no {SCENARIO_TOPIC}; give --scenario FILE')
-    scenario = parse_scenario(yaml.safe_load(text), source=f'{path}:{SCENARIO_TOPIC}')
     provenance = {}
     if PROVENANCE_TOPIC in contents.texts:
         provenance = json.loads(contents.texts[PROVENANCE_TOPIC])

@@ -7,8 +7,7 @@ scenario and mode the bag carries. The command line is
 
 import json
 
-import yaml
-
+from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC
 
 
@@ -18,7 +17,12 @@ def describe(contents):
     span = max(0, contents.end_ns - contents.start_ns) * 1e-9 if total else 0.0
     lines = [f'bag:      {contents.path}', f'messages: {total} over {span:.3f} s of receive time']
     if SCENARIO_TOPIC in contents.texts:
-        scenario = yaml.safe_load(contents.texts[SCENARIO_TOPIC]) or {}
+        try:
+            scenario = load_yaml_text(contents.texts[SCENARIO_TOPIC], SCENARIO_TOPIC) or {}
+        except YamlError as err:
+            scenario = {'name': f'unreadable ({err})'}
+        if not isinstance(scenario, dict):
+            scenario = {}
         lines.append(f'scenario: {scenario.get("name", "?")}, {len(scenario.get("robots", []))} '
                      f'robots, {scenario.get("duration_s", "?")} s')
     if PROVENANCE_TOPIC in contents.texts:

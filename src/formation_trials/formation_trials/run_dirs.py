@@ -23,6 +23,16 @@ class RunDirError(ValueError):
     """An output directory a run may not write to; the message is one line."""
 
 
+def add_run_dir_arguments(parser):
+    """``--out`` and ``--force`` of a program that writes a run, on ``parser``."""
+    parser.add_argument('--out', type=Path,
+                        help='output directory, new or empty (default: a fresh '
+                             'out/<scenario>/<UTC time> under the current directory, '
+                             'with out/<scenario>/latest pointing at it)')
+    parser.add_argument('--force', action='store_true',
+                        help="replace the previous run's output in --out")
+
+
 def prepare_run_dir(out, *, scenario_name, root, force=False, now=None):
     """The directory a run writes to, created and empty.
 

@@ -24,7 +24,7 @@ from pathlib import Path
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
-from formation_trials.run_dirs import RunDirError, prepare_run_dir
+from formation_trials.run_dirs import RunDirError, add_run_dir_arguments, prepare_run_dir
 from formation_trials.trial import EXIT_OK, EXIT_SCENARIO, TrialRunner
 
 
@@ -46,12 +46,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog='trial',
                                      description='Run one distributed formation trial.')
     parser.add_argument('scenario', type=Path)
-    parser.add_argument('--out', type=Path,
-                        help='output directory, new or empty (default: a fresh '
-                             'out/<scenario>/<UTC time> under the current directory, '
-                             'with out/<scenario>/latest pointing at it)')
-    parser.add_argument('--force', action='store_true',
-                        help="replace the previous run's output in --out")
+    add_run_dir_arguments(parser)
     parser.add_argument('--realtime', action='store_true',
                         help='wall-clock timers instead of lockstep sim time')
     parser.add_argument('--delay-s', type=float, default=0.0,

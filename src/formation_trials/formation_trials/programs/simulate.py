@@ -15,7 +15,8 @@ import time
 from pathlib import Path
 
 from formation_trials.outputs import write_provenance, write_trial_outputs
-from formation_trials.run_dirs import MARKER, RunDirError, prepare_run_dir
+from formation_trials.run_dirs import (MARKER, RunDirError, add_run_dir_arguments,
+                                       prepare_run_dir)
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_controller.simulation import make_radio, simulate
 from robot_sim_node.radio import RadioError
@@ -35,12 +36,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         prog='simulate', description='Centralized simulation of a formation scenario.')
     parser.add_argument('scenario', type=Path, help='scenario YAML file')
-    parser.add_argument('--out', type=Path,
-                        help='output directory, new or empty (default: a fresh '
-                             'out/<scenario>/<UTC time> under the current directory, '
-                             'with out/<scenario>/latest pointing at it)')
-    parser.add_argument('--force', action='store_true',
-                        help="replace the previous run's output in --out")
+    add_run_dir_arguments(parser)
     parser.add_argument('--delay-s', type=float, default=0.0,
                         help='radio delay of every link [s], rounded to whole periods')
     parser.add_argument('--loss', type=float, default=0.0, help='radio loss probability per link')
