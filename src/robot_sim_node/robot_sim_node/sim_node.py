@@ -108,6 +108,7 @@ class RobotSimNode(ProjectNode):
                                        torque_limit=p['torque_limit_nm'] or None)
         except PhysicsError as err:
             raise ValueError(str(err)) from None
+        self._substeps = substeps_for(self.period, p['integration_step_s'])
         self._loop = None
         self._command_topic = names.CMD_WHEEL_TORQUE.name
         if p['input'] == 'velocity':
@@ -117,7 +118,6 @@ class RobotSimNode(ProjectNode):
             'position_std_m', 'heading_std_rad', 'speed_std_mps', 'yaw_rate_std_radps',
             'seed')), p['robot_id'])
         self._clock_offset = p['clock_offset_s']
-        self._substeps = substeps_for(self.period, p['integration_step_s'])
         self._ns = self.get_namespace()
         self._odom = self.publisher(Odometry, names.ODOM.name, EXCHANGE_QOS)
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
