@@ -35,8 +35,10 @@ def test_non_finite_values_and_stamps_outside_the_trial_are_refused_in_both_mode
         assert 'non-finite' in log.add_odom(1, 0.0, (math.nan, 0.0, 0.0, 0.0, 0.0))
         assert 'non-finite' in log.add_odom(1, math.inf, (0.0, 0.0, 0.0, 0.0, 0.0))
         assert 'outside the trial' in log.add_odom(1, 5.0, (0.0, 0.0, 0.0, 0.0, 0.0))
+        assert log.add_odom(1, 1.01, (0.0, 0.0, 0.0, 0.0, 0.0)) is None   # after the last command
+        assert 'outside the trial' in log.add_odom(1, 1.03, (0.0, 0.0, 0.0, 0.0, 0.0))
         assert 'outside the trial' in log.add_reference(reference(-1.0, 15.0))
-        assert not log.odom and not log.reference
+        assert list(log.odom) == [101] and not log.reference
 
 
 def test_without_the_first_valid_rule_a_later_value_replaces_an_earlier_one():

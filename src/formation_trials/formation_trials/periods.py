@@ -55,9 +55,10 @@ class PeriodLog:
         whatever the period holds, or None."""
         if not all(math.isfinite(v) for v in (t, *values)):
             return f'non-finite value at t = {t}'
-        if not 0 <= self._k(t) <= self.scenario.n_periods:
+        # One period past the last: the state the last command leads to.
+        if not 0 <= self._k(t) <= self.scenario.n_periods + 1:
             return (f'stamp t = {t:.3f} s is outside the trial '
-                    f'(0 to {self.scenario.duration_s:g} s)')
+                    f'(0 to {self.scenario.duration_s + self.period:g} s)')
         return None
 
     def _second(self, k, previous, value):

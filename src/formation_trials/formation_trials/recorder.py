@@ -43,11 +43,12 @@ from formation_common.qos import EXCHANGE_QOS
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
-#: When told to stop, the recorder takes what is in flight until nothing has arrived
-#: for QUIET_S, but for DRAIN_LIMIT_S at most: a publisher that never stops (a
-#: stranger on a recorded topic) must not keep the bag from closing.
+#: When told to stop, the recorder takes what is still in flight from publishers that
+#: are gone until nothing of theirs has arrived for QUIET_S (on a loaded machine that
+#: backlog takes seconds), for DRAIN_LIMIT_S at most; a topic that still has a
+#: publisher then (a stranger on a recorded topic) does not hold the bag open.
 QUIET_S = 0.2
-DRAIN_LIMIT_S = 2.0
+DRAIN_LIMIT_S = 6.0
 #: The ``custom_data`` key of ``metadata.yaml`` that lists the topics still publishing
 #: when the bag was closed (comma-separated; absent when none were).
 STILL_PUBLISHING_KEY = 'still_publishing_at_close'
@@ -94,6 +95,10 @@ class TrialRecorderNode(ProjectNode):
         self._all = False
         self._linger_s = 0.0
         self._last_ns = {}
+        # While stopping: the topics that still have a publisher, and the messages
+        # taken from the others (what is left of the trial in flight).
+        self._live = set()
+        self._drained = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.written = 0
 
@@ -175,6 +180,8 @@ class TrialRecorderNode(ProjectNode):
         self._bag.write(topic, now, data)
         self._last_ns[topic] = now
         self.written += 1
+        if topic not in self._live:
+            self._drained += 1
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
@@ -204,15 +211,17 @@ class TrialRecorderNode(ProjectNode):
         while time.monotonic() < deadline and any(
                 self.count_publishers(topic) for topic in self._recorded):
             executor.spin_once(timeout_sec=0.05)
+        self._live = {topic for topic in self._recorded if self.count_publishers(topic)}
         start = time.monotonic()
         quiet_until = start + QUIET_S
         while time.monotonic() < min(quiet_until, start + DRAIN_LIMIT_S):
-            before = self.written
+            before = self._drained
             executor.spin_once(timeout_sec=0.05)
-            if self.written != before:
+            if self._drained != before:
                 quiet_until = time.monotonic() + QUIET_S
         recent = time.time_ns() - 2 * QUIET_S * 1e9
-        busy = sorted(topic for topic, last in self._last_ns.items() if last > recent)
+        busy = sorted(topic for topic, last in self._last_ns.items()
+                      if topic in self._live and last > recent)
         if busy:
             self.get_logger().warning(
                 f'closing the bag while {len(busy)} topic(s) still publish: {", ".join(busy)}')
