@@ -170,9 +170,12 @@ class LosingLifecycleServer:
     """``/fake/change_state`` and ``/fake/get_state`` on a context of their own, spun
     in a thread. The first change_state request gets no answer (the callback's None
     makes rclpy raise instead of replying): with ``transitions_first`` the node has
-    changed state anyway (a lost answer), else not (a lost request)."""
+    changed state anyway (a lost answer), else not (a lost request). With
+    ``stale_state`` the first get_state is answered as if asked before the first
+    request was taken (still unconfigured), and a request for a transition already
+    done is refused, as a lifecycle node refuses it."""
 
-    def __init__(self, transitions_first):
+    def __init__(self, transitions_first, stale_state=False):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         self.context = rclpy.Context()
@@ -181,6 +184,7 @@ class LosingLifecycleServer:
         self.state = State.PRIMARY_STATE_UNCONFIGURED
         self.requests = 0
         self.transitions_first = transitions_first
+        self.stale_state = stale_state
         self.node.create_service(ChangeState, '/fake/change_state', self._change)
         self.node.create_service(GetState, '/fake/get_state', self._get)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -191,6 +195,9 @@ class LosingLifecycleServer:
 
     def _change(self, request, response):
         self.requests += 1
+        if self.requests > 1 and self.state == State.PRIMARY_STATE_INACTIVE:
+            response.success = False
+            return response
         if self.requests > 1 or self.transitions_first:
             self.state = State.PRIMARY_STATE_INACTIVE
         if self.requests == 1:
@@ -200,6 +207,9 @@ class LosingLifecycleServer:
 
     def _get(self, request, response):
         response.current_state.id = self.state
+        if self.stale_state:
+            self.stale_state = False
+            response.current_state.id = State.PRIMARY_STATE_UNCONFIGURED
         return response
 
     def _spin(self):
@@ -231,6 +241,20 @@ def test_a_lost_lifecycle_answer_is_recovered_without_asking_twice_blindly(
     assert server.state == State.PRIMARY_STATE_INACTIVE
     # Asked again only when the node was still where it started.
     assert server.requests == (1 if transitions_first else 2)
+
+
+def test_a_refusal_of_a_request_sent_again_after_the_transition_is_no_failure(
+        ros_node, monkeypatch):
+    """The first request was taken after its node answered get_state: the request sent
+    again is refused, but the node is where it was asked to go."""
+    node, executor = ros_node
+    monkeypatch.setattr(lifecycle_client, 'ANSWER_WAIT_S', 0.5)
+    server = LosingLifecycleServer(transitions_first=True, stale_state=True)
+    try:
+        change_states(node, executor, ['/fake'], Transition.TRANSITION_CONFIGURE, timeout=30.0)
+    finally:
+        server.close()
+    assert server.state == State.PRIMARY_STATE_INACTIVE and server.requests == 2
 
 
 @pytest.mark.slow

@@ -166,7 +166,10 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
                                               lambda fqn=fqn: fate(fqn))
             except TimeoutError:
                 raise TransitionFailed(fqn, 'no answer') from None
-            if answer is not None and not answer.success:
+            # A refusal can answer the request sent again: the node's get_state may be
+            # answered before it took the first request (two services, no order
+            # between them), and the first did the transition. Its state tells.
+            if answer is not None and not answer.success and fate(fqn) is not Fate.CARRIED_OUT:
                 raise TransitionFailed(fqn, 'refused')
     finally:
         for caller in (*changers.values(), *getters.values()):
