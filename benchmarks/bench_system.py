@@ -50,13 +50,14 @@ def main():
             wall = metrics['timing']['wall_time_s']
             print(f'  {name}: {metrics["duration_s"] / wall:.2f} simulated s per wall s '
                   f'({wall:.1f} s wall)')
-        print(f'realtime, {args.seconds:g} s at 50 Hz (L = 2):')
-        realtime = {'duration_s': args.seconds, 'control_period_s': 0.02}
+        print(f'realtime, {args.seconds:g} s at 50 Hz (paper gains, torque loop at the robot, '
+              'neighbour prediction):')
+        realtime = {'duration_s': args.seconds, 'control_period_s': 0.02,
+                    'torque_loop': {'at': 'robot', 'period_s': 0.001},
+                    'neighbour_prediction': True}
         for name, scenario in (('4 robots', 'swap4_realtime.yaml'),
                                ('8 robots', 'wedge8_figure_eight.yaml')):
-            data = yaml.safe_load((ROOT / 'scenarios' / scenario).read_text())
-            changes = dict(realtime, controller={**data['controller'], 'L_diag': [2.0, 2.0]})
-            metrics, code = trial(scenario, changes, 'realtime', tmp / f'rt-{name[0]}')
+            metrics, code = trial(scenario, realtime, 'realtime', tmp / f'rt-{name[0]}')
             if metrics is None:
                 print(f'  {name}: failed: {code}')
                 continue

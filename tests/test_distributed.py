@@ -20,6 +20,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
+from formation_trials.analyze import analyse_source
+from formation_trials.metrics import compute_metrics
 from formation_trials.outputs import read_samples_csv
 from formation_trials.params import write_params_file
 from formation_trials import lifecycle_client
@@ -28,7 +30,8 @@ from formation_trials.trial import stall_report
 from formation_common import names
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
-from formation_common.records import pack_records, unpack_records
+from formation_common.records import pack_records, record_fields, unpack_records
+from formation_controller.robot_loop import FormationTorqueLoop
 from reference_generator.conversions import reference_to_msg
 from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
@@ -114,11 +117,13 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
 
 
 def start_robot_1(ros_processes, tmp_path, *extra,
-                  executables=(('formation_controller', 'formation_controller'),)):
+                  executables=(('formation_controller', 'formation_controller'),),
+                  name='swap4_realtime_workaround'):
     """Start robot 1's ``executables`` by their console entry points, in its namespace,
-    with swap4_realtime's realtime params file (and ``extra`` ROS arguments); returns
-    the scenario."""
-    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    with the realtime params file of scenario ``name`` (and ``extra`` ROS arguments);
+    returns the scenario. The default is the single-rate realization, whose controller
+    commands wheel torques."""
+    scenario = load_scenario(ROOT / 'scenarios' / f'{name}.yaml')
     params = tmp_path / 'params.yaml'
     write_params_file(scenario, params, mode='realtime')
     for package, executable in executables:
@@ -127,16 +132,22 @@ def start_robot_1(ros_processes, tmp_path, *extra,
     return scenario
 
 
-def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node, tmp_path):
-    """Both nodes of robot 1 by their console entry points, as in the README; a
-    transition they do not offer is refused without harm."""
+@pytest.mark.parametrize('name', ['swap4_realtime_workaround', 'swap4_realtime'])
+def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node, tmp_path, name):
+    """Both nodes of robot 1 by their console entry points, as in the README, with the
+    torque law in the controller or in a loop beside the robot (the dynamics node
+    loads it by name); a transition they do not offer is refused without harm."""
     node, executor = ros_node
-    scenario = start_robot_1(ros_processes, tmp_path, executables=(
+    scenario = start_robot_1(ros_processes, tmp_path, name=name, executables=(
         ('robot_sim_node', 'robot_sim'), ('formation_controller', 'formation_controller')))
+    at_robot = scenario.torque_loop.at_robot
     heard = {}
-    for topic, msg_type in (('odom', Odometry), ('joint_states', JointState),
-                            ('cmd_wheel_torque', JointState), ('radio/broadcast', Float64MultiArray),
-                            ('internals', Float64MultiArray)):
+    commands = ((('robot_loop/command', Float64MultiArray),
+                 ('robot_loop/internals', Float64MultiArray)) if at_robot
+                else (('cmd_wheel_torque', JointState),))
+    topics = (('odom', Odometry), ('joint_states', JointState), *commands,
+              ('radio/broadcast', Float64MultiArray), ('internals', Float64MultiArray))
+    for topic, msg_type in topics:
         node.create_subscription(msg_type, f'/robot_1/{topic}',
                                  lambda msg, topic=topic: heard.setdefault(topic, msg), EXCHANGE_QOS)
     reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
@@ -146,14 +157,21 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
     start = time.monotonic()
     node.create_timer(0.02, lambda: reference.publish(
         reference_to_msg(scenario.reference.sample(time.monotonic() - start))))
-    assert spin_until(executor, lambda: len(heard) == 5, 20.0), sorted(heard)
+    assert spin_until(executor, lambda: len(heard) == len(topics), 20.0), sorted(heard)
 
     odom = heard['odom']
     assert odom.header.frame_id == 'map'
     assert odom.child_frame_id == 'robot_1/base_link'
     assert heard['joint_states'].name == list(WHEELS)
-    cmd = heard['cmd_wheel_torque']
-    assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
+    if at_robot:
+        assert record_fields(heard['robot_loop/command']) == (
+            't', *FormationTorqueLoop.COMMAND_FIELDS)
+        assert record_fields(heard['robot_loop/internals']) == (
+            't', 'tau_right', 'tau_left', *(f'theta_hat_{n}' for n in range(6)),
+            'estimate_restarts')
+    else:
+        cmd = heard['cmd_wheel_torque']
+        assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
     assert heard['radio/broadcast'].layout.dim[1].label == ','.join(BROADCAST_FIELDS)
     assert heard['internals'].layout.dim[1].label == ','.join(INTERNAL_FIELDS)
     # A transition the active state does not offer (configure again, as a user may
@@ -162,7 +180,7 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
         with pytest.raises(TransitionFailed, match='refused'):
             change_states(node, executor, [fqn], Transition.TRANSITION_CONFIGURE)
     heard.clear()
-    assert spin_until(executor, lambda: len(heard) == 5, 10.0), sorted(heard)
+    assert spin_until(executor, lambda: len(heard) == len(topics), 10.0), sorted(heard)
     assert all(proc.poll() is None for proc, _ in ros_processes.procs)
 
 
@@ -302,6 +320,36 @@ def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_
 
 
 @pytest.mark.slow
+def test_lockstep_torque_loop_at_robot_with_prediction_equals_centralized(ros_processes,
+                                                                          tmp_path):
+    """The torque loop in the dynamics nodes (loaded through the entry-point group),
+    the kinematic command from the controllers, neighbours 4 periods late with 10 %
+    loss and predicted to the instant of use: the same trajectories, bit for bit, and
+    the same phi_II (which reads each loop's Theta_hat from robot_loop/internals)."""
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=20.0,
+                         torque_loop={'at': 'robot', 'period_s': 0.001},
+                         neighbour_prediction=True)
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module(
+        'formation_trials.programs.run', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
+        '--delay-s', '0.08', '--seed', '1', timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    scenario = load_scenario(path)
+    central = simulate(scenario, radio=make_radio(scenario, delay_s=0.08, loss_probability=0.1,
+                                                  seed=1))
+    worst = largest_difference(out, central, tmp_path)
+    print(f'\nlockstep at robot vs centralized: largest position difference {worst:.3g} m')
+    assert worst == 0.0
+    metrics = yaml.safe_load((out / 'metrics.json').read_text())
+    expected = compute_metrics(central)
+    # ... and so does the analysis of the bag, which reads robot_loop/internals too.
+    analysed = compute_metrics(analyse_source(out).trace)
+    for key in ('lyapunov_final', 'lyapunov_max_increase', 'min_clearance_m'):
+        assert metrics[key] == expected[key] == analysed[key], key
+    assert metrics['collisions'] == 0
+
+
+@pytest.mark.slow
 def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     """Wall-clock timers on this 2-core machine: no collision, every process alive to
     the end, and the formation closer at the end than at the start."""
@@ -319,6 +367,40 @@ def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     end = max(math.hypot(s['x'][-1] - s['x_ref'][-1], s['y'][-1] - s['y_ref'][-1]) for s in samples.values())
     print(f'\nrealtime: largest tracking error {start:.2f} m at the start, {end:.2f} m at 40 s')
     assert end < start
+
+
+@pytest.mark.parametrize('name, seconds', [
+    ('swap4_realtime', 15.0),
+    pytest.param('sparse5_circle', 12.0, marks=pytest.mark.slow)])
+def test_realtime_robot_loop_with_prediction_is_safe_beside_a_busy_process(
+        ros_processes, tmp_path, name, seconds):
+    """Live, every node its own process, the paper's gains at 50 Hz, the torque loop
+    beside the robot and neighbours predicted, with a process spinning on a core
+    beside the trial: no collision and no divergence over the crossing of swap4 and
+    the sparse five robots coming into range (around t = 6 s)."""
+    path = scenario_file(tmp_path, name, duration_s=seconds, control_period_s=0.02,
+                         torque_loop={'at': 'robot', 'period_s': 0.001},
+                         neighbour_prediction=True)
+    out = tmp_path / 'trial'
+    busy = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+    try:
+        result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
+                                          '--realtime', '--quiet', '--no-bag', timeout=300)
+    finally:
+        busy.kill()
+        busy.wait()
+    # Under heavy load a node may not stop within the runner's grace after SIGINT
+    # (exit 3, "not stopped ... killed"): that is the shutdown, not the trial.
+    assert result.returncode == 0 or (result.returncode == 3 and 'not stopped' in result.stderr
+                                      and 'exited with' not in result.stderr), \
+        result.stderr[-3000:]
+    assert 'WARNING' not in result.stderr
+    metrics = yaml.safe_load((out / 'metrics.json').read_text())
+    rates = metrics['timing']['control_rate_hz'].values()
+    print(f"\n{name} live beside a busy process: min clearance {metrics['min_clearance_m']:.3f} m, "
+          f"control rate {min(rates):.1f}-{max(rates):.1f} Hz")
+    assert metrics['collisions'] == 0 and metrics['diverged'] is False
+    assert metrics['duration_s'] >= seconds - 1.0
 
 
 def trial_processes(marker):
@@ -397,6 +479,9 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     short.data = list(short.data)[:-1]
     reference.publish(short)
     odom.publish(odometry(0.2, '/robot_1', float('inf'), 0.0, 0.0, 0.0, 0.0))
+    # Realtime, the controller keeps only the newest own state unread (LATEST_QOS):
+    # each bad one must be taken before the next comes.
+    spin_until(executor, lambda: False, 0.2)
     odom.publish(odometry(0.01, '/robot_1', *spec.initial_pose, 0.0, 0.0))   # older than 0.1 s
     casts.publish(pack_records(('t', 'id', 'x'), [[0.2, 2.0, 1.0]]))
     for k in range(6, 10):
@@ -414,7 +499,8 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
 
 
 def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):
-    """Robot 1's realtime controller (swap4_realtime, one parameter ``override``),
+    """Robot 1's realtime single-rate controller (swap4_realtime_workaround, one
+    parameter ``override``),
     active, with the test's publishers of its odometry and the reference; returns
     ``(executor, scenario, commands, odom, reference)``, ``commands`` filling with
     ``(time.monotonic(), efforts)``."""
@@ -657,10 +743,11 @@ def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_pat
 
 
 @pytest.mark.slow
-def test_realtime_killed_controller_its_robot_coasts_and_is_avoided(ros_domain, tmp_path):
+def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, tmp_path):
     """Realtime: robot 1's controller is killed mid-trial. The runner reports it at
-    once and goes on; robot 1's dynamics node coasts it to rest; the others, which
-    still hear its relayed state, never collide with it."""
+    once and goes on; robot 1's dynamics node brings it to rest (its torque loop
+    brakes once the command is stale); the others, which still hear its relayed
+    state, never collide with it."""
     out = tmp_path / 'trial'
     log = tmp_path / 'runner.log'
     with open(log, 'w') as stream:

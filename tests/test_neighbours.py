@@ -7,7 +7,7 @@ import pytest
 
 from formation_controller.law import LawError, RobotState, SharedTerms
 from formation_controller.neighbours import NeighbourMemory, terms_at_rest
-from formation_controller.prediction import advance_state, advance_terms
+from formation_controller.prediction import HORIZON_S, ClockOffset, advance_state, advance_terms
 
 PAIRS = {2: (2.0, 4.0), 3: (2.0, 4.0)}
 
@@ -124,14 +124,19 @@ def test_memory_predicts_heard_and_remembered_states_and_decides_on_the_predicti
     memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25, predict=True)
     moving = RobotState(3.0, 0.0, 0.0, 1.0, 0.0)   # straight along +x at 1 m/s
     known, _ = memory.select(0.5, (0.0, 0.0), {3: (0.4, moving)})
-    assert known[0].age == pytest.approx(0.1)
+    assert known[0].age == pytest.approx(0.1) and known[0].ahead == known[0].age
     assert known[0].neighbour.x == pytest.approx(3.1) and known[0].terms is None
     memory.hear_broadcast(0.0, moving, terms(2))
     (kn,), _ = memory.select(0.5, (0.0, 0.0))
     assert kn.neighbour.x == pytest.approx(3.5)
     assert kn.terms == advance_terms(terms(2), 0.5)
+    # Not beyond the horizon: older information is advanced by the horizon, then held.
+    (kn,), _ = memory.select(0.5 + HORIZON_S, (0.0, 0.0))
+    assert kn.neighbour.x == pytest.approx(3.0 + HORIZON_S)
+    assert kn.terms == advance_terms(terms(2), HORIZON_S)
     # Predicted beyond b_ij = 4 m: dropped, although its last broadcast was within.
-    assert memory.select(1.0, (0.0, 0.0)) == ([], [])
+    memory.hear_broadcast(0.8, RobotState(3.0, 0.0, 0.0, 2.5, 0.0), terms(2))
+    assert memory.select(1.2, (0.0, 0.0)) == ([], [])
     # Without prediction the same broadcast is used where it was.
     memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25)
     memory.hear_broadcast(0.0, moving, terms(2))
@@ -139,8 +144,38 @@ def test_memory_predicts_heard_and_remembered_states_and_decides_on_the_predicti
     assert kn.neighbour.x == 3.0 and kn.terms == terms(2)
 
 
+def test_with_prediction_a_newer_relayed_state_moves_a_remembered_broadcast():
+    """Realtime: the neighbour's controller has not broadcast for 0.2 s, but its
+    dynamics still publish: it is where its relayed state says (here braking to rest),
+    with the terms of its last broadcast, each advanced from its own stamp."""
+    memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25, predict=True)
+    memory.hear_broadcast(0.0, RobotState(3.0, 0.0, 0.0, 1.0, 0.0), terms(2))
+    memory.hear_state(0.2, 2, RobotState(3.1, 0.0, 0.0, 0.0, 0.0))
+    (kn,), _ = memory.select(0.25, (0.0, 0.0))
+    assert kn.source == 'broadcast' and kn.age == 0.25
+    assert (kn.neighbour.x, kn.neighbour.v) == (3.1, 0.0)
+    assert kn.terms == advance_terms(terms(2), 0.25)
+    # Without prediction state and terms stay those of one broadcast.
+    memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25)
+    memory.hear_broadcast(0.0, RobotState(3.0, 0.0, 0.0, 1.0, 0.0), terms(2))
+    memory.hear_state(0.2, 2, RobotState(3.1, 0.0, 0.0, 0.0, 0.0))
+    (kn,), _ = memory.select(0.25, (0.0, 0.0))
+    assert (kn.neighbour.x, kn.neighbour.v, kn.terms) == (3.0, 1.0, terms(2))
+
+
 def test_memory_with_prediction_changes_nothing_for_fresh_states():
     heard = {3: (0.7, state(3.0, 0.0)), 2: (0.7, state(0.0, 3.0))}
     plain = NeighbourMemory(PAIRS, 1.0, 0.25).select(0.7, (0.0, 0.0), heard)
     predicted = NeighbourMemory(PAIRS, 1.0, 0.25, predict=True).select(0.7, (0.0, 0.0), heard)
     assert predicted == plain
+
+
+def test_a_clock_offset_is_the_least_latency_and_late_handling_never_moves_it():
+    clock = ClockOffset()
+    assert clock.remote(5_000_000_000) is None and clock.local(1.0) is None
+    clock.hear(10_003_000_000, 2.0)     # 3 ms of latency
+    clock.hear(10_021_000_000, 2.02)    # 1 ms: the best so far
+    clock.hear(10_500_000_000, 2.04)    # handled 460 ms late by a starved process
+    assert clock.offset_ns == 8_001_000_000
+    assert clock.remote(10_101_000_000) == pytest.approx(2.1)
+    assert clock.local(2.1) == 10_101_000_000

@@ -8,8 +8,7 @@ import pytest
 
 from formation_common.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
 from formation_controller.law import kinematic_command
-from formation_controller.robot_loop import FormationTorqueLoop
-from formation_controller.simulation import command_values
+from formation_controller.robot_loop import FormationTorqueLoop, command_values
 from formation_controller.torque_law import KinematicCommand, torque_law
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 from test_law import GAINS, PHYS, THETA_HAT, group
@@ -19,7 +18,7 @@ H = 0.001
 
 def loop_for(rid, theta_hat=None):
     config = {'L_diag': list(GAINS.L_diag), 'gamma_diag': list(GAINS.gamma_diag),
-              'theta_hat0': list(theta_hat or THETA_HAT[rid])}
+              'theta_hat0': list(theta_hat or THETA_HAT[rid]), 'hold_s': 0.04}
     return FormationTorqueLoop(config, PHYS.r, PHYS.b, H)
 
 
@@ -44,7 +43,8 @@ def test_loop_torque_at_the_commands_instant_is_the_single_rate_torque_bit_for_b
         # ... and the estimate advanced by one loop step of the same update law.
         assert loop.theta_hat == tuple(th + H * d for th, d in
                                        zip(THETA_HAT[rid], outs[rid].theta_hat_dot))
-        assert loop.internals() == {f'theta_hat_{n}': v for n, v in enumerate(loop.theta_hat)}
+        assert loop.internals() == {**{f'theta_hat_{n}': v for n, v in enumerate(loop.theta_hat)},
+                                    'estimate_restarts': 0.0}
 
 
 def test_between_commands_the_alphas_are_held_to_first_order():
@@ -71,6 +71,28 @@ def test_between_commands_the_alphas_are_held_to_first_order():
             sent = getattr(command, name) + getattr(command, name + '_dot') * gap
             return abs(sent - getattr(commands_at(gap)[1][2], name))
         assert error(t / 2) / error(t) == pytest.approx(0.25, abs=0.03)
+
+
+def test_a_late_command_is_extrapolated_no_further_than_the_hold():
+    states, commands, _ = commands_at(0.0)
+    late, held = loop_for(3), loop_for(3)
+    late.set_command(0.0, command_values(commands[3]))
+    held.set_command(0.0, command_values(commands[3]))
+    state = loop_state(states[3])
+    assert late.torques(0.25, state) == held.torques(0.04, state)
+    assert late.torques(0.03, state) != held.torques(0.04, state)
+
+
+def test_an_estimate_that_overflows_brakes_and_restarts_instead_of_reaching_the_physics():
+    loop = loop_for(4)
+    loop.set_command(0.0, (0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    loop.torques(0.0, LoopState(0.0, 0.0, 0.0, 0.5, 0.9, 0.0, 0.0))
+    assert loop.theta_hat != THETA_HAT[4]
+    # w^2 overflows in Phi: the step brakes and the estimate starts again.
+    spinning = LoopState(0.0, 0.0, 0.0, 0.5, 1e160, 0.0, 0.0)
+    assert loop.torques(0.001, spinning) == loop.brake(0.001, spinning)
+    assert loop.theta_hat == THETA_HAT[4]
+    assert loop.internals()['estimate_restarts'] == 1.0
 
 
 def test_a_loop_without_a_command_refuses_torques_and_brakes():
@@ -106,9 +128,11 @@ def test_bad_commands_are_refused(values, match):
 
 @pytest.mark.parametrize('change, match', [
     ({'L_diag': [20.0]}, 'L_diag must be 2'), ({'gamma_diag': [2.0] * 5 + [0.0]}, 'gamma_diag'),
-    ({'theta_hat0': [0.0] * 5 + [math.inf]}, 'theta_hat0'), ({'L_diag': None}, None)])
+    ({'theta_hat0': [0.0] * 5 + [math.inf]}, 'theta_hat0'), ({'hold_s': 0.0}, 'hold_s'),
+    ({'L_diag': None}, None)])
 def test_bad_loop_parameters_are_refused(change, match):
-    config = {'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6, 'theta_hat0': [0.0] * 6}
+    config = {'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6, 'theta_hat0': [0.0] * 6,
+              'hold_s': 0.04}
     config.update(change)
     if change == {'L_diag': None}:
         del config['L_diag']
@@ -117,7 +141,7 @@ def test_bad_loop_parameters_are_refused(change, match):
         FormationTorqueLoop(config, 0.15, 0.75, H)
     with pytest.raises(RobotLoopError, match='period_s must be'):
         FormationTorqueLoop({'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6,
-                             'theta_hat0': [0.0] * 6}, 0.15, 0.75, 0.0)
+                             'theta_hat0': [0.0] * 6, 'hold_s': 0.04}, 0.15, 0.75, 0.0)
 
 
 def test_the_loop_is_installed_under_its_name_in_the_entry_point_group():
@@ -163,3 +187,23 @@ def test_a_non_finite_loop_torque_leaves_the_state_as_it_was():
     with pytest.raises(PhysicsError, match='tau_right'):
         plant.step_with_loop(lambda t, s: next(answers), 0.0, 0.002, 2)
     assert plant.loop_state() == before and plant.torque_limit_hits == 0
+
+
+# --- what the nodes are told ---------------------------------------------------------
+
+def test_params_carry_the_loop_to_the_dynamics_and_the_realization_to_the_controllers():
+    from formation_trials.params import node_params
+    from formation_controller.scenario import load_scenario
+    from trial_checks import ROOT
+    live = node_params(load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml'), 'realtime')
+    sim, ctrl = live['/robot_2/robot_sim'], live['/robot_2/formation_controller']
+    assert sim['robot_loop.type'] == 'formation_torque'
+    assert sim['robot_loop.L_diag'] == [20.0, 20.0] and sim['robot_loop.gamma_diag'] == [2.0] * 6
+    assert sim['robot_loop.theta_hat0'] == [0.0] * 6 and sim['robot_loop.hold_s'] == 0.04
+    assert sim['integration_step_s'] == 0.001
+    assert set(FormationTorqueLoop.PARAMETERS) == {
+        key.split('.', 1)[1] for key in sim if key.startswith('robot_loop.')} - {'type'}
+    assert (ctrl['torque_loop.at'], ctrl['neighbour_prediction']) == ('robot', True)
+    default = node_params(load_scenario(ROOT / 'scenarios' / 'swap4.yaml'))
+    assert not any(key.startswith('robot_loop.') for key in default['/robot_2/robot_sim'])
+    assert default['/robot_2/formation_controller']['torque_loop.at'] == 'controller'

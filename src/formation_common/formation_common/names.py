@@ -94,3 +94,11 @@ STALL_AT_KEY = 'stalled_at_s'
 STALL_SILENT_KEY = 'silent'
 #: The first node behind in the chain of each waiting robot's period, '; '-separated.
 STALL_BEHIND_KEY = 'behind'
+
+#: The kinematic command the controller sends the loop beside the motors instead of
+#: wheel torques (torque_loop at: robot): one record ``t`` + the loop's command
+#: fields, ``t`` the instant it holds for (:mod:`formation_common.robot_loop`).
+LOOP_COMMAND = Topic('robot_loop/command', RECORD_TYPE)
+#: What that loop publishes of itself once per control period: one record ``t``,
+#: ``tau_right``, ``tau_left`` (its torque at ``t``) + its internals (Theta_hat).
+LOOP_INTERNALS = Topic('robot_loop/internals', RECORD_TYPE)

@@ -10,3 +10,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 EXCHANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: A realtime subscriber for which only the newest sample matters (a controller's own
+#: odometry, which each triggers a run of the law): with a depth of one, samples that
+#: queue up while the process is starved of CPU are replaced rather than worked
+#: through one by one, each older than the last. It matches every EXCHANGE_QOS
+#: publisher (depth is the reader's own).
+LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)

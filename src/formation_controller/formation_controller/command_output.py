@@ -22,14 +22,18 @@ from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
 from formation_common.parameters import Param, ParameterError
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS, LATEST_QOS
 from formation_controller import conversions
 from formation_controller.velocity_output import VelocityLimiter, VelocityLimitError, VelocityLimits
 from robot_sim_node import conversions as sim_conversions
 
 #: The subscriptions ``odom_qos`` offers: the project's exchange QoS (its dynamics
-#: node publishes reliable, transient local), or one that matches any publisher.
-ODOM_QOS = {'exchange': EXCHANGE_QOS, 'sensor': qos_profile_sensor_data}
+#: node publishes reliable, transient local), the same with a queue of one (only the
+#: newest state is worth a run of the law), or one that matches any publisher.
+ODOM_QOS = {'exchange': EXCHANGE_QOS, 'latest': LATEST_QOS, 'sensor': qos_profile_sensor_data}
+#: What an empty ``odom_qos`` means in each mode: lockstep takes every period's
+#: state; realtime skips the states that queued up while the process was starved.
+ODOM_QOS_OF_MODE = {'lockstep': 'exchange', 'realtime': 'latest'}
 STAMPS = ('trial', 'now')
 
 
@@ -40,9 +44,10 @@ def parameters():
         Param('output', 'wheel_torque', f'command to the robot: one of {", ".join(names.OUTPUTS)}'),
         Param('world_frame', sim_conversions.WORLD_FRAME,
               'frame_id odometry must carry; other odometry is refused'),
-        Param('odom_qos', 'exchange', "QoS of the odom subscription: 'exchange' (reliable, "
-                                      "transient local) or 'sensor' (best effort, volatile: "
-                                      'matches any publisher)'),
+        Param('odom_qos', '', "QoS of the odom subscription: 'exchange' (reliable, "
+                              "transient local), 'latest' (the same, a queue of one), "
+                              "'sensor' (best effort, volatile: matches any publisher) "
+                              "or '' (lockstep 'exchange', realtime 'latest')"),
         Param('effort_topic', names.EFFORT_COMMANDS.name, 'output effort: the command topic'),
         Param('joints', list(sim_conversions.WHEELS),
               "output effort: the effort controller's joints, in its order"),
@@ -64,17 +69,20 @@ def parameters():
     ]
 
 
-def odom_qos(p):
-    """The QoS profile of the odom subscription that ``p['odom_qos']`` names.
+def odom_qos(p, mode):
+    """The QoS profile of the odom subscription that ``p['odom_qos']`` names (empty:
+    the one of ``mode``).
 
     Raises
     ------
     ParameterError
         For a name that is not one of :data:`ODOM_QOS`.
     """
-    if p['odom_qos'] not in ODOM_QOS:
-        raise ParameterError(f"odom_qos must be one of {tuple(ODOM_QOS)}, got {p['odom_qos']!r}")
-    return ODOM_QOS[p['odom_qos']]
+    name = p['odom_qos'] or ODOM_QOS_OF_MODE[mode]
+    if name not in ODOM_QOS:
+        raise ParameterError(f"odom_qos must be one of {tuple(ODOM_QOS)} or '', "
+                             f"got {p['odom_qos']!r}")
+    return ODOM_QOS[name]
 
 
 class CommandOutput:

@@ -8,7 +8,9 @@ Its radio messages are record arrays (see :mod:`reference_generator.conversions`
 - ``radio/broadcast`` (one record) and ``radio/neighbour_broadcasts`` (relayed):
   :data:`BROADCAST_FIELDS`, the robot's state, its own reference ``q_id`` and the
   phase-1 terms of the law at time ``t`` (:class:`formation_controller.law.SharedTerms`);
-- ``internals``: :data:`INTERNAL_FIELDS`, one record per control instant.
+- ``internals``: :data:`INTERNAL_FIELDS`, one record per control instant (with the
+  torque loop at the robot its ``tau_*`` and ``theta_hat_*`` are 0: the loop beside
+  the motors owns them and publishes them on ``robot_loop/internals``).
 
 Its commands to the robot (parameter ``output``): the wheel-torque JointState of
 :func:`robot_sim_node.conversions.wheel_command`, :func:`effort_msg` and

@@ -27,16 +27,23 @@ left the radio range would keep a ghost. Forgetting one within ``b_ij`` after
 
 With ``predict`` on, every state used is first advanced from its stamp to the
 instant of use along the neighbour's own ``v, w``
-(:func:`formation_controller.prediction.advance_state`), and a remembered
-broadcast's terms by their rates: the hold and the ``b_ij`` test above then work
-on the predicted state. A state heard for this very instant is used as it is.
+(:func:`formation_controller.prediction.advance_state`, over at most
+:data:`~formation_controller.prediction.HORIZON_S`), and a remembered broadcast's
+terms by their rates: the hold and the ``b_ij`` test above then work on the
+predicted state. A state heard for this very instant is used as it is. Rule 2 then
+takes the neighbour's state from its latest relayed state when that is newer than
+its latest broadcast (realtime: the dynamics node's odometry, relayed every period,
+is fresher than what the controller last broadcast, and it still moves when the
+controller stalls and the robot brakes); the terms stay the broadcast's, each
+advanced from its own stamp. Without prediction state and terms come from the same
+broadcast, so that they hold for the same instant.
 """
 
 import math
 from dataclasses import dataclass
 
 from formation_controller.law import LawError, NeighbourState, SharedTerms
-from formation_controller.prediction import advance_state, advance_terms
+from formation_controller.prediction import HORIZON_S, advance_state, advance_terms
 
 
 def terms_at_rest(robot_id):
@@ -61,12 +68,16 @@ class Known:
         over this age.
     source : {'heard', 'broadcast', 'state'}
         Rule 1, 2 or 3 of the module docstring.
+    ahead : float
+        Heard this instant: how far [s] the state was advanced (0 without
+        prediction), over which its round-2 terms are to be advanced too.
     """
 
     neighbour: NeighbourState
     terms: SharedTerms | None
     age: float
     source: str
+    ahead: float = 0.0
 
 
 class NeighbourMemory:
@@ -144,9 +155,9 @@ class NeighbourMemory:
             if j in heard_now:
                 sent, state = heard_now[j]
                 age = t - sent
-                if self.predict:
-                    state = advance_state(state, age)
-                known.append(Known(_neighbour(j, state, a, b), None, age, 'heard'))
+                ahead = self._ahead(age)
+                known.append(Known(_neighbour(j, advance_state(state, ahead), a, b), None, age,
+                                   'heard', ahead))
                 continue
             entry = self._recall(t, j)
             if entry is None:
@@ -156,24 +167,30 @@ class NeighbourMemory:
                 self._broadcast.pop(j, None)
                 self._state.pop(j, None)
                 continue
-            sent, state, terms, source = entry
+            sent, state, terms, source, state_sent = entry
             age = t - sent
-            if self.predict:
-                state = advance_state(state, age)
-                terms = advance_terms(terms, age)
+            state = advance_state(state, self._ahead(t - state_sent))
+            terms = advance_terms(terms, self._ahead(age))
             if math.dist(own_xy, (state.x, state.y)) >= b:
                 continue
             known.append(Known(_neighbour(j, state, a, b), terms, age, source))
         return known, forgotten
 
+    def _ahead(self, age):
+        """How far [s] to advance what is ``age`` old: up to the horizon, if predicting."""
+        return min(age, HORIZON_S) if self.predict else 0.0
+
     def _recall(self, t, j):
+        """``(terms' stamp, state, terms, source, state's stamp)`` of rules 2-3, or None."""
         bc, st = self._broadcast.get(j), self._state.get(j)
         bc_ok = bc is not None and t - bc[0] <= self.hold_s
         st_ok = st is not None and t - st[0] <= self.hold_s
         if bc_ok and (not st_ok or st[0] - bc[0] <= self.silent_s):
-            return bc[0], bc[1], bc[2], 'broadcast'
+            if self.predict and st_ok and st[0] > bc[0]:
+                return bc[0], st[1], bc[2], 'broadcast', st[0]
+            return bc[0], bc[1], bc[2], 'broadcast', bc[0]
         if st_ok:
-            return st[0], st[1], terms_at_rest(j), 'state'
+            return st[0], st[1], terms_at_rest(j), 'state', st[0]
         return None
 
     def _last_position(self, j):

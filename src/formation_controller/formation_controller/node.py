@@ -8,6 +8,19 @@ phase-1 terms), its command to the robot (``cmd_wheel_torque`` by default; the
 ``output`` parameter of :mod:`formation_controller.command_output`, see
 docs/real_robot.md) and ``internals`` (everything worth analysing).
 
+Where the torque law runs is the parameter ``torque_loop.at``
+(:mod:`formation_controller.realization`). ``controller``: phase 2 ends in the wheel
+torques (38), sent on ``cmd_wheel_torque`` and held by the dynamics for the period.
+``robot``: phase 2 ends in the kinematic command, sent instead on
+``robot_loop/command``: one record ``t, alpha_v, alpha_w, alpha_v_dot, alpha_w_dot,
+kappa_x, kappa_y, phi_e`` (:data:`formation_controller.robot_loop.FormationTorqueLoop.
+COMMAND_FIELDS`), where ``t`` is the instant it holds for, the stamp of the odometry
+it was computed from (in lockstep that is the period's instant); the loop beside the
+motors computes (38) and Theta_hat from it (its ``tau`` and Theta_hat are then on
+``robot_loop/internals``; the ones in ``internals`` are 0). With
+``neighbour_prediction`` every neighbour's state and terms are advanced from their
+stamp to the instant of use (:mod:`formation_controller.prediction`).
+
 One control instant runs the two phases of :mod:`formation_controller.law`:
 
 - lockstep: phase 1 runs once the robot has its own state, the reference and its
@@ -20,7 +33,10 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   broadcast, so they hold for the same instant, up to a period or two old).
   Triggering on the state rather than on a timer of its own keeps the loop delay
   to the transport time: with a second free-running timer, the odometry used was up
-  to a period old and one trial in three diverged during the crossing.
+  to a period old and one trial in three diverged during the crossing. The own
+  odometry is taken with a queue of one (:data:`formation_common.qos.LATEST_QOS`):
+  states that pile up while the process is starved of CPU are skipped, not each run
+  through the law late.
 
 Neighbours not heard this instant are remembered for ``neighbour_hold_s``
 (:mod:`formation_controller.neighbours`): a lost message does not switch a potential
@@ -34,7 +50,18 @@ is older than ``state_timeout_s`` it has no state to brake with: it commands zer
 torque, so the robot coasts to rest under its damping, as its dynamics node does
 when commands stop. With the velocity output the stopping command is the set point
 ``(0, 0)`` (within the acceleration limits), and without a state of its own that set
-point at once: the robot's own velocity loop brakes.
+point at once: the robot's own velocity loop brakes. With the torque loop at the
+robot, both cases send the command to stand still (every value 0): the loop, which
+has the robot's own fresh state, then drives v and w to zero.
+
+In realtime the controller keeps the trial time on the reference generator's clock,
+and each dynamics node's it hears from, each as its own clock minus the smallest (arrival - stamp)
+of the messages it has had (:class:`formation_controller.prediction.ClockOffset`), so
+a message handled late, by a process short of CPU, does not set it back. The instant
+of use of a run of the law is the instant its own state holds for, on the reference
+generator's clock: neighbours are advanced (prediction) or remembered to it, and the
+broadcast is stamped with it, rather than with the latest reference stamp, which is
+up to a reference period older than the state it carries.
 """
 
 import math
@@ -48,7 +75,10 @@ from rclpy.clock import Clock, ClockType
 
 from formation_controller import command_output, conversions
 from formation_controller.law import (
-    ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share)
+    ControlOutput, ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share)
+from formation_controller.prediction import ClockOffset, advance_terms
+from formation_controller.realization import TORQUE_LOOP_SITES
+from formation_controller.robot_loop import FormationTorqueLoop, command_values
 from formation_controller.torque_law import stopping_torques
 from formation_controller.neighbours import NeighbourMemory
 from formation_common import names
@@ -59,6 +89,10 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions as sim_conversions
+
+
+#: The kinematic command of a robot told to stand still: every value 0.
+STAND_STILL = (0.0,) * len(FormationTorqueLoop.COMMAND_FIELDS)
 
 
 class FormationControllerNode(ProjectNode):
@@ -97,7 +131,16 @@ class FormationControllerNode(ProjectNode):
                   'realtime: an own state older than this gives zero torque [s]', low=0.0,
                   positive=True, read_only=False),
             *command_output.parameters(),
+            Param('torque_loop.at', 'controller',
+                  "where the torque law runs: 'controller' (wheel torques on cmd_wheel_torque) "
+                  "or 'robot' (the kinematic command on robot_loop/command)"),
+            Param('neighbour_prediction', False,
+                  'advance neighbours from their stamp to the instant of use'),
         ])
+        if p['torque_loop.at'] not in TORQUE_LOOP_SITES:
+            raise ParameterError(f"torque_loop.at must be one of {TORQUE_LOOP_SITES}, "
+                                 f"got {p['torque_loop.at']!r}")
+        self._at_robot = p['torque_loop.at'] == 'robot'
         ids = [int(j) for j in p['pairs.ids'] if j != -1]
         if not len(ids) == len(p['pairs.a_m']) == len(p['pairs.b_m']) and ids:
             raise ParameterError('pairs.ids, pairs.a_m and pairs.b_m must have the same length')
@@ -114,11 +157,16 @@ class FormationControllerNode(ProjectNode):
         except LawError as err:
             raise ParameterError(str(err)) from None
         self._id = p['robot_id']
-        self._memory = NeighbourMemory(self._pairs, p['neighbour_hold_s'], p['neighbour_silent_s'])
+        self._memory = NeighbourMemory(self._pairs, p['neighbour_hold_s'], p['neighbour_silent_s'],
+                                       predict=p['neighbour_prediction'])
         self._known = None
         self._reference_timeout_ns = p['reference_timeout_s'] * 1e9
         self._state_timeout_ns = p['state_timeout_s'] * 1e9
         self._reference_received_ns = None
+        # Realtime: the reference generator's clock and the dynamics node's, as seen here.
+        self._reference_clock = ClockOffset()
+        self._own_clock = ClockOffset()
+        self._neighbour_clocks = {}
         self._state_received_ns = None
         self._command_t = 0.0
         self._watchdog = None
@@ -130,10 +178,21 @@ class FormationControllerNode(ProjectNode):
         self._local = None
         self._pub_broadcast = self.publisher(Float64MultiArray, names.BROADCAST.name, EXCHANGE_QOS)
         self._world_frame = p['world_frame']
-        self._output = command_output.CommandOutput(self, p)
-        self._pub_cmd = self._output.publisher
+        if self._at_robot:
+            if p['output'] != 'wheel_torque':
+                raise ParameterError(
+                    f"torque_loop.at 'robot' sends the kinematic command on "
+                    f"{names.LOOP_COMMAND.name} to the loop beside the motors; output "
+                    f"{p['output']!r} needs torque_loop.at 'controller'")
+            self._output = None
+            self._pub_cmd = self.publisher(Float64MultiArray, names.LOOP_COMMAND.name,
+                                           EXCHANGE_QOS)
+        else:
+            self._output = command_output.CommandOutput(self, p)
+            self._pub_cmd = self._output.publisher
         self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
-        self.subscribe(Odometry, names.ODOM.name, self._on_odom, command_output.odom_qos(p))
+        self.subscribe(Odometry, names.ODOM.name, self._on_odom,
+                       command_output.odom_qos(p, self.mode))
         self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS)
         self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_states,
                        EXCHANGE_QOS)
@@ -190,6 +249,7 @@ class FormationControllerNode(ProjectNode):
         stored = self._store(names.ODOM.name, self._own, t, RobotState(x, y, yaw, v, w))
         if stored and self.mode == 'realtime':
             self._state_received_ns = time.monotonic_ns()
+            self._own_clock.hear(self.get_clock().now().nanoseconds, t)
             self._step_realtime()
 
     def _on_reference(self, msg):
@@ -199,7 +259,9 @@ class FormationControllerNode(ProjectNode):
             self.reject(names.REFERENCE.name, str(err))
             return
         if self._store(names.REFERENCE.name, self._ref, ref.t, ref):
-            self._reference_received_ns = self.get_clock().now().nanoseconds
+            now_ns = self.get_clock().now().nanoseconds
+            self._reference_received_ns = now_ns
+            self._reference_clock.hear(now_ns, ref.t)
 
     def _on_states(self, msg):
         self._on_bundle(msg, conversions.states_from_msg, self._heard_states,
@@ -224,9 +286,15 @@ class FormationControllerNode(ProjectNode):
             store[self._k] = records
             self._step_lockstep()
         elif store is self._heard_states:
-            now = self._trial_time_now()
-            for _, j, state in records:
-                self._memory.hear_state(now, j, state)
+            # A relayed state is stamped by its robot's dynamics node: kept at the
+            # instant it held for, on the reference generator's clock.
+            now_ns = self.get_clock().now().nanoseconds
+            for t_j, j, state in records:
+                clock = self._neighbour_clocks.setdefault(j, ClockOffset())
+                clock.hear(now_ns, t_j)
+                instant = self._reference_clock.remote(clock.local(t_j))
+                if instant is not None:
+                    self._memory.hear_state(instant, j, state)
         else:
             for sent, state, _, shared in records:
                 self._memory.hear_broadcast(sent, state, shared)
@@ -237,7 +305,9 @@ class FormationControllerNode(ProjectNode):
         heard = {}
         for sent, j, state in records:
             if j in self._pairs:
-                heard[j] = (sent, state)
+                # The relayed odometry's stamp went through nanoseconds: the period's
+                # instant k * period is what it stands for, as everywhere in lockstep.
+                heard[j] = (self.period_index(sent) * self.period, state)
             else:
                 self.get_logger().warning(f'heard robot {j}, which has no pair constants: ignored',
                                           throttle_duration_sec=5.0)
@@ -288,9 +358,10 @@ class FormationControllerNode(ProjectNode):
             self._stop(ref.t, own, 'stale reference',
                        f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
             return
-        # Each neighbour's state and terms are taken from the same broadcast, so
-        # they hold for the same instant even when that instant is a period old.
-        self._local = self._phase1(ref.t, own, ref, self._select(self._trial_time_now(), own))
+        # Neighbours are taken to the instant the own state holds for (predicted, or
+        # state and terms from one broadcast, which hold for the same instant).
+        instant = self._instant_of(self._own['latest'][0])
+        self._local = self._phase1(instant, own, ref, self._select(instant, own))
         self._phase2(ref.t, own, {})
         self._local = None
 
@@ -308,18 +379,33 @@ class FormationControllerNode(ProjectNode):
             self._stopped_reason = 'stale state'
         # Stamped as the last command: a later stamp would make the dynamics node
         # refuse, as out of order, the law's next command (stamped with its reference).
-        self._output.stop_without_state(self._command_t)
+        if self._at_robot:
+            self._command_loop(self._command_t, STAND_STILL)
+        else:
+            self._output.stop_without_state(self._command_t)
 
     def _command(self, t, tau_right, tau_left, velocity=(0.0, 0.0)):
         self._command_t = t
         self._output.send(t, tau_right, tau_left, velocity)
 
+    def _command_loop(self, t, values):
+        self._command_t = t
+        self._pub_cmd.publish(sim_conversions.loop_command_msg(
+            t, FormationTorqueLoop.COMMAND_FIELDS, values))
+
+    def _own_stamp(self, t):
+        """The stamp of the own state used at ``t``: ``t`` itself in lockstep."""
+        return self._own['latest'][0] if self.mode == 'realtime' else t
+
     def _trial_time_now(self):
         """Realtime: the trial time [s] now, on the reference generator's clock."""
-        if 'latest' not in self._ref:
-            return 0.0
-        since_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
-        return self._ref['latest'][1].t + since_ns * 1e-9
+        now = self._reference_clock.remote(self.get_clock().now().nanoseconds)
+        return 0.0 if now is None else now
+
+    def _instant_of(self, t_own):
+        """Realtime: the trial time [s] on the reference generator's clock at which an
+        own state stamped ``t_own`` (the dynamics node's clock) held."""
+        return self._reference_clock.remote(self._own_clock.local(t_own))
 
     def _phase1(self, t, own, ref, neighbours):
         try:
@@ -343,9 +429,18 @@ class FormationControllerNode(ProjectNode):
             self._stop(t, own, 'safety violation', self._violation)
             return
         try:
-            used_terms = [heard_terms[kn.neighbour.id] if kn.terms is None else (t - kn.age, kn.terms)
-                          for kn in self._known]
-            out, used = self._ctrl.phase2(local, [shared for _, shared in used_terms], self.period)
+            # Heard this instant: the round-2 terms, advanced like the state.
+            terms = [kn.terms if kn.terms is not None else advance_terms(
+                heard_terms[kn.neighbour.id][1], kn.ahead) for kn in self._known]
+            if self._at_robot:
+                command = self._ctrl.kinematic(local, terms)
+                used = (0.0,) * 6
+                out = ControlOutput(
+                    tau_right=0.0, tau_left=0.0, theta_hat_dot=used, alpha_w=command.alpha_w,
+                    alpha_w_dot=command.alpha_w_dot, kappa=command.kappa,
+                    varpi_e=(own.v - command.alpha_v, own.w - command.alpha_w))
+            else:
+                out, used = self._ctrl.phase2(local, terms, self.period)
         except KeyError as err:
             self._stop(t, own, 'missing terms', f'no terms from neighbour {err.args[0]} this period')
             return
@@ -355,17 +450,24 @@ class FormationControllerNode(ProjectNode):
         if self._stopped_reason is not None:
             self.get_logger().info('law running again')
             self._stopped_reason = None
-        self._command(t, out.tau_right, out.tau_left, (local.shared.alpha_v, out.alpha_w))
-        age = max((t - sent for sent, _ in used_terms), default=0.0)
+        if self._at_robot:
+            self._command_loop(self._own_stamp(t), command_values(command))
+        else:
+            self._command(t, out.tau_right, out.tau_left, (local.shared.alpha_v, out.alpha_w))
+        age = max((kn.age for kn in self._known), default=0.0)
         remembered = sum(kn.source != 'heard' for kn in self._known)
         self._pub_internals.publish(conversions.internals_msg(
             t, local, out, used, known_lyapunov_share(local), age, remembered))
 
     def _stop(self, t, own, kind, detail):
-        """Command the stopping torques; log once per episode of one ``kind``."""
+        """Command the stopping torques (or, to the loop at the robot, standing
+        still); log once per episode of one ``kind``."""
         if kind != self._stopped_reason:
             self.get_logger().error(f't = {t:.3f} s: {detail}; commanding v, w -> 0')
             self._stopped_reason = kind
+        if self._at_robot:
+            self._command_loop(self._own_stamp(t), STAND_STILL)
+            return
         tau_right, tau_left = stopping_torques(own.v, own.w, self._gains.L_diag,
                                                self._ctrl.wheel_radius, self._ctrl.half_axle)
         self._command(t, tau_right, tau_left)

@@ -19,12 +19,19 @@ What it assumes
   and ``phi_e_j A_Omega_j`` are held (no rate is broadcast for them).
 - ``t`` and ``t_j`` are on one clock. In lockstep and in the centralized simulation
   both are period instants, exact. In realtime both are trial times on the
-  reference generator's clock as each controller reconstructs it (the latest
-  reference stamp plus the time since it arrived), so their difference is right to
-  within the spread of the reference's transport delay to the two controllers (a
-  few ms on one host); an error ``e`` there moves the neighbour by ``v e`` (2.5 mm
-  for 5 ms at 0.5 m/s). Robots whose clocks disagree by more than that must
-  synchronise them (NTP/PTP) before prediction helps rather than harms.
+  reference generator's clock as each controller reconstructs it
+  (:class:`ClockOffset`), so their difference is right to within the least
+  transport latency of the messages the clocks are read from (well under a
+  millisecond on one host); an error ``e`` there moves the neighbour by ``v e``
+  (0.5 mm for 1 ms at 0.5 m/s). Offsets between clocks need not be known (they are
+  measured, least latency included); the clocks must run at one rate, as those of
+  one host do and NTP keeps those of several (drift over a trial well under a
+  millisecond).
+
+- Not beyond :data:`HORIZON_S`: the memory holds a silent neighbour's broadcast for
+  seconds (``neighbour_hold_s``), and an arc extrapolated that far can bring a robot
+  that has left back within reach (a ghost, then forgotten within ``b_ij``: a
+  switch). Information older than the horizon is advanced by the horizon and held.
 
 Fresh information (``t == t_j``) is returned as it is, the very object: with
 prediction on, a lockstep trial without radio delay or loss is unchanged bit for
@@ -35,6 +42,11 @@ import math
 
 from formation_controller.heading import sinc_terms
 from formation_controller.law import RobotState, SharedTerms
+
+#: The longest gap [s] prediction bridges: well beyond the ages a realtime trial sees
+#: (20-100 ms from the relay, p99 about 160 ms under load here) and the delays where
+#: it helps in the centralized simulation (./scripts/bench margin).
+HORIZON_S = 0.5
 
 
 def advance_state(state, dt):
@@ -63,3 +75,35 @@ def advance_terms(terms, dt):
     return SharedTerms(terms.id, (ox + odx * dt, oy + ody * dt), terms.omega_dot,
                        terms.alpha_phi, terms.alpha_v + terms.alpha_v_dot * dt,
                        terms.alpha_v_dot, terms.phi_e_a_omega)
+
+
+class ClockOffset:
+    """Where another node's clock stands against this one, from its stamped messages.
+
+    A message stamped ``t`` [s] by the other clock arrives at this clock's ``arrival``
+    [ns] = ``t`` + offset + latency, latency >= 0; the smallest ``arrival - t`` seen is
+    the best estimate of the offset (within the least latency, well under a
+    millisecond on one host). A message handled late, by a process short of CPU,
+    only looks older: it never moves the estimate, unlike "the latest stamp plus the
+    time since it arrived". It assumes the two clocks run at the same rate, as the
+    system clocks of one host do (hosts apart: synchronised by NTP/PTP).
+    """
+
+    def __init__(self):
+        self.offset_ns = None
+
+    def hear(self, arrival_ns, stamp_s):
+        """A message stamped ``stamp_s`` [s] arrived at ``arrival_ns`` [ns] here."""
+        offset_ns = arrival_ns - round(stamp_s * 1e9)
+        if self.offset_ns is None or offset_ns < self.offset_ns:
+            self.offset_ns = offset_ns
+
+    def remote(self, local_ns):
+        """The other clock's time [s] at this clock's ``local_ns`` [ns] (None before
+        any message)."""
+        return None if self.offset_ns is None else (local_ns - self.offset_ns) * 1e-9
+
+    def local(self, stamp_s):
+        """This clock's time [ns] at the other clock's ``stamp_s`` [s] (None before
+        any message)."""
+        return None if self.offset_ns is None else round(stamp_s * 1e9) + self.offset_ns

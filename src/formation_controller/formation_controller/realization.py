@@ -108,7 +108,12 @@ def parse_prediction(value):
     return value
 
 
-def loop_config(spec, gains):
-    """The ``formation_torque`` loop's parameters for robot ``spec`` under ``gains``."""
+#: How many control periods a late command is extrapolated by the loop at most.
+HOLD_PERIODS = 2
+
+
+def loop_config(spec, gains, control_period_s):
+    """The ``formation_torque`` loop's parameters for robot ``spec`` under ``gains``
+    (its first-order hold reaching :data:`HOLD_PERIODS` control periods at most)."""
     return {'L_diag': list(gains.L_diag), 'gamma_diag': list(gains.gamma_diag),
-            'theta_hat0': list(spec.theta_hat0)}
+            'theta_hat0': list(spec.theta_hat0), 'hold_s': HOLD_PERIODS * control_period_s}

@@ -15,6 +15,12 @@ so the velocity loop, the fast one (time constant ~15 ms with L = 20), is closed
 a fresh state every ``h`` instead of once per network period. At ``t = t_k`` the
 torque is bit for bit that of the single-rate law with the same estimate.
 
+A command that comes late (live, a controller starved of CPU) is extrapolated no
+further than ``hold_s`` past its instant: beyond, the alphas stay where the hold
+ended, so a rate that is only right near ``t_k`` is not carried on for the whole
+gap. In lockstep and in the centralized simulation the next command always comes
+within one control period, shorter than ``hold_s``.
+
 Registered in the entry-point group ``formation_common.robot_loops`` as
 ``formation_torque``; the dynamics node loads it by that name.
 """
@@ -38,11 +44,21 @@ class FormationTorqueLoop(RobotLoop):
         Diagonal of ``Gamma_i`` (6 entries > 0).
     theta_hat0 : list of float
         Initial estimate Theta_hat (6 finite entries).
+    hold_s : float
+        Longest extrapolation of the first-order hold [s], > 0 (two control periods
+        in the params files the runner writes).
 
     Before its first command, and when the node finds its command stale, the loop
     is asked to :meth:`brake`: ``B (-L varpi)`` on the robot's own ``v, w``
     (:func:`formation_controller.torque_law.stopping_torques`), with Theta_hat
     left as it is, since no law runs then.
+
+    A step whose torque or estimate overflows (the adaptive law has no bound on
+    Theta_hat: live, a kinematic command computed from inconsistent information once
+    spun a robot up until ``w^2`` drove it to infinity within one period) brakes
+    instead, restarts Theta_hat from ``theta_hat0`` and counts it
+    (``estimate_restarts`` in :meth:`internals`), rather than handing the physics a
+    torque it cannot integrate.
     """
 
     COMMAND_FIELDS = ('alpha_v', 'alpha_w', 'alpha_v_dot', 'alpha_w_dot', 'kappa_x', 'kappa_y',
@@ -51,6 +67,7 @@ class FormationTorqueLoop(RobotLoop):
         'L_diag': ([20.0, 20.0], 'diagonal of L_i'),
         'gamma_diag': ([2.0] * _THETA_SIZE, 'diagonal of Gamma_i'),
         'theta_hat0': ([0.0] * _THETA_SIZE, 'initial estimate of Theta'),
+        'hold_s': (0.04, 'longest extrapolation of the first-order hold of a command [s]'),
     }
 
     def __init__(self, config, r, b, period_s):
@@ -59,8 +76,10 @@ class FormationTorqueLoop(RobotLoop):
         self._gamma = _numbers(self.config['gamma_diag'], 'gamma_diag', _THETA_SIZE,
                                positive=True)
         self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
+        (self._hold,) = _numbers((self.config['hold_s'],), 'hold_s', 1, positive=True)
         self._t_k = None
         self._command = None
+        self.estimate_restarts = 0
 
     def set_command(self, t, values):
         """Hold the kinematic command ``values`` (:attr:`COMMAND_FIELDS`) of instant ``t``.
@@ -92,13 +111,18 @@ class FormationTorqueLoop(RobotLoop):
         if self._command is None:
             raise RobotLoopError('no command yet: brake instead')
         av, aw, avd, awd, kappa, phi_e = self._command
-        since = t - self._t_k
+        since = min(t - self._t_k, self._hold)
         command = KinematicCommand(alpha_v=av + avd * since, alpha_w=aw + awd * since,
                                    alpha_v_dot=avd, alpha_w_dot=awd, kappa=kappa, phi_e=phi_e)
         out = torque_law(state.v, state.w, state.phi, command, self._l_diag, self._gamma,
                          self.r, self.b, self.theta_hat)
         h = self.period_s
-        self.theta_hat = tuple(th + h * d for th, d in zip(self.theta_hat, out.theta_hat_dot))
+        theta_hat = tuple(th + h * d for th, d in zip(self.theta_hat, out.theta_hat_dot))
+        if not all(map(math.isfinite, (out.tau_right, out.tau_left, *theta_hat))):
+            self.estimate_restarts += 1
+            self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
+            return self.brake(t, state)
+        self.theta_hat = theta_hat
         return out.tau_right, out.tau_left
 
     def brake(self, t, state):
@@ -106,8 +130,17 @@ class FormationTorqueLoop(RobotLoop):
         return stopping_torques(state.v, state.w, self._l_diag, self.r, self.b)
 
     def internals(self):
-        """The estimate Theta_hat: ``theta_hat_0`` ... ``theta_hat_5``."""
-        return {f'theta_hat_{n}': value for n, value in enumerate(self.theta_hat)}
+        """The estimate Theta_hat (``theta_hat_0`` ... ``theta_hat_5``) and how often
+        it was restarted (``estimate_restarts``)."""
+        return {**{f'theta_hat_{n}': value for n, value in enumerate(self.theta_hat)},
+                'estimate_restarts': float(self.estimate_restarts)}
+
+
+def command_values(command):
+    """A :class:`~formation_controller.torque_law.KinematicCommand` as the values of
+    :attr:`FormationTorqueLoop.COMMAND_FIELDS`, in their order."""
+    return (command.alpha_v, command.alpha_w, command.alpha_v_dot, command.alpha_w_dot,
+            *command.kappa, command.phi_e)
 
 
 def _numbers(value, name, size, positive=False):

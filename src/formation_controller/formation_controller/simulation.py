@@ -38,7 +38,7 @@ from formation_controller.law import RobotController, RobotState, known_lyapunov
 from formation_controller.neighbours import NeighbourMemory
 from formation_controller.prediction import advance_terms
 from formation_controller.realization import loop_config
-from formation_controller.robot_loop import FormationTorqueLoop
+from formation_controller.robot_loop import FormationTorqueLoop, command_values
 from formation_controller.trace import Trace
 from formation_controller.velocity_output import VelocityRobot
 from robot_sim_node.frames import measured_yaw
@@ -81,8 +81,9 @@ def make_loops(scenario):
     if not scenario.torque_loop.at_robot:
         return None
     h = scenario.control_period_s / scenario.substeps
-    return [FormationTorqueLoop(loop_config(spec, scenario.controller), spec.physical.r,
-                                spec.physical.b, h) for spec in scenario.robots]
+    return [FormationTorqueLoop(
+        loop_config(spec, scenario.controller, scenario.control_period_s), spec.physical.r,
+        spec.physical.b, h) for spec in scenario.robots]
 
 
 def make_radio(scenario, delay_s=0.0, loss_probability=0.0, seed=0):
@@ -229,9 +230,8 @@ def _period(scenario, k, specs, controllers, memories, loops, plants, radio, sen
     lyap = 0.0
     for n, (ctrl, loc, known) in enumerate(zip(controllers, locals_, known_by_robot)):
         period_of = dict(deliveries[n])
-        terms = [_heard_terms(sent[period_of[kn.neighbour.id]][kn.neighbour.id][1], kn,
-                              memories[n].predict) if kn.terms is None else kn.terms
-                 for kn in known]
+        terms = [_heard_terms(sent[period_of[kn.neighbour.id]][kn.neighbour.id][1], kn)
+                 if kn.terms is None else kn.terms for kn in known]
         if loops is None:
             out, theta_used = ctrl.phase2(loc, terms, dt)
             if not (math.isfinite(out.tau_right) and math.isfinite(out.tau_left)):
@@ -239,7 +239,10 @@ def _period(scenario, k, specs, controllers, memories, loops, plants, radio, sen
             varpi_e = out.varpi_e
         else:
             out = ctrl.kinematic(loc, terms)
-            loops[n].set_command(t, command_values(out))
+            values = command_values(out)
+            if not all(map(math.isfinite, values)):
+                raise SimulationDiverged(specs[n].id, t, 'non-finite kinematic command')
+            loops[n].set_command(t, values)
             theta_used = loops[n].theta_hat
             varpi_e = (loc.state.v - out.alpha_v, loc.state.w - out.alpha_w)
         outs.append(out)
@@ -255,16 +258,9 @@ def _period(scenario, k, specs, controllers, memories, loops, plants, radio, sen
     return lyap, (ref, states, locals_, outs, used)
 
 
-def _heard_terms(terms, known, predict):
+def _heard_terms(terms, known):
     """The round-2 terms of a neighbour heard this instant, advanced like its state."""
-    return advance_terms(terms, known.age) if predict else terms
-
-
-def command_values(command):
-    """A :class:`~formation_controller.torque_law.KinematicCommand` as the values of
-    :attr:`FormationTorqueLoop.COMMAND_FIELDS`."""
-    return (command.alpha_v, command.alpha_w, command.alpha_v_dot, command.alpha_w_dot,
-            *command.kappa, command.phi_e)
+    return advance_terms(terms, known.ahead)
 
 
 def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma):

@@ -6,7 +6,8 @@ A source is one of
 - a bag (its directory or its ``.mcap`` file) recorded by the trial runner or by
   ``trial_recorder``: the scenario, true parameters included, is read from the
   bag's ``/trial/scenario`` (or given as ``scenario_path``), the trial from
-  ``/reference`` and each robot's ``odom`` and ``internals``, and who heard whom
+  ``/reference`` and each robot's ``odom`` and ``internals`` (and, with the torque
+  loop at the robot, its ``robot_loop/internals``: torques and Theta_hat), and who heard whom
   from each robot's ``radio/neighbour_broadcasts`` (what the relay delivered);
 - the output directory of a distributed trial (its ``bag/`` is analysed);
 - the output directory of ``simulate``: the centralized simulation of its
@@ -42,7 +43,7 @@ from formation_controller.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
 from formation_common.records import RecordError
 from reference_generator.conversions import reference_from_msg
-from robot_sim_node.conversions import planar_state
+from robot_sim_node.conversions import loop_internals_from_msg, planar_state
 
 ODOM_TYPE = names.ODOM.type
 RECORD_TYPE = names.RECORD_TYPE
@@ -180,9 +181,15 @@ def analyse_bag(path, scenario_path=None):
     if without_internals:
         notes.append(f'no internals of robots {without_internals}: their estimates, torques '
                      'and phi_II are not available')
+    without_loop = [spec.id for spec in robots if scenario.torque_loop.at_robot and not present(
+        names.robot_topic(spec.id, names.LOOP_INTERNALS), RECORD_TYPE)]
+    if without_loop:
+        notes.append(f'no robot-loop internals of robots {without_loop}: their estimates, '
+                     'torques and phi_II are not available')
     relayed = [spec.id for spec in robots
                if contents.topics.get(_heard_topic(spec.id), (None, 0))[1]]
-    log, span, filed, heard = _fill_log(path, scenario, mode, without_internals, relayed, notes)
+    log, span, filed, heard = _fill_log(path, scenario, mode, without_internals, without_loop,
+                                        relayed, notes)
     rows, diverged = _complete_rows(log, scenario, filed)
     if rows == 0:
         raise AnalysisError(f'{path}: no complete control period in the bag'
@@ -205,7 +212,14 @@ def _nan_internals(t):
     return record
 
 
-def _fill_log(path, scenario, mode, without_internals, relayed, notes):
+def _nan_loop(t):
+    record = dict.fromkeys(('tau_right', 'tau_left', *(f'theta_hat_{m}' for m in range(6))),
+                           math.nan)
+    record['t'] = t
+    return record
+
+
+def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, notes):
     """A :class:`PeriodLog` of the bag's messages, the wall span they cover [s],
     (realtime) the number of rows filed, and who heard whom
     (``{period: {receiver: ids}}``) for the robots in ``relayed``.
@@ -222,11 +236,16 @@ def _fill_log(path, scenario, mode, without_internals, relayed, notes):
             by_topic[names.robot_topic(spec.id, names.INTERNALS)] = ('internals', spec.id)
         else:
             log.latest['internals'][spec.id] = _nan_internals(0.0)
+        if spec.id in without_loop:
+            log.latest['loop'][spec.id] = _nan_loop(0.0)
+        elif scenario.torque_loop.at_robot:
+            by_topic[names.robot_topic(spec.id, names.LOOP_INTERNALS)] = ('loop', spec.id)
     for rid in relayed:
         by_topic[_heard_topic(rid)] = ('heard', rid)
     heard, relayed_count = {}, dict.fromkeys(relayed, 0)
     classes = {'reference': message_class(RECORD_TYPE), 'internals': message_class(RECORD_TYPE),
-               'odom': message_class(ODOM_TYPE), 'heard': message_class(RECORD_TYPE)}
+               'odom': message_class(ODOM_TYPE), 'heard': message_class(RECORD_TYPE),
+               'loop': message_class(RECORD_TYPE)}
     refused = {}
     first = last = None
     next_sample = None
@@ -248,9 +267,13 @@ def _fill_log(path, scenario, mode, without_internals, relayed, notes):
                 log.add_odom(rid, t, tuple(state))
                 if rid in without_internals:
                     log.internals[round(t / scenario.control_period_s)][rid] = _nan_internals(t)
+                if rid in without_loop:
+                    log.loop[round(t / scenario.control_period_s)][rid] = _nan_loop(t)
             elif kind == 'internals':
                 log.add_internals(rid, internals_from_msg(msg))
                 last = stamp
+            elif kind == 'loop':
+                log.add_loop_internals(rid, loop_internals_from_msg(msg))
             elif kind == 'heard':
                 k = relayed_count[rid] if mode == 'lockstep' else rows
                 relayed_count[rid] += 1

@@ -21,7 +21,7 @@ from formation_common.records import RecordError
 from formation_controller.conversions import internals_from_msg
 from formation_trials.periods import PeriodLog
 from reference_generator.conversions import reference_from_msg
-from robot_sim_node.conversions import WORLD_FRAME, planar_state
+from robot_sim_node.conversions import WORLD_FRAME, loop_internals_from_msg, planar_state
 
 
 class TrialObserver(PeriodLog):
@@ -43,6 +43,10 @@ class TrialObserver(PeriodLog):
                                lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
             quiet_subscription(node, Float64MultiArray, names.robot_topic(rid, names.INTERNALS),
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
+            if self.at_robot:
+                quiet_subscription(node, Float64MultiArray,
+                                   names.robot_topic(rid, names.LOOP_INTERNALS),
+                                   lambda msg, rid=rid: self._on_loop(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
                            EXCHANGE_QOS)
 
@@ -71,6 +75,17 @@ class TrialObserver(PeriodLog):
             self._refuse(topic, str(err))
             return
         refused = self.add_internals(rid, record)
+        if refused:
+            self._refuse(topic, refused)
+
+    def _on_loop(self, rid, msg):
+        topic = names.robot_topic(rid, names.LOOP_INTERNALS)
+        try:
+            record = loop_internals_from_msg(msg)
+        except RecordError as err:
+            self._refuse(topic, str(err))
+            return
+        refused = self.add_loop_internals(rid, record)
         if refused:
             self._refuse(topic, refused)
 

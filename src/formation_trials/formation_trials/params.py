@@ -15,6 +15,7 @@ from pathlib import Path
 import yaml
 
 from formation_common import names
+from formation_controller.realization import ROBOT_LOOP_NAME, loop_config
 from formation_controller.scenario import ScenarioError, load_scenario
 
 MODES = ('lockstep', 'realtime')
@@ -57,16 +58,24 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
             clock['stall_timeout_s'] = float(stall_timeout_s)
         out['/' + names.CLOCK_NODE] = clock
     gains = scenario.controller
+    loop = scenario.torque_loop
     for spec in scenario.robots:
         phys = spec.physical
+        # With the torque loop at the robot, one loop step per physics substep.
+        robot_loop = {'robot_loop.type': ROBOT_LOOP_NAME, **{
+            f'robot_loop.{key}': value
+            for key, value in loop_config(spec, gains, scenario.control_period_s).items()}
+        } if loop.at_robot else {}
         out[names.robot_node(spec.id, names.SIM_NODE)] = {
-            **common, 'robot_id': spec.id, 'integration_step_s': scenario.integration_step_s,
+            **common, 'robot_id': spec.id,
+            'integration_step_s': loop.period_s if loop.at_robot else scenario.integration_step_s,
             'initial_pose': list(spec.initial_pose),
             'torque_limit_nm': spec.torque_limit or 0.0,
             # The velocity output drives a velocity-controlled robot.
             'input': 'velocity' if spec.output == 'velocity' else 'wheel_torque',
             **{f'physical.{name}': getattr(phys, name)
                for name in ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')},
+            **robot_loop,
         }
         others = [o for o in scenario.robots if o.id != spec.id]
         # An empty list has no parameter type: a robot alone keeps the default [-1].
@@ -79,7 +88,9 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
             'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi, 'gains.L_diag': list(gains.L_diag),
             'gains.gamma_diag': list(gains.gamma_diag), 'gains.p': gains.p,
             'theta_hat0': list(spec.theta_hat0), 'neighbour_hold_s': scenario.neighbour_hold_s,
-            'output': spec.output, **pairs,
+            'output': spec.output,
+            'torque_loop.at': loop.at, 'neighbour_prediction': scenario.neighbour_prediction,
+            **pairs,
         }
     return out
 

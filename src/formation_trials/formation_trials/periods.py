@@ -20,6 +20,10 @@ from formation_controller.trace import Trace
 class PeriodLog:
     """Odometry, controller internals and reference samples of a trial, by period.
 
+    With the torque loop at the robot (``torque_loop.at: robot``), each robot's
+    torques and Theta_hat come from its loop's ``robot_loop/internals`` instead of
+    the controller's internals, and a period is complete only with those too.
+
     Parameters
     ----------
     scenario : formation_controller.scenario.Scenario
@@ -42,8 +46,10 @@ class PeriodLog:
         self.period = scenario.control_period_s
         self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
         self.internals = defaultdict(dict)   # period -> {id: dict}
+        self.loop = defaultdict(dict)        # period -> {id: dict} (torque loop at the robot)
         self.reference = {}                  # period -> ReferenceSample
-        self.latest = {'odom': {}, 'internals': {}, 'reference': None}
+        self.at_robot = scenario.torque_loop.at_robot
+        self.latest = {'odom': {}, 'internals': {}, 'loop': {}, 'reference': None}
         self.control_steps = defaultdict(int)
         self.neighbour_ages = []
 
@@ -94,6 +100,18 @@ class PeriodLog:
                         self.neighbour_ages.append(record['neighbour_age_s'])
         return refused
 
+    def add_loop_internals(self, rid, record):
+        """Robot ``rid``'s loop internals record (a dict with ``t``, ``tau_right``,
+        ``tau_left`` and ``theta_hat_0`` ... ``theta_hat_5``)."""
+        refused = self._check(record['t'], record.values())
+        if refused is None:
+            k = self._k(record['t'])
+            refused = self._second(k, self.loop.get(k, {}).get(rid), record)
+            if refused is None:
+                self.latest['loop'][rid] = record
+                self.loop[k][rid] = record
+        return refused
+
     def add_reference(self, ref):
         """A :class:`~reference_generator.trajectories.ReferenceSample`."""
         refused = self._check(ref.t, [getattr(ref, name) for name in ref.__dataclass_fields__])
@@ -120,7 +138,8 @@ class PeriodLog:
     def complete(self, k):
         """Whether everything of lockstep period ``k`` has been heard."""
         return (k in self.reference and len(self.odom.get(k, ())) == len(self.ids)
-                and len(self.internals.get(k, ())) == len(self.ids))
+                and len(self.internals.get(k, ())) == len(self.ids)
+                and (not self.at_robot or len(self.loop.get(k, ())) == len(self.ids)))
 
     def missing(self, k):
         """Who has not been heard of for period ``k``, for a stall report."""
@@ -128,17 +147,22 @@ class PeriodLog:
         out += [names.robot_topic(r, names.ODOM) for r in self.ids if r not in self.odom.get(k, {})]
         out += [names.robot_topic(r, names.INTERNALS) for r in self.ids
                 if r not in self.internals.get(k, {})]
+        if self.at_robot:
+            out += [names.robot_topic(r, names.LOOP_INTERNALS) for r in self.ids
+                    if r not in self.loop.get(k, {})]
         return out
 
     def sample_latest(self, k):
         """Realtime: file the latest of everything as row ``k``."""
         lat = self.latest
         if lat['reference'] is None or len(lat['odom']) < len(self.ids) or \
-                len(lat['internals']) < len(self.ids):
+                len(lat['internals']) < len(self.ids) or \
+                self.at_robot and len(lat['loop']) < len(self.ids):
             return False
         self.reference[k] = lat['reference']
         self.odom[k] = dict(lat['odom'])
         self.internals[k] = dict(lat['internals'])
+        self.loop[k] = dict(lat['loop'])
         return True
 
 
@@ -163,14 +187,16 @@ def build_trace(log, rows, diverged=None):
         for c, spec in enumerate(specs):
             x, y, yaw, v, w = log.odom[k][spec.id]
             rec = log.internals[k][spec.id]
+            # The torque law's own figures: the controller's, or its loop's.
+            law = log.loop[k][spec.id] if log.at_robot else rec
             arrays['x'][k, c], arrays['y'][k, c], arrays['yaw'][k, c] = x, y, yaw
             arrays['v'][k, c], arrays['w'][k, c] = v, w
             arrays['x_ref'][k, c] = ref.x + spec.offset[0]
             arrays['y_ref'][k, c] = ref.y + spec.offset[1]
             arrays['phi_e'][k, c] = rec['phi_e']
-            used = [rec[f'theta_hat_{m}'] for m in range(6)]
+            used = [law[f'theta_hat_{m}'] for m in range(6)]
             theta_hat[k, c] = used
-            torque[k, c] = (rec['tau_right'], rec['tau_left'])
+            torque[k, c] = (law['tau_right'], law['tau_left'])
             if spec.torque_limit is not None:
                 hits[c] += sum(abs(tau) > spec.torque_limit for tau in torque[k, c])
             lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']), used,

@@ -57,14 +57,21 @@ STILL_PUBLISHING_KEY = 'still_publishing_at_close'
 #: What a trial publishes for each robot, in the order the bag lists it.
 ROBOT_TOPICS = (names.ODOM, names.JOINT_STATES, names.CMD_WHEEL_TORQUE, names.BROADCAST,
                 names.NEIGHBOUR_STATES, names.NEIGHBOUR_BROADCASTS, names.INTERNALS)
+#: ... and with the torque loop at the robot, where the wheel torques give way to the
+#: loop's command and the loop's internals.
+ROBOT_TOPICS_LOOP_AT_ROBOT = (names.ODOM, names.JOINT_STATES, names.LOOP_COMMAND,
+                              names.LOOP_INTERNALS, names.BROADCAST, names.NEIGHBOUR_STATES,
+                              names.NEIGHBOUR_BROADCASTS, names.INTERNALS)
 
 
 def trial_topics(scenario, mode):
     """``[(topic, type)]`` of everything a trial publishes, in a stable order."""
     trial_wide = [names.REFERENCE, names.DIAGNOSTICS] + ([names.CLOCK] if mode == 'lockstep' else [])
     out = [(topic.name, topic.type) for topic in trial_wide]
+    robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot
+                    else ROBOT_TOPICS)
     for spec in scenario.robots:
-        out += [(names.robot_topic(spec.id, topic), topic.type) for topic in ROBOT_TOPICS]
+        out += [(names.robot_topic(spec.id, topic), topic.type) for topic in robot_topics]
         if spec.output == 'velocity':
             out.append((names.robot_topic(spec.id, names.CMD_VEL), names.CMD_VEL.type))
     return out

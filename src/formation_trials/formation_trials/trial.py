@@ -14,6 +14,11 @@ progress line, stops every
 process, and writes the same outputs as the centralized simulation, computed from
 what the nodes published. The command line is :mod:`formation_trials.programs.run`.
 
+A realtime trial of the single-rate law (``torque_loop`` at the controller), or
+without ``neighbour_prediction``, starts with a warning line
+(:func:`formation_trials.trial_plan.realization_warning`): live, only the torque loop beside the robot with
+prediction is safe with the paper's gains.
+
 A process that dies is reported at once, with its name and exit code. In lockstep
 the trial ends there (time cannot advance without it); in realtime it goes on to
 its end, so that what the others did about it is recorded, and the outputs are
@@ -52,6 +57,7 @@ from formation_trials.processes import ToolProcess, dump_stacks, enclave_path, s
     tail, trial_nodes
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
+from formation_trials.trial_plan import expected_endpoints, realization_warning
 from formation_trials.recorder import STILL_PUBLISHING_KEY, write_recorder_params
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_trials.outputs import write_provenance, write_trial_outputs
@@ -109,21 +115,6 @@ def stall_report(msg):
             report = StallReport(status.message, tuple(fqn for fqn in silent.split(',') if fqn),
                                  values.get(names.STALL_BEHIND_KEY, ''))
     return report
-
-
-def expected_endpoints(scenario, mode, recorded=False):
-    """``(topic, publishers, subscribers)`` every trial needs before it may start;
-    ``recorded``: the recorder subscribes to each of them too."""
-    lockstep = mode == 'lockstep'
-    out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
-    if lockstep:
-        out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
-    for spec in scenario.robots:
-        command = names.CMD_VEL if spec.output == 'velocity' else names.CMD_WHEEL_TORQUE
-        out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
-            (names.ODOM, 3 + lockstep), (command, 1), (names.BROADCAST, 1),
-            (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1), (names.INTERNALS, 1))]
-    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 
 class TrialRunner:
@@ -261,6 +252,9 @@ class TrialRunner:
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
                   + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else ''))
+        warning = realization_warning(self.scenario, self.mode)
+        if warning:
+            self._say(f'WARNING: {warning}')
         if not self.network and len(self.nodes) + 1 > LOCALHOST_PARTICIPANTS:
             self._say(f'WARNING: {len(self.nodes) + 1} DDS participants with localhost-only '
                       f'discovery; beyond {LOCALHOST_PARTICIPANTS} some never match here (the '

@@ -22,6 +22,7 @@ import time
 from collections import defaultdict
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
@@ -34,6 +35,10 @@ from formation_common.lifecycle import ProjectNode, quiet_subscription
 from formation_common.parameters import Param, declare
 from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions
+
+#: What a controller may command its robot with (one of them, per its output and
+#: where its torque loop runs): the robot's period is done once one is in.
+COMMANDS = (names.CMD_WHEEL_TORQUE, names.LOOP_COMMAND, names.CMD_VEL)
 
 #: How long [s] the watchdog listens for the nodes' histories before it names one.
 _ASK_S = 2.0
@@ -158,6 +163,9 @@ class _Histories:
                          self._record_time)
             self._listen(JointState, names.robot_topic(rid, names.CMD_WHEEL_TORQUE),
                          self._header_time)
+            self._listen(Float64MultiArray, names.robot_topic(rid, names.LOOP_COMMAND),
+                         self._record_time)
+            self._listen(TwistStamped, names.robot_topic(rid, names.CMD_VEL), self._header_time)
             self._listen(Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES),
                          self._any)
             self._listen(Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS),
@@ -190,7 +198,7 @@ class _Histories:
             out[names.robot_node(rid, names.SIM_NODE)] = [names.robot_topic(rid, names.ODOM)]
             out[names.robot_node(rid, names.CONTROLLER_NODE)] = [
                 names.robot_topic(rid, names.BROADCAST),
-                names.robot_topic(rid, names.CMD_WHEEL_TORQUE)]
+                *(names.robot_topic(rid, topic) for topic in COMMANDS)]
         return out
 
     def silent(self):
@@ -210,7 +218,8 @@ class _Histories:
             ns = names.robot_namespace(rid)
             if self.latest.get(names.REFERENCE.name, -1.0) < t - 1e-9:
                 culprit = '/' + names.REFERENCE_GENERATOR_NODE
-            elif self.latest.get(names.robot_topic(rid, names.CMD_WHEEL_TORQUE), -1.0) >= t - 1e-9:
+            elif max(self.latest.get(names.robot_topic(rid, topic), -1.0)
+                     for topic in COMMANDS) >= t - 1e-9:
                 culprit = names.robot_node(rid, names.SIM_NODE)
             elif self.latest.get(names.robot_topic(rid, names.BROADCAST), -1.0) >= t - 1e-9:
                 culprit = f'/{names.RELAY_NODE} or a neighbour of {ns} (its broadcasts of round 2)'

@@ -13,6 +13,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from formation_common import names
+from formation_common.records import RecordError, pack_records, record_fields, unpack_records
 from robot_sim_node.frames import yaw_from_quaternion, yaw_to_quaternion
 
 WORLD_FRAME = 'map'
@@ -20,6 +21,8 @@ WHEELS = names.WHEEL_JOINTS
 #: Record layout of ``radio/neighbour_states``: a robot's odometry as its neighbours
 #: hear it (see :mod:`formation_common.records` for the record form).
 STATE_FIELDS = ('t', 'id', 'x', 'y', 'phi', 'v', 'w')
+#: The first fields of a ``robot_loop/internals`` record; the loop's own follow.
+LOOP_INTERNAL_FIELDS = ('t', 'tau_right', 'tau_left')
 
 
 class CommandError(ValueError):
@@ -120,3 +123,49 @@ def velocity_command(msg):
     if not (math.isfinite(v) and math.isfinite(w)):
         raise CommandError(f'non-finite velocity set point (v, w) = ({v}, {w})')
     return seconds(msg.header.stamp), v, w
+
+
+def loop_command_msg(t, fields, values):
+    """The set point ``values`` (named ``fields``) for a robot-side loop, holding from
+    trial time ``t``: one record of ``('t', *fields)``."""
+    return pack_records(('t', *fields), [(t, *values)])
+
+
+def loop_command(msg, fields):
+    """``(t, values)`` of a loop command whose record must name exactly ``fields``.
+
+    Raises
+    ------
+    RecordError
+        On another layout (a command meant for another loop), not one record, or a
+        non-finite value.
+    """
+    rows = unpack_records(msg, ('t', *fields))
+    if len(rows) != 1:
+        raise RecordError(f'a loop command holds one record, got {len(rows)}')
+    return rows[0][0], rows[0][1:]
+
+
+def loop_internals_msg(t, tau_right, tau_left, internals):
+    """One ``robot_loop/internals`` record: the loop's torque at ``t`` and its
+    ``internals`` (``{name: float}``)."""
+    return pack_records((*LOOP_INTERNAL_FIELDS, *internals),
+                        [(t, tau_right, tau_left, *internals.values())])
+
+
+def loop_internals_from_msg(msg):
+    """The record of a ``robot_loop/internals`` message as a dict by field name.
+
+    Raises
+    ------
+    RecordError
+        If it does not start with :data:`LOOP_INTERNAL_FIELDS`, is not one record or
+        holds a non-finite value.
+    """
+    fields = record_fields(msg)
+    if fields[:len(LOOP_INTERNAL_FIELDS)] != LOOP_INTERNAL_FIELDS:
+        raise RecordError(f'loop internals must start with {LOOP_INTERNAL_FIELDS}, got {fields}')
+    rows = unpack_records(msg, fields)
+    if len(rows) != 1:
+        raise RecordError(f'a loop internals message holds one record, got {len(rows)}')
+    return dict(zip(fields, rows[0]))

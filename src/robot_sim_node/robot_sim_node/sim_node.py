@@ -3,7 +3,10 @@
 Lockstep: the state of period 0 goes out on the first ``/clock`` tick; every wheel
 command stamped for the current period advances the physics by one period and
 publishes the next state. Realtime: a timer advances the physics by one period
-under the last command and publishes; a command older than
+under the last command and publishes; the robot's trial time is ``k * period`` from
+the node's activation, and a tick that comes late (a process starved of CPU misses
+timer ticks) integrates every period that is due by then, publishing each, so the
+robot's physics keeps up with the wall clock as a real robot's does. A command older than
 ``command_timeout_periods`` periods (default 10: 200 ms at 50 Hz, wide of the
 100+ ms scheduling hiccups seen on 2 cores) is dropped for zero torque (the robot coasts
 down under its damping), with one log line when that starts and one when fresh
@@ -11,14 +14,26 @@ commands return. A command that names the wheels wrongly or carries a non-finite
 torque is refused with a log line and never reaches the physics (lockstep waits
 for a good one).
 
-With ``input: velocity`` the node is a velocity-controlled robot instead: it takes
-``geometry_msgs/TwistStamped`` set points (``linear.x``, ``angular.z``) on
-``cmd_vel_topic``, refused and timed out exactly as the torques are, and its own
-loop (``velocity_loop``, loaded by name through
-:func:`formation_common.robot_loop.load_robot_loop`; default
-:class:`robot_sim_node.wheel_speed_loop.WheelSpeedPI`, parameters
-``robot_loop.<name>``) turns the latest set point into wheel torques every
-integration substep. A stale set point makes that loop brake v and w to zero.
+A loop beside the motors (:mod:`formation_common.robot_loop`, loaded by name from
+its entry-point group: this package never imports the package that offers it, and
+its parameters are declared as ``robot_loop.<name>``) can take the place of held
+torques; it is consulted every physics substep on the robot's own current state and
+the latest set point, and a stale set point (realtime, older than
+``command_timeout_periods``, or none yet) makes it brake v and w to zero from that
+state, logged like the coasting above. Two take that place:
+
+- ``input: velocity``: the node is a velocity-controlled robot. It takes
+  ``geometry_msgs/TwistStamped`` set points (``linear.x``, ``angular.z``) on
+  ``cmd_vel_topic``, refused and timed out exactly as the torques are, and its own
+  ``velocity_loop`` (default :class:`robot_sim_node.wheel_speed_loop.WheelSpeedPI`)
+  tracks them.
+- ``robot_loop.type`` set (e.g. ``formation_torque``, the torque law at the robot):
+  it takes the loop's set points on ``robot_loop/command`` instead of wheel torques
+  (``cmd_wheel_torque`` is then not subscribed); the loop period is the substep,
+  ``control_period_s / substeps``. Each period it publishes ``robot_loop/internals``
+  (the loop's torque at the period's start and its internals at that instant) before
+  the state. A command is stamped with the instant it holds for, on this node's clock
+  (the stamp of the odometry it was computed from).
 
 Off by default, for measuring live robustness: seeded noise on the published
 odometry (``odometry_noise.*``, see :mod:`robot_sim_node.odometry_noise` for what
@@ -33,13 +48,15 @@ from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
 from formation_common.qos import EXCHANGE_QOS
-from formation_common.robot_loop import load_robot_loop
+from formation_common.records import RecordError
+from formation_common.robot_loop import RobotLoopError, load_robot_loop
 from robot_sim_node import conversions, wheel_speed_loop
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
@@ -67,6 +84,7 @@ class RobotSimNode(ProjectNode):
         self._command = None
         self._started = False
         self._timer = None
+        self._start_ns = None
 
     def configure(self):
         p = declare(self, [
@@ -76,8 +94,12 @@ class RobotSimNode(ProjectNode):
             Param('torque_limit_nm', 0.0, 'per-wheel torque limit [N m]; 0 = none', low=0.0),
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
             Param('command_timeout_periods', 10,
-                  'realtime: a command older than this many periods gives zero torque', low=1,
+                  'realtime: a command older than this many periods gives zero torque '
+                  '(with a robot loop: the loop brakes)', low=1,
                   read_only=False),
+            Param('robot_loop.type', '',
+                  "loop beside the motors, by its entry-point name; '' = held wheel torques "
+                  'from cmd_wheel_torque'),
             *(Param(f'physical.{name}', 1.0, text, low=0.0, positive=strict)
               for name, text, strict in PHYSICAL),
             Param('input', 'wheel_torque', "what the robot takes: 'wheel_torque' (JointState "
@@ -110,10 +132,17 @@ class RobotSimNode(ProjectNode):
             raise ValueError(str(err)) from None
         self._substeps = substeps_for(self.period, p['integration_step_s'])
         self._loop = None
+        self._loop_internals = None
         self._command_topic = names.CMD_WHEEL_TORQUE.name
         if p['input'] == 'velocity':
-            self._loop = self._velocity_loop(p['velocity_loop'], params)
+            if p['robot_loop.type']:
+                raise ValueError('robot_loop.type is for input wheel_torque: a velocity-'
+                                 'controlled robot runs its own velocity_loop')
+            self._loop = self._make_loop(p['velocity_loop'], params)
             self._command_topic = p['cmd_vel_topic']
+        elif p['robot_loop.type']:
+            self._loop = self._make_loop(p['robot_loop.type'], params)
+            self._command_topic = names.LOOP_COMMAND.name
         self._noise = OdometryNoise(*(p[f'odometry_noise.{name}'] for name in (
             'position_std_m', 'heading_std_rad', 'speed_std_mps', 'yaw_rate_std_radps',
             'seed')), p['robot_id'])
@@ -123,8 +152,13 @@ class RobotSimNode(ProjectNode):
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
         if self._loop is None:
             self.subscribe(JointState, self._command_topic, self._on_command, EXCHANGE_QOS)
-        else:
+        elif p['input'] == 'velocity':
             self.subscribe(TwistStamped, self._command_topic, self._on_velocity, EXCHANGE_QOS)
+        else:
+            self._loop_internals = self.publisher(Float64MultiArray, names.LOOP_INTERNALS.name,
+                                                  EXCHANGE_QOS)
+            self.subscribe(Float64MultiArray, self._command_topic, self._on_loop_command,
+                           EXCHANGE_QOS)
         if self.mode == 'lockstep':
             self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS)
         self._id = p['robot_id']
@@ -133,18 +167,28 @@ class RobotSimNode(ProjectNode):
         self._command_t = None
         self._coasting = False
 
-    def _velocity_loop(self, name, params):
-        """The robot loop ``name``, its parameters declared as ``robot_loop.<name>``."""
-        loop_class = load_robot_loop(name)
+    def _make_loop(self, name, params):
+        """The robot-side loop ``name`` with its parameters declared."""
+        try:
+            cls = load_robot_loop(name)
+        except RobotLoopError as err:
+            raise ValueError(str(err)) from None
         config = declare(self, [Param(f'robot_loop.{key}', default, text)
-                                for key, (default, text) in loop_class.PARAMETERS.items()])
-        return loop_class({key.removeprefix('robot_loop.'): value for key, value in config.items()},
-                          params.r, params.b, self.period / self._substeps)
+                                for key, (default, text) in cls.PARAMETERS.items()])
+        try:
+            loop = cls({key.split('.', 1)[1]: value for key, value in config.items()},
+                       params.r, params.b, self.period / self._substeps)
+        except RobotLoopError as err:
+            raise ValueError(str(err)) from None
+        self.get_logger().info(f'robot loop {name!r} ({cls.__name__}) every '
+                               f'{loop.period_s * 1e3:g} ms')
+        return loop
 
     def activate(self):
         if self.mode == 'realtime':
+            self._start_ns = self.get_clock().now().nanoseconds
             self._publish_state()
-            self._timer = self.create_timer(self.period, self._step)
+            self._timer = self.create_timer(self.period, self._tick)
 
     def deactivate(self):
         if self._timer is not None:
@@ -166,7 +210,9 @@ class RobotSimNode(ProjectNode):
         except conversions.CommandError as err:
             self.reject(self._command_topic, str(err))
             return
-        self._take(t, (tau_right, tau_left))
+        if self._take(t):
+            self._command = (tau_right, tau_left)
+            self._after_command()
 
     def _on_velocity(self, msg):
         try:
@@ -174,58 +220,91 @@ class RobotSimNode(ProjectNode):
         except conversions.CommandError as err:
             self.reject(self._command_topic, str(err))
             return
-        self._take(t, (v, w))
+        self._take_loop_command(t, (v, w))
 
-    def _take(self, t, command):
-        """Keep a checked command (torques, or the loop's set point) of stamp ``t``."""
+    def _on_loop_command(self, msg):
+        try:
+            t, values = conversions.loop_command(msg, self._loop.COMMAND_FIELDS)
+        except RecordError as err:
+            self.reject(self._command_topic, str(err))
+            return
+        self._take_loop_command(t, values)
+
+    def _take_loop_command(self, t, values):
+        if not self._take(t):
+            return
+        try:
+            self._loop.set_command(t, values)
+        except RobotLoopError as err:
+            self.reject(self._command_topic, str(err))
+            return
+        self._command = True
+        self._after_command()
+
+    def _take(self, t):
+        """Whether a command stamped ``t`` is in order (else refused, with the reason)."""
         if self.mode == 'lockstep':
             if self.period_index(t) != self._k:
                 self.reject(self._command_topic, f'command for t = {t:.3f} s, but the period '
                                                  f'now is t = {self._k * self.period:.3f} s')
-                return
-            self._command = command
+                return False
+        elif self._command_t is not None and t < self._command_t:
+            self.reject(self._command_topic, f'stamp t = {t:.3f} s is older than the last, '
+                                             f'{self._command_t:.3f} s')
+            return False
+        else:
+            self._command_t = t
+        return True
+
+    def _after_command(self):
+        if self.mode == 'lockstep':
             self._step()
         else:
-            if self._command_t is not None and t < self._command_t:
-                self.reject(self._command_topic, f'stamp t = {t:.3f} s is older than the last, '
-                                                 f'{self._command_t:.3f} s')
-                return
-            self._command = command
-            self._command_t = t
             self._received_ns = self.get_clock().now().nanoseconds
 
     def _step(self):
-        if not self._is_active() or (self.mode == 'lockstep' and self._command is None):
+        """Lockstep: the current period under its command, once that has come."""
+        if not self._is_active() or self._command is None:
             return
-        if self.mode == 'lockstep':
-            command, fresh = self._command, True
-            self._command = None
-        else:
-            command, fresh = self._command, self._command_fresh()
+        command = self._command
+        self._command = None
+        self._advance(command)
+
+    def _tick(self):
+        """Realtime: every period due by now, under the command the robot has."""
+        if not self._is_active():
+            return
+        due = (self.get_clock().now().nanoseconds - self._start_ns) // round(self.period * 1e9)
+        command = self._realtime_command()
+        while self._k < due and self._advance(command):
+            pass
+
+    def _advance(self, command):
+        """One period of physics under ``command``; False if the physics stopped."""
+        t = self._k * self.period
         try:
-            tau_right, tau_left = self._actuate(command, fresh)
-        except PhysicsError as err:
+            if self._loop is None:
+                tau_right, tau_left = command
+                self._plant.step(tau_right, tau_left, self.period, self._substeps)
+            else:
+                internals = self._loop.internals()
+                torques = self._loop.torques if command else self._loop.brake
+                tau_right, tau_left = self._plant.step_with_loop(torques, t, self.period,
+                                                                 self._substeps)
+        except (PhysicsError, RobotLoopError) as err:
             self.get_logger().error(f'robot {self._id}: physics stopped at '
-                                    f't = {self._k * self.period:.3f} s: {err}')
-            return
+                                    f't = {t:.3f} s: {err}')
+            return False
+        if self._loop_internals is not None:
+            self._loop_internals.publish(
+                conversions.loop_internals_msg(t, tau_right, tau_left, internals))
         self._k += 1
         self._publish_state(tau_right, tau_left)
+        return True
 
-    def _actuate(self, command, fresh):
-        """Step the physics over the current period; returns the torques applied (of
-        its first substep, under a loop)."""
-        if self._loop is None:
-            tau_right, tau_left = command if fresh else (0.0, 0.0)
-            self._plant.step(tau_right, tau_left, self.period, self._substeps)
-            return tau_right, tau_left
-        t = self._k * self.period
-        if fresh:
-            self._loop.set_command(t, command)
-        return self._plant.step_with_loop(self._loop.torques if fresh else self._loop.brake, t,
-                                          self.period, self._substeps)
-
-    def _command_fresh(self):
-        """Realtime: whether the last command is recent enough to act on."""
+    def _realtime_command(self):
+        """The command to apply now: the latest if fresh, else zero torque (or, with a
+        loop, False: brake)."""
         fresh = (self._received_ns is not None and
                  self.get_clock().now().nanoseconds - self._received_ns <= self._timeout_ns)
         if fresh == self._coasting and self._received_ns is not None:
@@ -233,11 +312,13 @@ class RobotSimNode(ProjectNode):
                 self.get_logger().info(f'robot {self._id}: commands fresh again')
             else:
                 action = ('zero torque, coasting' if self._loop is None else
-                          'the velocity loop brakes v and w to zero')
+                          'the loop brakes v and w to zero')
                 self.get_logger().warning(
                     f'robot {self._id}: no command for {self._timeout_ns * 1e-9:.3f} s: {action}')
             self._coasting = not fresh
-        return fresh
+        if self._loop is not None:
+            return fresh
+        return self._command if fresh else (0.0, 0.0)
 
     def _publish_state(self, tau_right=0.0, tau_left=0.0):
         plant = self._plant

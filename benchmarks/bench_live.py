@@ -1,0 +1,133 @@
+"""Live safety of each realization of the law (issue 11): prints a table, asserts nothing.
+
+Realtime trials, every node its own process, 50 Hz, the paper's gains (L = 20, no
+torque limit), 40 s each: swap4 (``swap4_realtime``) and the sparse five-robot
+circle (``sparse5_circle``, robots starting out of each other's range), each
+realized
+
+- with the torque loop beside the robot and neighbour prediction (the shipped
+  realtime realization),
+- with the single-rate law (the torque computed every 20 ms in the controller and
+  held, neighbours used as they are),
+
+and, for swap4, the old workaround (single-rate, L = 2, 40 N m limits) as a
+comparison row. Each row is ``--runs`` trials (default 10), every second one with a
+busy process beside it (``python3 -c 'while True: pass'``, killed after the
+trial). Per run: collision, divergence, minimum clearance, final position error;
+per row, how many runs were safe.
+
+    ./scripts/bench live [--runs 10] [--seconds 40] [--only swap4|sparse5]
+"""
+
+import argparse
+import json
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOT_LOOP = {'torque_loop': {'at': 'robot', 'period_s': 0.001}, 'neighbour_prediction': True}
+SINGLE_RATE = {'torque_loop': {'at': 'controller'}, 'neighbour_prediction': False}
+#: (case, label, scenario file, changes)
+ROWS = (
+    ('swap4', 'robot loop + prediction', 'swap4_realtime', ROBOT_LOOP),
+    ('swap4', 'single-rate', 'swap4_realtime', SINGLE_RATE),
+    ('swap4', 'single-rate L=2, 40 N m', 'swap4_realtime_workaround', {}),
+    ('sparse5', 'robot loop + prediction', 'sparse5_circle', ROBOT_LOOP),
+    ('sparse5', 'single-rate', 'sparse5_circle', SINGLE_RATE),
+)
+BUSY = [sys.executable, '-c', 'while True: pass']
+
+
+def scenario_file(directory, name, seconds, changes):
+    """``scenarios/<name>.yaml`` at 50 Hz for ``seconds``, with ``changes``, in ``directory``."""
+    data = yaml.safe_load((ROOT / 'scenarios' / f'{name}.yaml').read_text())
+    data.update(duration_s=seconds, control_period_s=0.02, **changes)
+    path = Path(directory) / f'{name}.yaml'
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def live_run(scenario, out, busy):
+    """One realtime trial; ``(metrics or None, last stderr line)``."""
+    neighbour = subprocess.Popen(BUSY) if busy else None
+    try:
+        done = subprocess.run([sys.executable, '-m', 'formation_trials.runner', str(scenario),
+                               '--out', str(out), '--realtime', '--quiet', '--no-bag'],
+                              capture_output=True, text=True, check=False)
+    finally:
+        if neighbour is not None:
+            neighbour.send_signal(signal.SIGKILL)
+            neighbour.wait()
+    metrics_file = out / 'metrics.json'
+    last = (done.stderr.strip().splitlines() or ['no output'])[-1]
+    if not metrics_file.exists():
+        return None, last
+    return json.loads(metrics_file.read_text()), last
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--runs', type=int, default=10, help='trials per row (default 10)')
+    parser.add_argument('--seconds', type=float, default=40.0,
+                        help='trial time of each run [s] (default 40)')
+    parser.add_argument('--only', choices=('swap4', 'sparse5'), help='one case only')
+    args = parser.parse_args()
+    rows = [row for row in ROWS if args.only in (None, row[0])]
+    summary = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for n_row, (case, label, name, changes) in enumerate(rows):
+            scenario = scenario_file(tmp / f'row{n_row}', name, args.seconds, changes)
+            print(f'{case}, {label} ({args.runs} runs of {args.seconds:g} s, busy process '
+                  f'beside every second one):', flush=True)
+            results = []
+            for run in range(args.runs):
+                busy = run % 2 == 1
+                start = time.monotonic()
+                metrics, last = live_run(scenario, tmp / f'row{n_row}-run{run}', busy)
+                wall = time.monotonic() - start
+                tag = 'busy ' if busy else 'quiet'
+                if metrics is None:
+                    print(f'  run {run + 1:2d} {tag}: FAILED to produce metrics: {last}',
+                          flush=True)
+                    results.append(None)
+                    continue
+                results.append(metrics)
+                diverged = metrics['diverged']
+                state = (f'DIVERGED at {diverged["t_s"]:.2f} s (robot {diverged["robot"]})'
+                         if diverged else 'no divergence')
+                rates = metrics['timing']['control_rate_hz'].values()
+                print(f'  run {run + 1:2d} {tag}: collisions {metrics["collisions"]:3d}  '
+                      f'{state:<30}  min clearance {_fmt(metrics["min_clearance_m"])}  '
+                      f'final error {_fmt(metrics["final_position_error_m"])}  rate '
+                      f'{min(rates):.1f}-{max(rates):.1f} Hz  ({wall:.0f} s wall)', flush=True)
+            summary.append((case, label, results))
+    print(f'\nlive, 50 Hz, paper gains unless said, {args.seconds:g} s per run:')
+    print(f'  {"case":<8} {"realization":<25} {"safe":>6} {"collided":>8} {"diverged":>8} '
+          f'{"min clearance":>13} {"final error (median, max)":>26}')
+    for case, label, results in summary:
+        done = [m for m in results if m is not None]
+        safe = sum(m['collisions'] == 0 and not m['diverged'] for m in done)
+        collided = sum(m['collisions'] > 0 for m in done)
+        diverged = sum(bool(m['diverged']) for m in done)
+        clearances = [m['min_clearance_m'] for m in done if m['min_clearance_m'] is not None]
+        finals = sorted(m['final_position_error_m'] for m in done
+                        if not m['diverged'] and m['final_position_error_m'] is not None)
+        final = (f'{finals[len(finals) // 2]:.3f} m, {finals[-1]:.3f} m' if finals else '-')
+        print(f'  {case:<8} {label:<25} {safe:>3}/{len(results):<2} {collided:>8} {diverged:>8} '
+              f'{_fmt(min(clearances) if clearances else None):>13} {final:>26}')
+
+
+def _fmt(value):
+    return '-' if value is None else f'{value:.3f} m'
+
+
+if __name__ == '__main__':
+    main()

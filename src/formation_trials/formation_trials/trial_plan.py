@@ -1,0 +1,49 @@
+"""What a trial of a scenario needs of the ROS graph before it starts
+(:func:`expected_endpoints`), and what the runner warns of before it starts one
+(:func:`realization_warning`)."""
+
+from formation_common import names
+
+
+def expected_endpoints(scenario, mode, recorded=False):
+    """``(topic, publishers, subscribers)`` every trial needs before it may start;
+    ``recorded``: the recorder subscribes to each of them too."""
+    lockstep = mode == 'lockstep'
+    out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
+    if lockstep:
+        out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
+    for spec in scenario.robots:
+        out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
+            (names.ODOM, 3 + lockstep), *_command_endpoints(scenario, spec), (names.BROADCAST, 1),
+            (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1), (names.INTERNALS, 1))]
+    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
+
+
+def _command_endpoints(scenario, spec):
+    """``(topic, subscribers)`` of what a robot's controller commands it with; with
+    the torque loop at the robot, the runner also hears the loop's internals."""
+    if scenario.torque_loop.at_robot:
+        return (names.LOOP_COMMAND, 1), (names.LOOP_INTERNALS, 1)
+    return ((names.CMD_VEL if spec.output == 'velocity' else names.CMD_WHEEL_TORQUE, 1),)
+
+
+def realization_warning(scenario, mode):
+    """Why ``scenario`` is unsafe to run in ``mode`` as it is realized, or None.
+
+    Realtime, the single-rate law (torque loop at the controller) holds each torque
+    for a period computed from a state and from neighbours that are up to a period
+    or two old: with the paper's gains it diverged in 6 of 7 live runs of a
+    5-robot case (issue 11). Without prediction, neighbours 20-100 ms old are used
+    as they were.
+    """
+    if mode != 'realtime':
+        return None
+    if not scenario.torque_loop.at_robot:
+        return ('realtime with the single-rate law (torque_loop at: controller): each '
+                'torque is held a whole period and computed from a state and neighbours '
+                'that are already old; set torque_loop {at: robot} and '
+                'neighbour_prediction: true for the realtime-safe realization')
+    if not scenario.neighbour_prediction:
+        return ('realtime without neighbour_prediction: neighbours 20-100 ms old are used '
+                'as they were')
+    return None
