@@ -39,11 +39,14 @@ class Trace:
     phi_e : ndarray, shape (K, N)
         phi_i - alpha_phi_i, continuous (never wrapped after the start) [rad].
     theta_hat : ndarray, shape (K, N, 6)
-        Parameter estimates Theta_hat_i.
+        Parameter estimates Theta_hat_i (with the torque loop at the robot, the
+        loop's estimate at ``t[k]``).
     theta_true : ndarray, shape (N, 6)
         True Theta of each robot (diagonal of B^-1 D B for the damping entries).
     torque : ndarray, shape (K, N, 2)
-        Commanded wheel torques [N m], columns (right, left), before any limit.
+        Commanded wheel torques [N m], columns (right, left), before any limit (with
+        the torque loop at the robot, the loop's torque at ``t[k]``, which it
+        recomputes every substep).
     lyapunov : ndarray, shape (K,)
         phi_II of eq. (37) with the true Theta; NaN where not available.
     lyapunov_applies : bool
