@@ -377,7 +377,7 @@ def test_realtime_robot_loop_with_prediction_is_safe_beside_a_busy_process(
     """Live, every node its own process, the paper's gains at 50 Hz, the torque loop
     beside the robot and neighbours predicted, with a process spinning on a core
     beside the trial: no collision and no divergence over the crossing of swap4 and
-    the sparse five robots coming into range (around t = 6 s)."""
+    the sparse five robots coming into range (the close passes at t = 6.5-7.5 s)."""
     path = scenario_file(tmp_path, name, duration_s=seconds, control_period_s=0.02,
                          torque_loop={'at': 'robot', 'period_s': 0.001},
                          neighbour_prediction=True)

@@ -2,8 +2,8 @@
 # shipped gains (L = 20), 50 Hz control, no torque limit and a communication radius
 # of 4 m. They start on a ring of 6 m around q_od(0) = (15, 0), each turned 2.05 rad
 # (about 117 degrees) from its slot, at least 7 m from one another: nobody hears
-# anybody, and the formation closes as they come into range, two pairs passing
-# within 0.6 m of contact around t = 6 s.
+# anybody. The formation closes as they come into range (the first pairs at
+# t = 3-5 s), four pairs passing within 0.65 m of contact at t = 6.5-7.5 s.
 #
 # The case of issue 11. Single-rate (torque_loop at the controller) it converges
 # with fresh neighbours and with 40 ms-old ones, and diverges with 80 ms-old ones
