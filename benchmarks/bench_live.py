@@ -58,7 +58,7 @@ def live_run(scenario, out, busy):
     """One realtime trial; ``(metrics or None, last stderr line)``."""
     neighbour = subprocess.Popen(BUSY) if busy else None
     try:
-        done = subprocess.run([sys.executable, '-m', 'formation_trials.runner', str(scenario),
+        done = subprocess.run([sys.executable, '-m', 'formation_trials.programs.run', str(scenario),
                                '--out', str(out), '--realtime', '--quiet', '--no-bag'],
                               capture_output=True, text=True, check=False)
     finally:

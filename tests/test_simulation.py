@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from formation_trials.metrics import compute_metrics
-from formation_controller.scenario import parse_scenario
+from formation_controller.scenario import load_scenario, parse_scenario
 from formation_controller.simulation import make_radio, simulate
-from trial_checks import scenario_data
+from trial_checks import ROOT, scenario_data
+
+SCENARIOS = ROOT / 'scenarios'
 
 
 def run(data):
@@ -158,4 +160,86 @@ def test_one_robot_alone_tracks():
     data['duration_s'] = 120.0
     metrics = compute_metrics(run(data))
     assert metrics['min_clearance_m'] is None
+    assert metrics['final_position_error_m'] < 0.1
+
+
+# --- the torque loop beside the robot, and neighbour prediction --------------------
+
+def at_robot(data, prediction=False, **changes):
+    data = dict(data, torque_loop={'at': 'robot', 'period_s': 0.001},
+                neighbour_prediction=prediction)
+    data.update(changes)
+    return parse_scenario(data)
+
+
+@pytest.mark.slow
+def test_torque_loop_at_robot_lyapunov_never_rises_at_a_20ms_network_period():
+    """Fresh information, kinematic command every 20 ms, the loop at 1 ms: phi_II of
+    (37) at every control instant never rises, over the close interaction."""
+    trace = simulate(at_robot(scenario_data('swap4'), control_period_s=0.02, duration_s=30.0))
+    assert trace.diverged is None and trace.lyapunov_applies
+    rises = np.diff(trace.lyapunov)
+    print(f'\nat robot, 20 ms / 1 ms: phi_II(0) = {trace.lyapunov[0]:.6g}, largest rise '
+          f'{rises.max():.3g}, phi_II(30 s) = {trace.lyapunov[-1]:.6g}')
+    assert rises.max() <= 1e-6 * trace.lyapunov[0]
+    assert trace.lyapunov[-1] < 0.5 * trace.lyapunov[0]
+
+
+def test_torque_loop_at_robot_starts_from_the_single_rate_torque_and_keeps_its_estimate():
+    data = scenario_data('swap4')
+    data.update(duration_s=1.0)
+    single = run(data)
+    loop = simulate(at_robot(data))
+    assert loop.diverged is None
+    # Same state, same estimate at t = 0: the same torque (the loop reads the
+    # plant's heading, the controller its odometry's quaternion: a few ulps apart).
+    assert loop.torque[0] == pytest.approx(single.torque[0], rel=1e-12, abs=1e-12)
+    assert np.array_equal(loop.theta_hat[0], single.theta_hat[0])
+    # The estimate moves in the loop, every substep, and is what the trace holds.
+    assert not np.array_equal(loop.theta_hat[-1], loop.theta_hat[0])
+    assert np.abs(loop.theta_hat[-1] - single.theta_hat[-1]).max() < 0.05
+    again = simulate(at_robot(data))
+    for name in ('x', 'y', 'theta_hat', 'torque', 'lyapunov'):
+        assert np.array_equal(getattr(loop, name), getattr(again, name)), name
+
+
+def test_prediction_changes_nothing_where_information_is_fresh():
+    data = scenario_data('swap4')
+    data.update(duration_s=3.0)
+    plain = run(data)
+    predicted = run(dict(data, neighbour_prediction=True))
+    for name in ('x', 'y', 'yaw', 'v', 'w', 'phi_e', 'theta_hat', 'torque', 'lyapunov'):
+        assert np.array_equal(getattr(plain, name), getattr(predicted, name)), name
+
+
+@pytest.mark.slow
+def test_sparse5_80ms_old_neighbours_diverge_single_rate_and_converge_with_the_robot_loop():
+    """Issue 11's deterministic failure: five robots coming into range, 50 Hz, L = 20,
+    neighbours 80 ms old. The single-rate law diverges; the torque loop beside the
+    robot with prediction converges, with the figures of fresh information."""
+    scenario = load_scenario(SCENARIOS / 'sparse5_circle.yaml')
+    fresh = compute_metrics(simulate(scenario))
+    single = simulate(scenario, radio=make_radio(scenario, delay_s=0.08))
+    assert single.diverged is not None and single.diverged['t_s'] < 10.0
+    fixed_scenario = at_robot(scenario_data('sparse5_circle'), prediction=True)
+    fixed = compute_metrics(simulate(fixed_scenario, radio=make_radio(fixed_scenario,
+                                                                      delay_s=0.08)))
+    print(f"\nsparse5, 80 ms: single-rate diverged at {single.diverged['t_s']} s "
+          f"(robot {single.diverged['robot']}); at robot + prediction min clearance "
+          f"{fixed['min_clearance_m']:.3f} m (fresh, single-rate {fresh['min_clearance_m']:.3f}), "
+          f"final error {fixed['final_position_error_m']:.3f} m")
+    assert fixed['diverged'] is False and fixed['collisions'] == 0
+    assert fixed['final_position_error_m'] < 0.1
+    assert abs(fixed['min_clearance_m'] - fresh['min_clearance_m']) < 0.02
+
+
+@pytest.mark.slow
+def test_swap4_at_20ms_with_80ms_old_neighbours_converges_with_the_robot_loop():
+    scenario = at_robot(scenario_data('swap4'), prediction=True, control_period_s=0.02)
+    metrics = compute_metrics(simulate(scenario, radio=make_radio(scenario, delay_s=0.08)))
+    print(f"\nswap4, 20 ms, 80 ms-old neighbours, at robot + prediction: min clearance "
+          f"{metrics['min_clearance_m']:.3f} m, final error "
+          f"{metrics['final_position_error_m']:.3f} m")
+    assert metrics['diverged'] is False and metrics['collisions'] == 0
+    assert metrics['min_clearance_m'] > 1.0
     assert metrics['final_position_error_m'] < 0.1
