@@ -295,6 +295,21 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     assert provenance['mode'] == 'lockstep'
 
 
+def lossy_lockstep_and_centralized(ros_processes, tmp_path, path, delay_s):
+    """The lockstep trial of ``path`` with 10 % loss (seed 1) and ``delay_s`` on every
+    link, the centralized simulation with the same link model, and the largest
+    position difference between them: ``(out, central, worst)``."""
+    out = tmp_path / 'trial'
+    result = ros_processes.run_module(
+        'formation_trials.programs.run', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
+        '--delay-s', str(delay_s), '--seed', '1', timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    scenario = load_scenario(path)
+    central = simulate(scenario, radio=make_radio(scenario, delay_s=delay_s,
+                                                  loss_probability=0.1, seed=1))
+    return out, central, largest_difference(out, central, tmp_path)
+
+
 @pytest.mark.slow
 def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_processes,
                                                                             tmp_path):
@@ -302,15 +317,7 @@ def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_
     trajectories as the centralized simulation with the same link model, over the
     crossing (the closest approach is within the first 20 s), and no collision."""
     path = scenario_file(tmp_path, 'swap4', duration_s=20.0)
-    out = tmp_path / 'trial'
-    result = ros_processes.run_module(
-        'formation_trials.programs.run', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
-        '--delay-s', '0.05', '--seed', '1', timeout=900)
-    assert result.returncode == 0, result.stderr[-3000:]
-    scenario = load_scenario(path)
-    central = simulate(scenario, radio=make_radio(scenario, delay_s=0.05, loss_probability=0.1,
-                                                  seed=1))
-    worst = largest_difference(out, central, tmp_path)
+    out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.05)
     print(f'\nlossy lockstep vs centralized: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     metrics = yaml.safe_load((out / 'metrics.json').read_text())
@@ -329,15 +336,7 @@ def test_lockstep_torque_loop_at_robot_with_prediction_equals_centralized(ros_pr
     path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=20.0,
                          torque_loop={'at': 'robot', 'period_s': 0.001},
                          neighbour_prediction=True)
-    out = tmp_path / 'trial'
-    result = ros_processes.run_module(
-        'formation_trials.programs.run', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
-        '--delay-s', '0.08', '--seed', '1', timeout=900)
-    assert result.returncode == 0, result.stderr[-3000:]
-    scenario = load_scenario(path)
-    central = simulate(scenario, radio=make_radio(scenario, delay_s=0.08, loss_probability=0.1,
-                                                  seed=1))
-    worst = largest_difference(out, central, tmp_path)
+    out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.08)
     print(f'\nlockstep at robot vs centralized: largest position difference {worst:.3g} m')
     assert worst == 0.0
     metrics = yaml.safe_load((out / 'metrics.json').read_text())

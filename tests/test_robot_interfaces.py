@@ -1,7 +1,8 @@
 """The interfaces a real robot takes, in real processes: the velocity output driving
 velocity-controlled robots through a lockstep swap, the effort and velocity
 outputs' messages, the world-frame check on odometry, and the dynamics node's
-odometry noise and clock offset."""
+odometry noise and clock offset, and the command paths the torque loop at the
+robot excludes."""
 
 import math
 import time
@@ -196,3 +197,18 @@ def test_a_clock_offset_is_refused_in_lockstep(ros_processes, ros_node, tmp_path
                                                   'clock_offset_s:=0.1')
     with pytest.raises(TransitionFailed):
         change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
+
+
+@pytest.mark.parametrize('package, executable, node_name, override', [
+    ('formation_controller', 'formation_controller', 'formation_controller', 'output:=velocity'),
+    ('robot_sim_node', 'robot_sim', 'robot_sim', 'input:=velocity')])
+def test_the_torque_loop_at_the_robot_takes_no_other_command_path(
+        ros_processes, ros_node, tmp_path, package, executable, node_name, override):
+    """With the torque loop at the robot the controller sends the kinematic command
+    and the dynamics node runs the loop on it: a velocity output, or a velocity-
+    controlled robot, beside that is refused at configure."""
+    node, executor = ros_node
+    start_robot_1(ros_processes, tmp_path, '-p', override, name='swap4_realtime',
+                  executables=((package, executable),))
+    with pytest.raises(TransitionFailed):
+        change_states(node, executor, [f'/robot_1/{node_name}'], Transition.TRANSITION_CONFIGURE)
