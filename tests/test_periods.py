@@ -41,6 +41,12 @@ def test_non_finite_values_and_stamps_outside_the_trial_are_refused_in_both_mode
         assert list(log.odom) == [101] and not log.reference
 
 
+def test_realtime_stamps_may_run_past_the_end_by_the_overrun_only():
+    log = PeriodLog(SCENARIO, overrun_s=2.0)
+    assert log.add_odom(1, 2.9, (0.0, 0.0, 0.0, 0.0, 0.0)) is None
+    assert 'outside the trial (0 to 3.01 s)' in log.add_odom(1, 3.5, (0.0, 0.0, 0.0, 0.0, 0.0))
+
+
 def test_without_the_first_valid_rule_a_later_value_replaces_an_earlier_one():
     log = PeriodLog(SCENARIO)
     log.add_odom(2, 0.5, (1.0, 1.0, 0.0, 0.0, 0.0))

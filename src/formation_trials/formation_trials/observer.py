@@ -23,6 +23,10 @@ from formation_trials.periods import PeriodLog
 from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import WORLD_FRAME, loop_internals_from_msg, planar_state
 
+#: Realtime, how far past the trial's end the nodes' stamps may run (their clocks
+#: start at their own activations, up to about a second before the reference's).
+REALTIME_OVERRUN_S = 2.0
+
 
 class TrialObserver(PeriodLog):
     """What the runner hears of the trial, kept per control period (the bag is
@@ -35,7 +39,10 @@ class TrialObserver(PeriodLog):
     """
 
     def __init__(self, node, scenario, say, mode='lockstep'):
-        super().__init__(scenario, first_valid=mode == 'lockstep')
+        super().__init__(scenario, first_valid=mode == 'lockstep',
+                         overrun_s=REALTIME_OVERRUN_S if mode == 'realtime' else 0.0)
+        #: Messages handled so far, of every topic it follows.
+        self.heard = 0
         self._say = say
         self.refused = Counter()
         for rid in self.ids:
@@ -56,6 +63,7 @@ class TrialObserver(PeriodLog):
             self._say(f'{topic} refused (said once; counted in provenance.json): {reason}')
 
     def _on_odom(self, rid, msg):
+        self.heard += 1
         topic = names.robot_topic(rid, names.ODOM)
         if msg.header.frame_id != WORLD_FRAME:
             self._refuse(topic, f'frame {msg.header.frame_id[:40]!r}, not {WORLD_FRAME!r}')
@@ -66,6 +74,7 @@ class TrialObserver(PeriodLog):
             self._refuse(topic, refused)
 
     def _on_internals(self, rid, msg):
+        self.heard += 1
         topic = names.robot_topic(rid, names.INTERNALS)
         try:
             record = internals_from_msg(msg)
@@ -79,6 +88,7 @@ class TrialObserver(PeriodLog):
             self._refuse(topic, refused)
 
     def _on_loop(self, rid, msg):
+        self.heard += 1
         topic = names.robot_topic(rid, names.LOOP_INTERNALS)
         try:
             record = loop_internals_from_msg(msg)
@@ -90,6 +100,7 @@ class TrialObserver(PeriodLog):
             self._refuse(topic, refused)
 
     def _on_reference(self, msg):
+        self.heard += 1
         try:
             ref = reference_from_msg(msg)
         except RecordError as err:

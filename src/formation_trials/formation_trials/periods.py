@@ -32,6 +32,12 @@ class PeriodLog:
         lockstep rule: one trusted source per input, and a stranger publishing on
         the same topic cannot replace what the trial's own node sent). Otherwise a
         later value replaces an earlier one (a realtime bag filed by receive time).
+    overrun_s : float, optional
+        How far past the trial's end [s] a stamp may be and still be taken (beyond
+        the one period the last command leads to). Realtime, each node's clock counts
+        from its own activation, which comes before the reference generator's, and
+        the nodes publish until they are stopped: their last stamps run past the end
+        of the trial by that much.
 
     Every ``add_*`` returns None when the value was taken, or why it was refused:
     a non-finite value, a period outside the trial, or (``first_valid``) a second,
@@ -39,9 +45,10 @@ class PeriodLog:
     transient-local re-delivery) is taken silently.
     """
 
-    def __init__(self, scenario, first_valid=False):
+    def __init__(self, scenario, first_valid=False, overrun_s=0.0):
         self.scenario = scenario
         self.first_valid = first_valid
+        self._last_k = scenario.n_periods + 1 + math.ceil(overrun_s / scenario.control_period_s)
         self.ids = [spec.id for spec in scenario.robots]
         self.period = scenario.control_period_s
         self.odom = defaultdict(dict)        # period -> {id: (x, y, yaw, v, w)}
@@ -62,9 +69,9 @@ class PeriodLog:
         if not all(math.isfinite(v) for v in (t, *values)):
             return f'non-finite value at t = {t}'
         # One period past the last: the state the last command leads to.
-        if not 0 <= self._k(t) <= self.scenario.n_periods + 1:
+        if not 0 <= self._k(t) <= self._last_k:
             return (f'stamp t = {t:.3f} s is outside the trial '
-                    f'(0 to {self.scenario.duration_s + self.period:g} s)')
+                    f'(0 to {self._last_k * self.period:g} s)')
         return None
 
     def _second(self, k, previous, value):

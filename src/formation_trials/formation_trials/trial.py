@@ -71,6 +71,8 @@ EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3
 #: lockstep trial of 36 participants started, one of 37 stalled at t = 0 (some
 #: participants never matched), and the same 37 started with --network.
 LOCALHOST_PARTICIPANTS = 36
+#: The most messages the runner takes in one pass of its loop (then it checks again).
+BATCH = 500
 
 
 class TrialFailure(Exception):
@@ -429,7 +431,7 @@ class TrialRunner:
         next_sample = start
         while self._rows < n_rows:
             rows = self._rows
-            self._executor.spin_once(timeout_sec=0.02)
+            self._spin_ready(observer)
             self._check_processes(running=True)
             if self.mode == 'lockstep':
                 while rows < n_rows and observer.complete(rows):
@@ -464,6 +466,16 @@ class TrialRunner:
                           f'{diverged["reason"]}')
                 return diverged
         return None
+
+    def _spin_ready(self, observer):
+        """Wait up to 20 ms for a message, then take every one waiting (one per pass
+        fell a second behind 4 realtime robots on a loaded machine, ~650 messages/s)."""
+        self._executor.spin_once(timeout_sec=0.02)
+        for _ in range(BATCH):
+            before = observer.heard
+            self._executor.spin_once(timeout_sec=0.0)
+            if observer.heard == before:
+                return
 
     def _progress(self, observer, k, wall):
         ref = observer.reference[k]
