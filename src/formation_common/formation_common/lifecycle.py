@@ -3,6 +3,7 @@
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rcl_interfaces.msg import SetParametersResult
@@ -11,6 +12,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from formation_common import names
 from formation_common.parameters import Param, ParameterError, check, declare
 from formation_common.qos import EXCHANGE_QOS
+from formation_common.sources import SourceWatch, endpoint
 
 
 def quiet_subscription(node, msg_type, topic, callback, qos, raw=False):
@@ -26,6 +28,65 @@ def quiet_subscription(node, msg_type, topic, callback, qos, raw=False):
         event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
+class SourceGuard:
+    """Looks, on a node's behalf, at who publishes each topic it takes from one
+    trusted source (:mod:`formation_common.sources`), and reports a second publisher.
+
+    Every ``period_s`` of wall time (a timer of its own on the steady clock: a
+    lockstep trial's ``/clock`` may stall, and a look must not wait for it) it reads
+    each watched topic's publishers from the ROS graph
+    (``get_publishers_info_by_topic``) and calls ``report`` with each
+    :class:`~formation_common.sources.SecondPublisher` that is news (once per
+    stranger). :meth:`alone` is the cheap look (a count) for a motor command, made
+    on every message before it is applied.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    report : callable
+        Called with a :class:`~formation_common.sources.SecondPublisher`.
+    period_s : float
+    """
+
+    def __init__(self, node, report, period_s=1.0):
+        self._node = node
+        self._report = report
+        self._period_s = period_s
+        self.state = SourceWatch()
+        self._timer = None
+
+    def add(self, topic, source=None):
+        """Take ``topic`` (resolved like a subscription's name) from one publisher:
+        ``source`` (default: :func:`formation_common.sources.expected_publisher`)."""
+        self.state.watch(self._node.resolve_topic_name(topic), source)
+        if self._timer is None:
+            self._timer = self._node.create_timer(
+                self._period_s, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def check(self, final=False):
+        """Look at every watched topic now; ``final``: report strangers whose node is
+        not known yet without waiting for it (the last look)."""
+        for topic in list(self.state.sources):
+            self._look(topic, final)
+
+    def alone(self, topic):
+        """Whether the watched ``topic`` has at most one publisher now (a look at its
+        publishers follows when it has more)."""
+        topic = self._node.resolve_topic_name(topic)
+        if self._node.count_publishers(topic) <= 1:
+            return True
+        self.state.crowded.add(topic)
+        self._look(topic)
+        return False
+
+    def _look(self, topic, final=False):
+        found = self.state.judge(topic, [
+            endpoint(info.node_name, info.node_namespace, info.endpoint_gid)
+            for info in self._node.get_publishers_info_by_topic(topic)], final)
+        if found is not None:
+            self._report(found)
+
+
 class ProjectNode(LifecycleNode):
     """A lifecycle node of the project: ``mode`` and ``control_period_s`` declared,
     configuration refused (back to unconfigured) with one clear log line.
@@ -33,7 +94,11 @@ class ProjectNode(LifecycleNode):
     Subclasses implement :meth:`configure` (declare the rest, build everything)
     and may override :meth:`activate`; both return nothing or raise. A message a
     node refuses goes through :meth:`reject`: counted per topic, logged (throttled)
-    and reported on ``/diagnostics``.
+    and reported on ``/diagnostics``. A topic subscribed with ``sole=True`` must
+    have one publisher (:class:`SourceGuard`, :attr:`sources`): a second one is
+    logged once per stranger, reported on ``/diagnostics`` (value
+    ``second publisher <topic>`` naming the strangers; level ERROR for a motor
+    command, else WARN), and handed to :meth:`second_publisher`.
 
     Parameters declared ``read_only=False`` may be set while the node runs: a value
     that breaks its :class:`Param` rule is refused with the reason (rclpy itself
@@ -45,9 +110,13 @@ class ProjectNode(LifecycleNode):
     warning; rclpy's own service raises there, which ends the process.
     """
 
-    def subscribe(self, msg_type, topic, callback, qos, raw=False):
-        """:func:`quiet_subscription` on this node."""
-        return quiet_subscription(self, msg_type, topic, callback, qos, raw)
+    def subscribe(self, msg_type, topic, callback, qos, raw=False, sole=False):
+        """:func:`quiet_subscription` on this node; ``sole``: ``topic`` must have one
+        publisher, the one :func:`formation_common.sources.expected_publisher` names."""
+        subscription = quiet_subscription(self, msg_type, topic, callback, qos, raw)
+        if sole:
+            self.sources.add(topic)
+        return subscription
 
     def publisher(self, msg_type, topic, qos):
         """A lifecycle publisher without default QoS-event handlers (see :meth:`subscribe`)."""
@@ -59,6 +128,8 @@ class ProjectNode(LifecycleNode):
         self.mode = None
         self.period = None
         self.rejected = Counter()
+        self.second_publishers = {}
+        self.sources = SourceGuard(self, self._second_publisher)
         self.tunable = {}
         self._diagnostics = self.publisher(DiagnosticArray, names.DIAGNOSTICS.name, EXCHANGE_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -102,14 +173,38 @@ class ProjectNode(LifecycleNode):
                                 throttle_duration_sec=1.0)
         self._publish_diagnostics()
 
+    def _second_publisher(self, found):
+        self.second_publishers[found.topic] = found
+        self.get_logger().error(f'{found.text()}; {self.second_publisher(found)}')
+        self._publish_diagnostics()
+
+    def second_publisher(self, found):
+        """What the node does about the :class:`~formation_common.sources.
+        SecondPublisher` ``found``, said in the log line that reports it (default:
+        it filters by content, as every input is)."""
+        if self.mode == 'lockstep':
+            return ('which message came from whom cannot be told: each period keeps the '
+                    'first valid message, a later different one is refused and counted')
+        return ('which message came from whom cannot be told: valid messages are taken '
+                'in order, and the stranger\'s may be among them')
+
     def _publish_diagnostics(self):
+        found = self.second_publishers.values()
+        level = DiagnosticStatus.OK
+        if self.rejected or found:
+            level = DiagnosticStatus.WARN
+        if any(f.source.motor for f in found):
+            level = DiagnosticStatus.ERROR
+        message = (f'{sum(self.rejected.values())} messages refused' if self.rejected
+                   else 'no message refused')
+        if found:
+            message += '; second publisher on ' + ', '.join(sorted(f.topic for f in found))
         status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self.rejected else DiagnosticStatus.OK,
-            name=self.get_fully_qualified_name(),
-            message=(f'{sum(self.rejected.values())} messages refused' if self.rejected
-                     else 'no message refused'),
+            level=level, name=self.get_fully_qualified_name(), message=message,
             values=[KeyValue(key=f'rejected {topic}', value=str(count))
-                    for topic, count in sorted(self.rejected.items())])
+                    for topic, count in sorted(self.rejected.items())]
+            + [KeyValue(key=key, value=value)
+               for key, value in sorted(f.diagnostic() for f in found)])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(msg)
