@@ -192,12 +192,13 @@ class FormationControllerNode(ProjectNode):
             self._pub_cmd = self._output.publisher
         self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
         self.subscribe(Odometry, names.ODOM.name, self._on_odom,
-                       command_output.odom_qos(p, self.mode))
-        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS)
+                       command_output.odom_qos(p, self.mode), sole=True)
+        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS,
+                       sole=True)
         self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_states,
-                       EXCHANGE_QOS)
+                       EXCHANGE_QOS, sole=True)
         self.subscribe(Float64MultiArray, names.NEIGHBOUR_BROADCASTS.name, self._on_broadcasts,
-                       EXCHANGE_QOS)
+                       EXCHANGE_QOS, sole=True)
 
     def activate(self):
         if self.mode == 'realtime':
@@ -221,13 +222,17 @@ class FormationControllerNode(ProjectNode):
     # Callbacks only store what arrived, keyed by period in lockstep.
 
     def _store(self, topic, store, t, value):
-        """Keep ``value`` of time ``t``; False (and refused) if it is out of order."""
+        """Keep ``value`` of time ``t``; False (and refused) if it is out of order or,
+        in lockstep, a second, different value for its period (the first is kept:
+        which came from the trusted source cannot be told, and a later one must not
+        replace what the law may already have used)."""
         if self.mode == 'lockstep':
             k = self.period_index(t)
             if k < self._k:
                 self.reject(topic, f'stamp t = {t:.3f} s is for a past period')
                 return False
-            store[k] = value
+            if not self._first_of_period(topic, store, k, value):
+                return False
             self._step_lockstep()
         else:
             latest = store.get('latest')
@@ -283,8 +288,8 @@ class FormationControllerNode(ProjectNode):
         # bundle always belongs to the current period, even when its records are
         # older (a delayed link) or absent (an empty bundle: nobody heard).
         if self.mode == 'lockstep':
-            store[self._k] = records
-            self._step_lockstep()
+            if self._first_of_period(topic, store, self._k, records):
+                self._step_lockstep()
         elif store is self._heard_states:
             # A relayed state is stamped by its robot's dynamics node: kept at the
             # instant it held for, on the reference generator's clock.
@@ -298,6 +303,18 @@ class FormationControllerNode(ProjectNode):
         else:
             for sent, state, _, shared in records:
                 self._memory.hear_broadcast(sent, state, shared)
+
+    def _first_of_period(self, topic, store, k, value):
+        """Lockstep: keep ``value`` as period ``k``'s in ``store`` unless that period
+        has one already; a different one is refused (an identical one is a repeat)."""
+        kept = store.get(k)
+        if kept is None:
+            store[k] = value
+            return True
+        if kept != value:
+            self.reject(topic, f'a second, different message for t = {k * self.period:.3f} s '
+                               '(the first is kept)')
+        return False
 
     # The law.
 

@@ -32,6 +32,8 @@ class ReferenceGeneratorNode(ProjectNode):
         super().__init__(names.REFERENCE_GENERATOR_NODE, **kwargs)
         self._timer = None
         self._start_ns = None
+        self._next_k = 0
+        self._last_tick = None
 
     def configure(self):
         keys = sorted({key for kind_keys in CONFIG_KEYS.values() for key in kind_keys})
@@ -58,7 +60,7 @@ class ReferenceGeneratorNode(ProjectNode):
         self._publish_period = p['publish_period_s'] or self.period
         self._pub = self.publisher(Float64MultiArray, names.REFERENCE.name, EXCHANGE_QOS)
         if self.mode == 'lockstep':
-            self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS)
+            self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS, sole=True)
         self.get_logger().info(f'reference: {self._trajectory}')
 
     def activate(self):
@@ -72,9 +74,21 @@ class ReferenceGeneratorNode(ProjectNode):
             self._timer = None
 
     def _on_clock(self, msg):
-        if self._pub.is_activated:
-            k = self.period_index(msg.clock.sec + msg.clock.nanosec * 1e-9)
-            self._pub.publish(reference_to_msg(self._trajectory.sample(k * self.period)))
+        if not self._pub.is_activated:
+            return
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        k = self.period_index(t)
+        # The clock owner advances one period at a time: the first tick of each
+        # period is sampled, and a tick that is not the next period's (a second
+        # publisher's) is refused rather than sampled again or ahead.
+        if k != self._next_k:
+            if (k, t) != self._last_tick:
+                self.reject(names.CLOCK.name, f'tick t = {t:.3f} s, but the next period is '
+                                              f't = {self._next_k * self.period:.3f} s')
+            return
+        self._next_k = k + 1
+        self._last_tick = (k, t)
+        self._pub.publish(reference_to_msg(self._trajectory.sample(k * self.period)))
 
     def _on_timer(self):
         t = (self.get_clock().now().nanoseconds - self._start_ns) * 1e-9

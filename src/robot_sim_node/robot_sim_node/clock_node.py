@@ -50,7 +50,7 @@ class LockstepClockNode(ProjectNode):
     def __init__(self, **kwargs):
         super().__init__(names.CLOCK_NODE, **kwargs)
         self._k = 0
-        self._seen = defaultdict(set)
+        self._seen = defaultdict(dict)    # period -> {robot id: its first state}
         self._watchdog = None
         self._progress_ns = None
         self._asking = None
@@ -70,7 +70,7 @@ class LockstepClockNode(ProjectNode):
         self._clock_pub = self.publisher(Clock, names.CLOCK.name, EXCHANGE_QOS)
         for rid in sorted(self._ids):
             self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
-                           lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+                           lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS, sole=True)
 
     def parameters_changed(self, values):
         if 'stall_timeout_s' in values:
@@ -89,6 +89,11 @@ class LockstepClockNode(ProjectNode):
             self._watchdog = None
 
     def _on_odom(self, rid, msg):
+        if msg.header.frame_id != conversions.WORLD_FRAME:
+            self.reject(names.robot_topic(rid, names.ODOM),
+                        f'odometry in frame {msg.header.frame_id[:40]!r}, not '
+                        f'{conversions.WORLD_FRAME!r}')
+            return
         t, *state = conversions.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, *state)):
             # Not a state of the trial (a stranger's, or broken): it must not count
@@ -96,11 +101,18 @@ class LockstepClockNode(ProjectNode):
             self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state {state}')
             return
         k = self.period_index(t)
-        if k <= self._k or self._stalled:
+        if k < self._k or self._stalled:
             return
-        self._seen[k].add(rid)
-        if k == self._k + 1 and self._seen[k] >= self._ids and self._k < self._n_periods:
-            del self._seen[k]
+        # The first state of a robot's period counts; a later, different one (a
+        # second publisher's) is refused, also once the period is complete.
+        kept = self._seen[k].setdefault(rid, state)
+        if kept != state:
+            self.reject(names.robot_topic(rid, names.ODOM),
+                        f'a second, different state for t = {k * self.period:.3f} s '
+                        '(the first is kept)')
+            return
+        if k == self._k + 1 and self._seen[k].keys() >= self._ids and self._k < self._n_periods:
+            self._seen.pop(self._k, None)
             self._k = k
             self._publish(k)
 
@@ -125,7 +137,7 @@ class LockstepClockNode(ProjectNode):
     def _end_stalled(self, histories):
         self._stalled = True
         t = self._k * self.period
-        waiting = sorted(self._ids - self._seen.get(self._k + 1, set()))
+        waiting = sorted(self._ids - set(self._seen.get(self._k + 1, {})))
         behind = histories.behind(t, waiting)
         # Nodes that have not published yet serve no history either: of the silent,
         # those the chain of the period points at are the suspects.

@@ -90,9 +90,10 @@ class RangeRelayNode(ProjectNode):
         self._out = [{}, {}]
         for rid in self._ids:
             self.subscribe(Odometry, names.robot_topic(rid, names.ODOM), lambda msg, rid=rid: self._on_odom(rid, msg),
-                           EXCHANGE_QOS)
+                           EXCHANGE_QOS, sole=True)
             self.subscribe(Float64MultiArray, names.robot_topic(rid, names.BROADCAST),
-                           lambda msg, rid=rid: self._on_broadcast(rid, msg), EXCHANGE_QOS)
+                           lambda msg, rid=rid: self._on_broadcast(rid, msg), EXCHANGE_QOS,
+                           sole=True)
             self._out[STATES][rid] = self.publisher(
                 Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES), EXCHANGE_QOS)
             self._out[BROADCASTS][rid] = self.publisher(
@@ -108,11 +109,16 @@ class RangeRelayNode(ProjectNode):
             self._timer = None
 
     def _on_odom(self, rid, msg):
+        if msg.header.frame_id != conversions.WORLD_FRAME:
+            self.reject(names.robot_topic(rid, names.ODOM),
+                        f'odometry in frame {msg.header.frame_id[:40]!r}, not '
+                        f'{conversions.WORLD_FRAME!r}')
+            return
         t, x, y, yaw, v, w = conversions.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
             self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
-        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w))
+        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), names.robot_topic(rid, names.ODOM))
 
     def _on_broadcast(self, rid, msg):
         try:
@@ -128,11 +134,20 @@ class RangeRelayNode(ProjectNode):
             self.reject(names.robot_topic(rid, names.BROADCAST), str(err))
             return
         self._fields[BROADCASTS] = fields
-        self._heard(BROADCASTS, rid, rows[0])
+        self._heard(BROADCASTS, rid, rows[0], names.robot_topic(rid, names.BROADCAST))
 
-    def _heard(self, n, rid, row):
+    def _heard(self, n, rid, row, topic):
         if self.mode == 'lockstep':
-            self._records[n][self.period_index(row[0])][rid] = row
+            # The first record of a robot's period is kept: a later, different one
+            # (a second publisher's; which is whose cannot be told) is refused, as it
+            # may come after the round went out, or before a delayed link delivers it.
+            period = self._records[n][self.period_index(row[0])]
+            kept = period.setdefault(rid, row)
+            if kept is not row:
+                if kept != row:
+                    self.reject(topic, f'a second, different record for t = {row[0]:.3f} s '
+                                       '(the first is kept)')
+                return
             self._send_lockstep()
         else:
             self._history[n][rid].append((self._now(), row))
