@@ -12,7 +12,11 @@ robot's physics keeps up with the wall clock as a real robot's does. A command o
 down under its damping), with one log line when that starts and one when fresh
 commands return. A command that names the wheels wrongly or carries a non-finite
 torque is refused with a log line and never reaches the physics (lockstep waits
-for a good one).
+for a good one). The command topic has one trusted publisher, the robot's
+controller: a second one (seen in the ROS graph: every command is first a count of
+the topic's publishers, and :class:`formation_common.lifecycle.SourceGuard` looks
+every second) makes the robot brake from then to the end of the trial, zero torque
+or the loop's brake below, whatever it is commanded (ERROR on ``/diagnostics``).
 
 A loop beside the motors (:mod:`formation_common.robot_loop`, loaded by name from
 its entry-point group: this package never imports the package that offers it, and
@@ -57,6 +61,7 @@ from formation_common.parameters import Param, declare
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import RecordError
 from formation_common.robot_loop import RobotLoopError, load_robot_loop
+from formation_common.sources import Source
 from robot_sim_node import conversions, wheel_speed_loop
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
@@ -159,8 +164,12 @@ class RobotSimNode(ProjectNode):
                                                   EXCHANGE_QOS)
             self.subscribe(Float64MultiArray, self._command_topic, self._on_loop_command,
                            EXCHANGE_QOS)
+        # The command reaches the motors: from its controller alone.
+        self._command_fqn = self.resolve_topic_name(self._command_topic)
+        self.sources.add(self._command_topic, Source(
+            f'{self.get_namespace().rstrip("/")}/{names.CONTROLLER_NODE}', motor=True))
         if self.mode == 'lockstep':
-            self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS)
+            self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS, sole=True)
         self._id = p['robot_id']
         self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
         self._received_ns = None
@@ -241,8 +250,26 @@ class RobotSimNode(ProjectNode):
         self._command = True
         self._after_command()
 
+    def _braking(self):
+        """Whether a second publisher was ever seen on the command topic: from then on
+        the robot brakes, whatever it is commanded."""
+        return self._command_fqn in self.sources.state.crowded
+
+    def second_publisher(self, found):
+        if not found.source.motor:
+            return super().second_publisher(found)
+        action = ('zero torque, coasting' if self._loop is None else
+                  'the loop brakes v and w to zero')
+        return f'robot {self._id} brakes ({action}) from now to the end of the trial'
+
     def _take(self, t):
-        """Whether a command stamped ``t`` is in order (else refused, with the reason)."""
+        """Whether a command stamped ``t`` is in order (else refused, with the reason).
+
+        Every command is first a look at the command topic's publishers (a count,
+        cheap): a second publisher there is seen before its first command is applied.
+        """
+        if not self._braking():
+            self.sources.alone(self._command_topic)
         if self.mode == 'lockstep':
             if self.period_index(t) != self._k:
                 self.reject(self._command_topic, f'command for t = {t:.3f} s, but the period '
@@ -263,11 +290,14 @@ class RobotSimNode(ProjectNode):
             self._received_ns = self.get_clock().now().nanoseconds
 
     def _step(self):
-        """Lockstep: the current period under its command, once that has come."""
+        """Lockstep: the current period under its command, once that has come (or
+        braking, see :meth:`_braking`)."""
         if not self._is_active() or self._command is None:
             return
         command = self._command
         self._command = None
+        if self._braking():
+            command = (0.0, 0.0) if self._loop is None else False
         self._advance(command)
 
     def _tick(self):
@@ -316,9 +346,10 @@ class RobotSimNode(ProjectNode):
                 self.get_logger().warning(
                     f'robot {self._id}: no command for {self._timeout_ns * 1e-9:.3f} s: {action}')
             self._coasting = not fresh
+        applied = fresh and not self._braking()
         if self._loop is not None:
-            return fresh
-        return self._command if fresh else (0.0, 0.0)
+            return applied
+        return self._command if applied else (0.0, 0.0)
 
     def _publish_state(self, tau_right=0.0, tau_left=0.0):
         plant = self._plant
