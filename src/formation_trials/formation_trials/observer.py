@@ -7,6 +7,13 @@ valid value of each period is kept, so a second publisher on a topic cannot repl
 what the trial's own node sent (:class:`formation_trials.periods.PeriodLog`). What
 is refused is said once per topic and counted, and ``samples.csv`` and
 ``metrics.json`` hold only what was taken.
+
+It also looks at who publishes each topic the trial needs one publisher on
+(:func:`formation_trials.trial_plan.expected_endpoints`; every second of wall time,
+:class:`formation_common.lifecycle.SourceGuard`): a second publisher is said once,
+naming the topic and the stranger, and kept for ``provenance.json``; one on a robot's
+command topic makes the trial unsafe (:attr:`TrialObserver.unsafe`): that robot's
+dynamics node brakes, and the runner ends the trial.
 """
 
 from collections import Counter
@@ -15,11 +22,12 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
-from formation_common.lifecycle import quiet_subscription
+from formation_common.lifecycle import SourceGuard, quiet_subscription
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import RecordError
 from formation_controller.conversions import internals_from_msg
 from formation_trials.periods import PeriodLog
+from formation_trials.trial_plan import expected_endpoints
 from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import WORLD_FRAME, loop_internals_from_msg, planar_state
 
@@ -32,12 +40,21 @@ class TrialObserver(PeriodLog):
     ----------
     refused : collections.Counter
         Messages refused, by topic.
+    second_publishers : dict
+        ``{topic: [stranger, ...]}`` of the topics seen with a second publisher.
+    unsafe : formation_common.sources.SecondPublisher or None
+        The first second publisher seen on a robot's command topic.
     """
 
     def __init__(self, node, scenario, say, mode='lockstep'):
         super().__init__(scenario, first_valid=mode == 'lockstep')
         self._say = say
         self.refused = Counter()
+        self.second_publishers = {}
+        self.unsafe = None
+        self._sources = SourceGuard(node, self._second_publisher)
+        for topic, _, _ in expected_endpoints(scenario, mode):
+            self._sources.add(topic)
         for rid in self.ids:
             quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
                                lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
@@ -49,6 +66,21 @@ class TrialObserver(PeriodLog):
                                    lambda msg, rid=rid: self._on_loop(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
                            EXCHANGE_QOS)
+
+    def last_look(self):
+        """Look at every topic's publishers once more (the trial is over)."""
+        self._sources.check(final=True)
+
+    def _second_publisher(self, found):
+        self.second_publishers[found.topic] = list(found.strangers)
+        if found.source.motor and self.unsafe is None:
+            self.unsafe = found
+            self._say(f'UNSAFE: {found.text()}: the robot\'s dynamics node brakes, and the '
+                      'trial is ended')
+        elif not found.source.motor:
+            rule = ' and the first-valid rule' if self.first_valid else ''
+            self._say(f'{found.text()}: which message came from whom cannot be told; what '
+                      f'is recorded is what the checks{rule} kept')
 
     def _refuse(self, topic, reason):
         self.refused[topic] += 1

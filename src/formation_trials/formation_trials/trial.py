@@ -26,8 +26,9 @@ written either way. A lockstep period that does not complete is caught by the cl
 owner's watchdog (``stall_timeout_s``), whose report (:func:`stall_report`) names
 the silent node; the runner ends the trial on it.
 
-Exit status (:meth:`TrialRunner.run`): 0 for a clean trial; 1 for a collision or
-divergence; 3 when a node could not start or be configured, a process died, or the
+Exit status (:meth:`TrialRunner.run`): 0 for a clean trial; 1 for a collision, a
+divergence, or a second publisher on a robot's command topic (the trial ends there:
+:attr:`formation_trials.observer.TrialObserver.unsafe`); 3 when a node could not start or be configured, a process died, or the
 lockstep exchange stalled; 130 when interrupted; and, for the command line, 2 for a
 scenario that cannot be run (:class:`TrialRunner` raises ``ScenarioError``).
 """
@@ -295,7 +296,8 @@ class TrialRunner:
                     self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
             start_wall = time.monotonic()
             diverged = self._monitor(node, observer)
-            status = EXIT_UNSAFE if diverged else EXIT_OK
+            observer.last_look()
+            status = EXIT_UNSAFE if diverged or observer.unsafe else EXIT_OK
             if self.died:
                 self._say(f'the trial ran to its end without {", ".join(self.died)}')
                 status = EXIT_FAILURE
@@ -323,7 +325,8 @@ class TrialRunner:
                        'exit_status': status,
                        'processes': len(self.nodes), 'process_layout': self.processes,
                        'remote_robots': self.remote_robots, 'died': self.died,
-                       'runner_refused': dict(sorted(observer.refused.items()))},
+                       'runner_refused': dict(sorted(observer.refused.items())),
+                       'second_publishers': observer.second_publishers},
                 extra_metrics={'timing': observer.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -427,7 +430,7 @@ class TrialRunner:
         last_progress = time.monotonic()
         start = time.monotonic()
         next_sample = start
-        while self._rows < n_rows:
+        while self._rows < n_rows and observer.unsafe is None:
             rows = self._rows
             self._executor.spin_once(timeout_sec=0.02)
             self._check_processes(running=True)
