@@ -1,6 +1,6 @@
 """The torque law beside the robot: the same torque as the single-rate law at the
-command's instant, the first-order hold after it, the brake, the plugin seam, and the
-physics stepped with a loop consulted every substep."""
+command's instant, the first-order hold after it, the brake, the bounds of a command,
+the plugin seam, and the physics stepped with a loop consulted every substep."""
 
 import math
 
@@ -8,17 +8,22 @@ import pytest
 
 from formation_common.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
 from formation_controller.law import kinematic_command
-from formation_controller.robot_loop import FormationTorqueLoop, command_values
+from formation_controller.robot_loop import SET_POINT_BOUNDS, FormationTorqueLoop, command_values
 from formation_controller.torque_law import KinematicCommand, torque_law
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 from test_law import GAINS, PHYS, THETA_HAT, group
 
 H = 0.001
+BOUNDS = {name: default for name, (default, _, _) in SET_POINT_BOUNDS.items()}
+# The test group of test_law is packed closer than any scenario (its commands reach
+# |alpha_w| = 2849 rad/s): the law's arithmetic is tested there without the bounds.
+WIDE = dict.fromkeys(BOUNDS, 1e9)
 
 
-def loop_for(rid, theta_hat=None):
+def loop_for(rid, theta_hat=None, **bounds):
     config = {'L_diag': list(GAINS.L_diag), 'gamma_diag': list(GAINS.gamma_diag),
-              'theta_hat0': list(theta_hat or THETA_HAT[rid]), 'hold_s': 0.04}
+              'theta_hat0': list(theta_hat or THETA_HAT[rid]), 'hold_s': 0.04,
+              **(bounds or WIDE)}
     return FormationTorqueLoop(config, PHYS.r, PHYS.b, H)
 
 
@@ -120,10 +125,31 @@ def test_brake_brings_a_fast_spinning_robot_to_rest_and_never_adds_energy():
 
 
 @pytest.mark.parametrize('values, match', [
-    ((0.1,) * 6, 'has 7 values'), ((0.1, math.nan, 0, 0, 0, 0, 0), 'non-finite')])
-def test_bad_commands_are_refused(values, match):
+    ((0.1,) * 6, 'has 7 values'), ((0.1, math.nan, 0, 0, 0, 0, 0), 'non-finite'),
+    ((20.5, 0, 0, 0, 0, 0, 0), r'\|alpha_v\| = 20.5 m/s is beyond max_alpha_v = 20'),
+    ((0, -61.0, 0, 0, 0, 0, 0), r'\|alpha_w\| = 61 rad/s is beyond max_alpha_w = 60'),
+    ((0, 0, 101.0, 0, 0, 0, 0), 'max_alpha_v_dot = 100'),
+    ((0, 0, 0, -1e4, 0, 0, 0), 'max_alpha_w_dot = 1000'),
+    ((0, 0, 0, 0, 0, -1001.0, 0), r'\|kappa_x and kappa_y\| = 1001 is beyond max_kappa')])
+def test_bad_commands_are_refused_and_the_loop_keeps_the_one_it_had(values, match):
+    # Robot 3 at 0.4 s is within the default bounds (|kappa_x| 119, |alpha_w_dot| 19).
+    states, commands, _ = commands_at(0.4)
+    loop, fresh = loop_for(3, **BOUNDS), loop_for(3, **BOUNDS)
+    for each in (loop, fresh):
+        each.set_command(0.4, command_values(commands[3]))
     with pytest.raises(RobotLoopError, match=match):
-        loop_for(1).set_command(0.0, values)
+        loop.set_command(0.42, values)
+    state = loop_state(states[3])
+    assert loop.torques(0.42, state) == fresh.torques(0.42, state)
+
+
+def test_a_command_at_its_bounds_is_taken_and_a_bound_must_be_positive():
+    loop = loop_for(1, **{**BOUNDS, 'max_alpha_v': 0.5, 'max_kappa': 2.0})
+    loop.set_command(0.0, (0.5, 0.0, 0.0, 0.0, -2.0, 2.0, 0.0))
+    with pytest.raises(RobotLoopError, match='max_alpha_v = 0.5'):
+        loop.set_command(0.0, (0.5000001, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(RobotLoopError, match='max_kappa'):
+        loop_for(1, **{**BOUNDS, 'max_kappa': 0.0})
 
 
 @pytest.mark.parametrize('change, match', [
@@ -132,7 +158,7 @@ def test_bad_commands_are_refused(values, match):
     ({'L_diag': None}, None)])
 def test_bad_loop_parameters_are_refused(change, match):
     config = {'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6, 'theta_hat0': [0.0] * 6,
-              'hold_s': 0.04}
+              'hold_s': 0.04, **BOUNDS}
     config.update(change)
     if change == {'L_diag': None}:
         del config['L_diag']
@@ -141,7 +167,8 @@ def test_bad_loop_parameters_are_refused(change, match):
         FormationTorqueLoop(config, 0.15, 0.75, H)
     with pytest.raises(RobotLoopError, match='period_s must be'):
         FormationTorqueLoop({'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6,
-                             'theta_hat0': [0.0] * 6, 'hold_s': 0.04}, 0.15, 0.75, 0.0)
+                             'theta_hat0': [0.0] * 6, 'hold_s': 0.04, **BOUNDS}, 0.15, 0.75,
+                            0.0)
 
 
 def test_the_loop_is_installed_under_its_name_in_the_entry_point_group():
@@ -200,6 +227,8 @@ def test_params_carry_the_loop_to_the_dynamics_and_the_realization_to_the_contro
     assert sim['robot_loop.type'] == 'formation_torque'
     assert sim['robot_loop.L_diag'] == [20.0, 20.0] and sim['robot_loop.gamma_diag'] == [2.0] * 6
     assert sim['robot_loop.theta_hat0'] == [0.0] * 6 and sim['robot_loop.hold_s'] == 0.04
+    assert all(sim[f'robot_loop.{name}'] == value for name, value in BOUNDS.items())
+    assert sim['torque_sanity_bound_nm'] == 1e6
     assert sim['integration_step_s'] == 0.001
     assert set(FormationTorqueLoop.PARAMETERS) == {
         key.split('.', 1)[1] for key in sim if key.startswith('robot_loop.')} - {'type'}

@@ -175,6 +175,22 @@ def test_other_per_robot_overrides(swap4):
     assert scenario.pair(3, 4).b == 4.0
 
 
+def test_the_torque_sanity_bound_always_exists_and_lies_above_the_torque_limit(swap4):
+    assert all(spec.torque_sanity_bound == 1e6 for spec in parse_scenario(swap4).robots)
+    swap4['robot_defaults'].update(torque_limit_nm=40.0, torque_sanity_bound_nm=2000)
+    robot(swap4, 3)['torque_sanity_bound_nm'] = 600.0
+    scenario = parse_scenario(swap4)
+    assert [spec.torque_sanity_bound for spec in scenario.robots] == [2000.0, 2000.0, 600.0,
+                                                                      2000.0]
+    robot(swap4, 3)['torque_sanity_bound_nm'] = 40.0
+    refused(swap4, 'robot 3.torque_sanity_bound_nm', 'must be above the torque limit (40 N m)')
+    robot(swap4, 3)['torque_sanity_bound_nm'] = None
+    refused(swap4, 'robot 3.torque_sanity_bound_nm: must be a number')
+    del robot(swap4, 3)['torque_sanity_bound_nm']
+    swap4['robot_defaults']['torque_sanity_bound_nm'] = 0.0
+    refused(swap4, 'robot_defaults.torque_sanity_bound_nm: must be positive')
+
+
 def test_pair_overrides_within_limits(swap4):
     swap4['pairs'] = [
         {'ids': [2, 1], 'a_m': 2.5, 'b_m': 4.0},

@@ -1,6 +1,6 @@
 """Closed-loop behaviour of the centralized simulation: the Lyapunov function of the
-paper, collision avoidance, convergence, divergence detection. The simulate program's
-tests are in test_simulate.py."""
+paper, collision avoidance, convergence, divergence detection, commands a robot
+refuses. The simulate program's tests are in test_simulate.py."""
 
 import json
 
@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from formation_trials.metrics import compute_metrics
+from formation_controller.robot_loop import SET_POINT_BOUNDS
 from formation_controller.scenario import load_scenario, parse_scenario
 from formation_controller.simulation import make_radio, simulate
+from robot_sim_node.physics import RobotPhysics
 from trial_checks import ROOT, scenario_data
 
 SCENARIOS = ROOT / 'scenarios'
@@ -243,3 +245,62 @@ def test_swap4_at_20ms_with_80ms_old_neighbours_converges_with_the_robot_loop():
     assert metrics['diverged'] is False and metrics['collisions'] == 0
     assert metrics['min_clearance_m'] > 1.0
     assert metrics['final_position_error_m'] < 0.1
+
+
+# --- commands a robot refuses (robot_sim_node.command_guard) -------------------------
+
+def test_a_torque_beyond_the_sanity_bound_is_not_applied_the_last_accepted_one_is():
+    """The dynamics node's lockstep rule, in the simulation: robot 3's bound of 400 N m
+    lies below the law's own 489 N m at 2 s, so some commands are refused; the robot
+    then applies the last one it accepted, for ten periods, then zero torque. Its
+    physics, replayed under that rule from the commanded torques of the trace, gives the
+    trace's states bit for bit. (A bound below what the law commands is no safe
+    setting: this run diverges at 4.6 s; the default is 1e6 N m.)"""
+    data = scenario_data('swap4_50hz')
+    data['duration_s'] = 3.0
+    robot = next(entry for entry in data['robots'] if entry['id'] == 3)
+    robot['torque_sanity_bound_nm'] = 400.0
+    scenario = parse_scenario(data)
+    trace = simulate(scenario)
+    spec, col = scenario.robot(3), trace.robot_ids.index(3)
+    plant = RobotPhysics(spec.physical, *spec.initial_pose)
+    accepted, paths = None, set()
+    for k in range(len(trace.t) - 1):
+        tau = tuple(trace.torque[k, col])
+        if max(map(abs, tau)) <= 400.0:
+            accepted, applied = (k, tau), tau
+            paths.add('accepted')
+        elif accepted is not None and k - accepted[0] <= 10:
+            applied = accepted[1]
+            paths.add('last accepted')
+        else:
+            applied = (0.0, 0.0)
+            paths.add('stale: zero torque')
+        plant.step(*applied, scenario.control_period_s, scenario.substeps)
+        assert (plant.state.x, plant.state.y, plant.v, plant.w) == (
+            trace.x[k + 1, col], trace.y[k + 1, col], trace.v[k + 1, col],
+            trace.w[k + 1, col]), k
+    assert paths == {'accepted', 'last accepted', 'stale: zero torque'}
+    assert trace.diverged is None
+
+
+def test_a_kinematic_command_beyond_the_loops_bounds_is_not_taken(monkeypatch):
+    """With the torque loop at the robot, a command beyond the loop's bounds is not
+    taken: before any was, the loop brakes (robots 1 and 2 of swap4_realtime, whose
+    |alpha_w| is 3.4-3.5 rad/s at rest, stay at rest under a bound of 3.3 rad/s);
+    after, it keeps the one it had (a bound of 5 rad/s refuses nine commands at
+    1.86-1.94 s: the run is the unbounded one bit for bit until then, and not after)."""
+    data = scenario_data('swap4_realtime')
+    data['duration_s'] = 3.0
+    free = run(data)
+    monkeypatch.setitem(SET_POINT_BOUNDS, 'max_alpha_w', (3.3, 'alpha_w', 'rad/s'))
+    braking = run(dict(data, duration_s=0.5))
+    at_rest = np.all(braking.v == 0.0, axis=0) & np.all(braking.w == 0.0, axis=0)
+    assert dict(zip(braking.robot_ids, at_rest)) == {1: True, 2: True, 3: False, 4: False}
+    monkeypatch.setitem(SET_POINT_BOUNDS, 'max_alpha_w', (5.0, 'alpha_w', 'rad/s'))
+    holding = run(data)
+    assert holding.diverged is None and free.diverged is None
+    first = round(1.86 / 0.02)
+    for name in ('x', 'y', 'v', 'w', 'theta_hat'):
+        assert np.array_equal(getattr(holding, name)[:first + 1], getattr(free, name)[:first + 1])
+    assert not np.array_equal(holding.w[first + 1], free.w[first + 1])

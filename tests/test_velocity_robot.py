@@ -106,6 +106,24 @@ def test_the_loop_refuses_bad_set_points_and_gains():
         WheelSpeedPI({'kp': 1.0}, ROBOT.r, ROBOT.b, PERIOD / SUBSTEPS)
 
 
+@pytest.mark.parametrize('set_point', [(20.5, 0.0), (-20.5, 0.0), (0.0, 61.0), (0.0, -1e9)])
+def test_a_set_point_beyond_its_bounds_is_refused_and_the_loop_keeps_the_one_it_had(set_point):
+    loop, fresh = pi_loop(), pi_loop()
+    state = LoopState(0.0, 0.0, 0.0, 0.3, 0.1, 1.0, 2.0)
+    for each in (loop, fresh):
+        each.set_command(0.0, (0.5, 0.8))
+    with pytest.raises(RobotLoopError, match='max_v = 20 m/s or max_w = 60 rad/s'):
+        loop.set_command(0.01, set_point)
+    assert loop.torques(0.01, state) == fresh.torques(0.01, state)
+    # The bounds are the velocity output's limits times ten (2 m/s, 6 rad/s) and
+    # parameters of the loop.
+    assert (DEFAULTS['max_v'], DEFAULTS['max_w']) == (10 * VelocityLimits().linear_velocity,
+                                                      10 * VelocityLimits().angular_velocity)
+    pi_loop(max_v=1.0).set_command(0.0, (1.0, 0.0))
+    with pytest.raises(RobotLoopError, match='max_w'):
+        pi_loop(max_w=0.0)
+
+
 class HeldTorques(RobotLoop):
     """A loop that asks the same torques every substep, and notes when it was asked."""
 

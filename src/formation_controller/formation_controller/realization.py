@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 from formation_controller.config_fields import (
     ScenarioError, check_keys, describe, expect_mapping, expect_number)
+from formation_controller.robot_loop import SET_POINT_BOUNDS
 
 #: Where the torque law (38) and the update law run: in the controller once per
 #: control period (the single-rate law), or beside the robot every loop period.
@@ -114,6 +115,9 @@ HOLD_PERIODS = 2
 
 def loop_config(spec, gains, control_period_s):
     """The ``formation_torque`` loop's parameters for robot ``spec`` under ``gains``
-    (its first-order hold reaching :data:`HOLD_PERIODS` control periods at most)."""
+    (its first-order hold reaching :data:`HOLD_PERIODS` control periods at most, the
+    bounds of a command at their defaults), the same in the centralized simulation
+    and in the params files."""
     return {'L_diag': list(gains.L_diag), 'gamma_diag': list(gains.gamma_diag),
-            'theta_hat0': list(spec.theta_hat0), 'hold_s': HOLD_PERIODS * control_period_s}
+            'theta_hat0': list(spec.theta_hat0), 'hold_s': HOLD_PERIODS * control_period_s,
+            **{name: default for name, (default, _, _) in SET_POINT_BOUNDS.items()}}

@@ -15,6 +15,13 @@ so the velocity loop, the fast one (time constant ~15 ms with L = 20), is closed
 a fresh state every ``h`` instead of once per network period. At ``t = t_k`` the
 torque is bit for bit that of the single-rate law with the same estimate.
 
+A command is a set point from a network-rate controller, and the loop bounds it
+before it takes it: ``|alpha_v|``, ``|alpha_w|``, their rates and ``|kappa|`` within
+``max_alpha_v`` and so on (defaults :data:`SET_POINT_BOUNDS`, each well above what the
+law commands in the shipped scenarios); beyond, the command is refused and the loop
+keeps the one it had (the dynamics node reports the refusal; in lockstep and in the
+centralized simulation the period goes on under it).
+
 A command that comes late (live, a controller starved of CPU) is extrapolated no
 further than ``hold_s`` past its instant: beyond, the alphas stay where the hold
 ended, so a rate that is only right near ``t_k`` is not carried on for the whole
@@ -32,6 +39,22 @@ from formation_controller.torque_law import KinematicCommand, stopping_torques, 
 
 _THETA_SIZE = 6
 
+#: ``{parameter: (default, what it bounds, unit)}`` of the bounds of a command
+#: (issue 13). What the law commands at most in the shipped scenarios, with the torque
+#: loop at the robot (swap4_realtime and every other one with ``torque_loop.at:
+#: robot``, centralized simulation, 2026-12-15): |alpha_v| 1.11 m/s, |alpha_w|
+#: 6.24 rad/s, |alpha_v_dot| 1.14 m/s^2, |alpha_w_dot| 41.1 rad/s^2, |kappa| 17.2 per
+#: component (docs/faults.md). The defaults are the divergence limits of a scenario
+#: for the alphas (a set point the simulation would call diverged) and 24 to 88 times
+#: the peaks for the rates and kappa (./scripts/bench peaks).
+SET_POINT_BOUNDS = {
+    'max_alpha_v': (20.0, 'alpha_v', 'm/s'),
+    'max_alpha_w': (60.0, 'alpha_w', 'rad/s'),
+    'max_alpha_v_dot': (100.0, 'alpha_v_dot', 'm/s^2'),
+    'max_alpha_w_dot': (1000.0, 'alpha_w_dot', 'rad/s^2'),
+    'max_kappa': (1000.0, 'kappa_x and kappa_y', ''),
+}
+
 
 class FormationTorqueLoop(RobotLoop):
     """Torque law (38) and the update law of Theta_hat, one step per substep.
@@ -47,6 +70,9 @@ class FormationTorqueLoop(RobotLoop):
     hold_s : float
         Longest extrapolation of the first-order hold [s], > 0 (two control periods
         in the params files the runner writes).
+    max_alpha_v, max_alpha_w, max_alpha_v_dot, max_alpha_w_dot, max_kappa : float
+        Bounds of a command (> 0; :data:`SET_POINT_BOUNDS`): one whose value is beyond
+        is refused.
 
     Before its first command, and when the node finds its command stale, the loop
     is asked to :meth:`brake`: ``B (-L varpi)`` on the robot's own ``v, w``
@@ -68,6 +94,9 @@ class FormationTorqueLoop(RobotLoop):
         'gamma_diag': ([2.0] * _THETA_SIZE, 'diagonal of Gamma_i'),
         'theta_hat0': ([0.0] * _THETA_SIZE, 'initial estimate of Theta'),
         'hold_s': (0.04, 'longest extrapolation of the first-order hold of a command [s]'),
+        **{name: (default, f'a command with |{what}| beyond this is refused [{unit}]'
+                  if unit else f'a command with |{what}| beyond this is refused')
+           for name, (default, what, unit) in SET_POINT_BOUNDS.items()},
     }
 
     def __init__(self, config, r, b, period_s):
@@ -77,6 +106,9 @@ class FormationTorqueLoop(RobotLoop):
                                positive=True)
         self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
         (self._hold,) = _numbers((self.config['hold_s'],), 'hold_s', 1, positive=True)
+        self._bounds = _numbers([self.config[name] for name in SET_POINT_BOUNDS],
+                                ', '.join(SET_POINT_BOUNDS), len(SET_POINT_BOUNDS),
+                                positive=True)
         self._t_k = None
         self._command = None
         self.estimate_restarts = 0
@@ -87,7 +119,8 @@ class FormationTorqueLoop(RobotLoop):
         Raises
         ------
         RobotLoopError
-            For a wrong number of values or a non-finite one.
+            For a wrong number of values, a non-finite one or one beyond its bound;
+            the loop then keeps the command it had.
         """
         values = tuple(values)
         if len(values) != len(self.COMMAND_FIELDS):
@@ -96,6 +129,12 @@ class FormationTorqueLoop(RobotLoop):
         if not all(math.isfinite(value) for value in (t, *values)):
             raise RobotLoopError(f'non-finite command at t = {t}: {values}')
         av, aw, avd, awd, k_x, k_y, phi_e = values
+        bounded = (av, aw, avd, awd, max(abs(k_x), abs(k_y)))
+        for value, bound, (name, (_, what, unit)) in zip(bounded, self._bounds,
+                                                         SET_POINT_BOUNDS.items()):
+            if abs(value) > bound:
+                raise RobotLoopError(f'command at t = {t:.3f} s: |{what}| = {abs(value):.6g}'
+                                     f'{" " + unit if unit else ""} is beyond {name} = {bound:g}')
         self._t_k = t
         self._command = (av, aw, avd, awd, (k_x, k_y), phi_e)
 

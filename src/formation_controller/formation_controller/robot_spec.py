@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from formation_controller.config_fields import (
     ScenarioError, check_keys, describe, expect_integer, expect_mapping, expect_number,
     expect_numbers, quote_names)
+from robot_sim_node.command_guard import TORQUE_SANITY_BOUND_NM, check_sanity_bound
 from robot_sim_node.physics import PhysicalParams, PhysicsError
 
 #: The 200 robots the range relay is measured at: a scenario holds at most these.
@@ -15,7 +16,7 @@ MAX_ROBOTS = 200
 THETA_SIZE = 6
 _ROBOT_OWN_KEYS = ('id', 'offset_m', 'initial_pose')
 ROBOT_SHARED_KEYS = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0',
-                      'torque_limit_nm', 'output')
+                      'torque_limit_nm', 'torque_sanity_bound_nm', 'output')
 _SIMULATED_OUTPUTS = ('wheel_torque', 'velocity')
 _ROBOT_SHARED_REQUIRED = ('safety_radius_m', 'comm_radius_m', 'physical', 'theta_hat0')
 _PHYSICAL_KEYS = ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')
@@ -44,6 +45,11 @@ class RobotSpec:
         Initial estimate of Theta (36), six entries.
     torque_limit : float or None
         Per-wheel torque limit [N m]; None leaves the torque unbounded, as in the paper.
+        A torque beyond it is clipped (the motor saturates).
+    torque_sanity_bound : float
+        Per-wheel sanity bound [N m], above ``torque_limit``: a torque command beyond
+        it is refused and the last accepted one applied instead
+        (:mod:`robot_sim_node.command_guard`). It always exists.
     output : str
         What its controller sends it: ``'wheel_torque'`` (the torque law drives the
         wheels) or ``'velocity'`` (``alpha_v``, ``alpha_w`` to the robot's own
@@ -59,6 +65,7 @@ class RobotSpec:
     theta_hat0: tuple[float, ...]
     torque_limit: float | None = None
     output: str = 'wheel_torque'
+    torque_sanity_bound: float = TORQUE_SANITY_BOUND_NM
 
 
 def shared_robot_fields(block, where):
@@ -82,6 +89,10 @@ def shared_robot_fields(block, where):
         limit = block['torque_limit_nm']
         fields['torque_limit_nm'] = (
             None if limit is None else expect_number(limit, f'{where}.torque_limit_nm', positive=True))
+    if 'torque_sanity_bound_nm' in block:
+        # No null here: the bound always exists.
+        fields['torque_sanity_bound_nm'] = expect_number(
+            block['torque_sanity_bound_nm'], f'{where}.torque_sanity_bound_nm', positive=True)
     if 'output' in block:
         if block['output'] not in _SIMULATED_OUTPUTS:
             raise ScenarioError(f'{where}.output: must be one of {", ".join(_SIMULATED_OUTPUTS)}, '
@@ -139,6 +150,12 @@ def _robot(value, where, defaults):
         raise ScenarioError(
             f'communication radius (Assumption 1.1): robot {robot_id} has comm_radius_m = {comm:g} m, '
             f'not more than safety_radius_m = {safety:g} m')
+    limit = fields.get('torque_limit_nm')
+    bound = fields.get('torque_sanity_bound_nm', TORQUE_SANITY_BOUND_NM)
+    try:
+        check_sanity_bound(bound, limit)
+    except ValueError as err:
+        raise ScenarioError(f'{where}.torque_sanity_bound_nm: {err}') from None
     return RobotSpec(
         id=robot_id,
         offset=expect_numbers(block['offset_m'], f'{where}.offset_m', 2),
@@ -147,6 +164,7 @@ def _robot(value, where, defaults):
         comm_radius=comm,
         physical=physical,
         theta_hat0=fields['theta_hat0'],
-        torque_limit=fields.get('torque_limit_nm'),
+        torque_limit=limit,
         output=fields.get('output', 'wheel_torque'),
+        torque_sanity_bound=bound,
     )

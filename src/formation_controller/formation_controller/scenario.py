@@ -28,6 +28,8 @@ The file form (YAML; units in the key names)::
                  Iw: 0.005, Im: 0.0025, d11: 5.0, d22: 5.0}
       theta_hat0: [0, 0, 0, 0, 0, 0]
       torque_limit_nm: null       # optional, per wheel; null = unbounded
+      torque_sanity_bound_nm: 1.0e6   # optional, per wheel, above torque_limit_nm: a
+                                  # command beyond it is refused (robot_sim_node.command_guard)
       output: wheel_torque        # optional: wheel_torque, or velocity (a velocity-
                                   # controlled robot: formation_controller.velocity_output)
     robots:

@@ -18,6 +18,13 @@ odometry. A robot with ``output: velocity`` is driven as its two nodes drive it
 the states and terms of a delayed link or of the memory are advanced to the instant
 of use (:mod:`formation_controller.prediction`).
 
+A command a robot refuses is handled as its dynamics node handles it in lockstep
+(:mod:`robot_sim_node.command_guard`): a wheel torque beyond the robot's
+``torque_sanity_bound`` and a kinematic command beyond its loop's bounds
+(:class:`~formation_controller.robot_loop.FormationTorqueLoop`) are not applied; the
+robot applies the last command it accepted while that is fresh, then zero torque
+(with the loop: the loop brakes). The trace keeps what the law commanded.
+
 Where the torque loop runs (``torque_loop.at``, :mod:`formation_controller.realization`):
 
 - ``controller``: phase 2 gives the wheel torques, held over the period (the
@@ -41,6 +48,8 @@ from formation_controller.realization import loop_config
 from formation_controller.robot_loop import FormationTorqueLoop, command_values
 from formation_controller.trace import Trace
 from formation_controller.velocity_output import VelocityRobot
+from formation_common.robot_loop import RobotLoopError
+from robot_sim_node.command_guard import HeldCommand, torque_refusal
 from robot_sim_node.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 from robot_sim_node.radio import RadioLinks
@@ -122,6 +131,7 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     loops = make_loops(scenario)
     radio = radio if radio is not None else make_radio(scenario)
     sent = {}
+    held = [HeldCommand() for _ in specs]
     plants = [RobotPhysics(spec.physical, *spec.initial_pose, torque_limit=spec.torque_limit)
               for spec in specs]
     drives = [VelocityRobot(spec.physical.r, spec.physical.b, dt, substeps)
@@ -146,8 +156,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     for k in range(n_rows):
         t = k * dt
         try:
-            lyap, row = _period(scenario, k, specs, controllers, memories, loops, plants, radio,
-                                sent, mbar, theta_true, inv_gamma)
+            lyap, row = _period(scenario, k, specs, controllers, memories, (loops, held),
+                                plants, radio, sent, mbar, theta_true, inv_gamma)
         except SimulationDiverged as stop:
             diverged = stop.report
             break
@@ -173,12 +183,12 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         if k == n_rows - 1:
             if loops is not None:
                 # The torque the loops would command at the trial's last instant.
-                torque[k] = [loop.torques(t, plant.loop_state())
-                             for loop, plant in zip(loops, plants)]
+                torque[k] = [_loop_torques(loop, guard, k)(t, plant.loop_state())
+                             for loop, guard, plant in zip(loops, held, plants)]
             break
         try:
-            first = _advance(plants, outs, (loops, drives, locals_), specs, k, dt, substeps,
-                             limits)
+            first = _advance(plants, outs, (loops, drives, locals_, held), specs, k, dt,
+                             substeps, limits)
         except SimulationDiverged as stop:
             diverged = stop.report
             break
@@ -196,14 +206,17 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         sample_every=scenario.sample_every, diverged=diverged)
 
 
-def _period(scenario, k, specs, controllers, memories, loops, plants, radio, sent, mbar,
+def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio, sent, mbar,
             theta_true, inv_gamma):
     """Both phases for every robot in period ``k``; returns phi_II and the row.
 
     ``sent`` keeps ``{period: {id: (RobotState, SharedTerms)}}`` of the periods a
-    delayed link may still deliver. With ``loops``, phase 2 hands each loop its
-    kinematic command instead of computing torques.
+    delayed link may still deliver. ``loops_held`` is ``(loops, held)``: with
+    ``loops``, phase 2 hands each loop its kinematic command instead of computing
+    torques, and each robot's :class:`HeldCommand` in ``held`` notes the periods of
+    the commands its loop accepted.
     """
+    loops, held = loops_held
     dt = scenario.control_period_s
     t = k * dt
     ref = scenario.reference.sample(t)
@@ -242,7 +255,12 @@ def _period(scenario, k, specs, controllers, memories, loops, plants, radio, sen
             values = command_values(out)
             if not all(map(math.isfinite, values)):
                 raise SimulationDiverged(specs[n].id, t, 'non-finite kinematic command')
-            loops[n].set_command(t, values)
+            try:
+                loops[n].set_command(t, values)
+                held[n].accept(k, True)
+            except RobotLoopError:
+                # Refused (beyond the loop's bounds): the loop keeps the set point it had.
+                pass
             theta_used = loops[n].theta_hat
             varpi_e = (loc.state.v - out.alpha_v, loc.state.w - out.alpha_w)
         outs.append(out)
@@ -273,28 +291,44 @@ def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma)
 
 def _advance(plants, outs, drives, specs, k, dt, substeps, limits):
     """Every robot's physics over period ``k``. ``drives`` is ``(loops, velocity,
-    locals_)``: with ``loops`` each robot's torque loop is consulted every substep;
-    otherwise a robot with a :class:`VelocityRobot` in ``velocity`` takes the
-    period's ``alpha_v`` (of its phase-1 terms in ``locals_``) and ``alpha_w``, and
-    the others hold the torques of ``outs``. Returns the loops' first torques."""
-    loops, velocity, locals_ = drives
+    locals_, held)``: with ``loops`` each robot's torque loop is consulted every
+    substep (or brakes, its command stale); otherwise a robot with a
+    :class:`VelocityRobot` in ``velocity`` takes the period's ``alpha_v`` (of its
+    phase-1 terms in ``locals_``) and ``alpha_w``, and the others hold the torques of
+    ``outs``, those within the sanity bound, else the last accepted (``held``).
+    Returns the loops' first torques."""
+    loops, velocity, locals_, held = drives
     t, t_next = k * dt, (k + 1) * dt
     first = []
     for n, (spec, plant) in enumerate(zip(specs, plants)):
         try:
             if loops is not None:
-                first.append(plant.step_with_loop(loops[n].torques, t, dt, substeps))
+                first.append(plant.step_with_loop(_loop_torques(loops[n], held[n], k), t, dt,
+                                                  substeps))
             elif velocity[n] is not None:
                 velocity[n].advance(plant, t, locals_[n].shared.alpha_v, outs[n].alpha_w, dt,
                                     substeps)
             else:
-                plant.step(outs[n].tau_right, outs[n].tau_left, dt, substeps)
+                tau = (outs[n].tau_right, outs[n].tau_left)
+                if torque_refusal(spec.torque_sanity_bound, *tau) is None:
+                    held[n].accept(k, tau)
+                plant.step(*(held[n].at(k) or _ZERO_TORQUE), dt, substeps)
         except PhysicsError as err:
             raise SimulationDiverged(spec.id, t_next, str(err)) from None
         reason = absurd_speed(plant.v, plant.w, limits)
         if reason:
             raise SimulationDiverged(spec.id, t_next, reason)
     return first
+
+
+#: What a robot whose command is stale applies: no torque (it coasts under its damping).
+_ZERO_TORQUE = (0.0, 0.0)
+
+
+def _loop_torques(loop, held, k):
+    """What the robot-side ``loop`` runs in period ``k``: its torques while its last
+    accepted command is fresh, else its brake."""
+    return loop.torques if held.at(k) else loop.brake
 
 
 def absurd_speed(v, w, limits):

@@ -71,6 +71,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
             'integration_step_s': loop.period_s if loop.at_robot else scenario.integration_step_s,
             'initial_pose': list(spec.initial_pose),
             'torque_limit_nm': spec.torque_limit or 0.0,
+            'torque_sanity_bound_nm': spec.torque_sanity_bound,
             # The velocity output drives a velocity-controlled robot.
             'input': 'velocity' if spec.output == 'velocity' else 'wheel_torque',
             **{f'physical.{name}': getattr(phys, name)

@@ -12,7 +12,18 @@ robot's physics keeps up with the wall clock as a real robot's does. A command o
 down under its damping), with one log line when that starts and one when fresh
 commands return. A command that names the wheels wrongly or carries a non-finite
 torque is refused with a log line and never reaches the physics (lockstep waits
-for a good one).
+for a good one); so is, in realtime, one stamped more than
+:data:`formation_common.stamps.AHEAD_LIMIT_S` ahead of the node's own trial time.
+
+A wheel torque beyond ``torque_sanity_bound_nm`` (default
+:data:`robot_sim_node.command_guard.TORQUE_SANITY_BOUND_NM`, above the physical
+``torque_limit_nm``, which clips) is refused and reported too, and so is a set point
+its robot-side loop refuses (beyond the loop's own bounds): the robot applies the
+last command it accepted instead, and its stale-command action once that is older
+than ``command_timeout_periods``. In lockstep the refused command's period then goes
+on under that command, as the centralized simulation runs it
+(:mod:`robot_sim_node.command_guard`), so a law that commands something absurd does
+not stall the trial.
 
 A loop beside the motors (:mod:`formation_common.robot_loop`, loaded by name from
 its entry-point group: this package never imports the package that offers it, and
@@ -57,7 +68,11 @@ from formation_common.parameters import Param, declare
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import RecordError
 from formation_common.robot_loop import RobotLoopError, load_robot_loop
+from formation_common.stamps import ahead_refusal
 from robot_sim_node import conversions, wheel_speed_loop
+from robot_sim_node.command_guard import (
+    COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, HeldCommand, check_sanity_bound,
+    torque_refusal)
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
 
@@ -92,8 +107,12 @@ class RobotSimNode(ProjectNode):
             Param('initial_pose', [0.0, 0.0, 0.0], 'initial [x, y, yaw] in map [m, m, rad]',
                   length=3),
             Param('torque_limit_nm', 0.0, 'per-wheel torque limit [N m]; 0 = none', low=0.0),
+            Param('torque_sanity_bound_nm', TORQUE_SANITY_BOUND_NM,
+                  'per-wheel sanity bound [N m], above torque_limit_nm: a wheel command '
+                  'beyond it is refused and the last accepted one applied', low=0.0,
+                  positive=True),
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
-            Param('command_timeout_periods', 10,
+            Param('command_timeout_periods', COMMAND_TIMEOUT_PERIODS,
                   'realtime: a command older than this many periods gives zero torque '
                   '(with a robot loop: the loop brakes)', low=1,
                   read_only=False),
@@ -123,6 +142,8 @@ class RobotSimNode(ProjectNode):
         if self.mode == 'lockstep' and p['clock_offset_s'] != 0.0:
             raise ValueError('clock_offset_s must be 0 in lockstep, where every node runs on '
                              '/clock')
+        self._bound = check_sanity_bound(p['torque_sanity_bound_nm'],
+                                         p['torque_limit_nm'] or None)
         try:
             params = PhysicalParams(**{name: p[f'physical.{name}'] for name, _, _ in PHYSICAL})
             x, y, yaw = p['initial_pose']
@@ -163,6 +184,9 @@ class RobotSimNode(ProjectNode):
             self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS)
         self._id = p['robot_id']
         self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
+        # Lockstep: the last accepted command and its period (the torques, or True
+        # with a loop, which holds its set point itself).
+        self._held = HeldCommand(p['command_timeout_periods'])
         self._received_ns = None
         self._command_t = None
         self._coasting = False
@@ -198,6 +222,7 @@ class RobotSimNode(ProjectNode):
     def parameters_changed(self, values):
         if 'command_timeout_periods' in values:
             self._timeout_ns = values['command_timeout_periods'] * self.period * 1e9
+            self._held.timeout_periods = values['command_timeout_periods']
 
     def _on_clock(self, msg):
         if not self._started and self._is_active():
@@ -210,9 +235,13 @@ class RobotSimNode(ProjectNode):
         except conversions.CommandError as err:
             self.reject(self._command_topic, str(err))
             return
-        if self._take(t):
-            self._command = (tau_right, tau_left)
-            self._after_command()
+        if not self._take(t):
+            return
+        refused = torque_refusal(self._bound, tau_right, tau_left)
+        if refused:
+            self._refuse_command(refused)
+            return
+        self._accept(t, (tau_right, tau_left))
 
     def _on_velocity(self, msg):
         try:
@@ -236,10 +265,10 @@ class RobotSimNode(ProjectNode):
         try:
             self._loop.set_command(t, values)
         except RobotLoopError as err:
-            self.reject(self._command_topic, str(err))
+            # The loop keeps the set point it had.
+            self._refuse_command(str(err))
             return
-        self._command = True
-        self._after_command()
+        self._accept(t, True)
 
     def _take(self, t):
         """Whether a command stamped ``t`` is in order (else refused, with the reason)."""
@@ -248,19 +277,46 @@ class RobotSimNode(ProjectNode):
                 self.reject(self._command_topic, f'command for t = {t:.3f} s, but the period '
                                                  f'now is t = {self._k * self.period:.3f} s')
                 return False
-        elif self._command_t is not None and t < self._command_t:
+            return True
+        if self._command_t is not None and t < self._command_t:
             self.reject(self._command_topic, f'stamp t = {t:.3f} s is older than the last, '
                                              f'{self._command_t:.3f} s')
             return False
-        else:
-            self._command_t = t
+        # Commands are stamped on the trial's clocks, which start at activation; the
+        # node's own runs clock_offset_s ahead of them.
+        ahead = ahead_refusal(t, self.own_trial_time() + self._clock_offset)
+        if ahead:
+            self.reject(self._command_topic, ahead)
+            return False
         return True
 
-    def _after_command(self):
+    def _accept(self, t, command):
+        """Take ``command`` (the torques, or True: the loop took its set point) of
+        stamp ``t``: lockstep, the period goes on under it."""
+        self._command = command
         if self.mode == 'lockstep':
+            self._held.accept(self._k, command)
             self._step()
         else:
+            self._command_t = t
             self._received_ns = self.get_clock().now().nanoseconds
+
+    def _refuse_command(self, reason):
+        """Refuse a command in order but unusable; lockstep, the period goes on under
+        the last accepted command (or the stale-command action), as the centralized
+        simulation runs it. Realtime, the timer goes on applying the last accepted one
+        until it is stale."""
+        if self.mode != 'lockstep':
+            self.reject(self._command_topic, f'{reason}; the last accepted command holds')
+            return
+        held = self._held.at(self._k)
+        action = ('the last accepted command holds' if held is not None else
+                  'no fresh command: zero torque' if self._loop is None else
+                  'no fresh command: the loop brakes')
+        self.reject(self._command_topic, f'{reason}; {action}')
+        self._command = held if held is not None else (
+            (0.0, 0.0) if self._loop is None else False)
+        self._step()
 
     def _step(self):
         """Lockstep: the current period under its command, once that has come."""

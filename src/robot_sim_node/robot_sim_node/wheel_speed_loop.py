@@ -24,6 +24,12 @@ point, and well inside the 1 kHz loop rate. On the true physics a step to
 the pole-zero pair settles slowly); the 150 N m limit lets a wheel hold the
 6 rad/s yaw rates the law asks for in the swap scenario.
 
+A set point comes from a network-rate controller, and the loop bounds it before it
+takes it: ``|v|`` within ``max_v`` and ``|w|`` within ``max_w`` (20 m/s and 60 rad/s
+by default, the divergence limits of a scenario: ten times the 2 m/s and 6 rad/s the
+controller's velocity output lets through by default). Beyond, the set point is
+refused and the loop keeps the one it had.
+
 The module imports neither rclpy nor message types.
 """
 
@@ -44,6 +50,8 @@ class WheelSpeedPI(RobotLoop):
         'kp': (40.0, 'proportional gain per wheel [N m s/rad]'),
         'ki': (520.0, 'integral gain per wheel [N m/rad]'),
         'torque_limit_nm': (150.0, 'largest torque the loop asks of one wheel [N m]'),
+        'max_v': (20.0, 'a set point with |v| beyond this is refused [m/s]'),
+        'max_w': (60.0, 'a set point with |w| beyond this is refused [rad/s]'),
     }
 
     def __init__(self, config, r, b, period_s):
@@ -66,6 +74,10 @@ class WheelSpeedPI(RobotLoop):
         v, w = values
         if not (math.isfinite(v) and math.isfinite(w)):
             raise RobotLoopError(f'non-finite set point (v, w) = ({v}, {w})')
+        if abs(v) > self.config['max_v'] or abs(w) > self.config['max_w']:
+            raise RobotLoopError(f'set point (v, w) = ({v:.6g} m/s, {w:.6g} rad/s) beyond '
+                                 f"max_v = {self.config['max_v']:g} m/s or max_w = "
+                                 f"{self.config['max_w']:g} rad/s")
         self._setpoints = ((v + self.b * w) / self.r, (v - self.b * w) / self.r)
 
     def torques(self, t, state):

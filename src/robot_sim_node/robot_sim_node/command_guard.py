@@ -1,0 +1,91 @@
+"""What a robot applies when a command is refused: the per-wheel sanity bound on wheel
+torques and the rule of the last accepted command, shared by the dynamics node and the
+centralized simulation so that lockstep still equals it bit for bit.
+
+``torque_limit_nm`` is the physical limit: a torque beyond it is clipped, as a motor
+saturates. The sanity bound is well above it and above anything the paper's law
+commands: a wheel torque beyond it is not a torque the law meant but garbage (an
+overflow, a stranger's message, a law fed inconsistent information), and it is
+refused, never clipped and never integrated. The robot then applies the last command
+it accepted, for as long as that is at most ``timeout_periods`` periods old, and then
+its stale-command action (zero torque; with a loop beside the motors, the loop brakes).
+
+The module imports neither rclpy nor message types.
+"""
+
+import math
+
+#: The default sanity bound of a wheel torque [N m]. The paper's law, in every
+#: shipped scenario run by the centralized simulation, peaks at 505 N m
+#: (sparse5_circle, t = 0) and the single-rate workaround commands 1164 N m (which its
+#: 40 N m limit then clips); runs of the suite that diverge command up to 91,469 N m in
+#: the period the divergence check catches (docs/faults.md). At the bound, one period
+#: of 10 ms takes a robot at rest to a few km/s: absurd, but still finite, so the
+#: divergence check, not a non-finite state, ends such a run.
+TORQUE_SANITY_BOUND_NM = 1e6
+#: The default of how many control periods a command stays fresh (the dynamics node's
+#: ``command_timeout_periods``; in lockstep and in the centralized simulation: how many
+#: periods in a row the last accepted command stands in for refused ones).
+COMMAND_TIMEOUT_PERIODS = 10
+
+
+def torque_refusal(bound, tau_right, tau_left):
+    """Why the wheel torques ``(tau_right, tau_left)`` [N m] are refused under the
+    sanity ``bound`` [N m], or None if neither is beyond it (a non-finite torque is
+    beyond every bound)."""
+    for wheel, tau in (('right', tau_right), ('left', tau_left)):
+        if not abs(tau) <= bound:
+            return (f'{wheel} wheel torque {tau:.6g} N m is beyond the sanity bound of '
+                    f'{bound:g} N m')
+    return None
+
+
+def check_sanity_bound(bound, torque_limit=None):
+    """The sanity ``bound`` [N m] as a float, after checking it is a finite number > 0
+    and above the physical ``torque_limit`` [N m] (None: no limit).
+
+    Raises
+    ------
+    ValueError
+        Otherwise, with the reason.
+    """
+    if isinstance(bound, bool) or not isinstance(bound, (int, float)) or \
+            not (math.isfinite(bound) and bound > 0.0):
+        raise ValueError(f'the torque sanity bound must be a finite number > 0, got {bound!r}')
+    if torque_limit is not None and not bound > torque_limit:
+        raise ValueError(f'the torque sanity bound ({bound:g} N m) must be above the torque '
+                         f'limit ({torque_limit:g} N m), which clips what is below it')
+    return float(bound)
+
+
+class HeldCommand:
+    """The command a robot holds in each period of a lockstep trial (and of the
+    centralized simulation): the last one accepted, while it is at most
+    ``timeout_periods`` periods old.
+
+    Parameters
+    ----------
+    timeout_periods : int
+        How many periods after the one it was accepted for a command still holds.
+
+    Attributes
+    ----------
+    timeout_periods : int
+    """
+
+    def __init__(self, timeout_periods=COMMAND_TIMEOUT_PERIODS):
+        self.timeout_periods = timeout_periods
+        self._value = None
+        self._k = None
+
+    def accept(self, k, value):
+        """Hold ``value``, accepted for period ``k``, from now on."""
+        self._value = value
+        self._k = k
+
+    def at(self, k):
+        """The command to apply in period ``k``: the last accepted, or None before any
+        and once it is more than :attr:`timeout_periods` periods old (stale)."""
+        if self._k is None or k - self._k > self.timeout_periods:
+            return None
+        return self._value
