@@ -5,6 +5,8 @@ about it."""
 
 import time
 
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
 from formation_common.qos import EXCHANGE_QOS
 
 
@@ -18,3 +20,15 @@ def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=period_s / 4)
     return publisher
+
+
+def oversized_record(fields, values=999_990, fill=1.0):
+    """A record message of ``values`` values (``fill`` each) whose layout is valid for
+    ``fields``: as many records as they make, labelled as the receiver expects."""
+    rows = values // len(fields)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='rows', size=rows, stride=rows * len(fields)),
+                      MultiArrayDimension(label=','.join(fields), size=len(fields),
+                                          stride=len(fields))]
+    msg.data = [fill] * (rows * len(fields))
+    return msg

@@ -63,7 +63,8 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
             node.create_subscription(
                 Float64MultiArray, f'/robot_{r}/radio/neighbour_{kind}',
                 lambda msg, r=r, kind=kind, fields=fields:
-                    got[kind].setdefault(r, []).append(unpack_records(msg, fields)),
+                    got[kind].setdefault(r, []).append(unpack_records(msg, fields,
+                                                                       max_rows=len(radii))),
                 EXCHANGE_QOS)
     change_states(node, executor, ['/range_relay'], Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, ['/range_relay'], Transition.TRANSITION_ACTIVATE)

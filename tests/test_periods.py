@@ -46,3 +46,16 @@ def test_without_the_first_valid_rule_a_later_value_replaces_an_earlier_one():
     log.add_odom(2, 0.5, (1.0, 1.0, 0.0, 0.0, 0.0))
     assert log.add_odom(2, 0.5, (3.0, 1.0, 0.0, 0.0, 0.0)) is None
     assert log.odom[50][2] == (3.0, 1.0, 0.0, 0.0, 0.0)
+
+
+def test_a_stamp_too_far_ahead_of_the_trial_time_is_refused_while_the_trial_runs():
+    log = PeriodLog(SCENARIO, first_valid=True)
+    # Read afterwards (a bag): no trial time, only the trial's span counts.
+    assert log.add_odom(1, 0.9, (1.0, 2.0, 0.0, 0.5, 0.0)) is None
+    log.now_s, log.ahead_s = 0.2, 0.1
+    assert log.add_odom(2, 0.3, (1.0, 2.0, 0.0, 0.5, 0.0)) is None
+    refused = log.add_odom(2, 0.31, (1.0, 2.0, 0.0, 0.5, 0.0))
+    assert 'stamp t = 0.310 s is more than 0.1 s ahead of the trial time here (0.200 s)' in refused
+    # A stranger cannot fill a future period before the trial's own node does.
+    assert 31 not in log.odom and log.add_reference(reference(0.5, 15.0)) is not None
+    assert 50 not in log.reference

@@ -36,16 +36,18 @@ INTERNAL_FIELDS = (
     'neighbours_heard', 'neighbours_remembered', 'neighbour_age_s')
 
 
-def states_from_msg(msg):
-    """``[(t, id, RobotState)]`` of a state message.
+def states_from_msg(msg, max_rows):
+    """``[(t, id, RobotState)]`` of a state message of at most ``max_rows`` records
+    (the number of robots of the trial).
 
     Raises
     ------
     RecordError
-        On a wrong layout, a non-finite value or a non-integer id.
+        On more records than ``max_rows`` (refused before any is decoded), a wrong
+        layout, a non-finite value or a non-integer id.
     """
     out = []
-    for t, rid, x, y, phi, v, w in unpack_records(msg, STATE_FIELDS):
+    for t, rid, x, y, phi, v, w in unpack_records(msg, STATE_FIELDS, max_rows=max_rows):
         out.append((t, _robot_id(rid), RobotState(x, y, phi, v, w)))
     return out
 
@@ -58,17 +60,19 @@ def broadcast_msg(t, state, reference, shared):
         *s.omega_dot, s.alpha_phi, s.alpha_v, s.alpha_v_dot, *s.phi_e_a_omega)])
 
 
-def broadcasts_from_msg(msg):
-    """``[(t, RobotState, (x_ref, y_ref), SharedTerms)]`` of a broadcast message.
+def broadcasts_from_msg(msg, max_rows):
+    """``[(t, RobotState, (x_ref, y_ref), SharedTerms)]`` of a broadcast message of at
+    most ``max_rows`` records (the number of robots of the trial).
 
     Raises
     ------
     RecordError
-        On a wrong layout, a non-finite value or a non-integer id.
+        On more records than ``max_rows`` (refused before any is decoded), a wrong
+        layout, a non-finite value or a non-integer id.
     """
     out = []
     for (t, rid, x, y, phi, v, w, xr, yr, ox, oy, odx, ody, aphi, av, avd, pex,
-         pey) in unpack_records(msg, BROADCAST_FIELDS):
+         pey) in unpack_records(msg, BROADCAST_FIELDS, max_rows=max_rows):
         out.append((t, RobotState(x, y, phi, v, w), (xr, yr),
                     SharedTerms(_robot_id(rid), (ox, oy), (odx, ody), aphi, av, avd, (pex, pey))))
     return out
@@ -88,7 +92,7 @@ def internals_msg(t, local, out, theta_hat_used, lyapunov_share, neighbour_age, 
 
 def internals_from_msg(msg):
     """The internals record of ``msg`` as a dict keyed by :data:`INTERNAL_FIELDS`."""
-    rows = unpack_records(msg, INTERNAL_FIELDS)
+    rows = unpack_records(msg, INTERNAL_FIELDS, max_rows=1)
     if len(rows) != 1:
         raise RecordError(f'an internals message holds one record, got {len(rows)}')
     return dict(zip(INTERNAL_FIELDS, rows[0]))

@@ -38,6 +38,9 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   states that pile up while the process is starved of CPU are skipped, not each run
   through the law late.
 
+Stamps are checked by :mod:`formation_common.stamps` rules, and a relayed bundle
+with more records than robots is refused undecoded.
+
 Neighbours not heard this instant are remembered for ``neighbour_hold_s``
 (:mod:`formation_controller.neighbours`): a lost message does not switch a potential
 off, and a robot whose controller died (its dynamics still publish) is still avoided.
@@ -88,6 +91,7 @@ from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS
+from formation_common.stamps import ahead_refusal, period_refusal, relayed_refusal
 from robot_sim_node import conversions as sim_conversions
 
 
@@ -149,6 +153,8 @@ class FormationControllerNode(ProjectNode):
             if not 0.0 < a < b:
                 raise ParameterError(f'pair with robot {j}: need 0 < a_ij < b_ij, got {a}, {b}')
             self._pairs[j] = (a, b)
+        # A relayed bundle holds at most one record of each robot (all have pairs).
+        self._max_records = len(self._pairs) + 1
         try:
             self._gains = ControllerGains(p['gains.k0'], p['gains.k_phi'], tuple(p['gains.L_diag']),
                                           tuple(p['gains.gamma_diag']), p['gains.p'])
@@ -223,16 +229,21 @@ class FormationControllerNode(ProjectNode):
     def _store(self, topic, store, t, value):
         """Keep ``value`` of time ``t``; False (and refused) if it is out of order."""
         if self.mode == 'lockstep':
-            k = self.period_index(t)
-            if k < self._k:
-                self.reject(topic, f'stamp t = {t:.3f} s is for a past period')
+            # What is stamped for period k comes only once this robot has finished
+            # k - 1 (its command starts the exchange that leads to it).
+            refused = period_refusal(t, self._k, self.period)
+            if refused:
+                self.reject(topic, refused)
                 return False
-            store[k] = value
+            store[self._k] = value
             self._step_lockstep()
         else:
             latest = store.get('latest')
-            if latest is not None and t < latest[0]:
-                self.reject(topic, f'stamp t = {t:.3f} s is older than the last, {latest[0]:.3f} s')
+            refused = (f'stamp t = {t:.3f} s is older than the last, {latest[0]:.3f} s'
+                       if latest is not None and t < latest[0] else
+                       ahead_refusal(t, self.own_trial_time()))
+            if refused:
+                self.reject(topic, refused)
                 return False
             store['latest'] = (t, value)
         return True
@@ -273,9 +284,16 @@ class FormationControllerNode(ProjectNode):
 
     def _on_bundle(self, msg, parse, store, topic):
         try:
-            records = parse(msg)
+            records = parse(msg, self._max_records)
         except RecordError as err:
             self.reject(topic, str(err))
+            return
+        stamps = [record[0] for record in records]
+        # Lockstep: none after this period's instant (half a period: a stamp's ns).
+        refused = (relayed_refusal(stamps, self._k * self.period, 0.5 * self.period)
+                   if self.mode == 'lockstep' else relayed_refusal(stamps, self.own_trial_time()))
+        if refused:
+            self.reject(topic, refused)
             return
         # In lockstep the relay completes a round only once this robot's own part of
         # it is in (its odometry for the states, its broadcast for the broadcasts),

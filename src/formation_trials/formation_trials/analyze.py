@@ -277,8 +277,8 @@ def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, no
             elif kind == 'heard':
                 k = relayed_count[rid] if mode == 'lockstep' else rows
                 relayed_count[rid] += 1
-                heard.setdefault(k, {})[rid] = {shared.id for *_, shared
-                                                in broadcasts_from_msg(msg)}
+                heard.setdefault(k, {})[rid] = {shared.id for *_, shared in
+                                                broadcasts_from_msg(msg, len(scenario.robots))}
             else:
                 log.add_reference(reference_from_msg(msg))
                 if first is None:

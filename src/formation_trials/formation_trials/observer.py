@@ -4,9 +4,15 @@ The runner's view of the trial is held to the same checks as the nodes': an
 odometry message in another frame than the world frame, or with a value that is not
 finite, is refused; so is a record whose layout is wrong; and in lockstep the first
 valid value of each period is kept, so a second publisher on a topic cannot replace
-what the trial's own node sent (:class:`formation_trials.periods.PeriodLog`). What
-is refused is said once per topic and counted, and ``samples.csv`` and
-``metrics.json`` hold only what was taken.
+what the trial's own node sent (:class:`formation_trials.periods.PeriodLog`). A
+stamp far ahead of the trial is refused too: the runner keeps :attr:`now_s` at the
+first period it has not completed (lockstep) or at the time since it began to
+activate the nodes (realtime, so no node's own trial time is ahead of it); in
+lockstep a message may be :data:`AHEAD_PERIODS` periods ahead of that (each topic's
+queue holds 100, the trial waits for the slowest of its nodes, not for the runner),
+in realtime :data:`formation_common.stamps.AHEAD_LIMIT_S`. What is refused is said
+once per topic and counted, and ``samples.csv`` and ``metrics.json`` hold only what
+was taken. Each record is decoded with a bound on its size (one record).
 """
 
 from collections import Counter
@@ -18,10 +24,17 @@ from formation_common import names
 from formation_common.lifecycle import quiet_subscription
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import RecordError
+from formation_common.stamps import AHEAD_LIMIT_S
 from formation_controller.conversions import internals_from_msg
 from formation_trials.periods import PeriodLog
 from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import WORLD_FRAME, loop_internals_from_msg, planar_state
+
+
+#: Lockstep: how many periods past the first incomplete one a message may be stamped
+#: for: the depth of a topic's queue here, and the two periods by which the trial's
+#: exchange can run ahead of a message still queued.
+AHEAD_PERIODS = EXCHANGE_QOS.depth + 2
 
 
 class TrialObserver(PeriodLog):
@@ -38,6 +51,7 @@ class TrialObserver(PeriodLog):
         super().__init__(scenario, first_valid=mode == 'lockstep')
         self._say = say
         self.refused = Counter()
+        self.ahead_s = AHEAD_PERIODS * self.period if mode == 'lockstep' else AHEAD_LIMIT_S
         for rid in self.ids:
             quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
                                lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)

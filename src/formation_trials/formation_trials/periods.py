@@ -34,9 +34,11 @@ class PeriodLog:
         later value replaces an earlier one (a realtime bag filed by receive time).
 
     Every ``add_*`` returns None when the value was taken, or why it was refused:
-    a non-finite value, a period outside the trial, or (``first_valid``) a second,
-    different value for a period already heard. An identical repeat (a
-    transient-local re-delivery) is taken silently.
+    a non-finite value, a period outside the trial, a stamp more than ``ahead_s``
+    after ``now_s`` (both set by whoever follows the trial as it runs; None: not
+    checked, as for a bag read afterwards), or (``first_valid``) a second, different
+    value for a period already heard. An identical repeat (a transient-local
+    re-delivery) is taken silently.
     """
 
     def __init__(self, scenario, first_valid=False):
@@ -52,6 +54,8 @@ class PeriodLog:
         self.latest = {'odom': {}, 'internals': {}, 'loop': {}, 'reference': None}
         self.control_steps = defaultdict(int)
         self.neighbour_ages = []
+        self.now_s = None
+        self.ahead_s = None
 
     def _k(self, t):
         return round(t / self.period)
@@ -65,6 +69,9 @@ class PeriodLog:
         if not 0 <= self._k(t) <= self.scenario.n_periods + 1:
             return (f'stamp t = {t:.3f} s is outside the trial '
                     f'(0 to {self.scenario.duration_s + self.period:g} s)')
+        if self.now_s is not None and t > self.now_s + self.ahead_s:
+            return (f'stamp t = {t:.3f} s is more than {self.ahead_s:g} s ahead of the '
+                    f'trial time here ({self.now_s:.3f} s)')
         return None
 
     def _second(self, k, previous, value):

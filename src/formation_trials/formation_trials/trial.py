@@ -182,6 +182,7 @@ class TrialRunner:
             self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
         self.died = []
         self._stall = None
+        self._activating = None
 
     def enclaves(self, prefix):
         """The SROS2 enclaves under ``prefix`` of the runner and of every process it
@@ -290,6 +291,8 @@ class TrialRunner:
             starters = ('reference_generator', 'lockstep_clock')
             groups = [[h for h in hosted if h[1] not in starters]]
             groups += [[h for h in hosted if h[1] == name] for name in starters]
+            # Realtime: no node's trial time, which starts at its activation, runs ahead.
+            self._activating = time.monotonic()
             for group in groups:
                 if group:
                     self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
@@ -436,6 +439,7 @@ class TrialRunner:
                     rows += 1
                     last_progress = time.monotonic()
                 self._rows = rows
+                observer.now_s = rows * sc.control_period_s
                 if self._stall is not None:
                     dump_stacks([proc for proc in self.nodes
                                  if self._stall.blames([fqn for _, fqn in proc.hosted])],
@@ -449,6 +453,7 @@ class TrialRunner:
                                        f'/{names.CLOCK_NODE}')
             else:
                 now = time.monotonic()
+                observer.now_s = now - self._activating
                 while now >= next_sample and rows < n_rows:
                     if observer.sample_latest(rows):
                         rows += 1

@@ -20,7 +20,7 @@ def reference_from_msg(msg):
     RecordError
         If the message is not one finite reference record with ``u > 0``.
     """
-    rows = unpack_records(msg, REFERENCE_FIELDS)
+    rows = unpack_records(msg, REFERENCE_FIELDS, max_rows=1)
     if len(rows) != 1:
         raise RecordError(f'a reference message holds one record, got {len(rows)}')
     sample = ReferenceSample(*rows[0])

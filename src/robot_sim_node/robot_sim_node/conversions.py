@@ -140,7 +140,7 @@ def loop_command(msg, fields):
         On another layout (a command meant for another loop), not one record, or a
         non-finite value.
     """
-    rows = unpack_records(msg, ('t', *fields))
+    rows = unpack_records(msg, ('t', *fields), max_rows=1)
     if len(rows) != 1:
         raise RecordError(f'a loop command holds one record, got {len(rows)}')
     return rows[0][0], rows[0][1:]
@@ -165,7 +165,7 @@ def loop_internals_from_msg(msg):
     fields = record_fields(msg)
     if fields[:len(LOOP_INTERNAL_FIELDS)] != LOOP_INTERNAL_FIELDS:
         raise RecordError(f'loop internals must start with {LOOP_INTERNAL_FIELDS}, got {fields}')
-    rows = unpack_records(msg, fields)
+    rows = unpack_records(msg, fields, max_rows=1)
     if len(rows) != 1:
         raise RecordError(f'a loop internals message holds one record, got {len(rows)}')
     return dict(zip(fields, rows[0]))

@@ -16,7 +16,10 @@ period and holds for both rounds, so a robot always gets a neighbour's state and
 broadcast of the same period. In lockstep a round goes out once every robot's
 record of that round has arrived; in realtime a timer sends the latest each period.
 Broadcast records are forwarded as they came: the relay reads only their first two
-fields, the time ``t`` and the sender ``id``.
+fields, the time ``t`` and the sender ``id``. In lockstep a record stamped for a
+period after the round the relay is collecting is refused (a robot's next record
+comes only once the relay has sent the round before it), so a stranger cannot fill
+rounds ahead.
 """
 
 import math
@@ -112,7 +115,7 @@ class RangeRelayNode(ProjectNode):
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
             self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
-        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w))
+        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), names.robot_topic(rid, names.ODOM))
 
     def _on_broadcast(self, rid, msg):
         try:
@@ -121,18 +124,23 @@ class RangeRelayNode(ProjectNode):
                 raise RecordError(f'records must start with t, id; got {fields[:2]}')
             if self._fields[BROADCASTS] not in (None, fields):
                 raise RecordError(f'layout {fields} differs from {self._fields[BROADCASTS]}')
-            rows = unpack_records(msg, fields)
+            rows = unpack_records(msg, fields, max_rows=1)
             if len(rows) != 1 or rows[0][1] != rid:
                 raise RecordError(f'expected one record of robot {rid}')
         except RecordError as err:
             self.reject(names.robot_topic(rid, names.BROADCAST), str(err))
             return
         self._fields[BROADCASTS] = fields
-        self._heard(BROADCASTS, rid, rows[0])
+        self._heard(BROADCASTS, rid, rows[0], names.robot_topic(rid, names.BROADCAST))
 
-    def _heard(self, n, rid, row):
+    def _heard(self, n, rid, row, topic):
         if self.mode == 'lockstep':
-            self._records[n][self.period_index(row[0])][rid] = row
+            k = self.period_index(row[0])
+            if k > self._next[n]:
+                self.reject(topic, f'stamp t = {row[0]:.3f} s is for a round after the one '
+                                   f'being collected (t = {self._next[n] * self.period:.3f} s)')
+                return
+            self._records[n][k][rid] = row
             self._send_lockstep()
         else:
             self._history[n][rid].append((self._now(), row))
