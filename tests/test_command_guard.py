@@ -20,10 +20,10 @@ def test_a_torque_within_the_bound_is_taken_one_beyond_it_refused_naming_the_whe
 
 
 def test_the_default_bound_is_far_above_what_the_law_commands():
-    # 505 N m is the largest torque of the paper's law in the shipped scenarios, 1164 N m
+    # 504 N m is the largest torque of the paper's law in the shipped scenarios, 1164 N m
     # the single-rate workaround's (clipped at 40 N m), 91,469 N m the largest a run of
     # the suite commands as it diverges (docs/faults.md).
-    assert TORQUE_SANITY_BOUND_NM > 10 * 91_469 > 1000 * 505
+    assert TORQUE_SANITY_BOUND_NM > 10 * 91_469 > 1000 * 504
     assert COMMAND_TIMEOUT_PERIODS == 10
 
 

@@ -43,9 +43,9 @@ _THETA_SIZE = 6
 #: (issue 13). What the law commands at most in the shipped scenarios, with the torque
 #: loop at the robot (swap4_realtime and every other one with ``torque_loop.at:
 #: robot``, centralized simulation, 2026-12-15): |alpha_v| 1.11 m/s, |alpha_w|
-#: 6.24 rad/s, |alpha_v_dot| 1.14 m/s^2, |alpha_w_dot| 41.1 rad/s^2, |kappa| 17.2 per
+#: 6.24 rad/s, |alpha_v_dot| 1.77 m/s^2, |alpha_w_dot| 41.1 rad/s^2, |kappa| 17.2 per
 #: component (docs/faults.md). The defaults are the divergence limits of a scenario
-#: for the alphas (a set point the simulation would call diverged) and 24 to 88 times
+#: for the alphas (a set point the simulation would call diverged) and 24 to 58 times
 #: the peaks for the rates and kappa (./scripts/bench peaks).
 SET_POINT_BOUNDS = {
     'max_alpha_v': (20.0, 'alpha_v', 'm/s'),

@@ -16,7 +16,7 @@ The module imports neither rclpy nor message types.
 import math
 
 #: The default sanity bound of a wheel torque [N m]. The paper's law, in every
-#: shipped scenario run by the centralized simulation, peaks at 505 N m
+#: shipped scenario run by the centralized simulation, peaks at 504 N m
 #: (sparse5_circle, t = 0) and the single-rate workaround commands 1164 N m (which its
 #: 40 N m limit then clips); runs of the suite that diverge command up to 91,469 N m in
 #: the period the divergence check catches (docs/faults.md). At the bound, one period
