@@ -60,7 +60,6 @@ class ProjectNode(LifecycleNode):
         self.period = None
         self.rejected = Counter()
         self.tunable = {}
-        self.activated_ns = None
         self._diagnostics = self.publisher(DiagnosticArray, names.DIAGNOSTICS.name, EXCHANGE_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._parameters_set)
@@ -134,7 +133,6 @@ class ProjectNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state):
-        self.activated_ns = self.get_clock().now().nanoseconds
         self.activate()
         result = super().on_activate(state)
         self._publish_diagnostics()
@@ -160,14 +158,6 @@ class ProjectNode(LifecycleNode):
     def before_stop(self, executor):
         """Called by :func:`formation_common.executor.run_node` when told to stop, before the node is destroyed
         (default: nothing); ``executor`` still spins the node."""
-
-    def own_trial_time(self):
-        """Realtime: this node's trial time now [s], which starts at its activation (0
-        before); what a stamp it receives is checked against
-        (:func:`formation_common.stamps.ahead_refusal`)."""
-        if self.activated_ns is None:
-            return 0.0
-        return (self.get_clock().now().nanoseconds - self.activated_ns) * 1e-9
 
     def period_index(self, t):
         """The control period whose start is trial time ``t`` [s]."""

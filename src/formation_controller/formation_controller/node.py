@@ -91,7 +91,7 @@ from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS
-from formation_common.stamps import ahead_refusal, period_refusal, relayed_refusal
+from formation_common.stamps import StampWindow, period_refusal, relayed_refusal
 from robot_sim_node import conversions as sim_conversions
 
 
@@ -174,6 +174,7 @@ class FormationControllerNode(ProjectNode):
         self._own_clock = ClockOffset()
         self._neighbour_clocks = {}
         self._state_received_ns = None
+        self._stamps = StampWindow()
         self._command_t = 0.0
         self._watchdog = None
         self._own = {}
@@ -238,10 +239,7 @@ class FormationControllerNode(ProjectNode):
             store[self._k] = value
             self._step_lockstep()
         else:
-            latest = store.get('latest')
-            refused = (f'stamp t = {t:.3f} s is older than the last, {latest[0]:.3f} s'
-                       if latest is not None and t < latest[0] else
-                       ahead_refusal(t, self.own_trial_time()))
+            refused = self._stamps.admit({topic: t}, self.get_clock().now().nanoseconds * 1e-9)
             if refused:
                 self.reject(topic, refused)
                 return False
@@ -288,10 +286,12 @@ class FormationControllerNode(ProjectNode):
         except RecordError as err:
             self.reject(topic, str(err))
             return
-        stamps = [record[0] for record in records]
-        # Lockstep: none after this period's instant (half a period: a stamp's ns).
-        refused = (relayed_refusal(stamps, self._k * self.period, 0.5 * self.period)
-                   if self.mode == 'lockstep' else relayed_refusal(stamps, self.own_trial_time()))
+        # Held to the period (lockstep), or each sender's stamps to their last (realtime).
+        senders = [rec[1] if store is self._heard_states else rec[3].id for rec in records]
+        refused = (relayed_refusal([rec[0] for rec in records], self._k * self.period,
+                                   0.5 * self.period) if self.mode == 'lockstep' else
+                   self._stamps.admit({(topic, j): rec[0] for j, rec in zip(senders, records)},
+                                      self.get_clock().now().nanoseconds * 1e-9, in_order=False))
         if refused:
             self.reject(topic, refused)
             return

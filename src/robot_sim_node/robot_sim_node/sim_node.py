@@ -12,8 +12,8 @@ robot's physics keeps up with the wall clock as a real robot's does. A command o
 down under its damping), with one log line when that starts and one when fresh
 commands return. A command that names the wheels wrongly or carries a non-finite
 torque is refused with a log line and never reaches the physics (lockstep waits
-for a good one); so is, in realtime, one stamped more than
-:data:`formation_common.stamps.AHEAD_LIMIT_S` ahead of the node's own trial time.
+for a good one); so is, in realtime, one stamped further after the last accepted
+than the time since it came plus :data:`formation_common.stamps.AHEAD_LIMIT_S`.
 
 A wheel torque beyond ``torque_sanity_bound_nm`` (default
 :data:`robot_sim_node.command_guard.TORQUE_SANITY_BOUND_NM`, above the physical
@@ -282,9 +282,8 @@ class RobotSimNode(ProjectNode):
             self.reject(self._command_topic, f'stamp t = {t:.3f} s is older than the last, '
                                              f'{self._command_t:.3f} s')
             return False
-        # Commands are stamped on the trial's clocks, which start at activation; the
-        # node's own runs clock_offset_s ahead of them.
-        ahead = ahead_refusal(t, self.own_trial_time() + self._clock_offset)
+        ahead = self._command_t is not None and ahead_refusal(
+            t, self._command_t, (self.get_clock().now().nanoseconds - self._received_ns) * 1e-9)
         if ahead:
             self.reject(self._command_topic, ahead)
             return False
@@ -307,7 +306,8 @@ class RobotSimNode(ProjectNode):
         simulation runs it. Realtime, the timer goes on applying the last accepted one
         until it is stale."""
         if self.mode != 'lockstep':
-            self.reject(self._command_topic, f'{reason}; the last accepted command holds')
+            self.reject(self._command_topic, f'{reason}; the last accepted command holds '
+                                             'while fresh')
             return
         held = self._held.at(self._k)
         action = ('the last accepted command holds' if held is not None else
