@@ -114,7 +114,8 @@ class RobotSimNode(ProjectNode):
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
             Param('command_timeout_periods', COMMAND_TIMEOUT_PERIODS,
                   'realtime: a command older than this many periods gives zero torque '
-                  '(with a robot loop: the loop brakes)', low=1,
+                  '(with a robot loop: the loop brakes); lockstep: the most periods the last '
+                  'accepted command stands in for refused ones', low=1,
                   read_only=False),
             Param('robot_loop.type', '',
                   "loop beside the motors, by its entry-point name; '' = held wheel torques "
