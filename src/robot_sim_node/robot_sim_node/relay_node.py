@@ -16,7 +16,10 @@ period and holds for both rounds, so a robot always gets a neighbour's state and
 broadcast of the same period. In lockstep a round goes out once every robot's
 record of that round has arrived; in realtime a timer sends the latest each period.
 Broadcast records are forwarded as they came: the relay reads only their first two
-fields, the time ``t`` and the sender ``id``.
+fields, the time ``t`` and the sender ``id``. In lockstep a record stamped for a
+period after the round the relay is collecting is refused (a robot's next record
+comes only once the relay has sent the round before it), so a stranger cannot fill
+rounds ahead.
 """
 
 import math
@@ -127,7 +130,7 @@ class RangeRelayNode(ProjectNode):
                 raise RecordError(f'records must start with t, id; got {fields[:2]}')
             if self._fields[BROADCASTS] not in (None, fields):
                 raise RecordError(f'layout {fields} differs from {self._fields[BROADCASTS]}')
-            rows = unpack_records(msg, fields)
+            rows = unpack_records(msg, fields, max_rows=1)
             if len(rows) != 1 or rows[0][1] != rid:
                 raise RecordError(f'expected one record of robot {rid}')
         except RecordError as err:
@@ -138,11 +141,15 @@ class RangeRelayNode(ProjectNode):
 
     def _heard(self, n, rid, row, topic):
         if self.mode == 'lockstep':
+            k = self.period_index(row[0])
+            if k > self._next[n]:
+                self.reject(topic, f'stamp t = {row[0]:.3f} s is for a round after the one '
+                                   f'being collected (t = {self._next[n] * self.period:.3f} s)')
+                return
             # The first record of a robot's period is kept: a later, different one
             # (a second publisher's; which is whose cannot be told) is refused, as it
             # may come after the round went out, or before a delayed link delivers it.
-            period = self._records[n][self.period_index(row[0])]
-            kept = period.setdefault(rid, row)
+            kept = self._records[n][k].setdefault(rid, row)
             if kept is not row:
                 if kept != row:
                     self.reject(topic, f'a second, different record for t = {row[0]:.3f} s '
