@@ -38,7 +38,7 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   states that pile up while the process is starved of CPU are skipped, not each run
   through the law late.
 
-Stamps are checked by :mod:`formation_common.stamps` rules, and a relayed bundle
+Stamps are held to the windows of :mod:`formation_common.stamps`; a relayed bundle
 with more records than robots is refused undecoded.
 
 Neighbours not heard this instant are remembered for ``neighbour_hold_s``
