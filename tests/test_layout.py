@@ -16,8 +16,8 @@ from formation_common import names
 ROOT = Path(__file__).resolve().parents[1]
 
 #: The project's packages, each importing only from itself and those to its left.
-PACKAGES = ('formation_common', 'reference_generator', 'robot_sim_node', 'formation_controller',
-            'formation_trials')
+PACKAGES = ('formation_common', 'formation_safety', 'reference_generator', 'robot_sim_node',
+            'formation_controller', 'formation_trials')
 
 #: The modules that talk to ROS: node plumbing, nodes, message conversions and the tools
 #: on the ROS graph. Every other module of the project is core: it imports neither
@@ -25,6 +25,7 @@ PACKAGES = ('formation_common', 'reference_generator', 'robot_sim_node', 'format
 ROS_MODULES = frozenset({
     'formation_common.executor', 'formation_common.lifecycle', 'formation_common.parameters',
     'formation_common.qos', 'formation_common.records',
+    'formation_safety.conversions', 'formation_safety.e_stop', 'formation_safety.node',
     'reference_generator.conversions', 'reference_generator.node',
     'robot_sim_node.clock_node', 'robot_sim_node.conversions', 'robot_sim_node.relay_node',
     'robot_sim_node.sim_node',

@@ -62,10 +62,14 @@ CONTROLLER_NODE = 'formation_controller'
 RECORDER_NODE = 'trial_recorder'
 MARKERS_NODE = 'trial_markers'
 RUNNER_NODE = 'trial_runner'
+COLLISION_MONITOR_NODE = 'collision_monitor'
 
 #: The robot's wheel joints, named in every interface, never indexed: the right wheel
 #: is wheel 1 of the paper, whose speed is ``(v + b w) / r``.
 WHEEL_JOINTS = ('right_wheel_joint', 'left_wheel_joint')
+
+#: The common world frame of every pose (REP-105): the simulation's ground truth.
+WORLD_FRAME = 'map'
 
 # Topics of the whole trial.
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
@@ -102,3 +106,18 @@ LOOP_COMMAND = Topic('robot_loop/command', RECORD_TYPE)
 #: What that loop publishes of itself once per control period: one record ``t``,
 #: ``tau_right``, ``tau_left`` (its torque at ``t``) + its internals (Theta_hat).
 LOOP_INTERNALS = Topic('robot_loop/internals', RECORD_TYPE)
+
+# The safety path (formation_safety): stops that take priority over the controller,
+# heeded by each robot's dynamics node. Both are std_msgs/Bool states published latched
+# (formation_common.qos.STOP_QOS): the latest value holds.
+#: A robot's own stop, sent by the collision monitor: True stops the robot, False
+#: releases that stop (a person's, or the monitor's own tool's, decision).
+SAFETY_STOP = Topic('safety_stop', 'std_msgs/msg/Bool')
+#: The emergency stop of every robot: True stops them all; only a False releases it.
+E_STOP = Topic('/e_stop', 'std_msgs/msg/Bool')
+#: The collision monitor's status on /diagnostics is named ``<its fully qualified
+#: name>`` + this (diagnostic_updater's ``node: task`` form); its values name each stop
+#: in force, ``robot_<id>`` (:data:`STOP_KEY_FORMAT`) or :data:`E_STOP_KEY`, with its reason.
+STOPS_STATUS_SUFFIX = ': stops'
+STOP_KEY_FORMAT = 'robot_{id}'
+E_STOP_KEY = 'e_stop'

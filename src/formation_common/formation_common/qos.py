@@ -19,3 +19,21 @@ EXCHANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: A latched state (a robot's stop, the e-stop): only the newest value matters, it is
+#: delivered reliably and kept for a subscriber that joins later (transient local, as
+#: ROS 2 latches ``/tf_static``). The monitor and the e-stop tool publish with it, and
+#: a dynamics node takes its own stop with it.
+STOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: What ``/e_stop`` is listened to with: volatile, so that every reliable publisher
+#: matches, also one that does not latch (``ros2 topic pub`` offers volatile unless
+#: told otherwise). A transient-local reader does not match a volatile writer, and
+#: the project's subscriptions leave out the QoS-mismatch report, so an e-stop sent
+#: that way would be dropped unseen. A node listens from *configure* on, long before a
+#: trial's time starts, so it has no history to miss.
+E_STOP_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE)

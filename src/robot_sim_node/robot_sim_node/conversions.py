@@ -16,7 +16,7 @@ from formation_common import names
 from formation_common.records import RecordError, pack_records, record_fields, unpack_records
 from robot_sim_node.frames import yaw_from_quaternion, yaw_to_quaternion
 
-WORLD_FRAME = 'map'
+WORLD_FRAME = names.WORLD_FRAME
 WHEELS = names.WHEEL_JOINTS
 #: Record layout of ``radio/neighbour_states``: a robot's odometry as its neighbours
 #: hear it (see :mod:`formation_common.records` for the record form).

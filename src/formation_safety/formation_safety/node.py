@@ -1,0 +1,156 @@
+"""``collision_monitor``: stops robots that come too close or fall silent, through a
+path of its own that takes priority over every controller.
+
+It watches every robot's odometry (``/robot_<id>/odom``) and knows nothing of the
+control law; what it decides is :mod:`formation_safety.stops`. To stop robot i it
+publishes True on ``/robot_<id>/safety_stop`` (``std_msgs/Bool``, latched:
+:data:`formation_common.qos.STOP_QOS`), which the robot's dynamics node heeds: while
+it holds, the node applies zero wheel torque (with a loop beside the motors, the
+loop's brake) whatever the controller commands. It never publishes on a command
+topic, and never sends False itself: a person releases a stop (``e_stop release ID``,
+:mod:`formation_safety.e_stop`), and the monitor, which hears that False, watches the
+robot again. A monitor that is restarted thus never lifts a stop either.
+
+Why it stopped a robot is said three ways: an error line in its log, its status on
+``/diagnostics`` (:func:`formation_safety.conversions.stops_status`: ERROR, one value
+per stop in force with its reason; the trial runner reads it), and the stop topics
+themselves, which the trial's bag records. It also reports the e-stop (``/e_stop``),
+which the dynamics nodes heed on their own, without it.
+
+An odometry in another frame than the world frame, or with a value that is not
+finite, is refused (counted on ``/diagnostics``) and moves nothing. A stranger's
+odometry that puts two robots close stops them: a false stop, on the safe side.
+"""
+
+import sys
+
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Bool
+
+from formation_common import names
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import E_STOP_LISTEN_QOS, LATEST_QOS, STOP_QOS
+from formation_safety import conversions
+from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, StopMonitor
+
+
+class CollisionMonitorNode(ProjectNode):
+    """Lifecycle node around :class:`formation_safety.stops.StopMonitor`."""
+
+    def __init__(self, **kwargs):
+        super().__init__(names.COLLISION_MONITOR_NODE, **kwargs)
+        self._monitor = None
+        self._stops = {}
+        self._timer = None
+
+    def configure(self):
+        p = declare(self, [
+            Param('robot_ids', [0], 'ids of every robot to watch'),
+            Param('safety_radii_m', [1.0], 'their safety radii R_i [m], in the order of '
+                  'robot_ids', low=0.0, positive=True),
+            Param('clearance_m', DEFAULT_CLEARANCE_M, 'stop both robots of a pair whose '
+                  'clearance |q_i - q_j| - R_i - R_j falls below this [m]', low=0.0),
+            Param('odom_timeout_s', DEFAULT_ODOM_TIMEOUT_S, 'stop a robot whose odometry has '
+                  'not come for this long [s, on the node clock: the trial time in lockstep, '
+                  'where it cannot trip]', low=0.0, positive=True),
+        ])
+        ids = [int(rid) for rid in p['robot_ids']]
+        if len(p['safety_radii_m']) != len(ids) or len(set(ids)) != len(ids):
+            raise ParameterError(f'robot_ids must be distinct and safety_radii_m give one radius '
+                                 f'each, got {len(ids)} ids ({len(set(ids))} distinct) and '
+                                 f'{len(p["safety_radii_m"])} radii')
+        self._monitor = StopMonitor(dict(zip(ids, p['safety_radii_m'])), p['clearance_m'],
+                                    p['odom_timeout_s'])
+        for rid in ids:
+            topic = names.robot_topic(rid, names.SAFETY_STOP)
+            self._stops[rid] = self.publisher(Bool, topic, STOP_QOS)
+            self.subscribe(Bool, topic, lambda msg, rid=rid: self._on_stop(rid, msg), STOP_QOS)
+            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
+                           lambda msg, rid=rid: self._on_odom(rid, msg), LATEST_QOS)
+        self.subscribe(Bool, names.E_STOP.name, self._on_e_stop, E_STOP_LISTEN_QOS)
+        self.get_logger().info(f'watching robots {ids}: clearance below {p["clearance_m"]:g} m '
+                               f'or odometry older than {p["odom_timeout_s"]:g} s stops them')
+
+    def activate(self):
+        # On the node clock: sim time in lockstep, where it advances with /clock.
+        self._timer = self.create_timer(self._monitor.odom_timeout_s / 4, self._check_silence)
+
+    def deactivate(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+
+    def on_activate(self, state):
+        result = super().on_activate(state)
+        self._publish_status()
+        return result
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _active(self):
+        return self._diagnostics.is_activated
+
+    def _on_odom(self, rid, msg):
+        if not self._active():
+            return
+        topic = names.robot_topic(rid, names.ODOM)
+        frame, x, y = conversions.position(msg)
+        if frame != names.WORLD_FRAME:
+            self.reject(topic, f'frame {frame[:40]!r}, not {names.WORLD_FRAME!r}')
+            return
+        try:
+            stops = self._monitor.odometry(rid, self._now(), x, y)
+        except ValueError as err:
+            self.reject(topic, str(err))
+            return
+        self._apply(stops)
+
+    def _check_silence(self):
+        if self._active():
+            self._apply(self._monitor.silence(self._now()))
+
+    def _apply(self, stops):
+        for stop in stops:
+            self._stops[stop.robot_id].publish(conversions.stop_msg(True))
+            self.get_logger().error(f'robot {stop.robot_id} STOPPED: {stop.reason}')
+        if stops:
+            self._publish_status()
+
+    def _on_stop(self, rid, msg):
+        # It hears its own True too; only a False (a person's release) changes anything.
+        if msg.data:
+            return
+        reason = self._monitor.release(rid)
+        if reason is not None:
+            self.get_logger().warning(f'robot {rid}: stop released (it was: {reason}); '
+                                      'watched again')
+            self._publish_status()
+
+    def _on_e_stop(self, msg):
+        if self._monitor.e_stop(msg.data, self._now()):
+            if msg.data:
+                self.get_logger().error('E-STOP engaged: every robot is stopped')
+            else:
+                self.get_logger().warning('e-stop released')
+            self._publish_status()
+
+    def _publish_status(self):
+        if not self._active():
+            # Said on activation, with whatever happened before it.
+            return
+        status = conversions.stops_status(self.get_fully_qualified_name(), self._monitor)
+        array = conversions.diagnostics(status)
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_safety collision_monitor``."""
+    return run_node(CollisionMonitorNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

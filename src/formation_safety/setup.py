@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'formation_safety'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Formation control project',
+    maintainer_email='formation@example.org',
+    description='The collision monitor and the e-stop of a formation trial',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'collision_monitor = formation_safety.node:main',
+            'e_stop = formation_safety.e_stop:main',
+        ],
+    },
+)
