@@ -35,6 +35,14 @@ state, logged like the coasting above. Two take that place:
   the state. A command is stamped with the instant it holds for, on this node's clock
   (the stamp of the odometry it was computed from).
 
+A stop outranks every command: while True holds on the robot's ``safety_stop`` (the
+collision monitor's, :mod:`formation_safety.node`) or on ``/e_stop`` (anybody's),
+each period is integrated under zero torque (with a loop beside the motors: the
+loop's brake, v and w to zero from the robot's own state), whatever the controller
+sends; in lockstep the period still steps when its command comes, so the trial's
+time goes on. The node says so once when a stop starts and once when it is released
+(a False on the same topic; the two are independent, and both must be released).
+
 Off by default, for measuring live robustness: seeded noise on the published
 odometry (``odometry_noise.*``, see :mod:`robot_sim_node.odometry_noise` for what
 is noisy), and ``clock_offset_s``, added to the stamp of everything the node
@@ -48,13 +56,13 @@ from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
 
 from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, STOP_QOS
 from formation_common.records import RecordError
 from formation_common.robot_loop import RobotLoopError, load_robot_loop
 from robot_sim_node import conversions, wheel_speed_loop
@@ -85,6 +93,7 @@ class RobotSimNode(ProjectNode):
         self._started = False
         self._timer = None
         self._start_ns = None
+        self._held = set()
 
     def configure(self):
         p = declare(self, [
@@ -166,6 +175,10 @@ class RobotSimNode(ProjectNode):
         self._received_ns = None
         self._command_t = None
         self._coasting = False
+        for topic, qos in ((names.SAFETY_STOP.name, STOP_QOS),
+                           (names.E_STOP.name, E_STOP_LISTEN_QOS)):
+            self.subscribe(Bool, topic, lambda msg, name=self.resolve_topic_name(topic):
+                           self._on_stop(name, msg), qos)
 
     def _make_loop(self, name, params):
         """The robot-side loop ``name`` with its parameters declared."""
@@ -230,6 +243,22 @@ class RobotSimNode(ProjectNode):
             return
         self._take_loop_command(t, values)
 
+    def _on_stop(self, topic, msg):
+        """A stop (True) or its release (False) on ``topic``; each change said once."""
+        if msg.data == (topic in self._held):
+            return
+        if msg.data:
+            self._held.add(topic)
+            action = 'zero torque' if self._loop is None else 'the loop brakes v and w to zero'
+            self.get_logger().error(f'robot {self._id}: STOPPED by {topic}: {action}, whatever '
+                                    'is commanded, until it is released')
+        else:
+            self._held.discard(topic)
+            self.get_logger().warning(
+                f'robot {self._id}: {topic} released; ' + (
+                    f'still stopped by {", ".join(sorted(self._held))}' if self._held
+                    else 'commands are applied again'))
+
     def _take_loop_command(self, t, values):
         if not self._take(t):
             return
@@ -282,6 +311,9 @@ class RobotSimNode(ProjectNode):
     def _advance(self, command):
         """One period of physics under ``command``; False if the physics stopped."""
         t = self._k * self.period
+        if self._held:
+            # Here, so both modes and every kind of command give way to it alike.
+            command = (0.0, 0.0) if self._loop is None else False
         try:
             if self._loop is None:
                 tau_right, tau_left = command
