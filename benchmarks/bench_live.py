@@ -58,8 +58,11 @@ def live_run(scenario, out, busy):
     """One realtime trial; ``(metrics or None, last stderr line)``."""
     neighbour = subprocess.Popen(BUSY) if busy else None
     try:
+        # The law's own live safety: without the collision monitor, which would stop
+        # the robots before the collision this measures.
         done = subprocess.run([sys.executable, '-m', 'formation_trials.programs.run', str(scenario),
-                               '--out', str(out), '--realtime', '--quiet', '--no-bag'],
+                               '--out', str(out), '--realtime', '--quiet', '--no-bag',
+                               '--no-collision-monitor'],
                               capture_output=True, text=True, check=False)
     finally:
         if neighbour is not None:

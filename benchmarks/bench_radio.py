@@ -58,7 +58,9 @@ def realtime(seed, tmp):
             command = [sys.executable, '-m', 'formation_trials.programs.run',
                        str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out),
                        '--realtime', '--quiet', '--loss', str(loss), '--delay-s', str(delay),
-                       '--seed', str(seed)]
+                       '--seed', str(seed),
+                       # What the law does with the radio, unstopped, as in the tables.
+                       '--no-collision-monitor']
             done = subprocess.run(command, capture_output=True, text=True, check=False)
             if not (out / 'metrics.json').exists():
                 print(f'  {loss:4.0%}  {delay * 1e3:3.0f} ms  failed: '

@@ -222,7 +222,8 @@ def run_trial(scenario, out, *, realtime=False, processes='per-node', probe=Fals
     domain = random.Random().randrange(101, 201)
     command = [sys.executable, '-m', 'formation_trials.programs.run', str(scenario),
                '--out', str(out), '--domain-id', str(domain), '--processes', str(processes)]
-    command += ['--realtime'] if realtime else []
+    # Without the collision monitor: the cost of the trial's own nodes, as in the tables.
+    command += ['--realtime', '--no-collision-monitor'] if realtime else []
     ids = [r['id'] for r in yaml.safe_load(scenario.read_text())['robots']]
     listener = Probe(domain, ids) if probe else None
     started = time.monotonic()

@@ -24,8 +24,10 @@ def trial(scenario, changes, mode, out):
     path = out / 'scenario.yaml'
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data))
+    # Realtime without the collision monitor: the system as its tables measured it.
     command = [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out',
-               str(out / 'trial'), '--quiet'] + (['--realtime'] if mode == 'realtime' else [])
+               str(out / 'trial'), '--quiet'] + (
+                   ['--realtime', '--no-collision-monitor'] if mode == 'realtime' else [])
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     metrics_file = out / 'trial' / 'metrics.json'
     if not metrics_file.exists():

@@ -26,7 +26,7 @@ from formation_trials.outputs import read_samples_csv
 from formation_trials.params import write_params_file
 from formation_trials import lifecycle_client
 from formation_trials.lifecycle_client import TransitionFailed, change_states
-from formation_trials.trial import stall_report
+from formation_trials.stalls import stall_report
 from formation_common import names
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate

@@ -34,7 +34,7 @@ ROS_MODULES = frozenset({
     'formation_trials.analyze', 'formation_trials.container', 'formation_trials.markers',
     'formation_trials.qos_matching', 'formation_trials.recorder', 'formation_trials.replay',
     'formation_trials.lifecycle_client', 'formation_trials.processes', 'formation_trials.trial',
-    'formation_trials.observer',
+    'formation_trials.observer', 'formation_trials.stalls',
     'formation_trials.topics', 'formation_trials.programs.analyze',
     'formation_trials.programs.replay', 'formation_trials.programs.run',
     'formation_trials.programs.topics',

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>formation_common</exec_depend>
+  <exec_depend>formation_safety</exec_depend>
   <exec_depend>reference_generator</exec_depend>
   <exec_depend>robot_sim_node</exec_depend>
   <exec_depend>formation_controller</exec_depend>

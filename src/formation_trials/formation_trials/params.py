@@ -17,11 +17,12 @@ import yaml
 from formation_common import names
 from formation_controller.realization import ROBOT_LOOP_NAME, loop_config
 from formation_controller.scenario import ScenarioError, load_scenario
+from formation_safety.stops import MonitorSettings
 
 MODES = ('lockstep', 'realtime')
 
 
-def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
+def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, monitor=None):
     """``{fully qualified node name: {parameter: value}}`` for one trial.
 
     Parameters
@@ -33,6 +34,9 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
         Extra parameters of the range relay (delay, loss, seed).
     stall_timeout_s : float, optional
         Lockstep: the clock owner's watchdog [s] (default: the node's own).
+    monitor : formation_safety.stops.MonitorSettings, optional
+        The collision monitor's thresholds (default: its own). Its parameters are in
+        the file whether or not a trial starts it, so it can be started by hand too.
 
     Raises
     ------
@@ -57,6 +61,11 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
         if stall_timeout_s is not None:
             clock['stall_timeout_s'] = float(stall_timeout_s)
         out['/' + names.CLOCK_NODE] = clock
+    monitor = monitor or MonitorSettings()
+    out['/' + names.COLLISION_MONITOR_NODE] = {
+        **common, 'robot_ids': ids,
+        'safety_radii_m': [spec.safety_radius for spec in scenario.robots],
+        'clearance_m': float(monitor.clearance_m), 'odom_timeout_s': float(monitor.odom_timeout_s)}
     gains = scenario.controller
     loop = scenario.torque_loop
     for spec in scenario.robots:
@@ -95,10 +104,11 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
     return out
 
 
-def params_file_content(scenario, mode='lockstep', relay=None, stall_timeout_s=None):
+def params_file_content(scenario, mode='lockstep', relay=None, stall_timeout_s=None,
+                        monitor=None):
     """The params file of :func:`node_params`, in the ``ros__parameters`` form."""
-    return {name: {'ros__parameters': values}
-            for name, values in node_params(scenario, mode, relay, stall_timeout_s).items()}
+    return {name: {'ros__parameters': values} for name, values in
+            node_params(scenario, mode, relay, stall_timeout_s, monitor).items()}
 
 
 class _NoAliasDumper(yaml.SafeDumper):
@@ -112,9 +122,11 @@ def dump_params(content, stream=None):
     return yaml.dump(content, stream, Dumper=_NoAliasDumper, sort_keys=False)
 
 
-def write_params_file(scenario, path, mode='lockstep', relay=None, stall_timeout_s=None):
+def write_params_file(scenario, path, mode='lockstep', relay=None, stall_timeout_s=None,
+                      monitor=None):
     """Write the params file for ``scenario`` to ``path``."""
-    Path(path).write_text(dump_params(params_file_content(scenario, mode, relay, stall_timeout_s)))
+    Path(path).write_text(dump_params(params_file_content(scenario, mode, relay, stall_timeout_s,
+                                                          monitor)))
 
 
 def _plain(value):

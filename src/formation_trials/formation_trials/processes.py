@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
 
-from formation_common.names import robot_namespace
+from formation_common.names import COLLISION_MONITOR_NODE, robot_namespace
 from formation_trials.container import container_arguments, hosted_nodes
 
 _PR_SET_PDEATHSIG = 1
@@ -96,13 +96,15 @@ def container_process(name, robot_ids, trial_nodes=()):
                        hosted=hosted_nodes(robot_ids, trial_nodes))
 
 
-def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
+def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=False):
     """The processes of a trial, in start order.
 
     ``processes``: ``'per-node'`` (every node its own process), ``'one'`` (every node
     in one ``trial_container``) or an integer K (robots K at a time in a
     ``trial_container``; the reference generator, relay and clock their own). The
-    robots of ``remote_robots`` get no process: theirs run elsewhere.
+    robots of ``remote_robots`` get no process: theirs run elsewhere. ``monitor``: the
+    collision monitor too, always in a process of its own, so that nothing the
+    other nodes do to their process (a callback that hangs, a crash) takes it along.
 
     Raises
     ------
@@ -112,11 +114,13 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
     if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
         raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
     ids = [spec.id for spec in scenario.robots if spec.id not in remote_robots]
+    safety = [NodeProcess('formation_safety', 'collision_monitor',
+                          COLLISION_MONITOR_NODE)] if monitor else []
     if processes == 'one':
         trial_wide = ['reference_generator', 'range_relay']
         if mode == 'lockstep':
             trial_wide.append('lockstep_clock')
-        return [container_process('trial_container', ids, trial_wide)]
+        return [container_process('trial_container', ids, trial_wide), *safety]
     nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
              NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
     if processes == 'per-node':
@@ -131,7 +135,7 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=()):
             nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group))
     if mode == 'lockstep':
         nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
-    return nodes
+    return nodes + safety
 
 
 def tail(path, lines=15):

@@ -64,9 +64,12 @@ ROBOT_TOPICS_LOOP_AT_ROBOT = (names.ODOM, names.JOINT_STATES, names.LOOP_COMMAND
                               names.NEIGHBOUR_BROADCASTS, names.INTERNALS)
 
 
-def trial_topics(scenario, mode):
-    """``[(topic, type)]`` of everything a trial publishes, in a stable order."""
+def trial_topics(scenario, mode, monitor=False):
+    """``[(topic, type)]`` of everything a trial publishes, in a stable order: the
+    e-stop too (a person's, heeded by every dynamics node; it has no message unless one
+    was sent), and with the collision monitor (``monitor``) every robot's stop."""
     trial_wide = [names.REFERENCE, names.DIAGNOSTICS] + ([names.CLOCK] if mode == 'lockstep' else [])
+    trial_wide.append(names.E_STOP)
     out = [(topic.name, topic.type) for topic in trial_wide]
     robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot
                     else ROBOT_TOPICS)
@@ -74,13 +77,16 @@ def trial_topics(scenario, mode):
         out += [(names.robot_topic(spec.id, topic), topic.type) for topic in robot_topics]
         if spec.output == 'velocity':
             out.append((names.robot_topic(spec.id, names.CMD_VEL), names.CMD_VEL.type))
+        if monitor:
+            out.append((names.robot_topic(spec.id, names.SAFETY_STOP), names.SAFETY_STOP.type))
     return out
 
 
 def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
-                          command_line, provenance_extra):
-    """The recorder's params file: every topic of the trial, the scenario and provenance."""
-    topics = trial_topics(scenario, mode)
+                          command_line, provenance_extra, monitor=False):
+    """The recorder's params file: every topic of the trial (``monitor``: with the
+    collision monitor's), the scenario and provenance."""
+    topics = trial_topics(scenario, mode, monitor)
     Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
         'types': [kind for _, kind in topics], 'linger_s': 3.0,

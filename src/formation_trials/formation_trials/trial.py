@@ -23,25 +23,29 @@ A process that dies is reported at once, with its name and exit code. In lockste
 the trial ends there (time cannot advance without it); in realtime it goes on to
 its end, so that what the others did about it is recorded, and the outputs are
 written either way. A lockstep period that does not complete is caught by the clock
-owner's watchdog (``stall_timeout_s``), whose report (:func:`stall_report`) names
-the silent node; the runner ends the trial on it.
+owner's watchdog (``stall_timeout_s``), whose report
+(:func:`formation_trials.stalls.stall_report`) names the silent node; the runner
+ends the trial on it.
 
-Exit status (:meth:`TrialRunner.run`): 0 for a clean trial; 1 for a collision or
-divergence; 3 when a node could not start or be configured, a process died, or the
-lockstep exchange stalled; 130 when interrupted; and, for the command line, 2 for a
-scenario that cannot be run (:class:`TrialRunner` raises ``ScenarioError``).
+With the collision monitor (default in realtime, :mod:`formation_safety.node`), the
+runner follows its status on ``/diagnostics``: it says each stop once (the e-stop's
+too) and lists them in ``provenance.json`` (``safety_stops``).
+
+Exit status (:meth:`TrialRunner.run`): 0 for a clean trial; 1 for a collision, a
+divergence, or a robot the collision monitor or the e-stop stopped (it no longer
+ran the law); 3 when a node could not start or be configured, a process died, or
+the lockstep exchange stalled; 130 when interrupted; and, for the command line, 2
+for a scenario that cannot be run (:class:`TrialRunner` raises ``ScenarioError``).
 """
 
-import dataclasses
 import os
-import re
 import shutil
 import sys
 import time
 from pathlib import Path
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from rclpy.node import Node
 
@@ -52,6 +56,7 @@ from formation_common import names
 from formation_trials.lifecycle_client import TransitionFailed, change_states
 from formation_trials.params import write_params_file
 from formation_trials.run_dirs import MARKER
+from formation_trials.stalls import stall_report
 from formation_trials.periods import build_trace, divergence
 from formation_trials.processes import ToolProcess, dump_stacks, enclave_path, stop_processes, \
     tail, trial_nodes
@@ -62,6 +67,8 @@ from formation_trials.recorder import STILL_PUBLISHING_KEY, write_recorder_param
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_trials.outputs import write_provenance, write_trial_outputs
 from formation_controller.simulation import progress_figures
+from formation_safety.conversions import stops_in
+from formation_safety.stops import MonitorSettings
 from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription
 from formation_common.qos import EXCHANGE_QOS
@@ -75,46 +82,6 @@ LOCALHOST_PARTICIPANTS = 36
 
 class TrialFailure(Exception):
     """The trial could not run to its end; the message says which node and why."""
-
-
-@dataclasses.dataclass(frozen=True)
-class StallReport:
-    """The clock owner's report of a lockstep stall (its ERROR status on ``/diagnostics``).
-
-    Attributes
-    ----------
-    message : str
-        The line it logged, which ends the trial.
-    silent : tuple of str
-        Fully qualified names of the nodes that published nothing when asked.
-    behind : str
-        The first node behind in each waiting robot's chain: text that names nodes,
-        sometimes two alternatives (``/range_relay or a neighbour of ...``).
-    """
-
-    message: str
-    silent: tuple
-    behind: str
-
-    def blames(self, fqns):
-        """Whether the report blames one of the nodes ``fqns``: one named silent or,
-        with none silent, one named behind (whole names only)."""
-        if self.silent:
-            return any(fqn in self.silent for fqn in fqns)
-        return any(re.search(re.escape(fqn) + r'(?![\w/])', self.behind) for fqn in fqns)
-
-
-def stall_report(msg):
-    """The clock owner's :class:`StallReport` in the DiagnosticArray ``msg`` (the last
-    one, if several), or None."""
-    report = None
-    for status in msg.status:
-        if status.name == '/' + names.CLOCK_NODE and status.level == DiagnosticStatus.ERROR:
-            values = {value.key: value.value for value in status.values}
-            silent = values.get(names.STALL_SILENT_KEY, '')
-            report = StallReport(status.message, tuple(fqn for fqn in silent.split(',') if fqn),
-                                 values.get(names.STALL_BEHIND_KEY, ''))
-    return report
 
 
 class TrialRunner:
@@ -150,11 +117,15 @@ class TrialRunner:
         Record every topic of the trial to the bag ``out_dir/bag``.
     markers : bool
         Publish ``/trial/markers`` (MarkerArray) for RViz or Foxglove.
+    collision_monitor : bool or formation_safety.stops.MonitorSettings, optional
+        Start the collision monitor (True: with its default thresholds); default: in
+        realtime only (lockstep equals the centralized simulation bit for bit).
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
                  network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
-                 remote_robots=(), enclave_prefix=None, record=True, markers=False):
+                 remote_robots=(), enclave_prefix=None, record=True, markers=False,
+                 collision_monitor=None):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
@@ -173,7 +144,13 @@ class TrialRunner:
             raise ScenarioError(f'remote robots {unknown} are not in the scenario')
         self.remote_robots = sorted(remote_robots)
         self.enclave_prefix = enclave_prefix
-        self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots)
+        if collision_monitor is None:
+            collision_monitor = mode == 'realtime'
+        #: The collision monitor's thresholds, or None when it does not run.
+        self.monitor = (MonitorSettings() if collision_monitor is True
+                        else collision_monitor or None)
+        self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots,
+                                 self.monitor is not None)
         self.record = record
         if record:
             self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml'))
@@ -182,6 +159,7 @@ class TrialRunner:
             self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
         self.died = []
         self._stall = None
+        self.stops = {}
 
     def enclaves(self, prefix):
         """The SROS2 enclaves under ``prefix`` of the runner and of every process it
@@ -231,7 +209,7 @@ class TrialRunner:
         log_dir.mkdir(exist_ok=True)
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay,
-                          self.stall_timeout_s if self.mode == 'lockstep' else None)
+                          self.stall_timeout_s if self.mode == 'lockstep' else None, self.monitor)
         env = self._environment()
         if self.record:
             # Like the other outputs, the bag of an earlier run into DIR is replaced.
@@ -240,7 +218,7 @@ class TrialRunner:
                 self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
                 self.scenario_path.resolve(), params_file.resolve(),
                 ' '.join(command_line or ['trial']),
-                {'ros_domain_id': self.domain_id, 'relay': relay})
+                {'ros_domain_id': self.domain_id, 'relay': relay}, self.monitor is not None)
         if self.markers:
             write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
         # The runner's own participant reads its discovery settings from the environment.
@@ -251,7 +229,9 @@ class TrialRunner:
                 os.environ.pop(key, None)
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
-                  + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else ''))
+                  + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else '')
+                  + (f'; collision monitor: clearance {self.monitor.clearance_m:g} m, odometry '
+                     f'timeout {self.monitor.odom_timeout_s:g} s' if self.monitor else ''))
         warning = realization_warning(self.scenario, self.mode)
         if warning:
             self._say(f'WARNING: {warning}')
@@ -323,7 +303,8 @@ class TrialRunner:
                        'exit_status': status,
                        'processes': len(self.nodes), 'process_layout': self.processes,
                        'remote_robots': self.remote_robots, 'died': self.died,
-                       'runner_refused': dict(sorted(observer.refused.items()))},
+                       'runner_refused': dict(sorted(observer.refused.items())),
+                       'safety_stops': self.stops},
                 extra_metrics={'timing': observer.timing(wall)})
             self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
                       f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
@@ -335,6 +316,9 @@ class TrialRunner:
             if metrics['collisions'] and status == EXIT_OK:
                 self._say(f'{metrics["collisions"]} COLLISION samples')
                 status = EXIT_UNSAFE
+        if self.stops and status == EXIT_OK:
+            self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
+            status = EXIT_UNSAFE
         return status
 
     def _report_bag(self):
@@ -373,7 +357,8 @@ class TrialRunner:
 
     def _wait_for_discovery(self, node, timeout=30.0):
         deadline = time.monotonic() + timeout
-        needed = expected_endpoints(self.scenario, self.mode, self.record)
+        needed = expected_endpoints(self.scenario, self.mode, self.record,
+                                    self.monitor is not None)
         while True:
             short = [(topic, pubs, subs) for topic, pubs, subs in needed
                      if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
@@ -417,6 +402,10 @@ class TrialRunner:
         report = stall_report(msg)
         if report is not None:
             self._stall = report
+        for key, reason in stops_in(msg).items():
+            if key not in self.stops:
+                self.stops[key] = reason
+                self._say(f'STOP {key}: {reason} (collision monitor)')
 
     def _monitor(self, node, observer):
         sc = self.scenario

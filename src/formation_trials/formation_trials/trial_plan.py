@@ -5,17 +5,22 @@
 from formation_common import names
 
 
-def expected_endpoints(scenario, mode, recorded=False):
+def expected_endpoints(scenario, mode, recorded=False, monitor=False):
     """``(topic, publishers, subscribers)`` every trial needs before it may start;
-    ``recorded``: the recorder subscribes to each of them too."""
+    ``recorded``: the recorder subscribes to each of them too; ``monitor``: the
+    collision monitor watches every odometry and publishes every robot's stop, to
+    which the robot's dynamics node and the monitor itself (it hears releases there)
+    subscribe."""
     lockstep = mode == 'lockstep'
     out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
     if lockstep:
         out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
+    safety = ((names.SAFETY_STOP, 2),) if monitor else ()
     for spec in scenario.robots:
         out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
-            (names.ODOM, 3 + lockstep), *_command_endpoints(scenario, spec), (names.BROADCAST, 1),
-            (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1), (names.INTERNALS, 1))]
+            (names.ODOM, 3 + lockstep + monitor), *_command_endpoints(scenario, spec),
+            (names.BROADCAST, 1), (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1),
+            (names.INTERNALS, 1), *safety)]
     return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
 
 

@@ -11,13 +11,19 @@ to replace a previous run, a fresh timestamped directory without ``--out``); the
 trial's ROS_DOMAIN_ID follows :mod:`formation_trials.domains` (one trial per domain on
 this machine).
 
-Exit status: 0 for a clean trial; 1 for a collision or divergence; 2 for a scenario
-that cannot be run, an output directory that may not be written or a domain that
+The collision monitor (``formation_safety``) runs by default in realtime and not in
+lockstep: a lockstep trial is deterministic and equals the centralized simulation,
+which has no monitor; ``--collision-monitor`` adds it there too (a clean trial stays
+equal), ``--no-collision-monitor`` leaves it out of a realtime one.
+
+Exit status: 0 for a clean trial; 1 for a collision, a divergence or a robot stopped
+by the collision monitor or the e-stop; 2 for a scenario that cannot be run, an output directory that may not be written or a domain that
 may not be used; 3 when a node could not start or be configured, a process died,
 or the lockstep exchange stalled; 130 when interrupted.
 """
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -26,6 +32,7 @@ from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
 from formation_trials.run_dirs import RunDirError, add_run_dir_arguments, prepare_run_dir
 from formation_trials.trial import EXIT_OK, EXIT_SCENARIO, TrialRunner
+from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, MonitorSettings
 
 
 def _process_layout(text):
@@ -39,6 +46,20 @@ def _process_layout(text):
         raise argparse.ArgumentTypeError(
             f'expected per-node, one or a number of robots >= 1, got {text!r}')
     return robots
+
+
+def _number(low, strict):
+    """An argparse type of a finite number >= ``low`` (> ``low`` if ``strict``)."""
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise argparse.ArgumentTypeError(
+                f'expected a finite number {">" if strict else ">="} {low:g}, got {text[:20]!r}')
+        return value
+    return parse
 
 
 def main(argv=None):
@@ -78,7 +99,20 @@ def main(argv=None):
                         help='do not record the trial to DIR/bag')
     parser.add_argument('--markers', action='store_true',
                         help='publish /trial/markers (MarkerArray) for RViz or Foxglove')
+    parser.add_argument('--collision-monitor', action=argparse.BooleanOptionalAction,
+                        help='start the collision monitor, which stops robots that come too '
+                             'close or whose odometry stops (default: on in realtime, off '
+                             'in lockstep)')
+    parser.add_argument('--monitor-clearance-m', type=_number(0.0, False),
+                        default=DEFAULT_CLEARANCE_M,
+                        help='the monitor stops a pair whose clearance between safety '
+                             f'circles falls below this (default {DEFAULT_CLEARANCE_M:g} m)')
+    parser.add_argument('--monitor-timeout-s', type=_number(0.0, True),
+                        default=DEFAULT_ODOM_TIMEOUT_S,
+                        help='the monitor stops a robot whose odometry has not come for this '
+                             f'long (default {DEFAULT_ODOM_TIMEOUT_S:g} s)')
     args = parser.parse_args(argv)
+    monitor = args.realtime if args.collision_monitor is None else args.collision_monitor
     try:
         domain_id = None if args.domain_id is None else check_domain(args.domain_id)
         out = args.out
@@ -92,7 +126,9 @@ def main(argv=None):
                              stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
                              processes=args.processes, remote_robots=args.remote_robots,
                              enclave_prefix=args.enclave_prefix, record=not args.no_bag,
-                             markers=args.markers)
+                             markers=args.markers,
+                             collision_monitor=monitor and MonitorSettings(
+                                 args.monitor_clearance_m, args.monitor_timeout_s))
     except (ScenarioError, RunDirError, DomainError) as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO

@@ -1,0 +1,204 @@
+"""The collision monitor node and the e-stop (formation_safety.node, .e_stop,
+.conversions) through the real processes of a trial: a pair that crosses the
+threshold is stopped and why is recorded; the e-stop stops every robot of a running
+trial until it is released; a clean lockstep trial with the monitor equals the
+centralized simulation."""
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rosgraph_msgs.msg import Clock
+
+from formation_common import names
+from formation_common.qos import EXCHANGE_QOS
+from formation_controller.scenario import load_scenario
+from formation_controller.simulation import simulate
+from formation_safety.conversions import diagnostics, stops_in, stops_status
+from formation_safety.stops import StopMonitor
+from formation_trials.outputs import read_samples_csv, write_samples_csv
+from formation_trials.params import node_params
+from formation_trials.processes import trial_nodes
+from formation_trials.recorder import trial_topics
+from formation_trials.trial_plan import expected_endpoints
+from robot_sim_node.conversions import seconds
+from formation_safety.stops import MonitorSettings
+from trial_checks import ROOT, largest_difference, read_ros2_messages, short_scenario, spin_until
+
+#: At rest: what zero torque leaves of v and w half a second after a stop [m/s, rad/s].
+AT_REST = 0.01
+
+
+def run_trial(path, out, *options, timeout=300):
+    return subprocess.run([sys.executable, '-m', 'formation_trials.programs.run', str(path),
+                           '--out', str(out), '--quiet', *options],
+                          capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def stop_time(reason):
+    """The trial time a stop's reason gives (``... at t = 1.230 s``)."""
+    return float(re.search(r't = ([0-9.]+) s', reason).group(1))
+
+
+def bag_messages(out, topic):
+    return [msg for name, msg in read_ros2_messages(out / 'bag' / 'bag.mcap') if name == topic]
+
+
+def monitor_statuses(out):
+    return [status for msg in bag_messages(out, names.DIAGNOSTICS.name) for status in msg.status
+            if status.name == '/' + names.COLLISION_MONITOR_NODE + names.STOPS_STATUS_SUFFIX]
+
+
+def test_the_stops_status_carries_each_stop_and_its_reason_to_the_runner():
+    monitor = StopMonitor({1: 1.0, 2: 1.0, 3: 1.0}, 0.5, 1.0)
+    assert stops_in(diagnostics(stops_status('/collision_monitor', monitor))) == {}
+    monitor.odometry(1, 0.0, 0.0, 0.0)
+    monitor.odometry(2, 0.5, 2.2, 0.0)
+    monitor.e_stop(True, 0.7)
+    status = stops_status('/collision_monitor', monitor)
+    assert status.level == status.ERROR and 'robot_1, robot_2, e_stop' in status.message
+    found = stops_in(diagnostics(status))
+    assert set(found) == {'robot_1', 'robot_2', 'e_stop'}
+    assert 'clearance 0.200 m to robot 2' in found['robot_1'] and '0.700' in found['e_stop']
+    # Another node's status, or a monitor of another name, is not read as this one's.
+    assert stops_in(DiagnosticArray(status=[stops_status('/other', monitor)])) == {}
+
+
+def test_the_runner_plans_the_monitor_only_when_asked():
+    """With the monitor: its own process (also when every other node shares one), the
+    stop topics waited for and recorded, its parameters from the scenario; without
+    it, none of that but its parameters (so that it can be started by hand)."""
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    for layout in ('per-node', 'one', 2):
+        plain = trial_nodes(scenario, 'realtime', layout)
+        watched = trial_nodes(scenario, 'realtime', layout, monitor=True)
+        assert [proc.fqn for proc in watched] == [proc.fqn for proc in plain] + [
+            '/collision_monitor']
+    stop = names.robot_topic(3, names.SAFETY_STOP)
+    plan = {topic: (pubs, subs) for topic, pubs, subs in expected_endpoints(
+        scenario, 'realtime', recorded=True, monitor=True)}
+    bare = {topic: (pubs, subs) for topic, pubs, subs in expected_endpoints(
+        scenario, 'realtime', recorded=True)}
+    assert plan[stop] == (1, 3) and stop not in bare
+    odom = names.robot_topic(3, names.ODOM)
+    assert plan[odom] == (bare[odom][0], bare[odom][1] + 1)
+    assert names.E_STOP.name not in plan
+    recorded = dict(trial_topics(scenario, 'realtime', monitor=True))
+    assert recorded[stop] == 'std_msgs/msg/Bool' and names.E_STOP.name in recorded
+    assert stop not in dict(trial_topics(scenario, 'realtime'))
+    monitor = node_params(scenario, 'realtime', monitor=MonitorSettings(0.4, 2.0))[
+        '/collision_monitor']
+    assert monitor['robot_ids'] == [1, 2, 3, 4] and monitor['safety_radii_m'] == [1.0] * 4
+    assert (monitor['clearance_m'], monitor['odom_timeout_s']) == (0.4, 2.0)
+    assert node_params(scenario)['/collision_monitor']['clearance_m'] == 0.25
+
+
+def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, tmp_path):
+    """swap4 with a stop zone of 2.5 m between safety circles: robots 1 and 2 enter it
+    first (at about 0.6 s): the monitor stops them, their dynamics nodes brake them to
+    rest, the trial runs to its end, and the stop and its reason are in the runner's
+    output, provenance.json, the log and the bag. Until the stop the trial equals the
+    centralized simulation: the monitor changes nothing before it acts."""
+    path = short_scenario(tmp_path, duration_s=2.0)
+    out = tmp_path / 'trial'
+    result = run_trial(path, out, '--collision-monitor', '--monitor-clearance-m', '2.5')
+    assert result.returncode == 1, result.stderr[-3000:]
+    assert 'Traceback' not in result.stderr
+    assert 'STOP robot_1: clearance' in result.stderr and 'STOPPED' in result.stderr
+    stops = json.loads((out / 'provenance.json').read_text())['safety_stops']
+    assert 'to robot 2' in stops['robot_1'] and 'to robot 1' in stops['robot_2']
+    first = stop_time(stops['robot_1'])
+    assert stop_time(stops['robot_2']) == first == min(stop_time(r) for r in stops.values())
+    assert 0.3 < first < 1.0
+    samples = read_samples_csv(out / 'samples.csv')
+    for rid in (1, 2):
+        assert np.all(np.abs(samples[rid]['v'][samples[rid]['t'] > first + 0.6]) < AT_REST)
+    (tmp_path / 'central').mkdir()
+    write_samples_csv(simulate(load_scenario(path)), tmp_path / 'central' / 'samples.csv')
+    central = read_samples_csv(tmp_path / 'central' / 'samples.csv')
+    for rid, robot in samples.items():
+        before = robot['t'] <= first
+        for column in ('x', 'y', 'v'):
+            assert np.array_equal(robot[column][before], central[rid][column][before])
+    assert 'STOPPED by /robot_1/safety_stop' in (out / 'logs' / 'robot_1.robot_sim.log').read_text()
+    assert [msg.data for msg in bag_messages(out, '/robot_1/safety_stop')] == [True]
+    reasons = {value.key: value.value for status in monitor_statuses(out) for value in status.values}
+    assert reasons['robot_1'] == stops['robot_1']
+
+
+def test_the_e_stop_stops_every_robot_of_a_running_trial_until_released(ros_node, tmp_path):
+    """Lockstep with the monitor: ``e_stop on`` once the trial has run 1 s, ``e_stop
+    off`` two trial seconds after it took hold. Every robot's dynamics node brakes it
+    to rest, the robots move again once released, and the runner reports the e-stop.
+    The tools take a few wall seconds each, so the trial is long and the windows are
+    bounded by the trial times read from /clock around each tool."""
+    node, executor = ros_node
+    path = short_scenario(tmp_path, duration_s=40.0)
+    out = tmp_path / 'trial'
+    runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run', str(path),
+                               '--out', str(out), '--quiet', '--collision-monitor'],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    clock = []
+    node.create_subscription(Clock, names.CLOCK.name, lambda msg: clock.append(
+        seconds(msg.clock)), EXCHANGE_QOS)
+
+    def e_stop(command):
+        """Run the tool; return the trial time once it is done (a fresh /clock tick:
+        the message has taken hold by then)."""
+        done = subprocess.run([sys.executable, '-m', 'formation_safety.e_stop', command],
+                              capture_output=True, text=True, timeout=60, check=False)
+        assert done.returncode == 0 and 'delivered to' in done.stdout, done.stderr
+        heard = len(clock)
+        assert spin_until(executor, lambda: len(clock) > heard + 1, 30)
+        return clock[-1]
+
+    try:
+        assert spin_until(executor, lambda: clock and clock[-1] >= 1.0, 120)
+        engaged = e_stop('on')
+        assert spin_until(executor, lambda: clock[-1] >= engaged + 2.0, 60)
+        before_off = clock[-1]
+        released = e_stop('off')
+        output, _ = runner.communicate(timeout=300)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+            runner.wait()
+    assert runner.returncode == 1, output[-3000:]
+    assert 'STOP e_stop: engaged at t = ' in output
+    t_on = stop_time(json.loads((out / 'provenance.json').read_text())['safety_stops']['e_stop'])
+    assert 1.0 <= t_on <= engaged + 0.1
+    samples = read_samples_csv(out / 'samples.csv')
+    for rid, robot in samples.items():
+        moving = robot['t'] < t_on
+        at_rest = (robot['t'] > t_on + 0.6) & (robot['t'] < before_off)
+        assert np.max(np.abs(robot['v'][moving])) > 0.2, rid
+        assert np.all(np.abs(robot['v'][at_rest]) < AT_REST), rid
+        assert np.all(np.abs(robot['w'][at_rest]) < AT_REST), rid
+        assert np.max(np.abs(robot['v'][robot['t'] > released + 1.0])) > 0.2, rid
+        log = (out / 'logs' / f'robot_{rid}.robot_sim.log').read_text()
+        assert 'STOPPED by /e_stop' in log and '/e_stop released' in log
+    assert [msg.data for msg in bag_messages(out, names.E_STOP.name)] == [True, False]
+
+
+def test_a_clean_lockstep_trial_with_the_monitor_equals_the_centralized_simulation(
+        ros_domain, tmp_path):
+    """The monitor is outside the lockstep exchange and stops nobody here: the trial
+    equals the centralized simulation bit for bit, and the bag holds the stop topics
+    (empty) and the monitor's status (no robot stopped)."""
+    path = short_scenario(tmp_path, duration_s=3.0)
+    out = tmp_path / 'trial'
+    result = run_trial(path, out, '--collision-monitor')
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert 'collision monitor: clearance 0.25 m, odometry timeout 1 s' in result.stderr
+    assert largest_difference(out, simulate(load_scenario(path)), tmp_path) == 0.0
+    assert json.loads((out / 'provenance.json').read_text())['safety_stops'] == {}
+    metadata = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())
+    recorded = {entry['topic_metadata']['name'] for entry in
+                metadata['rosbag2_bagfile_information']['topics_with_message_count']}
+    assert {'/robot_1/safety_stop', '/robot_4/safety_stop', '/e_stop'} <= recorded
+    statuses = monitor_statuses(out)
+    assert statuses and all(status.message == 'no robot stopped' for status in statuses)
