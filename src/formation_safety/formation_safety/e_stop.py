@@ -15,7 +15,9 @@ acknowledged it. The same from a full ROS install::
         /e_stop std_msgs/msg/Bool '{data: true}'
 
 Exit status 0 once every subscriber has the message; 1 when no subscriber appeared,
-or not every one acknowledged, within ``--timeout-s``; 2 for bad arguments.
+or not every one acknowledged, within ``--timeout-s`` (the message is sent all the
+same); 2 for bad arguments; 130 when interrupted while waiting (that message is not
+sent).
 """
 
 import argparse
@@ -32,7 +34,7 @@ from formation_common.executor import init_with_stop_flag
 from formation_common.qos import STOP_QOS
 from formation_safety.conversions import stop_msg
 
-EXIT_OK, EXIT_UNDELIVERED = 0, 1
+EXIT_OK, EXIT_UNDELIVERED, EXIT_INTERRUPTED = 0, 1, 130
 #: How long the matched subscribers must stay as many as the graph shows before the
 #: message goes out [s]: discovery announces the participants of a trial over about
 #: a second.
@@ -91,6 +93,9 @@ def main(argv=None):
         for topic, value in deliveries(args.command, args.robots):
             publisher = node.create_publisher(Bool, topic, STOP_QOS)
             subscribers = _matched(node, publisher, topic, args.timeout_s, stop)
+            if stop:
+                print(f'e_stop: interrupted before {topic} was sent', file=sys.stderr)
+                return EXIT_INTERRUPTED
             publisher.publish(stop_msg(value))
             acked = publisher.wait_for_all_acked(Duration(seconds=args.timeout_s))
             if not subscribers or not acked:

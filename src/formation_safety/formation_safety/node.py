@@ -44,6 +44,7 @@ class CollisionMonitorNode(ProjectNode):
         self._monitor = None
         self._stops = {}
         self._timer = None
+        self._origin_s = 0.0
 
     def configure(self):
         p = declare(self, [
@@ -70,10 +71,18 @@ class CollisionMonitorNode(ProjectNode):
             self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg), LATEST_QOS)
         self.subscribe(Bool, names.E_STOP.name, self._on_e_stop, E_STOP_LISTEN_QOS)
+        self._set_origin()
         self.get_logger().info(f'watching robots {ids}: clearance below {p["clearance_m"]:g} m '
                                f'or odometry older than {p["odom_timeout_s"]:g} s stops them')
 
+    def _set_origin(self):
+        # Lockstep: the node clock is the trial's. Realtime: the robots' trial time
+        # starts at their activation, which the runner does together with this one's.
+        self._origin_s = 0.0 if self.mode == 'lockstep' else (
+            self.get_clock().now().nanoseconds * 1e-9)
+
     def activate(self):
+        self._set_origin()
         # On the node clock: sim time in lockstep, where it advances with /clock.
         self._timer = self.create_timer(self._monitor.odom_timeout_s / 4, self._check_silence)
 
@@ -88,7 +97,8 @@ class CollisionMonitorNode(ProjectNode):
         return result
 
     def _now(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        """Trial time [s] on the node clock (realtime: since activation)."""
+        return self.get_clock().now().nanoseconds * 1e-9 - self._origin_s
 
     def _active(self):
         return self._diagnostics.is_activated
