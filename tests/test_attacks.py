@@ -68,21 +68,23 @@ def test_a_stranger_still_publishing_after_the_trial_does_not_hold_the_bag_open(
     node, executor = ros_node
     path = short_scenario(tmp_path, duration_s=3.0)
     out = tmp_path / 'trial'
-    runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run', str(path),
-                               '--out', str(out), '--quiet'],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = tmp_path / 'runner.log'
+    with open(log, 'w') as stream:
+        runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run',
+                                   str(path), '--out', str(out), '--quiet'],
+                                  stdout=stream, stderr=subprocess.STDOUT, text=True)
     stray = pack_records(INTERNAL_FIELDS, [[100.0] + [0.0] * (len(INTERNAL_FIELDS) - 1)])
     try:
         # The runner and the recorder subscribe to it.
         assert wait_for_subscribers(node, executor, ['/robot_1/internals'], timeout=60.0,
-                                    count=2)
+                                    count=2), log.read_text()
         play(node, executor, Float64MultiArray, '/robot_1/internals',
              until_after_exit(runner, 1.0, stray), 0.05)
-        output = runner.stdout.read()
     finally:
         if runner.poll() is None:
             runner.kill()
             runner.wait()
+    output = log.read_text()
     assert runner.returncode == 0, output[-3000:]
     assert 'Traceback' not in output and 'every topic recorded' not in output
     said = [line for line in output.splitlines() if 'still publishing when it closed' in line]

@@ -13,12 +13,13 @@ import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool
 
 from formation_common import names
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS, STOP_QOS
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-from formation_safety.conversions import diagnostics, stops_in, stops_status
+from formation_safety.conversions import diagnostics, stop_msg, stops_in, stops_status
 from formation_safety.stops import StopMonitor
 from formation_trials.outputs import read_samples_csv, write_samples_csv
 from formation_trials.params import node_params
@@ -109,7 +110,9 @@ def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, t
     assert result.returncode == 1, result.stderr[-3000:]
     assert 'Traceback' not in result.stderr
     assert 'STOP robot_1: clearance' in result.stderr and 'STOPPED' in result.stderr
-    stops = json.loads((out / 'provenance.json').read_text())['safety_stops']
+    provenance = json.loads((out / 'provenance.json').read_text())
+    stops = provenance['safety_stops']
+    assert provenance['exit_status'] == 1
     assert 'to robot 2' in stops['robot_1'] and 'to robot 1' in stops['robot_2']
     first = stop_time(stops['robot_1'])
     assert stop_time(stops['robot_2']) == first == min(stop_time(r) for r in stops.values())
@@ -131,13 +134,14 @@ def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, t
 
 
 def test_the_e_stop_stops_every_robot_of_a_running_trial_until_released(ros_node, tmp_path):
-    """Lockstep with the monitor: ``e_stop on`` once the trial has run 1 s, ``e_stop
-    off`` two trial seconds after it took hold. Every robot's dynamics node brakes it
-    to rest, the robots move again once released, and the runner reports the e-stop.
-    The tools take a few wall seconds each, so the trial is long and the windows are
-    bounded by the trial times read from /clock around each tool."""
+    """Lockstep with the monitor: True on /e_stop once the trial has run 1 s, False a
+    trial second after it took hold. Every robot's dynamics node brakes it to rest,
+    the robots move again once released, and the runner reports the e-stop. (A
+    publisher of the test's own, matched before the trial starts, so that the trial
+    times of both are known whatever the machine's load; the e_stop tool is
+    tests/test_e_stop.py's.)"""
     node, executor = ros_node
-    path = short_scenario(tmp_path, duration_s=40.0)
+    path = short_scenario(tmp_path, duration_s=5.0)
     out = tmp_path / 'trial'
     runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run', str(path),
                                '--out', str(out), '--quiet', '--collision-monitor'],
@@ -145,24 +149,17 @@ def test_the_e_stop_stops_every_robot_of_a_running_trial_until_released(ros_node
     clock = []
     node.create_subscription(Clock, names.CLOCK.name, lambda msg: clock.append(
         seconds(msg.clock)), EXCHANGE_QOS)
-
-    def e_stop(command):
-        """Run the tool; return the trial time once it is done (a fresh /clock tick:
-        the message has taken hold by then)."""
-        done = subprocess.run([sys.executable, '-m', 'formation_safety.e_stop', command],
-                              capture_output=True, text=True, timeout=60, check=False)
-        assert done.returncode == 0 and 'delivered to' in done.stdout, done.stderr
-        heard = len(clock)
-        assert spin_until(executor, lambda: len(clock) > heard + 1, 30)
-        return clock[-1]
-
+    e_stop = node.create_publisher(Bool, names.E_STOP.name, STOP_QOS)
     try:
-        assert spin_until(executor, lambda: clock and clock[-1] >= 1.0, 120)
-        engaged = e_stop('on')
-        assert spin_until(executor, lambda: clock[-1] >= engaged + 2.0, 60)
-        before_off = clock[-1]
-        released = e_stop('off')
-        output, _ = runner.communicate(timeout=300)
+        # The four dynamics nodes, the monitor and the recorder.
+        assert spin_until(executor, lambda: e_stop.get_subscription_count() >= 6, 120)
+        assert spin_until(executor, lambda: clock and clock[-1] >= 1.0, 300)
+        e_stop.publish(stop_msg(True))
+        sent_on = clock[-1]
+        assert spin_until(executor, lambda: clock[-1] >= sent_on + 1.0, 300)
+        e_stop.publish(stop_msg(False))
+        sent_off = clock[-1]
+        output, _ = runner.communicate(timeout=600)
     finally:
         if runner.poll() is None:
             runner.kill()
@@ -170,15 +167,15 @@ def test_the_e_stop_stops_every_robot_of_a_running_trial_until_released(ros_node
     assert runner.returncode == 1, output[-3000:]
     assert 'STOP e_stop: engaged at t = ' in output
     t_on = stop_time(json.loads((out / 'provenance.json').read_text())['safety_stops']['e_stop'])
-    assert 1.0 <= t_on <= engaged + 0.1
+    # The monitor's clock and the test's may be a period or two apart.
+    assert abs(t_on - sent_on) <= 0.1
     samples = read_samples_csv(out / 'samples.csv')
     for rid, robot in samples.items():
-        moving = robot['t'] < t_on
-        at_rest = (robot['t'] > t_on + 0.6) & (robot['t'] < before_off)
-        assert np.max(np.abs(robot['v'][moving])) > 0.2, rid
-        assert np.all(np.abs(robot['v'][at_rest]) < AT_REST), rid
+        at_rest = (robot['t'] > t_on + 0.5) & (robot['t'] <= sent_off)
+        assert np.max(np.abs(robot['v'][robot['t'] < t_on])) > 0.2, rid
+        assert np.any(at_rest) and np.all(np.abs(robot['v'][at_rest]) < AT_REST), rid
         assert np.all(np.abs(robot['w'][at_rest]) < AT_REST), rid
-        assert np.max(np.abs(robot['v'][robot['t'] > released + 1.0])) > 0.2, rid
+        assert np.max(np.abs(robot['v'][robot['t'] > sent_off + 1.0])) > 0.2, rid
         log = (out / 'logs' / f'robot_{rid}.robot_sim.log').read_text()
         assert 'STOPPED by /e_stop' in log and '/e_stop released' in log
     assert [msg.data for msg in bag_messages(out, names.E_STOP.name)] == [True, False]

@@ -7,17 +7,19 @@ trial, or release the collision monitor's stop of some robots.
 
 It runs in the trial's domain (``ROS_DOMAIN_ID``, printed by the runner on its first
 line; ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` as the runner's trials use), waits
-until the topic has a subscriber, publishes once, latched
-(:data:`formation_common.qos.STOP_QOS`), and waits until every subscriber has
-acknowledged it. The same from a full ROS install::
+until the topic has a subscriber, publishes (latched:
+:data:`formation_common.qos.STOP_QOS`), publishes again whenever more subscribers
+match, until none has for :data:`HOLD_S`, and waits until every one has
+acknowledged it. Send one command at a time: while one repeats, another's message
+may be followed by a repeat of the first. Much the same from a full ROS install (a
+few repeats, since a subscriber that matches late gets only what comes after)::
 
-    ros2 topic pub --once --qos-reliability reliable --qos-durability transient_local \\
-        /e_stop std_msgs/msg/Bool '{data: true}'
+    ros2 topic pub --times 10 --rate 2 --qos-reliability reliable \\
+        --qos-durability transient_local /e_stop std_msgs/msg/Bool '{data: true}'
 
 Exit status 0 once every subscriber has the message; 1 when no subscriber appeared,
-or not every one acknowledged, within ``--timeout-s`` (the message is sent all the
-same); 2 for bad arguments; 130 when interrupted while waiting (that message is not
-sent).
+or not every one acknowledged, within ``--timeout-s``; 2 for bad arguments; 130 when
+interrupted (it says whether the message went out).
 """
 
 import argparse
@@ -35,10 +37,12 @@ from formation_common.qos import STOP_QOS
 from formation_safety.conversions import stop_msg
 
 EXIT_OK, EXIT_UNDELIVERED, EXIT_INTERRUPTED = 0, 1, 130
-#: How long the matched subscribers must stay as many as the graph shows before the
-#: message goes out [s]: discovery announces the participants of a trial over about
-#: a second.
-SETTLE_S = 1.0
+#: After the first subscriber has matched, the message goes out again each time more
+#: have, until none has for this long [s]. The tool is a new participant, and meeting
+#: a whole trial takes seconds on a loaded machine (one that missed the first
+#: announcements hears the next about 3 s later); the dynamics nodes listen to
+#: ``/e_stop`` volatile, so one that matched after the message would not get it.
+HOLD_S = 3.0
 
 
 def deliveries(command, robot_ids):
@@ -48,20 +52,21 @@ def deliveries(command, robot_ids):
     return [(names.E_STOP.name, command == 'on')]
 
 
-def _matched(node, publisher, topic, timeout_s, stop):
-    """Wait until every subscriber of ``topic`` the graph shows is matched and that
-    has held for :data:`SETTLE_S` (the dynamics nodes listen volatile: one matched
-    after the message went out would not get it); return how many there are."""
+def _deliver(node, publisher, msg, timeout_s, stop):
+    """Publish ``msg`` once a subscriber has matched and again whenever more have,
+    until the count has held for :data:`HOLD_S` (for ``timeout_s`` at most); return how
+    many subscribers it went to (0: nobody listened)."""
     deadline = time.monotonic() + timeout_s
-    settled_since, seen = None, -1
-    while time.monotonic() < deadline and not stop:
+    sent_to, since = 0, None
+    while not stop and time.monotonic() < deadline:
         matched = publisher.get_subscription_count()
-        if matched != seen or node.count_subscribers(topic) > matched:
-            settled_since, seen = time.monotonic(), matched
-        elif matched and time.monotonic() - settled_since >= SETTLE_S:
+        if matched > sent_to:
+            publisher.publish(msg)
+            sent_to, since = matched, time.monotonic()
+        elif sent_to and time.monotonic() - since >= HOLD_S:
             break
         rclpy.spin_once(node, timeout_sec=0.1)
-    return publisher.get_subscription_count()
+    return sent_to
 
 
 def _robot_id(text):
@@ -81,8 +86,8 @@ def main(argv=None):
     parser.add_argument('robots', nargs='*', type=_robot_id, metavar='ID',
                         help='release: the robots whose collision-monitor stop to release')
     parser.add_argument('--timeout-s', type=float, default=10.0,
-                        help='wait this long for a subscriber and for its acknowledgement '
-                             '(default 10)')
+                        help='wait this long for the subscribers and for their '
+                             'acknowledgements (default 10)')
     args = parser.parse_args(argv)
     if (args.command == 'release') != bool(args.robots):
         parser.error('release takes the ids of the robots to release; on and off take none')
@@ -92,11 +97,11 @@ def main(argv=None):
     try:
         for topic, value in deliveries(args.command, args.robots):
             publisher = node.create_publisher(Bool, topic, STOP_QOS)
-            subscribers = _matched(node, publisher, topic, args.timeout_s, stop)
+            subscribers = _deliver(node, publisher, stop_msg(value), args.timeout_s, stop)
             if stop:
-                print(f'e_stop: interrupted before {topic} was sent', file=sys.stderr)
+                print(f'e_stop: interrupted ({topic} {"sent" if subscribers else "not sent"})',
+                      file=sys.stderr)
                 return EXIT_INTERRUPTED
-            publisher.publish(stop_msg(value))
             acked = publisher.wait_for_all_acked(Duration(seconds=args.timeout_s))
             if not subscribers or not acked:
                 print(f'e_stop: {topic} {str(value).lower()} sent, but '

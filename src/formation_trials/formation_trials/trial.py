@@ -291,6 +291,10 @@ class TrialRunner:
             self._executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown()
+        if self.stops and status == EXIT_OK:
+            # Before the outputs, so that provenance.json has the exit status.
+            self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
+            status = EXIT_UNSAFE
         # Whatever ended the trial, what was recorded up to there is written.
         rows = self._rows
         if rows > 0:
@@ -316,9 +320,6 @@ class TrialRunner:
             if metrics['collisions'] and status == EXIT_OK:
                 self._say(f'{metrics["collisions"]} COLLISION samples')
                 status = EXIT_UNSAFE
-        if self.stops and status == EXIT_OK:
-            self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
-            status = EXIT_UNSAFE
         return status
 
     def _report_bag(self):
