@@ -99,7 +99,8 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
         if topic == '/clock':
             last_clock = msg
     recorded = {topic for topic, _ in trial_topics(scenario, 'lockstep')}
-    assert recorded | {SCENARIO_TOPIC, PROVENANCE_TOPIC} == set(counts)
+    # /e_stop is recorded too, and empty: nobody stopped this trial.
+    assert recorded - {'/e_stop'} | {SCENARIO_TOPIC, PROVENANCE_TOPIC} == set(counts)
     print('\nmessages per topic:', json.dumps(counts, sort_keys=True))
     per_period = ('internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')
     for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4)
@@ -122,6 +123,7 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
     assert '/robot_1/formation_controller' in provenance['params_yaml']
     metadata = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())
     info = metadata['rosbag2_bagfile_information']
+    assert '/e_stop' in {e['topic_metadata']['name'] for e in info['topics_with_message_count']}
     entry = next(e for e in info['topics_with_message_count']
                  if e['topic_metadata']['name'] == '/robot_1/internals')
     qos = entry['topic_metadata']['offered_qos_profiles'][0]
