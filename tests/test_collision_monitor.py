@@ -10,8 +10,10 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
@@ -21,6 +23,7 @@ from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_safety.conversions import diagnostics, stop_msg, stops_in, stops_status
 from formation_safety.stops import StopMonitor
+from formation_trials.lifecycle_client import TransitionFailed, change_states
 from formation_trials.outputs import read_samples_csv, write_samples_csv
 from formation_trials.params import node_params
 from formation_trials.processes import trial_nodes
@@ -96,6 +99,24 @@ def test_the_runner_plans_the_monitor_only_when_asked():
     assert monitor['robot_ids'] == [1, 2, 3, 4] and monitor['safety_radii_m'] == [1.0] * 4
     assert (monitor['clearance_m'], monitor['odom_timeout_s']) == (0.4, 2.0)
     assert node_params(scenario)['/collision_monitor']['clearance_m'] == 0.25
+
+
+@pytest.mark.parametrize('overrides, said', [
+    (('robot_ids:=[1, 2]', 'safety_radii_m:=[1.0]'), 'give one radius each'),
+    (('robot_ids:=[1, 1]', 'safety_radii_m:=[1.0, 1.0]'), 'must be distinct'),
+    (('clearance_m:=-0.5',), 'clearance_m'),
+    (('odom_timeout_s:=0.0',), 'odom_timeout_s'),
+])
+def test_the_monitor_refuses_parameters_it_cannot_use(ros_processes, ros_node, tmp_path,
+                                                      overrides, said):
+    node, executor = ros_node
+    args = [arg for override in overrides for arg in ('-p', override)]
+    ros_processes.start('formation_safety', 'collision_monitor', *args)
+    with pytest.raises(TransitionFailed):
+        change_states(node, executor, ['/collision_monitor'], Transition.TRANSITION_CONFIGURE)
+    log = next(tmp_path.glob('collision_monitor-*.log'))
+    assert spin_until(executor, lambda: 'configuration refused' in log.read_text(), 10)
+    assert said in log.read_text()
 
 
 def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, tmp_path):
