@@ -93,37 +93,6 @@ def test_a_million_values_on_the_relayed_broadcasts_are_refused_undecoded_and_th
         # Gone, so that the recorder's drain does not wait for it (the NaN test has that).
         node.destroy_publisher(stranger)
         output, _ = runner.communicate(timeout=300)
-def until_after_exit(process, seconds, msg):
-    """``msg`` again and again until ``seconds`` after ``process`` has exited."""
-    end = None
-    while end is None or time.monotonic() < end:
-        if end is None and process.poll() is not None:
-            end = time.monotonic() + seconds
-        yield msg
-
-
-def test_a_stranger_still_publishing_after_the_trial_does_not_hold_the_bag_open(
-        ros_node, tmp_path):
-    """A foreign publisher on a recorded topic (/robot_1/internals, every 50 ms, from the
-    start of the trial until a second after the runner has exited; stamped outside the
-    trial, so the runner refuses it): the recorder closes after its bounded drain, the
-    bag is complete and readable, the runner exits 0 and names the busy topic instead of
-    "every topic recorded", and the result equals the clean run."""
-    node, executor = ros_node
-    path = short_scenario(tmp_path, duration_s=3.0)
-    out = tmp_path / 'trial'
-    log = tmp_path / 'runner.log'
-    with open(log, 'w') as stream:
-        runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run',
-                                   str(path), '--out', str(out), '--quiet'],
-                                  stdout=stream, stderr=subprocess.STDOUT, text=True)
-    stray = pack_records(INTERNAL_FIELDS, [[100.0] + [0.0] * (len(INTERNAL_FIELDS) - 1)])
-    try:
-        # The runner and the recorder subscribe to it.
-        assert wait_for_subscribers(node, executor, ['/robot_1/internals'], timeout=60.0,
-                                    count=2), log.read_text()
-        play(node, executor, Float64MultiArray, '/robot_1/internals',
-             until_after_exit(runner, 1.0, stray), 0.05)
     finally:
         if runner.poll() is None:
             runner.kill()
@@ -204,6 +173,43 @@ def test_lockstep_a_refused_torque_gives_its_period_the_last_accepted_one(ros_pr
     assert [effort for _, effort in heard['wheels'][1:4]] == [(30.0, 30.0), (30.0, 30.0),
                                                               (20.0, -20.0)]
     assert refusals(heard['diagnostics'], '/robot_1/robot_sim', 'cmd_wheel_torque') == 1
+
+
+def until_after_exit(process, seconds, msg):
+    """``msg`` again and again until ``seconds`` after ``process`` has exited."""
+    end = None
+    while end is None or time.monotonic() < end:
+        if end is None and process.poll() is not None:
+            end = time.monotonic() + seconds
+        yield msg
+
+
+def test_a_stranger_still_publishing_after_the_trial_does_not_hold_the_bag_open(
+        ros_node, tmp_path):
+    """A foreign publisher on a recorded topic (/robot_1/internals, every 50 ms, from the
+    start of the trial until a second after the runner has exited; stamped outside the
+    trial, so the runner refuses it): the recorder closes after its bounded drain, the
+    bag is complete and readable, the runner exits 0 and names the busy topic instead of
+    "every topic recorded", and the result equals the clean run."""
+    node, executor = ros_node
+    path = short_scenario(tmp_path, duration_s=3.0)
+    out = tmp_path / 'trial'
+    log = tmp_path / 'runner.log'
+    with open(log, 'w') as stream:
+        runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run',
+                                   str(path), '--out', str(out), '--quiet'],
+                                  stdout=stream, stderr=subprocess.STDOUT, text=True)
+    stray = pack_records(INTERNAL_FIELDS, [[100.0] + [0.0] * (len(INTERNAL_FIELDS) - 1)])
+    try:
+        # The runner and the recorder subscribe to it.
+        assert wait_for_subscribers(node, executor, ['/robot_1/internals'], timeout=60.0,
+                                    count=2), log.read_text()
+        play(node, executor, Float64MultiArray, '/robot_1/internals',
+             until_after_exit(runner, 1.0, stray), 0.05)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+            runner.wait()
     output = log.read_text()
     assert runner.returncode == 0, output[-3000:]
     assert 'Traceback' not in output and 'every topic recorded' not in output
