@@ -29,6 +29,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Bool
 
 from formation_common import names
@@ -79,8 +80,10 @@ def _robot_id(text):
     return value
 
 
-def main(argv=None):
-    """Command-line entry point."""
+def main(args=None):
+    """Command-line entry point; ``args`` as ``sys.argv`` (ROS arguments, such as an
+    SROS2 ``--ros-args --enclave /formation/e_stop``, after the tool's own)."""
+    argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(prog='e_stop', description=__doc__.splitlines()[0])
     parser.add_argument('command', choices=('on', 'off', 'release'))
     parser.add_argument('robots', nargs='*', type=_robot_id, metavar='ID',
@@ -88,21 +91,21 @@ def main(argv=None):
     parser.add_argument('--timeout-s', type=float, default=10.0,
                         help='wait this long for the subscribers and for their '
                              'acknowledgements (default 10)')
-    args = parser.parse_args(argv)
-    if (args.command == 'release') != bool(args.robots):
+    opts = parser.parse_args(remove_ros_args(argv)[1:])
+    if (opts.command == 'release') != bool(opts.robots):
         parser.error('release takes the ids of the robots to release; on and off take none')
-    stop = init_with_stop_flag()
+    stop = init_with_stop_flag(argv)
     node = rclpy.create_node(f'e_stop_{os.getpid()}', start_parameter_services=False)
     status = EXIT_OK
     try:
-        for topic, value in deliveries(args.command, args.robots):
+        for topic, value in deliveries(opts.command, opts.robots):
             publisher = node.create_publisher(Bool, topic, STOP_QOS)
-            subscribers = _deliver(node, publisher, stop_msg(value), args.timeout_s, stop)
+            subscribers = _deliver(node, publisher, stop_msg(value), opts.timeout_s, stop)
             if stop:
                 print(f'e_stop: interrupted ({topic} {"sent" if subscribers else "not sent"})',
                       file=sys.stderr)
                 return EXIT_INTERRUPTED
-            acked = publisher.wait_for_all_acked(Duration(seconds=args.timeout_s))
+            acked = publisher.wait_for_all_acked(Duration(seconds=opts.timeout_s))
             if not subscribers or not acked:
                 print(f'e_stop: {topic} {str(value).lower()} sent, but '
                       + ('nobody listens (is a trial running in ROS_DOMAIN_ID='
