@@ -105,17 +105,18 @@ def main(args=None):
                 print(f'e_stop: interrupted ({topic} {"sent" if subscribers else "not sent"})',
                       file=sys.stderr)
                 return EXIT_INTERRUPTED
-            acked = publisher.wait_for_all_acked(Duration(seconds=opts.timeout_s))
-            if not subscribers or not acked:
-                print(f'e_stop: {topic} {str(value).lower()} sent, but '
-                      + ('nobody listens (is a trial running in ROS_DOMAIN_ID='
-                         f'{os.environ.get("ROS_DOMAIN_ID", "0")}?)' if not subscribers else
-                         f'not every one of its {subscribers} subscribers acknowledged it'),
-                      file=sys.stderr)
+            said = f'{topic} {str(value).lower()}'
+            if not subscribers:
+                print(f'e_stop: {said} not sent: nobody listens within {opts.timeout_s:g} s (is '
+                      'a trial running in ROS_DOMAIN_ID='
+                      f'{os.environ.get("ROS_DOMAIN_ID", "0")}?)', file=sys.stderr)
+                status = EXIT_UNDELIVERED
+            elif not publisher.wait_for_all_acked(Duration(seconds=opts.timeout_s)):
+                print(f'e_stop: {said} sent, but not every one of its {subscribers} '
+                      'subscribers acknowledged it', file=sys.stderr)
                 status = EXIT_UNDELIVERED
             else:
-                print(f'e_stop: {topic} {str(value).lower()}: delivered to {subscribers} '
-                      'subscriber(s)')
+                print(f'e_stop: {said}: delivered to {subscribers} subscriber(s)')
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
