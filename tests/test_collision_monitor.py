@@ -60,8 +60,8 @@ def monitor_statuses(out):
 def test_the_stops_status_carries_each_stop_and_its_reason_to_the_runner():
     monitor = StopMonitor({1: 1.0, 2: 1.0, 3: 1.0}, 0.5, 1.0)
     assert stops_in(diagnostics(stops_status('/collision_monitor', monitor))) == {}
-    monitor.odometry(1, 0.0, 0.0, 0.0)
-    monitor.odometry(2, 0.5, 2.2, 0.0)
+    monitor.odometry(1, 0.0, 0.0, 0.0, 0.0, 0.0)
+    monitor.odometry(2, 0.5, 0.5, 2.2, 0.0, 0.0)
     monitor.e_stop(True, 0.7)
     status = stops_status('/collision_monitor', monitor)
     assert status.level == status.ERROR and 'robot_1, robot_2, e_stop' in status.message
@@ -150,7 +150,8 @@ def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, t
             assert np.array_equal(robot[column][before], central[rid][column][before])
     assert 'STOPPED by /robot_1/safety_stop' in (out / 'logs' / 'robot_1.robot_sim.log').read_text()
     assert [msg.data for msg in bag_messages(out, '/robot_1/safety_stop')] == [True]
-    reasons = {value.key: value.value for status in monitor_statuses(out) for value in status.values}
+    reasons = {value.key: value.value for status in monitor_statuses(out)
+               for value in status.values}
     assert reasons['robot_1'] == stops['robot_1']
 
 

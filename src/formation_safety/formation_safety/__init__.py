@@ -1,1 +1,2 @@
-"""The safety path of a trial, independent of the control law: the collision monitor and the e-stop."""
+"""The safety path of a trial, independent of the control law: the collision monitor
+and the e-stop."""

@@ -9,9 +9,11 @@ from formation_common import names
 
 
 def position(msg):
-    """``(frame, x, y)`` of an Odometry message: its header's frame and its position."""
+    """``(frame, stamp [s], x, y, v)`` of an Odometry message: its header's frame and
+    stamp, its position and its forward speed (twist ``linear.x``)."""
     point = msg.pose.pose.position
-    return msg.header.frame_id, point.x, point.y
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return msg.header.frame_id, stamp, point.x, point.y, msg.twist.twist.linear.x
 
 
 def stop_msg(stopped):

@@ -107,12 +107,12 @@ class CollisionMonitorNode(ProjectNode):
         if not self._active():
             return
         topic = names.robot_topic(rid, names.ODOM)
-        frame, x, y = conversions.position(msg)
+        frame, stamp, x, y, v = conversions.position(msg)
         if frame != names.WORLD_FRAME:
             self.reject(topic, f'frame {frame[:40]!r}, not {names.WORLD_FRAME!r}')
             return
         try:
-            stops = self._monitor.odometry(rid, self._now(), x, y)
+            stops = self._monitor.odometry(rid, self._now(), stamp, x, y, v)
         except ValueError as err:
             self.reject(topic, str(err))
             return

@@ -1,13 +1,21 @@
 """The collision monitor's decisions, free of ROS: :class:`StopMonitor`.
 
-The monitor knows nothing of the control law. It sees each robot's position, as its
-odometry gives it, and when that odometry arrived, and it knows each robot's safety
-radius R_i. Like Nav2's collision_monitor it has stop zones and a source timeout,
-with a single action, stop:
+The monitor knows nothing of the control law. It sees each robot's position and
+speed, as its odometry gives them with their stamp, and when that odometry arrived,
+and it knows each robot's safety radius R_i. Like Nav2's collision_monitor it has
+stop zones and a source timeout, with a single action, stop:
 
 - **clearance**: a pair whose clearance ``|q_i - q_j| - R_i - R_j`` (the clearance
   of ``metrics.json``: 0 is contact of the safety circles) falls below
-  ``clearance_m`` stops both its robots. A pair stops them as it enters the zone:
+  ``clearance_m`` stops both its robots. The two latest states need not hold for
+  the same instant: a robot whose state is older by ``dt`` than its partner's may
+  have covered ``|v| dt`` since, at the speed it had, and that much is taken off
+  the clearance (a first-order bound, on the safe side). Measured why: in a
+  realtime trial on a starved machine (load average 15-18 on 2 cores) the stamps of
+  two robots' latest states were up to 5.7 s apart, since each dynamics node
+  integrates every period due when its late timer fires; in a healthy trial they
+  are a period or two apart, and the allowance a few centimetres. A pair stops its
+  robots as it enters the zone:
   when first seen below the threshold, or below it after having been at or above
   it. So a pair still inside when a person releases its robots does not stop them
   again at once; it does once it has left the zone and comes back.
@@ -106,14 +114,15 @@ class StopMonitor:
         self.odom_timeout_s = odom_timeout_s
         self.stopped = {}
         self.e_stop_since = None
-        self._position = {}
+        self._state = {}
         self._heard = {}
         self._inside = set()
         self._silent = set()
 
-    def odometry(self, robot_id, t, x, y):
-        """Robot ``robot_id`` is at ``(x, y)`` [m], heard at ``t`` [s, the monitor's
-        clock]: the stops of the pairs of it that enter the zone.
+    def odometry(self, robot_id, t, stamp, x, y, speed):
+        """Robot ``robot_id`` was at ``(x, y)`` [m] with speed ``speed`` [m/s] at
+        ``stamp`` [s, its odometry's], heard at ``t`` [s, the monitor's clock]: the
+        stops of the pairs of it that enter the zone.
 
         Returns
         -------
@@ -127,25 +136,36 @@ class StopMonitor:
         """
         if robot_id not in self.radii:
             raise MonitorError(f'robot {robot_id} is not one the monitor watches')
-        if not all(math.isfinite(value) for value in (t, x, y)):
-            raise MonitorError(f'non-finite odometry t = {t}, x = {x}, y = {y}')
-        self._position[robot_id] = (x, y)
+        if not all(math.isfinite(value) for value in (t, stamp, x, y, speed)):
+            raise MonitorError(f'non-finite odometry t = {t}, stamp = {stamp}, x = {x}, '
+                               f'y = {y}, v = {speed}')
+        self._state[robot_id] = (stamp, x, y, abs(speed))
         self._heard[robot_id] = t
         self._silent.discard(robot_id)
         stops = []
-        for other, (ox, oy) in sorted(self._position.items()):
+        for other in sorted(self._state):
             if other == robot_id:
                 continue
             pair = (min(robot_id, other), max(robot_id, other))
-            clearance = math.hypot(x - ox, y - oy) - self.radii[robot_id] - self.radii[other]
+            clearance, allowance = self._clearance(robot_id, other)
             if clearance >= self.clearance_m:
                 self._inside.discard(pair)
             elif pair not in self._inside:
                 self._inside.add(pair)
+                said = f' ({allowance:.3f} m of it allowed for stale state)' if allowance else ''
                 for rid, partner in (pair, pair[::-1]):
-                    stops += self._stop(rid, f'clearance {clearance:.3f} m to robot {partner}, '
-                                             f'below {self.clearance_m:g} m, at t = {t:.3f} s')
+                    stops += self._stop(rid, f'clearance {clearance:.3f} m to robot {partner}'
+                                             f'{said}, below {self.clearance_m:g} m, at '
+                                             f't = {t:.3f} s')
         return stops
+
+    def _clearance(self, first, second):
+        """The pair's clearance [m] at the later of their two states' stamps, the
+        older one's possible travel since taken off, and that allowance [m]."""
+        (s1, x1, y1, v1), (s2, x2, y2, v2) = self._state[first], self._state[second]
+        allowance = v1 * max(s2 - s1, 0.0) + v2 * max(s1 - s2, 0.0)
+        distance = math.hypot(x1 - x2, y1 - y2)
+        return distance - self.radii[first] - self.radii[second] - allowance, allowance
 
     def silence(self, t):
         """The stops of robots whose latest odometry is older than the timeout at ``t``

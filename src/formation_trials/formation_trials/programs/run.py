@@ -17,9 +17,10 @@ which has no monitor; ``--collision-monitor`` adds it there too (a clean trial s
 equal), ``--no-collision-monitor`` leaves it out of a realtime one.
 
 Exit status: 0 for a clean trial; 1 for a collision, a divergence or a robot stopped
-by the collision monitor or the e-stop; 2 for a scenario that cannot be run, an output directory that may not be written or a domain that
-may not be used; 3 when a node could not start or be configured, a process died,
-or the lockstep exchange stalled; 130 when interrupted.
+by the collision monitor or the e-stop; 2 for a scenario that cannot be run, an
+output directory that may not be written or a domain that may not be used; 3 when a
+node could not start or be configured, a process died, or the lockstep exchange
+stalled; 130 when interrupted.
 """
 
 import argparse
