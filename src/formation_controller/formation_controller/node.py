@@ -6,7 +6,10 @@ reference), ``radio/neighbour_states`` and ``radio/neighbour_broadcasts`` (what 
 range relay lets it hear). Outputs: ``radio/broadcast`` (its state, reference and
 phase-1 terms), its command to the robot (``cmd_wheel_torque`` by default; the
 ``output`` parameter of :mod:`formation_controller.command_output`, see
-docs/real_robot.md) and ``internals`` (everything worth analysing).
+docs/real_robot.md) and ``internals`` (everything worth analysing). The module is
+over 500 lines because both time modes' checks of every input (the first valid
+message of a period, stamps, sizes, second publishers) sit beside the two phases
+they feed; the law itself is in :mod:`formation_controller.law`.
 
 Where the torque law runs is the parameter ``torque_loop.at``
 (:mod:`formation_controller.realization`). ``controller``: phase 2 ends in the wheel

@@ -115,7 +115,7 @@ class RobotSimNode(ProjectNode):
         self._started = False
         self._timer = None
         self._start_ns = None
-        self._held = set()
+        self._stopped_by = set()
 
     def configure(self):
         p = declare(self, [
@@ -286,18 +286,18 @@ class RobotSimNode(ProjectNode):
 
     def _on_stop(self, topic, msg):
         """A stop (True) or its release (False) on ``topic``; each change said once."""
-        if msg.data == (topic in self._held):
+        if msg.data == (topic in self._stopped_by):
             return
         if msg.data:
-            self._held.add(topic)
+            self._stopped_by.add(topic)
             action = 'zero torque' if self._loop is None else 'the loop brakes v and w to zero'
             self.get_logger().error(f'robot {self._id}: STOPPED by {topic}: {action}, whatever '
                                     'is commanded, until it is released')
         else:
-            self._held.discard(topic)
+            self._stopped_by.discard(topic)
             self.get_logger().warning(
                 f'robot {self._id}: {topic} released; ' + (
-                    f'still stopped by {", ".join(sorted(self._held))}' if self._held
+                    f'still stopped by {", ".join(sorted(self._stopped_by))}' if self._stopped_by
                     else 'commands are applied again'))
 
     def _take_loop_command(self, t, values):
@@ -400,7 +400,7 @@ class RobotSimNode(ProjectNode):
     def _advance(self, command):
         """One period of physics under ``command``; False if the physics stopped."""
         t = self._k * self.period
-        if self._held:
+        if self._stopped_by:
             # Here, so both modes and every kind of command give way to it alike.
             command = (0.0, 0.0) if self._loop is None else False
         try:
