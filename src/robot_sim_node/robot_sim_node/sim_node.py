@@ -269,7 +269,7 @@ class RobotSimNode(ProjectNode):
         cheap): a second publisher there is seen before its first command is applied.
         """
         if not self._braking():
-            self.sources.alone(self._command_topic)
+            self.sources.look(self._command_topic)
         if self.mode == 'lockstep':
             if self.period_index(t) != self._k:
                 self.reject(self._command_topic, f'command for t = {t:.3f} s, but the period '
