@@ -5,6 +5,8 @@ about it."""
 
 import time
 
+from rclpy.serialization import serialize_message
+
 from formation_common.qos import EXCHANGE_QOS
 
 
@@ -18,3 +20,39 @@ def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=period_s / 4)
     return publisher
+
+
+def answer(node, executor, heard_type, heard_topic, msg_type, topic, reply, until,
+           qos=EXCHANGE_QOS):
+    """For every message heard on ``heard_topic`` (``heard_type``), publish
+    ``reply(msg)`` on ``topic`` (``msg_type``) at once, spinning ``executor`` until
+    ``until()``; return how many were published.
+
+    ``reply`` returns None to stay quiet; the publisher is created at its first
+    reply (a stranger that joins a running trial) and destroyed at the end (it
+    leaves). Where ``topic`` is the topic heard, the stranger's own messages are not
+    answered again.
+    """
+    state = {'publisher': None, 'sent': set(), 'count': 0}
+
+    def heard(msg):
+        if serialize_message(msg) in state['sent']:
+            return
+        out = reply(msg)
+        if out is None:
+            return
+        if state['publisher'] is None:
+            state['publisher'] = node.create_publisher(msg_type, topic, qos)
+        state['sent'].add(serialize_message(out))
+        state['publisher'].publish(out)
+        state['count'] += 1
+
+    subscription = node.create_subscription(heard_type, heard_topic, heard, qos)
+    try:
+        while not until():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.destroy_subscription(subscription)
+        if state['publisher'] is not None:
+            node.destroy_publisher(state['publisher'])
+    return state['count']

@@ -5,13 +5,25 @@ import json
 import math
 import subprocess
 import sys
+from collections import defaultdict
+from dataclasses import replace
+from pathlib import Path
 
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from attacks import play
+from attacks import answer, play
+from formation_common.qos import EXCHANGE_QOS
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-from robot_sim_node.conversions import odometry
+from formation_trials.metrics import compute_metrics
+from formation_trials.outputs import read_samples_csv, write_metrics_json, write_samples_csv
+from reference_generator.conversions import reference_from_msg, reference_to_msg
+from robot_sim_node.conversions import odometry, seconds, wheel_command
 from trial_checks import largest_difference, short_scenario, wait_for_subscribers
 
 
@@ -40,3 +52,197 @@ def test_nan_odometry_from_a_stranger_is_refused_and_the_trial_equals_the_clean_
     provenance = json.loads((out / 'provenance.json').read_text())
     assert provenance['finished'] is True
     assert provenance['runner_refused'].get('/robot_1/odom', 0) >= 1
+
+
+# --- a second publisher on a topic of one trusted source --------------------------------
+
+def start_runner(path, out, log_path):
+    """The trial runner of ``path`` into ``out`` as its own process, its output in ``log_path``."""
+    log = open(log_path, 'w')
+    return subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run', str(path),
+                             '--out', str(out), '--quiet'],
+                            stdout=log, stderr=subprocess.STDOUT, text=True)
+
+
+class Heard:
+    """The latest trial time [s] the stranger heard, and whether the trial is over for
+    it: the runner ended, or its last period has come (the stranger then leaves, as
+    the recorder waits for a recorded topic's publishers to go before it closes)."""
+
+    def __init__(self, runner, duration_s):
+        self.runner = runner
+        self.duration_s = duration_s
+        self.t = 0.0
+
+    def __call__(self):
+        return self.runner.poll() is not None or self.t >= self.duration_s - 1e-9
+
+
+def finish(runner, log_path, timeout=300):
+    """Wait for the runner; its exit status and output."""
+    try:
+        runner.wait(timeout=timeout)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+            runner.wait()
+    return runner.returncode, Path(log_path).read_text()
+
+
+def listen_to_diagnostics(node):
+    """``{node name: [DiagnosticStatus, ...]}``, filled while the test spins."""
+    heard = defaultdict(list)
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            heard[status.name].append(status)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, EXCHANGE_QOS)
+    return heard
+
+
+def reported(statuses, key):
+    """The value of ``key`` in the last of ``statuses`` that has it, or None."""
+    values = [v.value for status in statuses for v in status.values if v.key == key]
+    return values[-1] if values else None
+
+
+def equals_clean_run(out, path, tmp_path):
+    """samples.csv is that of the centralized simulation (which a clean lockstep trial
+    equals): every column bit for bit, but the heading, which the odometry carries as
+    a quaternion; and so are the figures of metrics.json."""
+    central = simulate(load_scenario(path))
+    clean = tmp_path / 'clean'
+    clean.mkdir()
+    write_samples_csv(central, clean / 'samples.csv')
+    trial, reference = read_samples_csv(out / 'samples.csv'), read_samples_csv(clean / 'samples.csv')
+    assert sorted(trial) == sorted(reference)
+    for rid, columns in reference.items():
+        for name, values in columns.items():
+            if name == 'yaw':
+                assert np.allclose(trial[rid][name], values, rtol=0.0, atol=1e-12)
+            else:
+                assert np.array_equal(trial[rid][name], values), (rid, name)
+    write_metrics_json(compute_metrics(central), clean / 'metrics.json')
+    metrics = json.loads((out / 'metrics.json').read_text())
+    for key, value in json.loads((clean / 'metrics.json').read_text()).items():
+        assert same_figures(metrics[key], value), key
+
+
+def same_figures(value, expected):
+    """Whether two JSON values are equal, numbers to the last few bits."""
+    if isinstance(expected, dict):
+        return value.keys() == expected.keys() and all(
+            same_figures(value[key], expected[key]) for key in expected)
+    if isinstance(expected, list):
+        return len(value) == len(expected) and all(map(same_figures, value, expected))
+    if isinstance(expected, float) and isinstance(value, (int, float)):
+        return value == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    return value == expected
+
+
+def test_odometry_of_a_second_publisher_in_another_frame_is_refused_everywhere(ros_node, tmp_path):
+    """The attack that once let the last message win: the real stamp, x + 3 m, frame
+    'garbage', on /robot_1/odom, each right after the dynamics node's own."""
+    node, executor = ros_node
+    diagnostics = listen_to_diagnostics(node)
+    path = short_scenario(tmp_path, duration_s=2.0)
+    out, log = tmp_path / 'trial', tmp_path / 'runner.log'
+    runner = start_runner(path, out, log)
+
+    heard = Heard(runner, 2.0)
+
+    def forged(msg):
+        heard.t = seconds(msg.header.stamp)
+        if heard.t < 0.5:
+            return None
+        msg.header.frame_id = 'garbage'
+        msg.pose.pose.position.x += 3.0
+        return msg
+    sent = answer(node, executor, Odometry, '/robot_1/odom', Odometry, '/robot_1/odom', forged,
+                  heard)
+    status, output = finish(runner, log)
+    assert status == 0, output[-3000:]
+    assert sent > 10 and 'Traceback' not in output
+    equals_clean_run(out, path, tmp_path)
+    provenance = json.loads((out / 'provenance.json').read_text())
+    assert provenance['runner_refused']['/robot_1/odom'] >= 1
+    assert provenance['second_publishers'] == {'/robot_1/odom': ['/test_probe']}
+    assert '/robot_1/odom has a second publisher: /test_probe' in output
+    # Each node that takes it noticed the stranger and refused its messages.
+    assert reported(diagnostics['/robot_1/formation_controller'], 'rejected odom')
+    for name in ('/robot_1/formation_controller', '/range_relay', '/lockstep_clock'):
+        assert reported(diagnostics[name], 'second publisher /robot_1/odom') == '/test_probe'
+    for name in ('/range_relay', '/lockstep_clock'):
+        assert reported(diagnostics[name], 'rejected /robot_1/odom')
+
+
+def test_a_second_publisher_of_wheel_torques_brakes_the_robot_and_ends_the_trial(
+        ros_node, tmp_path):
+    """300 N m on /robot_2/cmd_wheel_torque, stamped for the period robot 2's dynamics
+    node integrates next: within what the law itself commands, so no bound stops it.
+    The second publisher does: the robot brakes, the runner exits 1 naming both."""
+    node, executor = ros_node
+    diagnostics = listen_to_diagnostics(node)
+    path = short_scenario(tmp_path, duration_s=5.0)
+    out, log = tmp_path / 'trial', tmp_path / 'runner.log'
+    runner = start_runner(path, out, log)
+
+    heard = Heard(runner, 5.0)
+
+    def torque(msg):
+        heard.t = seconds(msg.header.stamp)
+        return wheel_command(heard.t, 300.0, 300.0) if heard.t >= 0.5 else None
+    sent = answer(node, executor, Odometry, '/robot_2/odom', JointState,
+                  '/robot_2/cmd_wheel_torque', torque, heard)
+    status, output = finish(runner, log)
+    assert status == 1, output[-3000:]
+    assert sent >= 1 and 'Traceback' not in output
+    assert ('UNSAFE: /robot_2/cmd_wheel_torque has a second publisher: /test_probe '
+            '(expected only /robot_2/formation_controller)') in output
+    statuses = diagnostics['/robot_2/robot_sim']
+    assert reported(statuses, 'second publisher /robot_2/cmd_wheel_torque') == '/test_probe'
+    assert statuses[-1].level == DiagnosticStatus.ERROR
+    # No stranger's torque reached the wheels: robot 2 was never faster than the law
+    # drives it in the clean run, and the trial ended well before its end.
+    samples = read_samples_csv(out / 'samples.csv')[2]
+    clean = simulate(load_scenario(path))
+    assert 0.5 < samples['t'][-1] < 5.0
+    assert np.max(np.abs(samples['v'])) <= np.max(np.abs(clean.v[:, clean.robot_ids.index(2)])) + 1e-9
+    provenance = json.loads((out / 'provenance.json').read_text())
+    assert provenance['exit_status'] == 1
+    assert provenance['second_publishers'] == {'/robot_2/cmd_wheel_torque': ['/test_probe']}
+
+
+def test_a_spoofed_reference_is_refused_and_never_recorded(ros_node, tmp_path):
+    """Each reference sample sent again 100 m off once the next one has come: the
+    controllers refuse it (its period is past; the attack once reached the record
+    only), and the runner keeps the first of each period, so the record is the
+    clean run's, x_ref too. (An echo sent at once can beat the generator's own
+    sample to a node of a loaded machine, and then wins the period: first valid is
+    whichever came first.)"""
+    node, executor = ros_node
+    diagnostics = listen_to_diagnostics(node)
+    path = short_scenario(tmp_path, duration_s=2.0)
+    out, log = tmp_path / 'trial', tmp_path / 'runner.log'
+    runner = start_runner(path, out, log)
+    heard, previous = Heard(runner, 2.0), []
+
+    def spoofed(msg):
+        previous.append(reference_from_msg(msg))
+        heard.t = previous[-1].t
+        if len(previous) < 2 or previous[-2].t < 0.5:
+            return None
+        return reference_to_msg(replace(previous[-2], x=previous[-2].x + 100.0))
+    sent = answer(node, executor, Float64MultiArray, '/reference', Float64MultiArray,
+                  '/reference', spoofed, heard)
+    status, output = finish(runner, log)
+    assert status == 0, output[-3000:]
+    assert sent > 10 and 'Traceback' not in output
+    equals_clean_run(out, path, tmp_path)
+    provenance = json.loads((out / 'provenance.json').read_text())
+    assert provenance['runner_refused']['/reference'] >= 1
+    assert provenance['second_publishers'] == {'/reference': ['/test_probe']}
+    for rid in (1, 2, 3, 4):
+        statuses = diagnostics[f'/robot_{rid}/formation_controller']
+        assert reported(statuses, 'rejected /reference')
+        assert reported(statuses, 'second publisher /reference') == '/test_probe'

@@ -1,6 +1,7 @@
 """The distributed system in real processes: the range relay, one robot's nodes
 started by hand, and whole trials in lockstep and in realtime."""
 
+import dataclasses
 import math
 import os
 import signal
@@ -11,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from lifecycle_msgs.msg import State, Transition
@@ -495,6 +497,55 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     assert diagnostics[-1].status[0].name == '/robot_1/formation_controller'
     assert diagnostics[-1].status[0].level == DiagnosticStatus.WARN
     assert commands and all(math.isfinite(tau) for cmd in commands for tau in cmd.effort)
+
+
+def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_second_publisher(
+        ros_processes, ros_node, tmp_path):
+    """Two publishers on /reference, each with a sample for period 0 (the second 100 m
+    off): the controller's law uses the first, refuses the second and counts it, and
+    reports the second publisher by its node name on /diagnostics."""
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='lockstep')
+    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
+                        '--params-file', str(params))
+    # The trusted publisher bears the reference generator's name; the other one is
+    # the stranger.
+    generator = rclpy.create_node('reference_generator', context=node.context)
+    stranger = rclpy.create_node('stranger', context=node.context)
+    broadcasts, diagnostics = [], []
+    node.create_subscription(Float64MultiArray, '/robot_1/radio/broadcast', broadcasts.append,
+                             EXCHANGE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, EXCHANGE_QOS)
+    reference = generator.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    spoof = stranger.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    fqn = ['/robot_1/formation_controller']
+    change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
+    assert wait_for_subscribers(node, executor, ['/reference'])
+    spin_until(executor, lambda: False, 0.5)
+    sample = scenario.reference.sample(0.0)
+    reference.publish(reference_to_msg(sample))
+    spin_until(executor, lambda: False, 0.3)
+    spoof.publish(reference_to_msg(dataclasses.replace(sample, x=sample.x + 100.0)))
+    spin_until(executor, lambda: False, 0.3)
+    spec = scenario.robot(1)
+    node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS).publish(
+        odometry(0.0, '/robot_1', *spec.initial_pose, 0.0, 0.0))
+    # Round 1 of period 0: nobody heard (the controller then runs phase 1 and broadcasts).
+    node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_states',
+                          EXCHANGE_QOS).publish(pack_records(STATE_FIELDS, []))
+    assert spin_until(executor, lambda: broadcasts, 5.0)
+    (record,) = unpack_records(broadcasts[0], BROADCAST_FIELDS)
+    assert record[BROADCAST_FIELDS.index('x_ref')] == sample.x + spec.offset[0]
+
+    def values():
+        return {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+    assert spin_until(executor, lambda: 'second publisher /reference' in values(), 5.0), values()
+    assert values()['rejected /reference'] == '1'
+    assert values()['second publisher /reference'] == '/stranger'
+    assert diagnostics[-1].status[0].level == DiagnosticStatus.WARN
 
 
 def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):
