@@ -6,6 +6,7 @@ about it."""
 import time
 
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from rclpy.serialization import serialize_message
 
 from formation_common.qos import EXCHANGE_QOS
 
@@ -32,3 +33,38 @@ def oversized_record(fields, values=999_990, fill=1.0):
                                           stride=len(fields))]
     msg.data = [fill] * (rows * len(fields))
     return msg
+
+def answer(node, executor, heard_type, heard_topic, msg_type, topic, reply, until,
+           qos=EXCHANGE_QOS):
+    """For every message heard on ``heard_topic`` (``heard_type``), publish
+    ``reply(msg)`` on ``topic`` (``msg_type``) at once, spinning ``executor`` until
+    ``until()``; return how many were published.
+
+    ``reply`` returns None to stay quiet; the publisher is created at its first
+    reply (a stranger that joins a running trial) and destroyed at the end (it
+    leaves). Where ``topic`` is the topic heard, the stranger's own messages are not
+    answered again.
+    """
+    state = {'publisher': None, 'sent': set(), 'count': 0}
+
+    def heard(msg):
+        if serialize_message(msg) in state['sent']:
+            return
+        out = reply(msg)
+        if out is None:
+            return
+        if state['publisher'] is None:
+            state['publisher'] = node.create_publisher(msg_type, topic, qos)
+        state['sent'].add(serialize_message(out))
+        state['publisher'].publish(out)
+        state['count'] += 1
+
+    subscription = node.create_subscription(heard_type, heard_topic, heard, qos)
+    try:
+        while not until():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.destroy_subscription(subscription)
+        if state['publisher'] is not None:
+            node.destroy_publisher(state['publisher'])
+    return state['count']
