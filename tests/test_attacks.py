@@ -383,10 +383,11 @@ def test_a_second_publisher_of_wheel_torques_brakes_the_robot_and_ends_the_trial
     assert reported(statuses, 'second publisher /robot_2/cmd_wheel_torque') == '/test_probe'
     assert statuses[-1].level == DiagnosticStatus.ERROR
     # No stranger's torque reached the wheels: robot 2 was never faster than the law
-    # drives it in the clean run, and the trial ended well before its end.
+    # drives it in the clean run, and the trial ended well before its end (as early as
+    # the period the stranger joined in, t = 0.5 s, when its first look sees it).
     samples = read_samples_csv(out / 'samples.csv')[2]
     clean = simulate(load_scenario(path))
-    assert 0.5 < samples['t'][-1] < 5.0
+    assert 0.5 <= samples['t'][-1] < 5.0
     assert np.max(np.abs(samples['v'])) <= np.max(np.abs(clean.v[:, clean.robot_ids.index(2)])) + 1e-9
     provenance = json.loads((out / 'provenance.json').read_text())
     assert provenance['exit_status'] == 1
