@@ -538,7 +538,7 @@ def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_sec
     node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_states',
                           EXCHANGE_QOS).publish(pack_records(STATE_FIELDS, []))
     assert spin_until(executor, lambda: broadcasts, 5.0)
-    (record,) = unpack_records(broadcasts[0], BROADCAST_FIELDS)
+    (record,) = unpack_records(broadcasts[0], BROADCAST_FIELDS, max_rows=1)
     assert record[BROADCAST_FIELDS.index('x_ref')] == sample.x + spec.offset[0]
 
     def values():
