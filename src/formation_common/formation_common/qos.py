@@ -23,10 +23,8 @@ LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: A latched state (a robot's stop, the e-stop): only the newest value matters, it is
 #: delivered reliably and kept for a subscriber that joins later (transient local, as
 #: ROS 2 latches ``/tf_static``). The monitor and the e-stop tool publish with it, and
-#: a dynamics node takes its own stop with it.
-STOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: a dynamics node takes its own stop with it. That is the profile of LATEST_QOS.
+STOP_QOS = LATEST_QOS
 
 #: What ``/e_stop`` is listened to with: volatile, so that every reliable publisher
 #: matches, also one that does not latch (``ros2 topic pub`` offers volatile unless
