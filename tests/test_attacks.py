@@ -356,11 +356,6 @@ def test_odometry_of_a_second_publisher_in_another_frame_is_refused_everywhere(r
         assert reported(diagnostics[name], 'rejected /robot_1/odom')
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'after the merge with the bounds work, the stranger, answering each odometry at once, '
-    'drives robot 2 periods ahead of the exchange; its controller now refuses those '
-    'future periods and the lockstep exchange can stall (exit 3) before the runner '
-    'reports the second publisher (exit 1): issue 13, open'))
 def test_a_second_publisher_of_wheel_torques_brakes_the_robot_and_ends_the_trial(
         ros_node, tmp_path):
     """300 N m on /robot_2/cmd_wheel_torque, stamped for the period robot 2's dynamics

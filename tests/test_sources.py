@@ -2,7 +2,7 @@
 topic, and which second publishers are news."""
 
 from formation_common.sources import (
-    UNKNOWN_NODE_NAME, Endpoint, Source, SourceWatch, endpoint, expected_publisher)
+    UNKNOWN_NODE_NAME, Endpoint, Source, SourceWatch, endpoint, expected_publisher, reported)
 
 ROBOT_SIM = Endpoint('/robot_2/robot_sim', 'aa')
 CONTROLLER = Endpoint('/robot_2/formation_controller', 'bb')
@@ -69,6 +69,14 @@ def test_a_second_publisher_is_reported_once_naming_topic_and_stranger():
     # It stays crowded after the stranger left: the robot keeps braking.
     assert watch.judge('/robot_2/cmd_wheel_torque', [CONTROLLER]) is None
     assert watch.crowded == {'/robot_2/cmd_wheel_torque'}
+
+
+def test_a_report_on_diagnostics_reads_back_as_the_second_publisher_it_reports():
+    found = watched().judge('/robot_2/cmd_wheel_torque', [CONTROLLER, STRANGER, ROBOT_SIM])
+    assert reported(*found.diagnostic()) == found
+    assert reported('rejected /robot_2/odom', '3') is None
+    assert reported('second publisher /not_ours', '/stranger') is None
+    assert reported('second publisher /robot_2/cmd_wheel_torque', '') is None
 
 
 def test_a_new_stranger_is_news_and_the_report_names_every_stranger():

@@ -147,6 +147,19 @@ class SecondPublisher:
         return DIAGNOSTIC_PREFIX + self.topic, ', '.join(self.strangers)
 
 
+def reported(key, value):
+    """The :class:`SecondPublisher` that a node's ``/diagnostics`` value ``key``:
+    ``value`` reports (:meth:`SecondPublisher.diagnostic`), or None when it reports
+    none or names a topic that is not the project's."""
+    if not key.startswith(DIAGNOSTIC_PREFIX):
+        return None
+    topic = key[len(DIAGNOSTIC_PREFIX):]
+    source = expected_publisher(topic)
+    if source is None or not value:
+        return None
+    return SecondPublisher(topic, source, tuple(value.split(', ')))
+
+
 class SourceWatch:
     """The topics a node takes from one trusted source each, and the second
     publishers seen on them so far.

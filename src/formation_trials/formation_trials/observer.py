@@ -11,7 +11,10 @@ It also looks at who publishes each topic the trial needs one publisher on
 :class:`formation_common.lifecycle.SourceGuard`): a second publisher is said once,
 naming the topic and the stranger, and kept for ``provenance.json``; one on a robot's
 command topic makes the trial unsafe (:attr:`TrialObserver.unsafe`): that robot's
-dynamics node brakes, and the runner ends the trial.
+dynamics node brakes, and the runner ends the trial. The dynamics node looks before
+every command it applies, so it can see a stranger that comes and goes between two
+of the runner's looks; what it reports on ``/diagnostics`` makes the trial unsafe
+too (:meth:`TrialObserver.take_reports`).
 
 A stamp far ahead of the trial is refused too: the runner keeps :attr:`now_s` at the
 first period it has not completed (lockstep) or at the time since it began to
@@ -25,6 +28,7 @@ was taken. Each record is decoded with a bound on its size (one record).
 
 from collections import Counter
 
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
@@ -32,6 +36,7 @@ from formation_common import names
 from formation_common.lifecycle import SourceGuard, quiet_subscription
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import RecordError
+from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
 from formation_controller.conversions import internals_from_msg
 from formation_trials.periods import PeriodLog
@@ -88,10 +93,22 @@ class TrialObserver(PeriodLog):
                                    lambda msg, rid=rid: self._on_loop(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
                            EXCHANGE_QOS)
+        quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self.take_reports,
+                           EXCHANGE_QOS)
 
     def last_look(self):
         """Look at every topic's publishers once more (the trial is over)."""
         self._sources.check(final=True)
+
+    def take_reports(self, msg):
+        """Take the second publishers on motor-command topics that the nodes report in
+        the DiagnosticArray ``msg``, as if the runner had seen them itself."""
+        for status in msg.status:
+            for value in status.values:
+                found = reported(value.key, value.value)
+                if (found is not None and found.source.motor
+                        and found.topic not in self.second_publishers):
+                    self._second_publisher(found)
 
     def _second_publisher(self, found):
         self.second_publishers[found.topic] = list(found.strangers)

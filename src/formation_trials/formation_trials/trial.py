@@ -430,6 +430,8 @@ class TrialRunner:
             rows = self._rows
             self._spin_ready(observer)
             self._check_processes(running=True)
+            if observer.unsafe is not None:  # before a stall its stranger may cause
+                break
             if self.mode == 'lockstep':
                 while rows < n_rows and observer.complete(rows):
                     rows += 1
