@@ -21,7 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from attacks import answer, oversized_record, play
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
 from formation_common.records import pack_records
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_controller.scenario import load_scenario
@@ -87,7 +87,7 @@ def test_a_million_values_on_the_relayed_broadcasts_are_refused_undecoded_and_th
     trial has robots), says so on /diagnostics, and the trial is the clean one."""
     node, executor = ros_node
     diagnostics = []
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, EXCHANGE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_QOS)
     path = short_scenario(tmp_path, duration_s=3.0)
     out = tmp_path / 'trial'
     runner = run_trial(path, out)
@@ -129,7 +129,7 @@ def robot_1_dynamics(ros_processes, ros_node, tmp_path, mode, *overrides):
     node.create_subscription(JointState, '/robot_1/joint_states', lambda msg: heard['wheels'].append(
         (seconds(msg.header.stamp), tuple(msg.effort))), EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', heard['diagnostics'].append,
-                             EXCHANGE_QOS)
+                             DIAGNOSTICS_QOS)
     fqn = ['/robot_1/robot_sim']
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
@@ -276,7 +276,7 @@ def listen_to_diagnostics(node):
     def on_diagnostics(msg):
         for status in msg.status:
             heard[status.name].append(status)
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, EXCHANGE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS)
     return heard
 
 

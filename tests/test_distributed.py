@@ -35,9 +35,10 @@ from formation_controller.simulation import make_radio, simulate
 from formation_common.records import pack_records, record_fields, unpack_records
 from formation_controller.robot_loop import FormationTorqueLoop
 from reference_generator.conversions import reference_to_msg
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
-from trial_checks import ROOT, largest_difference, scenario_file, spin_until, wait_for_subscribers
+from trial_checks import (ROOT, largest_difference, latest_status, refusals, scenario_file, spin_until,
+                          wait_for_subscribers)
 
 PERIOD = 0.01
 
@@ -450,7 +451,7 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     scenario = start_robot_1(ros_processes, tmp_path)
     commands, diagnostics = [], []
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', commands.append, EXCHANGE_QOS)
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, EXCHANGE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_QOS)
     odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
     reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
     casts = node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_broadcasts',
@@ -490,13 +491,10 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
         good_step(k)
 
     def counts():
-        if not diagnostics:
-            return {}
-        return {kv.key: int(kv.value) for kv in diagnostics[-1].status[0].values}
+        return refusals(diagnostics, '/robot_1/formation_controller')
     expected = {'rejected /reference': 2, 'rejected odom': 2, 'rejected radio/neighbour_broadcasts': 1}
     assert spin_until(executor, lambda: counts() == expected, 5.0), counts()
-    assert diagnostics[-1].status[0].name == '/robot_1/formation_controller'
-    assert diagnostics[-1].status[0].level == DiagnosticStatus.WARN
+    assert latest_status(diagnostics, '/robot_1/formation_controller').level == DiagnosticStatus.WARN
     assert commands and all(math.isfinite(tau) for cmd in commands for tau in cmd.effort)
 
 
@@ -518,7 +516,7 @@ def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_sec
     broadcasts, diagnostics = [], []
     node.create_subscription(Float64MultiArray, '/robot_1/radio/broadcast', broadcasts.append,
                              EXCHANGE_QOS)
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, EXCHANGE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_QOS)
     reference = generator.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
     spoof = stranger.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
     fqn = ['/robot_1/formation_controller']
@@ -542,11 +540,12 @@ def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_sec
     assert record[BROADCAST_FIELDS.index('x_ref')] == sample.x + spec.offset[0]
 
     def values():
-        return {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+        status = latest_status(diagnostics, '/robot_1/formation_controller')
+        return {} if status is None else {kv.key: kv.value for kv in status.values}
     assert spin_until(executor, lambda: 'second publisher /reference' in values(), 5.0), values()
     assert values()['rejected /reference'] == '1'
     assert values()['second publisher /reference'] == '/stranger'
-    assert diagnostics[-1].status[0].level == DiagnosticStatus.WARN
+    assert latest_status(diagnostics, '/robot_1/formation_controller').level == DiagnosticStatus.WARN
 
 
 def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):

@@ -270,3 +270,16 @@ def wait_for_subscribers(node, executor, topics, timeout=20.0, count=1):
     """Spin until every one of ``topics`` has at least ``count`` subscribers."""
     return spin_until(executor, lambda: all(node.count_subscribers(t) >= count for t in topics),
                       timeout)
+
+
+def latest_status(arrays, name):
+    """The newest DiagnosticStatus of the node ``name`` among DiagnosticArrays."""
+    statuses = [status for array in arrays for status in array.status if status.name == name]
+    return statuses[-1] if statuses else None
+
+
+def refusals(arrays, name):
+    """``{'rejected <topic>': count}`` of the newest status of the node ``name``."""
+    status = latest_status(arrays, name)
+    return {} if status is None else {kv.key: int(kv.value) for kv in status.values
+                                      if kv.key.startswith('rejected ')}

@@ -1,31 +1,64 @@
-"""The lifecycle base of every node of the project."""
+"""The lifecycle base of every node of the project: :class:`ProjectNode`."""
 
+import copy
+import time
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
+from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, TransitionCallbackReturn
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from formation_common import names
+from formation_common.health import InputHealth
 from formation_common.parameters import Param, ParameterError, check, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS
 from formation_common.sources import SourceWatch, endpoint
 
+#: The parameters every node of the project has.
+COMMON_PARAMETERS = (
+    Param('mode', 'lockstep', "time mode: 'lockstep' (sim time, /clock) or 'realtime'"),
+    Param('control_period_s', 0.01, 'control period [s]', low=0.0, positive=True),
+)
 
-def quiet_subscription(node, msg_type, topic, callback, qos, raw=False):
-    """A subscription without rclpy's default QoS-event handlers.
+#: Seconds between two of a node's statuses on ``/diagnostics`` (diagnostic_updater's
+#: default rate), on the steady clock: a paused or stalled ``/clock`` must not stop them.
+STATUS_PERIOD_S = 1.0
 
-    Those handlers are waitables that the single-threaded executor walks in Python
-    on every wake-up; on the project's fixed, matching QoS they never fire, and
-    leaving them out makes each wake-up markedly cheaper. ``raw``: the callback
-    gets the serialized message (bytes).
+
+def quiet_subscription(node, msg_type, topic, callback, qos, raw=False, **kwargs):
+    """A subscription without rclpy's default QoS-event handlers, but one that says
+    once, naming the topic and the policy, when a publisher's QoS is incompatible.
+
+    The default handlers are waitables that the executor walks on every wake-up;
+    leaving out all but one makes each wake-up cheaper, and the one kept is what a
+    user needs: otherwise such a publisher's data is missing without a word.
+    ``raw``: the callback gets the serialized message (bytes). ``kwargs`` go to
+    ``create_subscription`` (``qos_overriding_options``).
     """
     return node.create_subscription(
         msg_type, topic, callback, qos, raw=raw,
-        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        event_callbacks=SubscriptionEventCallbacks(
+            incompatible_qos=_incompatible_once(node, topic, 'publisher', 'offers'),
+            use_default_callbacks=False), **kwargs)
+
+
+def _incompatible_once(node, topic, other, verb):
+    """An incompatible-QoS event callback that logs its first event."""
+    said = []
+
+    def callback(event):
+        if not said:
+            said.append(True)
+            policy = getattr(event.last_policy_kind, 'name', event.last_policy_kind)
+            node.get_logger().warning(
+                f'{node.resolve_topic_name(topic)}: a {other} {verb} an incompatible QoS '
+                f'(policy {str(policy).replace("RMW_QOS_POLICY_", "")}); no messages pass '
+                'between them (said once)')
+    return callback
 
 
 class SourceGuard:
@@ -92,17 +125,44 @@ class SourceGuard:
 
 
 class ProjectNode(LifecycleNode):
-    """A lifecycle node of the project: ``mode`` and ``control_period_s`` declared,
-    configuration refused (back to unconfigured) with one clear log line.
+    """A lifecycle node of the project, its whole lifecycle as ros2/demos'
+    ``lifecycle_py`` has it.
 
-    Subclasses implement :meth:`configure` (declare the rest, build everything)
-    and may override :meth:`activate`; both return nothing or raise. A message a
-    node refuses goes through :meth:`reject`: counted per topic, logged (throttled)
-    and reported on ``/diagnostics``. A topic subscribed with ``sole=True`` must
+    - **Construction** declares every parameter (:meth:`parameters`, with
+      :data:`COMMON_PARAMETERS`), so ``ros2 param list`` shows them before
+      configure; a value the descriptor refuses is kept and refused, with its
+      reason, at configure. Parameters that depend on others (a robot loop's) are
+      declared by :meth:`configure` and stay declared.
+    - **configure** checks the values and creates the node's publishers,
+      subscriptions and timers (:meth:`configure`); refused, everything it created
+      is destroyed again and the node stays unconfigured (set a tunable value and
+      configure again, or restart it).
+    - **activate** / **deactivate**: the lifecycle publishers, then :meth:`activate`
+      / :meth:`deactivate`. An inactive node ignores its inputs (a subscription made
+      with :meth:`subscribe` passes nothing on unless ``inactive=True``) and
+      publishes nothing but ``/diagnostics``.
+    - **cleanup** destroys everything configure created (:meth:`cleanup` first), so
+      a following configure builds the next trial from a clean state;
+      **shutdown** does the same from any state.
+
+    Every node says how it is on ``/diagnostics`` once a second, in every state,
+    in diagnostic_updater's layout (one status: level, the node's name, a message,
+    ``hardware_id`` the robot's namespace or the node's name, values): its lifecycle
+    state, the rate and age of each input, refusals per topic, second publishers and
+    what :meth:`status_values` adds (timeouts in force, estimates). A refusal or a
+    second publisher is also reported at once.
+
+    A message a node refuses goes through :meth:`reject`: counted per topic,
+    logged (throttled) and reported. A topic subscribed with ``sole=True`` must
     have one publisher (:class:`SourceGuard`, :attr:`sources`): a second one is
-    logged once per stranger, reported on ``/diagnostics`` (value
-    ``second publisher <topic>`` naming the strangers; level ERROR for a motor
-    command, else WARN), and handed to :meth:`second_publisher`.
+    logged once per stranger, reported (value ``second publisher <topic>`` naming
+    the strangers; level ERROR for a motor command, else WARN), and handed to
+    :meth:`second_publisher`.
+
+    Every subscription and publisher takes QoS overrides from parameters
+    (rclpy's ``QoSOverridingOptions``: ``qos_overrides.<topic>.<kind>.<policy>``,
+    history, depth and reliability, read at configure) and says once when a peer's
+    QoS is incompatible (:func:`quiet_subscription`).
 
     Parameters declared ``read_only=False`` may be set while the node runs: a value
     that breaks its :class:`Param` rule is refused with the reason (rclpy itself
@@ -114,43 +174,195 @@ class ProjectNode(LifecycleNode):
     warning; rclpy's own service raises there, which ends the process.
     """
 
-    def subscribe(self, msg_type, topic, callback, qos, raw=False, sole=False):
-        """:func:`quiet_subscription` on this node; ``sole``: ``topic`` must have one
-        publisher, the one :func:`formation_common.sources.expected_publisher` names."""
-        subscription = quiet_subscription(self, msg_type, topic, callback, qos, raw)
+    def __init__(self, name, **kwargs):
+        super().__init__(name, **kwargs)
+        self.mode = None
+        self.period = None
+        self.active = False
+        #: The primary state's label, as ``ros2 lifecycle get`` prints it.
+        self.lifecycle_state = 'unconfigured'
+        self.rejected = Counter()
+        self.second_publishers = {}
+        self.sources = SourceGuard(self, self._second_publisher)
+        self.tunable = {}
+        #: Configured: the entities the node had before configure (the rest is the trial's).
+        self._owned = None
+        self._health = InputHealth(time.monotonic())
+        self._rates = []
+        self._diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS.name,
+                                                  DIAGNOSTICS_QOS)
+        declare(self, [*COMMON_PARAMETERS, *self.parameters()], check_values=False)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._parameters_set)
+        guard_change_state(self, self._change_state_if_offered)
+        self.create_timer(STATUS_PERIOD_S, self._status_tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # What subclasses implement.
+
+    def parameters(self):
+        """The node's :class:`~formation_common.parameters.Param` list, declared at
+        construction and read at configure (default: none beyond the common ones)."""
+        return []
+
+    def configure(self):
+        """Read the parameters and create the node's interfaces."""
+        raise NotImplementedError
+
+    def activate(self):
+        """Start the node's work (default: nothing beyond the lifecycle publishers)."""
+
+    def deactivate(self):
+        """Stop the node's work (default: nothing beyond the lifecycle publishers)."""
+
+    def cleanup(self):
+        """Let go of what is not a ROS entity (files, ...) before the entities that
+        configure created are destroyed (default: nothing)."""
+
+    def status_values(self):
+        """``[(key, value), ...]`` the node adds to its status (default: none)."""
+        return []
+
+    def parameters_changed(self, values):
+        """Apply ``{name: value}`` of tunable parameters just set (default: nothing)."""
+
+    def before_stop(self, executor):
+        """Called by :func:`formation_common.executor.run_node` when told to stop, before the node is destroyed
+        (default: nothing); ``executor`` still spins the node."""
+
+    # Interfaces.
+
+    def subscribe(self, msg_type, topic, callback, qos, raw=False, sole=False, inactive=False):
+        """:func:`quiet_subscription` on this node, QoS overridable by parameters;
+        its messages are counted for the status. ``sole``: ``topic`` must have one
+        publisher, the one :func:`formation_common.sources.expected_publisher` names.
+        ``inactive``: messages reach ``callback`` in the inactive state too (else
+        they are ignored until the node is active)."""
+        name = self.resolve_topic_name(topic)
+        health = self._health
+        health.expect(name)
+
+        def take(msg):
+            health.heard(name, time.monotonic())
+            if inactive or self.active:
+                callback(msg)
+        subscription = quiet_subscription(
+            self, msg_type, topic, take, copy.copy(qos), raw,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
         if sole:
             self.sources.add(topic)
         return subscription
 
     def publisher(self, msg_type, topic, qos):
-        """A lifecycle publisher without default QoS-event handlers (see :meth:`subscribe`)."""
+        """A lifecycle publisher, QoS overridable by parameters, that says once when
+        a subscriber's QoS is incompatible (see :func:`quiet_subscription`)."""
         return self.create_lifecycle_publisher(
-            msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+            msg_type, topic, copy.copy(qos),
+            event_callbacks=PublisherEventCallbacks(
+                incompatible_qos=_incompatible_once(self, topic, 'subscriber', 'asks for'),
+                use_default_callbacks=False),
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
 
-    def __init__(self, name, **kwargs):
-        super().__init__(name, **kwargs)
-        self.mode = None
-        self.period = None
-        self.rejected = Counter()
+    # The lifecycle.
+
+    def on_configure(self, state):
+        self.rejected.clear()
         self.second_publishers = {}
         self.sources = SourceGuard(self, self._second_publisher)
-        self.tunable = {}
-        self._diagnostics = self.publisher(DiagnosticArray, names.DIAGNOSTICS.name, EXCHANGE_QOS)
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._parameters_set)
-        self._change_state = self._service_change_state.callback
-        self._service_change_state.callback = self._change_state_if_offered
+        before = self._entities()
+        try:
+            common = declare(self, COMMON_PARAMETERS)
+            if common['mode'] not in names.MODES:
+                raise ParameterError(f"mode must be one of {names.MODES}, got {common['mode']!r}")
+            self.mode = common['mode']
+            self.period = common['control_period_s']
+            self.configure()
+        except (ParameterError, ParameterException, ValueError) as err:
+            self._destroy(self._new_since(before))
+            self.get_logger().error(f'configuration refused: {err}')
+            return TransitionCallbackReturn.FAILURE
+        # What configure and the node's callbacks create from now on is the trial's.
+        self._owned = before
+        self._entered('inactive')
+        return TransitionCallbackReturn.SUCCESS
 
-    def _change_state_if_offered(self, request, response):
-        offered = {t[0] for t in self._state_machine.available_transitions}
+    def on_activate(self, state):
+        result = super().on_activate(state)
+        self.active = True
+        self.activate()
+        self._entered('active')
+        return result
+
+    def on_deactivate(self, state):
+        self.active = False
+        self.deactivate()
+        result = super().on_deactivate(state)
+        self._entered('inactive')
+        return result
+
+    def on_cleanup(self, state):
+        self._release()
+        self._entered('unconfigured')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        if self.active:
+            self.active = False
+            self.deactivate()
+        self._release()
+        self._entered('finalized')
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release(self):
+        """Undo configure: :meth:`cleanup`, then destroy what it created."""
+        if self._owned is None:
+            return
+        self.cleanup()
+        self._destroy(self._new_since(self._owned))
+        self._owned = None
+        self._health.clear()
+        self.mode = None
+        self.period = None
+
+    def _entered(self, label):
+        self.lifecycle_state = label
+        self._publish_diagnostics()
+
+    def _entities(self):
+        return {kind: list(getattr(self, kind)) for kind in _ENTITY_KINDS}
+
+    def _new_since(self, before):
+        """The entities created since ``before`` (:meth:`_entities`)."""
+        return {kind: [e for e in getattr(self, kind) if all(e is not b for b in before[kind])]
+                for kind in _ENTITY_KINDS}
+
+    def _destroy(self, entities):
+        for publisher in entities['publishers']:
+            if isinstance(publisher, LifecyclePublisher):
+                self.destroy_lifecycle_publisher(publisher)
+            else:
+                self.destroy_publisher(publisher)
+        for subscription in entities['subscriptions']:
+            self.destroy_subscription(subscription)
+        for timer in entities['timers']:
+            self.destroy_timer(timer)
+        for client in entities['clients']:
+            self.destroy_client(client)
+        for service in entities['services']:
+            self.destroy_service(service)
+
+    def _change_state_if_offered(self, request, response, change_state):
+        offered = offered_transitions(self)
         # A request by label is checked by rclpy itself.
         if request.transition.label or request.transition.id in offered:
-            return self._change_state(request, response)
+            return change_state(request, response)
         self.get_logger().warning(
             f'change_state refused: transition {request.transition.id} is not offered in '
-            f'state {self._state_machine.current_state[1]!r}')
+            f'state {self.lifecycle_state!r}')
         response.success = False
         return response
+
+    # Parameters.
 
     def _validate_parameters(self, params):
         for param in params:
@@ -169,6 +381,8 @@ class ProjectNode(LifecycleNode):
         if values:
             self.get_logger().info(f'parameters set: {values}')
             self.parameters_changed(values)
+
+    # Refusals, second publishers and the status.
 
     def reject(self, topic, reason):
         """Refuse one message received on ``topic``: count it, log it, report it."""
@@ -192,6 +406,10 @@ class ProjectNode(LifecycleNode):
         return ('which message came from whom cannot be told: valid messages are taken '
                 'in order, and the stranger\'s may be among them')
 
+    def _status_tick(self):
+        self._rates = self._health.report(time.monotonic())
+        self._publish_diagnostics()
+
     def _publish_diagnostics(self):
         found = self.second_publishers.values()
         level = DiagnosticStatus.OK
@@ -199,65 +417,45 @@ class ProjectNode(LifecycleNode):
             level = DiagnosticStatus.WARN
         if any(f.source.motor for f in found):
             level = DiagnosticStatus.ERROR
-        message = (f'{sum(self.rejected.values())} messages refused' if self.rejected
-                   else 'no message refused')
+        message = self.lifecycle_state + '; ' + (
+            f'{sum(self.rejected.values())} messages refused' if self.rejected
+            else 'no message refused')
         if found:
             message += '; second publisher on ' + ', '.join(sorted(f.topic for f in found))
+        values = [(names.LIFECYCLE_STATE_KEY, self.lifecycle_state)]
+        if self._owned is not None:
+            values += self._rates + self.status_values()
+        values += [(f'rejected {topic}', str(count)) for topic, count in sorted(self.rejected.items())]
+        values += sorted(f.diagnostic() for f in found)
         status = DiagnosticStatus(
             level=level, name=self.get_fully_qualified_name(), message=message,
-            values=[KeyValue(key=f'rejected {topic}', value=str(count))
-                    for topic, count in sorted(self.rejected.items())]
-            + [KeyValue(key=key, value=value)
-               for key, value in sorted(f.diagnostic() for f in found)])
+            hardware_id=self.get_namespace().strip('/') or self.get_name(),
+            values=[KeyValue(key=key, value=str(value)) for key, value in values])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(msg)
 
-    def on_configure(self, state):
-        try:
-            common = declare(self, [
-                Param('mode', 'lockstep', "time mode: 'lockstep' (sim time, /clock) or 'realtime'"),
-                Param('control_period_s', 0.01, 'control period [s]', low=0.0, positive=True),
-            ])
-            if common['mode'] not in names.MODES:
-                raise ParameterError(f"mode must be one of {names.MODES}, got {common['mode']!r}")
-            self.mode = common['mode']
-            self.period = common['control_period_s']
-            self.configure()
-        except (ParameterError, ParameterException, ValueError) as err:
-            # The node stays unconfigured; its parameters stay declared, so it is
-            # restarted with corrected values rather than configured again.
-            self.get_logger().error(f'configuration refused: {err}')
-            return TransitionCallbackReturn.FAILURE
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_activate(self, state):
-        self.activate()
-        result = super().on_activate(state)
-        self._publish_diagnostics()
-        return result
-
-    def on_deactivate(self, state):
-        self.deactivate()
-        return super().on_deactivate(state)
-
-    def configure(self):
-        """Declare parameters and create the node's interfaces."""
-        raise NotImplementedError
-
-    def activate(self):
-        """Start the node's work (default: nothing beyond the lifecycle publishers)."""
-
-    def deactivate(self):
-        """Stop the node's work (default: nothing beyond the lifecycle publishers)."""
-
-    def parameters_changed(self, values):
-        """Apply ``{name: value}`` of tunable parameters just set (default: nothing)."""
-
-    def before_stop(self, executor):
-        """Called by :func:`formation_common.executor.run_node` when told to stop, before the node is destroyed
-        (default: nothing); ``executor`` still spins the node."""
-
     def period_index(self, t):
         """The control period whose start is trial time ``t`` [s]."""
         return round(t / self.period)
+
+
+#: What :meth:`ProjectNode.on_cleanup` destroys: rclpy.node.Node's public views.
+_ENTITY_KINDS = ('publishers', 'subscriptions', 'timers', 'clients', 'services')
+
+
+# rclpy (7.1) leaves no public way to answer a lifecycle request itself or to ask which
+# transitions the current state offers; these two functions are the only places that
+# reach into LifecycleNode, and tests/test_lifecycle.py fails if that changes.
+
+def guard_change_state(node, guard):
+    """Route ``node``'s ``change_state`` service through ``guard(request, response,
+    change_state)``, where ``change_state`` is rclpy's own handler."""
+    service = node._service_change_state
+    change_state = service.callback
+    service.callback = lambda request, response: guard(request, response, change_state)
+
+
+def offered_transitions(node):
+    """The ids of the transitions ``node``'s current state offers."""
+    return {t[0] for t in node._state_machine.available_transitions}

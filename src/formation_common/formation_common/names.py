@@ -90,6 +90,9 @@ NEIGHBOUR_STATES = Topic('radio/neighbour_states', RECORD_TYPE)
 NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', RECORD_TYPE)
 INTERNALS = Topic('internals', RECORD_TYPE)
 
+#: The value of every node's status that names its lifecycle state.
+LIFECYCLE_STATE_KEY = 'lifecycle state'
+
 # The keys of the values of the clock owner's stall report (its ERROR status on
 # /diagnostics), which the runner reads.
 #: The period time [s] at which the lockstep exchange stalled.

@@ -5,6 +5,7 @@ import math
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 
 class ParameterError(ValueError):
@@ -32,37 +33,59 @@ class Param:
     finite: bool = True
 
 
-def declare(node, params):
-    """Declare ``params`` on ``node`` and return ``{name: value}``, checked.
+def declare(node, params, check_values=True):
+    """Declare those of ``params`` that ``node`` has not declared yet, and return
+    ``{name: value}``, checked (``check_values``; else ``{}``).
+
+    A value the descriptor refuses (out of its range, or of another type) is kept
+    with a descriptor that admits it, so that the check, not rclpy, refuses it with
+    its reason, and the node can say so at configure rather than fail to start.
 
     Raises
     ------
     ParameterError
-        Naming the parameter, for a value out of range, of the wrong length, or
-        not finite.
+        Naming the parameter, for a value out of range, of the wrong type or
+        length, or not finite.
     """
     values = {}
     for spec in params:
-        descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-        if spec.low is not None or spec.high is not None:
-            scalar = spec.default[0] if isinstance(spec.default, list) and spec.default else spec.default
-            if isinstance(scalar, int) and not isinstance(scalar, bool):
-                descriptor.integer_range = [IntegerRange(
-                    from_value=int(spec.low if spec.low is not None else -2**62),
-                    to_value=int(spec.high if spec.high is not None else 2**62), step=0)]
-            else:
-                descriptor.floating_point_range = [FloatingPointRange(
-                    from_value=float(spec.low if spec.low is not None else -1e300),
-                    to_value=float(spec.high if spec.high is not None else 1e300), step=0.0)]
-        value = node.declare_parameter(spec.name, spec.default, descriptor).value
-        values[spec.name] = check(spec, value)
-        if not spec.read_only and hasattr(node, 'tunable'):
-            node.tunable[spec.name] = spec
+        if not node.has_parameter(spec.name):
+            _declare(node, spec)
+        if check_values:
+            values[spec.name] = check(spec, node.get_parameter(spec.name).value)
     return values
 
 
+def _declare(node, spec):
+    descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    if spec.low is not None or spec.high is not None:
+        scalar = spec.default[0] if isinstance(spec.default, list) and spec.default else spec.default
+        if isinstance(scalar, int) and not isinstance(scalar, bool):
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(spec.low if spec.low is not None else -2**62),
+                to_value=int(spec.high if spec.high is not None else 2**62), step=0)]
+        else:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.low if spec.low is not None else -1e300),
+                to_value=float(spec.high if spec.high is not None else 1e300), step=0.0)]
+    try:
+        node.declare_parameter(spec.name, spec.default, descriptor)
+    except (InvalidParameterValueException, InvalidParameterTypeException):
+        node.declare_parameter(spec.name, spec.default, ParameterDescriptor(
+            description=spec.description, read_only=spec.read_only, dynamic_typing=True))
+    if not spec.read_only and hasattr(node, 'tunable'):
+        node.tunable[spec.name] = spec
+
+
 def check(spec, value):
+    """``value`` of the parameter ``spec`` if it keeps the rule (an integer stands
+    for a float); else ParameterError naming the parameter and the reason."""
     items = list(value) if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else None
+    have, want = _kind(value), _kind(spec.default)
+    if have != want and not (want in (float, (float,)) and have in (int, (int,))) and not (
+            isinstance(have, tuple) and isinstance(want, tuple) and not (have and want)):
+        raise ParameterError(f'{spec.name} must be {_KIND_TEXT.get(want, "")}, '
+                             f'got {str(value)[:40]!r}')
     if items is not None and spec.length is not None and len(items) != spec.length:
         raise ParameterError(f'{spec.name} must have {spec.length} entries, got {len(items)}')
     for item in (items if items is not None else [value]):
@@ -75,5 +98,19 @@ def check(spec, value):
             if spec.positive and not item > 0:
                 raise ParameterError(f'{spec.name} must be > 0, got {item}')
     return items if items is not None else value
+
+
+def _kind(value):
+    """The parameter type of ``value``: a scalar type, or a 1-tuple for an array."""
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        items = list(value)
+        return (_kind(items[0]),) if items else ()
+    return bool if isinstance(value, bool) else int if isinstance(value, int) else \
+        float if isinstance(value, float) else str if isinstance(value, str) else type(value)
+
+
+_KIND_TEXT = {bool: 'a bool', int: 'an integer', float: 'a number', str: 'a string',
+              (bool,): 'a bool array', (int,): 'an integer array', (float,): 'a number array',
+              (str,): 'a string array'}
 
 

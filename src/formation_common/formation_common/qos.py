@@ -7,24 +7,21 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 #: subscription matched a moment after the first message (discovery at start-up)
 #: still gets it (transient local): otherwise the exchange waits forever. /clock
 #: uses it too; rclpy's own time source subscribes volatile, which it also serves.
+#: A node of the exchange needs one message per topic and period and is never more
+#: than two periods behind (each waits for the others); the depth is for the
+#: readers outside it, the runner and the recorder, which may fall behind on a busy
+#: machine: 100 messages are 2 s of a 50 Hz topic.
 EXCHANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: A realtime subscriber for which only the newest sample matters (a controller's own
-#: odometry, which each triggers a run of the law): with a depth of one, samples that
-#: queue up while the process is starved of CPU are replaced rather than worked
-#: through one by one, each older than the last. It matches every EXCHANGE_QOS
-#: publisher (depth is the reader's own).
-LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
 #: A latched state (a robot's stop, the e-stop): only the newest value matters, it is
 #: delivered reliably and kept for a subscriber that joins later (transient local, as
 #: ROS 2 latches ``/tf_static``). The monitor and the e-stop tool publish with it, and
-#: a dynamics node takes its own stop with it. That is the profile of LATEST_QOS.
-STOP_QOS = LATEST_QOS
+#: a dynamics node of a lockstep trial takes its own stop with it.
+STOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: What ``/e_stop`` is listened to with: volatile, so that every reliable publisher
 #: matches, also one that does not latch (``ros2 topic pub`` offers volatile unless
@@ -35,3 +32,55 @@ STOP_QOS = LATEST_QOS
 E_STOP_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
+
+# Realtime is the mode that nodes which are not ours feed (a robot driver's odometry,
+# a user's reference): there every subscription is volatile, so that a publisher with
+# rclpy's default QoS (reliable, volatile, depth 10) matches; the project's own
+# publishers stay transient local (a late subscriber still gets the last values), which
+# a volatile reader matches too. A sensor-like input is best effort (REP-2003: a
+# best-effort reader matches reliable and best-effort writers alike).
+
+#: Realtime: odometry (a sensor), newest only (see LATEST_QOS for why one).
+SENSOR_LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                               reliability=ReliabilityPolicy.BEST_EFFORT,
+                               durability=DurabilityPolicy.VOLATILE)
+
+#: Realtime: odometry for a node that follows every robot (relay, monitor, markers).
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Realtime: a command or a reference, of which the newest is what is used.
+NEWEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Realtime: the radio's records (several per period may be queued for one reader).
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: ``/diagnostics``, published and read in every state and mode: rclpy's default
+#: profile, what diagnostic_aggregator and rqt_robot_monitor use.
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
+#: A trial-long value a late joiner needs (the scenario, provenance, a robot's
+#: description): transient local, depth 1.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Input roles: what a subscription is in realtime. Lockstep takes every input with
+#: EXCHANGE_QOS: a closed, deterministic world of the project's own nodes, where
+#: nothing may be lost.
+REALTIME_INPUTS = {'sensor_latest': SENSOR_LATEST_QOS, 'sensor': SENSOR_QOS,
+                   'newest': NEWEST_QOS, 'stream': STREAM_QOS, 'stop': E_STOP_LISTEN_QOS}
+
+
+def input_qos(mode, role):
+    """The QoS of a subscription of ``role`` (a key of :data:`REALTIME_INPUTS`) in
+    time ``mode``; raises KeyError for an unknown role."""
+    realtime = REALTIME_INPUTS[role]
+    return realtime if mode == 'realtime' else (STOP_QOS if role == 'stop' else EXCHANGE_QOS)

@@ -16,24 +16,25 @@ The node stays thin: it declares :func:`parameters` and hands every command to
 """
 
 from geometry_msgs.msg import TwistStamped
-from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
 from formation_common.parameters import Param, ParameterError
-from formation_common.qos import EXCHANGE_QOS, LATEST_QOS
+from formation_common.qos import EXCHANGE_QOS, NEWEST_QOS, SENSOR_LATEST_QOS
 from formation_controller import conversions
 from formation_controller.velocity_output import VelocityLimiter, VelocityLimitError, VelocityLimits
 from robot_sim_node import conversions as sim_conversions
 
 #: The subscriptions ``odom_qos`` offers: the project's exchange QoS (its dynamics
-#: node publishes reliable, transient local), the same with a queue of one (only the
-#: newest state is worth a run of the law), or one that matches any publisher.
-ODOM_QOS = {'exchange': EXCHANGE_QOS, 'latest': LATEST_QOS, 'sensor': qos_profile_sensor_data}
+#: node publishes reliable, transient local), reliable and volatile with a queue of
+#: one (only the newest state is worth a run of the law), or the same best effort
+#: (REP-2003's sensor data: matches any publisher).
+ODOM_QOS = {'exchange': EXCHANGE_QOS, 'latest': NEWEST_QOS, 'sensor': SENSOR_LATEST_QOS}
 #: What an empty ``odom_qos`` means in each mode: lockstep takes every period's
-#: state; realtime skips the states that queued up while the process was starved.
-ODOM_QOS_OF_MODE = {'lockstep': 'exchange', 'realtime': 'latest'}
+#: state; realtime skips the states that queued up while the process was starved,
+#: and takes them from any publisher, as a robot driver's may be best effort.
+ODOM_QOS_OF_MODE = {'lockstep': 'exchange', 'realtime': 'sensor'}
 STAMPS = ('trial', 'now')
 
 
@@ -45,9 +46,9 @@ def parameters():
         Param('world_frame', sim_conversions.WORLD_FRAME,
               'frame_id odometry must carry; other odometry is refused'),
         Param('odom_qos', '', "QoS of the odom subscription: 'exchange' (reliable, "
-                              "transient local), 'latest' (the same, a queue of one), "
-                              "'sensor' (best effort, volatile: matches any publisher) "
-                              "or '' (lockstep 'exchange', realtime 'latest')"),
+                              "transient local, depth 100), 'latest' (reliable, volatile, a "
+                              "queue of one), 'sensor' (the same, best effort: matches any "
+                              "publisher) or '' (lockstep 'exchange', realtime 'sensor')"),
         Param('effort_topic', names.EFFORT_COMMANDS.name, 'output effort: the command topic'),
         Param('joints', list(sim_conversions.WHEELS),
               "output effort: the effort controller's joints, in its order"),

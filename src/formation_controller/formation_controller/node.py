@@ -37,7 +37,7 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   Triggering on the state rather than on a timer of its own keeps the loop delay
   to the transport time: with a second free-running timer, the odometry used was up
   to a period old and one trial in three diverged during the crossing. The own
-  odometry is taken with a queue of one (:data:`formation_common.qos.LATEST_QOS`):
+  odometry is taken with a queue of one (``odom_qos``, :mod:`formation_controller.command_output`):
   states that pile up while the process is starved of CPU are skipped, not each run
   through the law late.
 
@@ -93,7 +93,7 @@ from reference_generator.conversions import reference_from_msg
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS, input_qos
 from formation_common.stamps import StampWindow, period_refusal, relayed_refusal
 from robot_sim_node import conversions as sim_conversions
 
@@ -107,11 +107,10 @@ class FormationControllerNode(ProjectNode):
 
     def __init__(self, **kwargs):
         super().__init__(names.CONTROLLER_NODE, **kwargs)
-        self._stopped_reason = None
-        self._violation = None
+        self._watchdog = None
 
-    def configure(self):
-        p = declare(self, [
+    def parameters(self):
+        return [
             Param('robot_id', 0, 'robot id', low=0),
             Param('offset_m', [0.0, 0.0], 'formation offset l_i [m]', length=2),
             Param('wheel_radius_m', 0.15, 'wheel radius r [m]', low=0.0, positive=True),
@@ -143,7 +142,12 @@ class FormationControllerNode(ProjectNode):
                   "or 'robot' (the kinematic command on robot_loop/command)"),
             Param('neighbour_prediction', False,
                   'advance neighbours from their stamp to the instant of use'),
-        ])
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
+        self._stopped_reason = None
+        self._violation = None
         if p['torque_loop.at'] not in TORQUE_LOOP_SITES:
             raise ParameterError(f"torque_loop.at must be one of {TORQUE_LOOP_SITES}, "
                                  f"got {p['torque_loop.at']!r}")
@@ -203,12 +207,12 @@ class FormationControllerNode(ProjectNode):
         self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
         self.subscribe(Odometry, names.ODOM.name, self._on_odom,
                        command_output.odom_qos(p, self.mode), sole=True)
-        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS,
-                       sole=True)
-        self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_states,
-                       EXCHANGE_QOS, sole=True)
-        self.subscribe(Float64MultiArray, names.NEIGHBOUR_BROADCASTS.name, self._on_broadcasts,
-                       EXCHANGE_QOS, sole=True)
+        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference,
+                       input_qos(self.mode, 'newest'), sole=True)
+        for topic, callback in ((names.NEIGHBOUR_STATES.name, self._on_states),
+                                (names.NEIGHBOUR_BROADCASTS.name, self._on_broadcasts)):
+            self.subscribe(Float64MultiArray, topic, callback, input_qos(self.mode, 'stream'),
+                           sole=True)
 
     def activate(self):
         if self.mode == 'realtime':
@@ -222,6 +226,21 @@ class FormationControllerNode(ProjectNode):
         if self._watchdog is not None:
             self.destroy_timer(self._watchdog)
             self._watchdog = None
+
+    def status_values(self):
+        known = self._known or []
+        values = [('theta_hat', ' '.join(f'{v:.4g}' for v in self._ctrl.theta_hat)),
+                  ('neighbours heard', ' '.join(str(kn.neighbour.id) for kn in known
+                                                if kn.source == 'heard') or 'none'),
+                  ('neighbours remembered', ' '.join(str(kn.neighbour.id) for kn in known
+                                                     if kn.source != 'heard') or 'none'),
+                  ('stopped', self._stopped_reason or 'no')]
+        if self.mode == 'realtime':
+            values += [('reference timeout [s]', f'{self._reference_timeout_ns * 1e-9:g}'),
+                       ('state timeout [s]', f'{self._state_timeout_ns * 1e-9:g}')]
+        else:
+            values.append(('period', str(self._k)))
+        return values
 
     def parameters_changed(self, values):
         if 'reference_timeout_s' in values:
@@ -277,6 +296,11 @@ class FormationControllerNode(ProjectNode):
             return
         if self._store(names.REFERENCE.name, self._ref, ref.t, ref):
             now_ns = self.get_clock().now().nanoseconds
+            if (self._reference_received_ns is not None
+                    and now_ns - self._reference_received_ns > self._reference_timeout_ns):
+                # The reference was stale (paused, or its generator restarted): its
+                # clock is learnt anew, the pause having shifted it.
+                self._reference_clock = ClockOffset()
             self._reference_received_ns = now_ns
             self._reference_clock.hear(now_ns, ref.t)
 

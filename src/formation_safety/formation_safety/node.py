@@ -31,7 +31,7 @@ from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import E_STOP_LISTEN_QOS, LATEST_QOS, STOP_QOS
+from formation_common.qos import E_STOP_LISTEN_QOS, STOP_QOS, input_qos
 from formation_safety import conversions
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, StopMonitor
 
@@ -42,12 +42,11 @@ class CollisionMonitorNode(ProjectNode):
     def __init__(self, **kwargs):
         super().__init__(names.COLLISION_MONITOR_NODE, **kwargs)
         self._monitor = None
-        self._stops = {}
         self._timer = None
         self._origin_s = 0.0
 
-    def configure(self):
-        p = declare(self, [
+    def parameters(self):
+        return [
             Param('robot_ids', [0], 'ids of every robot to watch'),
             Param('safety_radii_m', [1.0], 'their safety radii R_i [m], in the order of '
                   'robot_ids', low=0.0, positive=True),
@@ -56,7 +55,10 @@ class CollisionMonitorNode(ProjectNode):
             Param('odom_timeout_s', DEFAULT_ODOM_TIMEOUT_S, 'stop a robot whose odometry has '
                   'not come for this long [s, on the node clock: the trial time in lockstep, '
                   'where it cannot trip]', low=0.0, positive=True),
-        ])
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
         ids = [int(rid) for rid in p['robot_ids']]
         if len(p['safety_radii_m']) != len(ids) or len(set(ids)) != len(ids):
             raise ParameterError(f'robot_ids must be distinct and safety_radii_m give one radius '
@@ -64,12 +66,15 @@ class CollisionMonitorNode(ProjectNode):
                                  f'{len(p["safety_radii_m"])} radii')
         self._monitor = StopMonitor(dict(zip(ids, p['safety_radii_m'])), p['clearance_m'],
                                     p['odom_timeout_s'])
+        self._stops = {}
         for rid in ids:
             topic = names.robot_topic(rid, names.SAFETY_STOP)
             self._stops[rid] = self.publisher(Bool, topic, STOP_QOS)
-            self.subscribe(Bool, topic, lambda msg, rid=rid: self._on_stop(rid, msg), STOP_QOS)
+            self.subscribe(Bool, topic, lambda msg, rid=rid: self._on_stop(rid, msg),
+                           input_qos(self.mode, 'stop'))
             self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
-                           lambda msg, rid=rid: self._on_odom(rid, msg), LATEST_QOS)
+                           lambda msg, rid=rid: self._on_odom(rid, msg),
+                           input_qos(self.mode, 'sensor'))
         self.subscribe(Bool, names.E_STOP.name, self._on_e_stop, E_STOP_LISTEN_QOS)
         self._set_origin()
         self.get_logger().info(f'watching robots {ids}: clearance below {p["clearance_m"]:g} m '
@@ -101,7 +106,7 @@ class CollisionMonitorNode(ProjectNode):
         return self.get_clock().now().nanoseconds * 1e-9 - self._origin_s
 
     def _active(self):
-        return self._diagnostics.is_activated
+        return self.active
 
     def _on_odom(self, rid, msg):
         if not self._active():

@@ -39,7 +39,7 @@ from reference_generator.conversions import reference_from_msg
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import input_qos
 from robot_sim_node.conversions import WORLD_FRAME, planar_state
 from robot_sim_node.frames import yaw_to_quaternion
 from robot_sim_node.radio import hears
@@ -137,17 +137,20 @@ class TrialMarkersNode(ProjectNode):
 
     def __init__(self, name='trial_markers', **kwargs):
         super().__init__(name, **kwargs)
+        self._pub = None
+
+    def parameters(self):
+        return [
+            Param('scenario_file', '', 'scenario of the trial (empty: from /trial/scenario)'),
+            Param('rate_hz', 10.0, 'pictures per wall second', low=0.0, positive=True),
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
         self._scenario = None
         self._states = {}
         self._stamp = None
         self._reference = None
-        self._pub = None
-
-    def configure(self):
-        p = declare(self, [
-            Param('scenario_file', '', 'scenario of the trial (empty: from /trial/scenario)'),
-            Param('rate_hz', 10.0, 'pictures per wall second', low=0.0, positive=True),
-        ])
         self._pub = self.publisher(MarkerArray, MARKER_TOPIC, MARKER_QOS)
         if p['scenario_file']:
             try:
@@ -155,7 +158,8 @@ class TrialMarkersNode(ProjectNode):
             except ScenarioError as err:
                 raise ParameterError(str(err)) from None
         else:
-            self.subscribe(String, SCENARIO_TOPIC, self._on_scenario, MARKER_QOS)
+            # The latched scenario comes at once, before the node is active.
+            self.subscribe(String, SCENARIO_TOPIC, self._on_scenario, MARKER_QOS, inactive=True)
         self.create_timer(1.0 / p['rate_hz'], self._publish,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -171,8 +175,9 @@ class TrialMarkersNode(ProjectNode):
         self._scenario = scenario
         for spec in scenario.robots:
             self.subscribe(Odometry, names.robot_topic(spec.id, names.ODOM),
-                           partial(self._on_odom, spec.id), EXCHANGE_QOS)
-        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference, EXCHANGE_QOS)
+                           partial(self._on_odom, spec.id), input_qos(self.mode, 'sensor'))
+        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference,
+                       input_qos(self.mode, 'newest'))
 
     def _on_odom(self, rid, msg):
         _, x, y, yaw, _, _ = planar_state(msg)

@@ -34,7 +34,7 @@ from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
 from formation_common.lifecycle import SourceGuard, quiet_subscription
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
 from formation_common.records import RecordError
 from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
@@ -94,7 +94,7 @@ class TrialObserver(PeriodLog):
         quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
                            EXCHANGE_QOS)
         quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self.take_reports,
-                           EXCHANGE_QOS)
+                           DIAGNOSTICS_QOS)
 
     def last_look(self):
         """Look at every topic's publishers once more (the trial is over)."""

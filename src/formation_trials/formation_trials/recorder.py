@@ -39,7 +39,7 @@ from formation_trials.params import dump_params
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
@@ -102,22 +102,14 @@ class TrialRecorderNode(ProjectNode):
     def __init__(self, name='trial_recorder', **kwargs):
         super().__init__(name, **kwargs)
         self._bag = None
-        self._recorded = {}
-        self._pending = set()
-        self._unrecordable = set()
-        self._all = False
-        self._linger_s = 0.0
-        self._last_ns = {}
-        # While stopping: the topics that still have a publisher, and the messages
-        # taken from the others (what is left of the trial in flight).
-        self._live = set()
-        self._drained = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.written = 0
 
-    def configure(self):
-        p = declare(self, [
-            Param('bag_path', '', 'bag directory to create; it must not exist'),
+    def parameters(self):
+        return [
+            Param('bag_path', '', 'bag directory to create at configure; it must not exist '
+                                  '(set a new one before configuring the next trial)',
+                  read_only=False),
             Param('topics', [''], 'topics to record'),
             Param('types', [''], 'their types (package/msg/Type), in the order of topics; '
                                  'empty: taken from the graph when the topic appears'),
@@ -133,7 +125,19 @@ class TrialRecorderNode(ProjectNode):
             Param('command_line', '', 'command that started the trial, for the provenance'),
             Param('trial_mode', '', 'lockstep or realtime, for the provenance'),
             Param('provenance_extra', '{}', 'JSON object merged into the provenance'),
-        ])
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
+        self._recorded = {}
+        self._pending = set()
+        self._unrecordable = set()
+        self._last_ns = {}
+        # While stopping: the topics that still have a publisher, and the messages
+        # taken from the others (what is left of the trial in flight).
+        self._live = set()
+        self._drained = 0
+        self.written = 0
         topics = [t for t in p['topics'] if t]
         types = [t for t in p['types'] if t]
         if types and len(types) != len(topics):
@@ -152,7 +156,8 @@ class TrialRecorderNode(ProjectNode):
             # Topics given with their types are the trial's own, all published with
             # the exchange QoS; they are subscribed at once, before any publisher exists.
             for topic, type_name in zip(topics, types):
-                self._subscribe(topic, type_name, [qos_settings(EXCHANGE_QOS)])
+                self._subscribe(topic, type_name, [qos_settings(
+                    DIAGNOSTICS_QOS if topic == names.DIAGNOSTICS.name else EXCHANGE_QOS)])
         except (BagError, UnknownType, OSError) as err:
             raise ParameterError(str(err)) from None
         self._pending = {t for t in topics if t not in self._recorded}
@@ -186,7 +191,7 @@ class TrialRecorderNode(ProjectNode):
         self._bag.add_topic(topic, type_name, offered)
         self._recorded[topic] = self.subscribe(
             cls, topic, lambda data, topic=topic: self._on_message(topic, data),
-            matching_subscription_qos(offered), raw=True)
+            matching_subscription_qos(offered), raw=True, inactive=True)
 
     def _on_message(self, topic, data):
         now = time.time_ns()
@@ -240,14 +245,20 @@ class TrialRecorderNode(ProjectNode):
                 f'closing the bag while {len(busy)} topic(s) still publish: {", ".join(busy)}')
             self._bag.set_custom_data(STILL_PUBLISHING_KEY, ','.join(busy))
 
+    def cleanup(self):
+        self._close()
+
     def destroy_node(self):
+        self._close()
+        super().destroy_node()
+
+    def _close(self):
         if self._bag is not None:
             self._bag.close()
             self._bag = None
             # Its own cost, for whoever weighs recording against the trial's load.
             self.get_logger().info(f'bag closed: {self.written} messages; recorder CPU '
                                    f'{time.process_time():.1f} s')
-        super().destroy_node()
 
 
 def main(args=None):

@@ -73,7 +73,7 @@ from formation_safety.conversions import stops_in
 from formation_safety.stops import MonitorSettings
 from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS
 
 EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
@@ -264,7 +264,7 @@ class TrialRunner:
                 proc.start(params_file, env, log_dir, self.enclave_prefix)
             observer = TrialObserver(node, self.scenario, self._say, self.mode)
             quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
-                               EXCHANGE_QOS)
+                               DIAGNOSTICS_QOS)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
             hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)

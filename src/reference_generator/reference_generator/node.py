@@ -4,7 +4,10 @@ Each message is one record of :data:`reference_generator.conversions.REFERENCE_F
 q_od, its derivatives up to jerk, phi_od, u_od and their first two derivatives at
 trial time ``t``. Lockstep: one sample per ``/clock`` tick, at ``t = k * period``
 computed from the period index. Realtime: a timer samples at ``now - start``, trial
-time starting when the node is activated.
+time starting when the node is first activated; deactivated, it pauses the trial's
+reference, and activated again it goes on from the instant it paused at (the start
+instant shifts by the pause), so a controller sees a reference that went stale for
+the pause, never one that went back.
 """
 
 import math
@@ -22,6 +25,8 @@ from formation_common.qos import EXCHANGE_QOS
 from reference_generator.trajectories import CONFIG_KEYS, TrajectoryError, from_config
 
 _VECTOR_KEYS = {'center_m', 'start_m', 'velocity_mps'}
+#: Every trajectory parameter of every type.
+_KEYS = sorted({key for kind_keys in CONFIG_KEYS.values() for key in kind_keys})
 _UNSET = math.nan
 
 
@@ -31,24 +36,27 @@ class ReferenceGeneratorNode(ProjectNode):
     def __init__(self, **kwargs):
         super().__init__(names.REFERENCE_GENERATOR_NODE, **kwargs)
         self._timer = None
-        self._start_ns = None
-        self._next_k = 0
-        self._last_tick = None
 
-    def configure(self):
-        keys = sorted({key for kind_keys in CONFIG_KEYS.values() for key in kind_keys})
-        p = declare(self, [
+    def parameters(self):
+        return [
             Param('trajectory.type', 'circle', f'one of {sorted(CONFIG_KEYS)}'),
             Param('publish_period_s', 0.0,
                   'realtime: period of the samples [s]; 0 = the control period', low=0.0),
             *(Param(f'trajectory.{key}', [_UNSET, _UNSET] if key in _VECTOR_KEYS else _UNSET,
                     f'trajectory parameter {key} (only those of the chosen type are set)',
                     finite=False)
-              for key in keys),
-        ])
+              for key in _KEYS),
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
+        self._start_ns = None
+        self._paused_ns = None
+        self._next_k = 0
+        self._last_tick = None
         kind = p['trajectory.type']
         config = {'type': kind}
-        for key in keys:
+        for key in _KEYS:
             value = self.get_parameter(f'trajectory.{key}').value
             is_set = not all(math.isnan(v) for v in (value if key in _VECTOR_KEYS else [value]))
             if is_set:
@@ -65,13 +73,27 @@ class ReferenceGeneratorNode(ProjectNode):
 
     def activate(self):
         if self.mode == 'realtime':
-            self._start_ns = self.get_clock().now().nanoseconds
+            now = self.get_clock().now().nanoseconds
+            if self._start_ns is None:
+                self._start_ns = now
+            else:
+                # Resumed: the trial's time goes on from where it paused.
+                self._start_ns += now - self._paused_ns
             self._timer = self.create_timer(self._publish_period, self._on_timer)
 
     def deactivate(self):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
+            self._paused_ns = self.get_clock().now().nanoseconds
+
+    def status_values(self):
+        if self.mode == 'lockstep':
+            return [('next period', str(self._next_k))]
+        t = (None if self._start_ns is None else
+             ((self._paused_ns if not self.active else self.get_clock().now().nanoseconds)
+              - self._start_ns) * 1e-9)
+        return [('trial time [s]', 'not started' if t is None else f'{t:.3f}')]
 
     def _on_clock(self, msg):
         if not self._pub.is_activated:

@@ -4,7 +4,10 @@ It publishes t = 0 when activated, then t_{k+1} = (k + 1) * control_period_s as 
 as every robot's dynamics node has published its state of period k + 1, that is,
 once every robot has integrated period k under the command of period k. The trial's
 time thus advances exactly as fast as its slowest participant, whatever the load.
-After ``n_periods`` it stops.
+After ``n_periods`` it stops. Deactivated, it pauses the trial: it keeps taking the
+states of the period under way but publishes nothing; activated again, it goes on
+from that period (t = 0 only on the first activation after configure), so a paused
+trial's result is the unpaused one's.
 
 A watchdog on the steady (wall) clock notices a period that has not completed for
 ``stall_timeout_s``: a process that stopped answering. It then asks every node of
@@ -49,39 +52,53 @@ class LockstepClockNode(ProjectNode):
 
     def __init__(self, **kwargs):
         super().__init__(names.CLOCK_NODE, **kwargs)
-        self._k = 0
-        self._seen = defaultdict(dict)    # period -> {robot id: its first state}
         self._watchdog = None
-        self._progress_ns = None
-        self._asking = None
-        self._stalled = False
 
-    def configure(self):
-        p = declare(self, [
+    def parameters(self):
+        return [
             Param('robot_ids', [0], 'ids of every robot whose state the clock waits for'),
             Param('n_periods', 1, 'periods after which the clock stops', low=1),
             Param('stall_timeout_s', 10.0,
                   'wall seconds without a complete period before the trial is ended', low=0.0,
                   positive=True, read_only=False),
-        ])
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
+        self._k = None
+        self._seen = defaultdict(dict)    # period -> {robot id: its first state}
+        self._progress_ns = None
+        self._asking = None
+        self._stalled = False
         self._ids = {int(i) for i in p['robot_ids']}
         self._n_periods = p['n_periods']
         self._stall_ns = p['stall_timeout_s'] * 1e9
         self._clock_pub = self.publisher(Clock, names.CLOCK.name, EXCHANGE_QOS)
         for rid in sorted(self._ids):
+            # Kept while paused (inactive): the states of the period under way
+            # complete it, and the clock goes on from there once activated.
             self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
-                           lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS, sole=True)
+                           lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS, sole=True,
+                           inactive=True)
 
     def parameters_changed(self, values):
         if 'stall_timeout_s' in values:
             self._stall_ns = values['stall_timeout_s'] * 1e9
 
-    def on_activate(self, state):
-        result = super().on_activate(state)
+    def activate(self):
         self._watchdog = self.create_timer(0.5, self._check_progress,
                                            clock=RclClock(clock_type=ClockType.STEADY_TIME))
-        self._publish(0)
-        return result
+        if self._k is None:
+            self._k = 0
+            self._publish(0)
+        else:
+            # Resumed: the pause is no stall.
+            self._progress_ns = time.monotonic_ns()
+            self._advance()
+
+    def status_values(self):
+        return [('period', 'not started' if self._k is None else str(self._k)),
+                ('stall timeout [s]', f'{self._stall_ns * 1e-9:g}')]
 
     def deactivate(self):
         if self._watchdog is not None:
@@ -101,7 +118,7 @@ class LockstepClockNode(ProjectNode):
             self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state {state}')
             return
         k = self.period_index(t)
-        if k < self._k or self._stalled:
+        if k < (self._k or 0) or self._stalled:
             return
         # The first state of a robot's period counts; a later, different one (a
         # second publisher's) is refused, also once the period is complete.
@@ -111,7 +128,13 @@ class LockstepClockNode(ProjectNode):
                         f'a second, different state for t = {k * self.period:.3f} s '
                         '(the first is kept)')
             return
-        if k == self._k + 1 and self._seen[k].keys() >= self._ids and self._k < self._n_periods:
+        if self.active:
+            self._advance()
+
+    def _advance(self):
+        """Publish the next period once every robot's state of it has come."""
+        k = self._k + 1
+        if self._seen[k].keys() >= self._ids and self._k < self._n_periods:
             self._seen.pop(self._k, None)
             self._k = k
             self._publish(k)

@@ -34,7 +34,7 @@ from formation_common.records import RecordError, pack_records, record_fields, u
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS, input_qos
 from robot_sim_node import conversions
 from robot_sim_node.radio import RadioError, RadioLinks
 
@@ -52,8 +52,8 @@ class RangeRelayNode(ProjectNode):
         super().__init__(names.RELAY_NODE, **kwargs)
         self._timer = None
 
-    def configure(self):
-        p = declare(self, [
+    def parameters(self):
+        return [
             Param('robot_ids', [0], 'ids of every robot of the trial'),
             Param('comm_radii_m', [1.0], 'communication radius Rc of each robot [m]', low=0.0,
                   positive=True),
@@ -67,7 +67,10 @@ class RangeRelayNode(ProjectNode):
             Param('links.delay_s', [0.0], 'per-link overrides: delay [s]', low=0.0),
             Param('links.loss_probability', [0.0], 'per-link overrides: loss probability',
                   low=0.0, high=1.0),
-        ])
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
         ids = [int(i) for i in p['robot_ids']]
         if len(set(ids)) != len(ids) or len(ids) != len(p['comm_radii_m']):
             raise ParameterError('robot_ids must be distinct, one per entry of comm_radii_m')
@@ -92,11 +95,12 @@ class RangeRelayNode(ProjectNode):
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
         for rid in self._ids:
-            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM), lambda msg, rid=rid: self._on_odom(rid, msg),
-                           EXCHANGE_QOS, sole=True)
+            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
+                           lambda msg, rid=rid: self._on_odom(rid, msg),
+                           input_qos(self.mode, 'sensor'), sole=True)
             self.subscribe(Float64MultiArray, names.robot_topic(rid, names.BROADCAST),
-                           lambda msg, rid=rid: self._on_broadcast(rid, msg), EXCHANGE_QOS,
-                           sole=True)
+                           lambda msg, rid=rid: self._on_broadcast(rid, msg),
+                           input_qos(self.mode, 'stream'), sole=True)
             self._out[STATES][rid] = self.publisher(
                 Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES), EXCHANGE_QOS)
             self._out[BROADCASTS][rid] = self.publisher(

@@ -79,7 +79,7 @@ from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
-from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, STOP_QOS
+from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, input_qos
 from formation_common.records import RecordError
 from formation_common.robot_loop import RobotLoopError, load_robot_loop
 from formation_common.sources import Source
@@ -109,16 +109,10 @@ class RobotSimNode(ProjectNode):
 
     def __init__(self, **kwargs):
         super().__init__(names.SIM_NODE, **kwargs)
-        self._plant = None
-        self._k = 0
-        self._command = None
-        self._started = False
         self._timer = None
-        self._start_ns = None
-        self._stopped_by = set()
 
-    def configure(self):
-        p = declare(self, [
+    def parameters(self):
+        return [
             Param('robot_id', 0, 'robot id', low=0),
             Param('initial_pose', [0.0, 0.0, 0.0], 'initial [x, y, yaw] in map [m, m, rad]',
                   length=3),
@@ -153,7 +147,15 @@ class RobotSimNode(ProjectNode):
             Param('odometry_noise.seed', 0, 'seed of the odometry noise (with robot_id)'),
             Param('clock_offset_s', 0.0,
                   'realtime: added to the stamps of odom and joint_states [s]'),
-        ])
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
+        self._k = 0
+        self._command = None
+        self._started = False
+        self._start_ns = None
+        self._stopped_by = set()
         if p['input'] not in INPUTS:
             raise ValueError(f"input must be one of {INPUTS}, got {p['input']!r}")
         if self.mode == 'lockstep' and p['clock_offset_s'] != 0.0:
@@ -188,15 +190,16 @@ class RobotSimNode(ProjectNode):
         self._ns = self.get_namespace()
         self._odom = self.publisher(Odometry, names.ODOM.name, EXCHANGE_QOS)
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
+        command_qos = input_qos(self.mode, 'newest')
         if self._loop is None:
-            self.subscribe(JointState, self._command_topic, self._on_command, EXCHANGE_QOS)
+            self.subscribe(JointState, self._command_topic, self._on_command, command_qos)
         elif p['input'] == 'velocity':
-            self.subscribe(TwistStamped, self._command_topic, self._on_velocity, EXCHANGE_QOS)
+            self.subscribe(TwistStamped, self._command_topic, self._on_velocity, command_qos)
         else:
             self._loop_internals = self.publisher(Float64MultiArray, names.LOOP_INTERNALS.name,
                                                   EXCHANGE_QOS)
             self.subscribe(Float64MultiArray, self._command_topic, self._on_loop_command,
-                           EXCHANGE_QOS)
+                           command_qos)
         # The command reaches the motors: from its controller alone.
         self._command_fqn = self.resolve_topic_name(self._command_topic)
         self.sources.add(self._command_topic, Source(
@@ -211,10 +214,11 @@ class RobotSimNode(ProjectNode):
         self._received_ns = None
         self._command_t = None
         self._coasting = False
-        for topic, qos in ((names.SAFETY_STOP.name, STOP_QOS),
+        for topic, qos in ((names.SAFETY_STOP.name, input_qos(self.mode, 'stop')),
                            (names.E_STOP.name, E_STOP_LISTEN_QOS)):
+            # A stop is heeded in every state: it must hold when the node is activated.
             self.subscribe(Bool, topic, lambda msg, name=self.resolve_topic_name(topic):
-                           self._on_stop(name, msg), qos)
+                           self._on_stop(name, msg), qos, inactive=True)
 
     def _make_loop(self, name, params):
         """The robot-side loop ``name`` with its parameters declared."""
@@ -235,7 +239,9 @@ class RobotSimNode(ProjectNode):
 
     def activate(self):
         if self.mode == 'realtime':
-            self._start_ns = self.get_clock().now().nanoseconds
+            # Activated again after a pause, the robot goes on from the period it
+            # stopped at (its time does not count the pause).
+            self._start_ns = self.get_clock().now().nanoseconds - self._k * round(self.period * 1e9)
             self._publish_state()
             self._timer = self.create_timer(self.period, self._tick)
 
@@ -243,6 +249,15 @@ class RobotSimNode(ProjectNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
+
+    def status_values(self):
+        values = [('period', str(self._k)),
+                  ('command timeout [s]', f'{self._timeout_ns * 1e-9:g}'),
+                  ('braking for a second publisher', str(self._braking())),
+                  ('stopped by', ', '.join(sorted(self._stopped_by)) or 'none')]
+        if self.mode == 'realtime':
+            values.append(('coasting (command stale)', str(self._coasting)))
+        return values
 
     def parameters_changed(self, values):
         if 'command_timeout_periods' in values:
