@@ -3,7 +3,7 @@
 <package format="3">
   <name>formation_trials</name>
   <version>0.1.0</version>
-  <description>Runs, records, replays, analyses and compares formation-control trials: the trial runner and lifecycle client, the node container, the rosbag2 recorder and bag tools, metrics, plots and live markers.</description>
+  <description>Runs, records, replays, analyses and compares formation-control trials: the trial runner and lifecycle client, the lifecycle manager node, the node container, the rosbag2 recorder and bag tools, metrics, plots and live markers.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
@@ -20,6 +20,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

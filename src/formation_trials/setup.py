@@ -21,6 +21,7 @@ setup(
             'trial = formation_trials.programs.run:main',
             'trial_container = formation_trials.container:main',
             'params = formation_trials.params:main',
+            'lifecycle_manager = formation_trials.lifecycle_manager:main',
             'trial_recorder = formation_trials.recorder:main',
             'trial_markers = formation_trials.markers:main',
             'simulate = formation_trials.programs.simulate:main',

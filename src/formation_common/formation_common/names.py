@@ -63,6 +63,7 @@ RECORDER_NODE = 'trial_recorder'
 MARKERS_NODE = 'trial_markers'
 RUNNER_NODE = 'trial_runner'
 COLLISION_MONITOR_NODE = 'collision_monitor'
+LIFECYCLE_MANAGER_NODE = 'lifecycle_manager'
 
 #: The robot's wheel joints, named in every interface, never indexed: the right wheel
 #: is wheel 1 of the paper, whose speed is ``(v + b w) / r``.
@@ -121,3 +122,36 @@ E_STOP = Topic('/e_stop', 'std_msgs/msg/Bool')
 STOPS_STATUS_SUFFIX = ': stops'
 STOP_KEY_FORMAT = 'robot_{id}'
 E_STOP_KEY = 'e_stop'
+
+
+@dataclass(frozen=True)
+class Service:
+    """A service's name (relative to its node when it starts with ``~/``) and type."""
+
+    name: str
+    type: str
+
+
+# The lifecycle manager (formation_trials.lifecycle_manager): its services, each a
+# std_srvs/Trigger answering success and a message, and its parameters.
+TRIGGER_TYPE = 'std_srvs/srv/Trigger'
+#: Configure every managed node, then activate them, the time starters last.
+MANAGER_STARTUP = Service('~/startup', TRIGGER_TYPE)
+#: Deactivate every active managed node, the time starters first.
+MANAGER_PAUSE = Service('~/pause', TRIGGER_TYPE)
+#: Activate every inactive managed node again, the time starters last.
+MANAGER_RESUME = Service('~/resume', TRIGGER_TYPE)
+#: Deactivate and clean up every managed node, for a following startup.
+MANAGER_RESET = Service('~/reset', TRIGGER_TYPE)
+#: Deactivate and shut down every managed node.
+MANAGER_SHUTDOWN = Service('~/shutdown', TRIGGER_TYPE)
+#: Whether every managed node is active (asked of them).
+MANAGER_IS_ACTIVE = Service('~/is_active', TRIGGER_TYPE)
+#: The fully qualified names of the nodes it manages (string array, read-only).
+MANAGER_NODE_NAMES_PARAM = 'node_names'
+#: Whether it starts them up by itself once it runs (bool, read-only).
+MANAGER_AUTOSTART_PARAM = 'autostart'
+#: Seconds each step of a request may take (float, read-only).
+MANAGER_TRANSITION_TIMEOUT_PARAM = 'transition_timeout_s'
+#: Seconds ``is_active`` waits for the nodes' states (float, read-only).
+MANAGER_STATE_TIMEOUT_PARAM = 'state_timeout_s'

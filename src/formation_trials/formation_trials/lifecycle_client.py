@@ -1,4 +1,5 @@
-"""The runner's lifecycle client: drives the transitions of many lifecycle nodes at once.
+"""The lifecycle client of the trial runner and of the lifecycle manager node: drives
+the transitions of many lifecycle nodes at once.
 
 There is no ``ros2 lifecycle`` in the venv, and the runner needs more than one
 blocking call per node: every node of a trial is asked at once (a trial has up to
@@ -6,7 +7,8 @@ hundreds), and a lost answer must be recovered without running a transition twic
 :class:`ServiceCaller` is the one service helper (find the service within a deadline,
 await an answer for a while, call again), in the spirit of ros2_control's
 ``controller_manager`` ``service_caller``; :func:`change_states` builds the
-lifecycle protocol on it. Kept apart from the trial so that it can be tested
+lifecycle protocol on it, :func:`get_states` asks where the nodes are (the lifecycle
+manager, :mod:`formation_trials.lifecycle_manager`, plans from there). Kept apart from the trial so that it can be tested
 against a fake lifecycle server, without processes.
 """
 
@@ -17,12 +19,19 @@ import rclpy
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
-#: The primary state each transition the runner asks for starts from and ends in.
+#: The primary state each transition the runner or the lifecycle manager asks for
+#: starts from and ends in.
 TRANSITION_STATES = {
     Transition.TRANSITION_CONFIGURE: (State.PRIMARY_STATE_UNCONFIGURED,
                                       State.PRIMARY_STATE_INACTIVE),
     Transition.TRANSITION_ACTIVATE: (State.PRIMARY_STATE_INACTIVE, State.PRIMARY_STATE_ACTIVE),
     Transition.TRANSITION_DEACTIVATE: (State.PRIMARY_STATE_ACTIVE, State.PRIMARY_STATE_INACTIVE),
+    Transition.TRANSITION_CLEANUP: (State.PRIMARY_STATE_INACTIVE,
+                                    State.PRIMARY_STATE_UNCONFIGURED),
+    Transition.TRANSITION_UNCONFIGURED_SHUTDOWN: (State.PRIMARY_STATE_UNCONFIGURED,
+                                                  State.PRIMARY_STATE_FINALIZED),
+    Transition.TRANSITION_INACTIVE_SHUTDOWN: (State.PRIMARY_STATE_INACTIVE,
+                                              State.PRIMARY_STATE_FINALIZED),
 }
 
 #: Seconds without an answer before the runner asks a node for its state.
@@ -116,6 +125,41 @@ class ServiceCaller:
                 self.client.remove_pending_request(future)
                 future = self.send(request)
         return future.result()
+
+
+def get_states(node, executor, fqns, timeout=5.0, waiting=None):
+    """``{fqn: state id}`` of the lifecycle nodes ``fqns``, all asked at once.
+
+    Asking for a state changes nothing, so a question left unanswered for
+    :data:`ANSWER_WAIT_S` is asked again.
+
+    Raises
+    ------
+    TransitionFailed
+        Naming the first node that offers no ``get_state`` service, or gives no
+        answer, within ``timeout``.
+    """
+    deadline = time.monotonic() + timeout
+    getters = {fqn: ServiceCaller(node, executor, GetState, f'{fqn}/get_state', deadline)
+               for fqn in fqns}
+    request = GetState.Request()
+    try:
+        for fqn in fqns:
+            if not getters[fqn].wait_for_service(waiting):
+                raise TransitionFailed(fqn, 'no lifecycle service')
+        futures = {fqn: getters[fqn].send(request) for fqn in fqns}
+        states = {}
+        for fqn in fqns:
+            try:
+                answer = getters[fqn].answer(futures[fqn], request, ANSWER_WAIT_S,
+                                             lambda: Fate.NOT_RECEIVED)
+            except TimeoutError:
+                raise TransitionFailed(fqn, 'no answer') from None
+            states[fqn] = answer.current_state.id
+        return states
+    finally:
+        for caller in getters.values():
+            caller.destroy()
 
 
 def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):

@@ -1,11 +1,13 @@
 """ROS parameters of every node of a trial, generated from a scenario file.
 
 The runner writes them to ``params.yaml`` for the nodes it starts; users start nodes
-by hand with the same file (``--ros-args --params-file params.yaml``). Keys are
+by hand with the same file (``--ros-args --params-file params.yaml``), and the
+lifecycle manager too, which reads there which nodes the trial has. Keys are
 fully qualified (``/robot_1/formation_controller``): a bare node name is ignored for a
 node in a namespace.
 
     python -m formation_trials.params SCENARIO [--mode lockstep|realtime] [--out FILE]
+        [--[no-]collision-monitor]
 """
 
 import argparse
@@ -22,7 +24,8 @@ from formation_safety.stops import MonitorSettings
 MODES = ('lockstep', 'realtime')
 
 
-def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, monitor=None):
+def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, monitor=None,
+                with_monitor=None):
     """``{fully qualified node name: {parameter: value}}`` for one trial.
 
     Parameters
@@ -37,6 +40,9 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     monitor : formation_safety.stops.MonitorSettings, optional
         The collision monitor's thresholds (default: its own). Its parameters are in
         the file whether or not a trial starts it, so it can be started by hand too.
+    with_monitor : bool, optional
+        Whether the trial runs the collision monitor, so that the lifecycle manager
+        (:func:`managed_nodes`) manages it (default: in realtime, as the runner).
 
     Raises
     ------
@@ -102,14 +108,35 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
             'torque_loop.at': loop.at, 'neighbour_prediction': scenario.neighbour_prediction,
             **pairs,
         }
+    if with_monitor is None:
+        with_monitor = mode == 'realtime'
+    out['/' + names.LIFECYCLE_MANAGER_NODE] = {
+        names.MANAGER_NODE_NAMES_PARAM: managed_nodes(scenario, mode, with_monitor),
+        names.MANAGER_AUTOSTART_PARAM: False}
+    return out
+
+
+def managed_nodes(scenario, mode, with_monitor):
+    """The fully qualified names of every lifecycle node of a trial, as the runner
+    starts them (:func:`formation_trials.processes.trial_nodes`): the lifecycle
+    manager's ``node_names``. The recorder and the marker node have params files of
+    their own and are left out."""
+    out = ['/' + names.REFERENCE_GENERATOR_NODE, '/' + names.RELAY_NODE]
+    for spec in scenario.robots:
+        out += [names.robot_node(spec.id, names.SIM_NODE),
+                names.robot_node(spec.id, names.CONTROLLER_NODE)]
+    if mode == 'lockstep':
+        out.append('/' + names.CLOCK_NODE)
+    if with_monitor:
+        out.append('/' + names.COLLISION_MONITOR_NODE)
     return out
 
 
 def params_file_content(scenario, mode='lockstep', relay=None, stall_timeout_s=None,
-                        monitor=None):
+                        monitor=None, with_monitor=None):
     """The params file of :func:`node_params`, in the ``ros__parameters`` form."""
     return {name: {'ros__parameters': values} for name, values in
-            node_params(scenario, mode, relay, stall_timeout_s, monitor).items()}
+            node_params(scenario, mode, relay, stall_timeout_s, monitor, with_monitor).items()}
 
 
 class _NoAliasDumper(yaml.SafeDumper):
@@ -124,10 +151,10 @@ def dump_params(content, stream=None):
 
 
 def write_params_file(scenario, path, mode='lockstep', relay=None, stall_timeout_s=None,
-                      monitor=None):
+                      monitor=None, with_monitor=None):
     """Write the params file for ``scenario`` to ``path``."""
     Path(path).write_text(dump_params(params_file_content(scenario, mode, relay, stall_timeout_s,
-                                                          monitor)))
+                                                          monitor, with_monitor)))
 
 
 def _plain(value):
@@ -140,6 +167,9 @@ def main(argv=None):
     parser.add_argument('scenario', type=Path)
     parser.add_argument('--mode', choices=MODES, default='lockstep')
     parser.add_argument('--out', type=Path, help='file to write (default: standard output)')
+    parser.add_argument('--collision-monitor', action=argparse.BooleanOptionalAction,
+                        default=None, help='whether the lifecycle manager manages the '
+                        'collision monitor too (default: in realtime)')
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -147,9 +177,10 @@ def main(argv=None):
         print(f'params: {err}', file=sys.stderr)
         return 2
     if args.out:
-        write_params_file(scenario, args.out, args.mode)
+        write_params_file(scenario, args.out, args.mode, with_monitor=args.collision_monitor)
     else:
-        dump_params(params_file_content(scenario, args.mode), sys.stdout)
+        dump_params(params_file_content(scenario, args.mode, with_monitor=args.collision_monitor),
+                    sys.stdout)
     return 0
 
 

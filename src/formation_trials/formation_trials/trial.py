@@ -56,6 +56,7 @@ from formation_trials.container import hosted_nodes
 from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
 from formation_trials.lifecycle_client import TransitionFailed, change_states
+from formation_trials.manager_plan import activation_groups
 from formation_trials.params import write_params_file
 from formation_trials.run_dirs import MARKER
 from formation_trials.stalls import stall_report
@@ -214,7 +215,8 @@ class TrialRunner:
         log_dir.mkdir(exist_ok=True)
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay,
-                          self.stall_timeout_s if self.mode == 'lockstep' else None, self.monitor)
+                          self.stall_timeout_s if self.mode == 'lockstep' else None, self.monitor,
+                          with_monitor=self.monitor is not None)
         env = self._environment()
         if self.record:
             # Like the other outputs, the bag of an earlier run into DIR is replaced.
@@ -271,15 +273,14 @@ class TrialRunner:
             self._wait_for_discovery(node)
             # Everything that reacts to time first, then what starts it: the
             # reference generator, then (lockstep) the clock, whose t = 0 tick the
-            # others must not miss.
-            starters = ('reference_generator', 'lockstep_clock')
-            groups = [[h for h in hosted if h[1] not in starters]]
-            groups += [[h for h in hosted if h[1] == name] for name in starters]
+            # others must not miss (the lifecycle manager's order).
+            by_fqn = {h[2]: h for h in hosted}
+            groups = activation_groups([fqn for _, _, fqn in hosted])
             # Realtime: no node's trial time, which starts at its activation, runs ahead.
             self._activating = time.monotonic()
             for group in groups:
-                if group:
-                    self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
+                self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate',
+                                     [by_fqn[fqn] for fqn in group])
             start_wall = time.monotonic()
             diverged = self._monitor(node, observer)
             observer.last_look()
