@@ -54,9 +54,6 @@ class Step:
     transition: str
     nodes: tuple
 
-    def __str__(self):
-        return f'{self.transition} {", ".join(self.nodes)}'
-
 
 def check_node_names(fqns):
     """``fqns`` as a list, checked: one or more distinct fully qualified node names.
