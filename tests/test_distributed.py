@@ -27,7 +27,7 @@ from formation_trials.metrics import compute_metrics
 from formation_trials.outputs import read_samples_csv
 from formation_trials.params import write_params_file
 from formation_trials import lifecycle_client
-from formation_trials.lifecycle_client import TransitionFailed, change_states
+from formation_trials.lifecycle_client import TransitionFailed, change_states, get_states
 from formation_trials.stalls import stall_report
 from formation_common import names
 from formation_controller.scenario import load_scenario
@@ -276,6 +276,18 @@ def test_a_refusal_of_a_request_sent_again_after_the_transition_is_no_failure(
     finally:
         server.close()
     assert server.state == State.PRIMARY_STATE_INACTIVE and server.requests == 2
+
+
+def test_states_are_asked_at_once_and_a_node_without_service_is_named(ros_node):
+    node, executor = ros_node
+    server = LosingLifecycleServer(transitions_first=True)
+    try:
+        assert get_states(node, executor, ['/fake']) == {'/fake': State.PRIMARY_STATE_UNCONFIGURED}
+        with pytest.raises(TransitionFailed, match='/nobody: no lifecycle service'):
+            get_states(node, executor, ['/fake', '/nobody'], timeout=1.0)
+    finally:
+        server.close()
+    assert server.requests == 0   # asking changes nothing
 
 
 @pytest.mark.slow
