@@ -32,6 +32,17 @@ class RosProcesses:
         self.procs.append((proc, log))
         return proc
 
+    def start_module(self, module, *args):
+        """Start ``python -m module args`` in the background (ended like the others);
+        its output goes to the file ``proc.log_path``."""
+        path = self.log_dir / f'{module.rpartition(".")[2]}-{len(self.procs)}.log'
+        log = open(path, 'w')
+        proc = subprocess.Popen([sys.executable, '-m', module, *args], env=self.env, stdout=log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        proc.log_path = path
+        self.procs.append((proc, log))
+        return proc
+
     def run_module(self, module, *args, timeout):
         """Run ``python -m module args`` to completion in the test's ROS environment."""
         return subprocess.run([sys.executable, '-m', module, *args], env=self.env,

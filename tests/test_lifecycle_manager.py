@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from formation_common import names
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.container import container_arguments
@@ -22,10 +22,6 @@ from trial_checks import ROOT, short_scenario, spin_until
 
 MANAGER = '/' + names.LIFECYCLE_MANAGER_NODE
 TRIAL_WIDE = ('reference_generator', 'range_relay', 'lockstep_clock')
-#: Needs the whole lifecycle of every node (the lead's part of issue 12): today a
-#: reactivated clock restarts at t = 0 and cleanup -> configure is refused.
-NEEDS_FULL_LIFECYCLE = pytest.mark.xfail(reason='needs the full lifecycle (issue 12)',
-                                         strict=False)
 
 
 def _stamp_s(stamp):
@@ -48,7 +44,7 @@ class TrialWatch:
                 Odometry, names.robot_topic(spec.id, names.ODOM),
                 lambda msg, rid=spec.id: self._on_odom(rid, msg), EXCHANGE_QOS)
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
-                                 EXCHANGE_QOS)
+                                 DIAGNOSTICS_QOS)
 
     def _on_clock(self, msg):
         self.clock = _stamp_s(msg.clock)
@@ -236,7 +232,6 @@ def test_bad_parameters_end_the_manager_with_one_line(ros_processes, tmp_path, p
     assert 'lifecycle_manager: ' in text and fragment in text, text
 
 
-@NEEDS_FULL_LIFECYCLE
 def test_pause_and_resume_a_lockstep_trial_equals_the_unpaused_run(ros_processes, ros_node,
                                                                    tmp_path):
     """Pause at t >= 0.4 s: /clock stays where it is for 2 s; resumed, the trial
@@ -248,13 +243,13 @@ def test_pause_and_resume_a_lockstep_trial_equals_the_unpaused_run(ros_processes
     watch = TrialWatch(node, scenario)
     assert call(node, executor, 'startup')[0]
     assert spin_until(executor, lambda: (watch.clock or 0.0) >= 0.4, 30.0)
-    assert call(node, executor, 'pause') == (True, 'pause: deactivate 11; nodes inactive')
+    assert call(node, executor, 'pause') == (True, 'pause: deactivate 1; nodes mixed')
     assert not watch.finished()
     paused_at = watch.clock
     spin_until(executor, lambda: False, 2.0)
     assert watch.clock == paused_at
     ticks = watch.ticks
-    assert call(node, executor, 'resume') == (True, 'resume: activate 11; nodes active')
+    assert call(node, executor, 'resume') == (True, 'resume: activate 1; nodes active')
     # Resumed where it paused, not from t = 0 (which would then stall).
     assert spin_until(executor, lambda: watch.ticks > ticks, 10.0)
     assert watch.clock >= paused_at
@@ -262,7 +257,6 @@ def test_pause_and_resume_a_lockstep_trial_equals_the_unpaused_run(ros_processes
     assert_equals_centralized(scenario, watch.final_positions())
 
 
-@NEEDS_FULL_LIFECYCLE
 def test_reset_then_startup_runs_a_second_trial_equal_to_the_first(ros_processes, ros_node,
                                                                    tmp_path):
     node, executor = ros_node

@@ -40,10 +40,11 @@ def test_startup_does_only_what_is_left():
     assert plan('startup', NODES, states(ACTIVE)) == []
 
 
-def test_pause_stops_the_clock_first_and_resume_starts_it_last():
-    assert plan('pause', NODES, states(ACTIVE)) == [
-        Step('deactivate', (CLOCK,)), Step('deactivate', (REF,)),
-        Step('deactivate', (RELAY, SIM, CTRL))]
+def test_pause_stops_only_the_clock_and_resume_starts_it_last():
+    assert plan('pause', NODES, states(ACTIVE)) == [Step('deactivate', (CLOCK,))]
+    realtime = [fqn for fqn in NODES if fqn != CLOCK]
+    assert plan('pause', realtime, {fqn: ACTIVE for fqn in realtime}) == [
+        Step('deactivate', (REF,))]
     assert plan('resume', NODES, states(INACTIVE)) == [
         Step('activate', (RELAY, SIM, CTRL)), Step('activate', (REF,)),
         Step('activate', (CLOCK,))]

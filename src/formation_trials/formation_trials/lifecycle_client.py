@@ -32,6 +32,8 @@ TRANSITION_STATES = {
                                                   State.PRIMARY_STATE_FINALIZED),
     Transition.TRANSITION_INACTIVE_SHUTDOWN: (State.PRIMARY_STATE_INACTIVE,
                                               State.PRIMARY_STATE_FINALIZED),
+    Transition.TRANSITION_ACTIVE_SHUTDOWN: (State.PRIMARY_STATE_ACTIVE,
+                                            State.PRIMARY_STATE_FINALIZED),
 }
 
 #: Seconds without an answer before the runner asks a node for its state.

@@ -12,8 +12,9 @@ writes names the trial's nodes in its ``/lifecycle_manager`` section
 - ``~/startup``: configure every node, then activate them, the reference generator
   and the clock last, so that the trial's time starts when everything else is
   active (:mod:`formation_trials.manager_plan` decides the order);
-- ``~/pause``: deactivate every active node, the clock and the reference generator
-  first; ``~/resume``: activate them again;
+- ``~/pause``: deactivate the node that owns the trial's time (the clock in
+  lockstep, the reference generator in realtime), so the trial waits where it is;
+  ``~/resume``: activate every inactive node again;
 - ``~/reset``: deactivate and clean up every node, so that a following startup
   configures them for another trial;
 - ``~/shutdown``: deactivate and shut down every node;
@@ -47,7 +48,7 @@ from std_srvs.srv import Trigger
 from formation_common import names
 from formation_common.executor import make_executor, run_node
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS
 from formation_trials import manager_plan
 from formation_trials.lifecycle_client import TransitionFailed, change_states, get_states
 
@@ -116,7 +117,7 @@ class LifecycleManagerNode(Node):
         # Transient local, as every node of the project publishes /diagnostics: it
         # matches volatile and transient-local subscribers alike.
         self._diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS.name,
-                                                  EXCHANGE_QOS)
+                                                  DIAGNOSTICS_QOS)
         for service, request in SERVICES:
             self.create_service(Trigger, service.name, self._handler(request))
         steady = Clock(clock_type=ClockType.STEADY_TIME)

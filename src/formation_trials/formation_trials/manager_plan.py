@@ -6,7 +6,9 @@ The order is the trial runner's (:func:`activation_groups`): every node that rea
 to the trial's time is activated before the nodes that start it, the reference
 generator and then (lockstep) the clock, whose t = 0 tick the others must not miss;
 deactivation goes the other way, so in lockstep the clock stops first and no period
-starts while a robot is already inactive. Nodes of one group change state together
+starts while a robot is already inactive. A pause deactivates only the owner of the
+trial's time (the clock in lockstep, the reference generator in realtime): the
+period under way then completes, and resumed, the trial goes on from there. Nodes of one group change state together
 (one request each, all at once), as the runner asks them.
 
 States and transitions are the lifecycle's own labels (``unconfigured``,
@@ -108,12 +110,17 @@ def plan(request, fqns, states):
 
     - ``startup``: configure every unconfigured node, then activate every inactive
       one, group by group (:func:`activation_groups`);
-    - ``pause``: deactivate every active node, the groups in reverse order;
+    - ``pause``: deactivate the node that owns the trial's time, the last
+      activation group (the clock in lockstep, the reference generator in
+      realtime); every other node stays active, so nothing of the period under way
+      is lost (an inactive node ignores its inputs), and the trial waits;
     - ``resume``: activate every inactive node, as startup does; refused while a
       node is unconfigured (startup configures it);
-    - ``reset``: pause, then clean up every node, so that a following startup
-      configures them for a second trial;
-    - ``shutdown``: pause, then shut every node down from where it is.
+    - ``reset``: deactivate every active node, the groups in reverse order, then
+      clean up every node, so that a following startup configures them for a
+      second trial;
+    - ``shutdown``: deactivate as reset does, then shut every node down from where
+      it is.
 
     Raises
     ------
@@ -153,6 +160,9 @@ def plan(request, fqns, states):
             add('configure', fqns)
         for group in groups:
             add('activate', group)
+        return steps
+    if request == 'pause':
+        add('deactivate', groups[-1])
         return steps
     for group in reversed(groups):
         add('deactivate', group)

@@ -79,6 +79,9 @@ class ReferenceGeneratorNode(ProjectNode):
             else:
                 # Resumed: the trial's time goes on from where it paused.
                 self._start_ns += now - self._paused_ns
+                self.get_logger().info(
+                    f'resumed at t = {(now - self._start_ns) * 1e-9:.3f} s after a pause of '
+                    f'{(now - self._paused_ns) * 1e-9:.3f} s')
             self._timer = self.create_timer(self._publish_period, self._on_timer)
 
     def deactivate(self):
