@@ -37,7 +37,8 @@ ROS_MODULES = frozenset({
     'formation_trials.observer', 'formation_trials.stalls',
     'formation_trials.topics', 'formation_trials.programs.analyze',
     'formation_trials.programs.replay', 'formation_trials.programs.run',
-    'formation_trials.programs.topics',
+    'formation_trials.programs.topics', 'formation_trials.param_client',
+    'formation_trials.programs.ros2',
 })
 
 #: rosdep keys of the third-party Python modules the packages import; any other

@@ -6,8 +6,10 @@ hundreds), and a lost answer must be recovered without running a transition twic
 :class:`ServiceCaller` is the one service helper (find the service within a deadline,
 await an answer for a while, call again), in the spirit of ros2_control's
 ``controller_manager`` ``service_caller``; :func:`change_states` builds the
-lifecycle protocol on it. Kept apart from the trial so that it can be tested
-against a fake lifecycle server, without processes.
+lifecycle protocol on it, :func:`lifecycle_state` and :func:`available_transitions`
+the queries of ``ros2 lifecycle`` (:mod:`formation_trials.programs.ros2`), and
+:mod:`formation_trials.param_client` the parameter services. Kept apart from the
+trial so that it can be tested against a fake lifecycle server, without processes.
 """
 
 import enum
@@ -15,7 +17,7 @@ import time
 
 import rclpy
 from lifecycle_msgs.msg import State, Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 
 #: The primary state each transition the runner asks for starts from and ends in.
 TRANSITION_STATES = {
@@ -94,6 +96,21 @@ class ServiceCaller:
         future = self.send(request)
         return future.result() if self._spin(future, seconds) else None
 
+    def query(self, request, answer_wait_s=1.0):
+        """The answer to ``request``, which may be repeated without harm (a query, or
+        setting a value): the service awaited, the request sent again after every
+        ``answer_wait_s`` without an answer, until the deadline.
+
+        Raises
+        ------
+        TimeoutError
+            Naming the service, when it did not appear or answer by the deadline.
+        """
+        if not self.wait_for_service():
+            raise TimeoutError(f'{self.client.srv_name}: no such service')
+        return self.answer(self.send(request), request, answer_wait_s,
+                           lambda: Fate.NOT_RECEIVED)
+
     def answer(self, future, request, answer_wait_s, fate):
         """The answer to ``future``, a call of ``request``.
 
@@ -118,8 +135,12 @@ class ServiceCaller:
         return future.result()
 
 
-def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
+def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None, states=None):
     """Ask the lifecycle nodes ``fqns`` for ``transition``, all at once; wait for all.
+
+    ``states``: the primary states ``(start, goal)`` of a transition that
+    :data:`TRANSITION_STATES` does not list (cleanup, shutdown: what the node's
+    ``get_available_transitions`` says).
 
     ``waiting`` is called while services are awaited (the runner checks its
     processes there). An answer can be lost: the service may reply before it has
@@ -141,7 +162,7 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
                 for fqn in fqns}
     getters = {fqn: ServiceCaller(node, executor, GetState, f'{fqn}/get_state', deadline)
                for fqn in fqns}
-    start_state, goal_state = TRANSITION_STATES[transition]
+    start_state, goal_state = states or TRANSITION_STATES[transition]
     request = ChangeState.Request()
     request.transition.id = transition
 
@@ -174,3 +195,38 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None):
     finally:
         for caller in (*changers.values(), *getters.values()):
             caller.destroy()
+
+
+def lifecycle_state(node, executor, fqn, timeout=5.0):
+    """``(label, id)`` of the current state of the lifecycle node ``fqn``.
+
+    Raises
+    ------
+    TimeoutError
+        When it offers no ``get_state`` or does not answer within ``timeout``.
+    """
+    caller = ServiceCaller(node, executor, GetState, f'{fqn}/get_state',
+                           time.monotonic() + timeout)
+    try:
+        state = caller.query(GetState.Request()).current_state
+    finally:
+        caller.destroy()
+    return state.label, state.id
+
+
+def available_transitions(node, executor, fqn, timeout=5.0):
+    """The transitions ``fqn`` offers in its current state: lifecycle_msgs
+    ``TransitionDescription`` (``transition.label``, ``transition.id``,
+    ``start_state``, ``goal_state``).
+
+    Raises
+    ------
+    TimeoutError
+        As :func:`lifecycle_state`.
+    """
+    caller = ServiceCaller(node, executor, GetAvailableTransitions,
+                           f'{fqn}/get_available_transitions', time.monotonic() + timeout)
+    try:
+        return list(caller.query(GetAvailableTransitions.Request()).available_transitions)
+    finally:
+        caller.destroy()

@@ -1,5 +1,6 @@
 """The live graph, for the project venv, which has no ``ros2`` command (on a full ROS
-install, ``ros2 topic`` does the same): :func:`list_topics`, :func:`follow`.
+install, ``ros2 topic`` does the same): :func:`list_topics`, :func:`follow`,
+:func:`topic_info`, :func:`node_names`.
 
 - the topics, each with its type and its publisher and subscriber counts;
 - ``echo``: each message of one topic as a YAML document (``---`` between);
@@ -65,16 +66,30 @@ def _wait_for_topic(node, topic, stop, timeout):
     return None
 
 
-def follow(node, command, topic, stop, timeout_s, count=None, window=1000, duration_s=None):
+def rate_line(topic, figures):
+    """One report of ``hz`` (:func:`rate_figures`, or None before two arrivals)."""
+    if figures is None:
+        return f'{topic}: no rate yet'
+    rate, low, high, std, n = figures
+    return (f'{topic}: average rate {rate:.3f} Hz  min {low:.4f} s  max {high:.4f} s  '
+            f'std dev {std:.5f} s  window {n + 1}')
+
+
+def follow(node, command, topic, stop, timeout_s, count=None, window=1000, duration_s=None,
+           type_name=None, report=rate_line):
     """``echo`` (``count`` messages, default all) or ``hz`` (over the last ``window``
     arrivals, for ``duration_s``, default ever) of ``topic`` once it has a
     publisher, within ``timeout_s``; until ``stop()``.
 
+    ``type_name``: the message type to subscribe with (default: the graph's);
+    ``report(topic, figures)``: the line ``hz`` prints every second.
+
     Returns the exit status: 0; 1 when the topic never appeared or nothing came;
     130 when stopped.
     """
-    type_name = _wait_for_topic(node, topic, stop, timeout_s)
-    if type_name is None:
+    graph_type = _wait_for_topic(node, topic, stop, timeout_s)
+    type_name = type_name or graph_type
+    if graph_type is None:
         print(f'topics: {topic}: no publisher within {timeout_s:g} s', file=sys.stderr)
         return EXIT_INTERRUPTED if stop() else EXIT_NOTHING
     try:
@@ -102,14 +117,56 @@ def follow(node, command, topic, stop, timeout_s, count=None, window=1000, durat
             rclpy.spin_once(node, timeout_sec=0.05)
             if time.monotonic() >= next_report:
                 next_report += 1.0
-                figures = rate_figures(received[-window:])
-                if figures is None:
-                    print(f'{topic}: no rate yet', flush=True)
-                else:
-                    rate, low, high, std, n = figures
-                    print(f'{topic}: average rate {rate:.3f} Hz  min {low:.4f} s  max '
-                          f'{high:.4f} s  std dev {std:.5f} s  window {n + 1}', flush=True)
+                print(report(topic, rate_figures(received[-window:])), flush=True)
     if stop():
         return EXIT_INTERRUPTED
     return EXIT_OK if received else EXIT_NOTHING
 
+
+
+def node_names(node):
+    """The fully qualified names of the nodes ``node`` sees, sorted; hidden ones
+    (a name starting with ``_``, as ``ros2`` names its own) left out."""
+    return sorted({(ns.rstrip('/') + '/' + name) for name, ns in
+                   node.get_node_names_and_namespaces() if not name.startswith('_')})
+
+
+#: rmw's "infinite" duration; 0 (the default) means infinite too.
+_INFINITE_NS = 0x7FFFFFFFFFFFFFFF
+
+
+def _endpoint_lines(info):
+    """The lines ``ros2 topic info -v`` prints of one endpoint (``TopicEndpointInfo``)."""
+    qos = info.qos_profile
+
+    def duration(value):
+        infinite = value.nanoseconds in (0, _INFINITE_NS)
+        return 'Infinite' if infinite else f'{value.nanoseconds} nanoseconds'
+    return [f'Node name: {info.node_name}', f'Node namespace: {info.node_namespace}',
+            f'Topic type: {info.topic_type}', f'Endpoint type: {info.endpoint_type.name}',
+            'GID: ' + '.'.join(f'{byte:02x}' for byte in info.endpoint_gid),
+            'QoS profile:', f'  Reliability: {qos.reliability.name}',
+            f'  History (Depth): {qos.history.name} ({qos.depth})',
+            f'  Durability: {qos.durability.name}', f'  Lifespan: {duration(qos.lifespan)}',
+            f'  Deadline: {duration(qos.deadline)}', f'  Liveliness: {qos.liveliness.name}',
+            f'  Liveliness lease duration: {duration(qos.liveliness_lease_duration)}', '']
+
+
+def topic_info(node, topic, verbose=False):
+    """The lines ``ros2 topic info [-v]`` prints of ``topic``, or None for a topic
+    the graph does not have."""
+    types = dict(node.get_topic_names_and_types()).get(topic)
+    if not types:
+        return None
+    publishers = node.get_publishers_info_by_topic(topic)
+    subscriptions = node.get_subscriptions_info_by_topic(topic)
+    if not verbose:
+        return [f'Type: {", ".join(types)}', f'Publisher count: {len(publishers)}',
+                f'Subscription count: {len(subscriptions)}']
+    lines = [f'Type: {", ".join(types)}', '', f'Publisher count: {len(publishers)}', '']
+    for info in publishers:
+        lines += _endpoint_lines(info)
+    lines += [f'Subscription count: {len(subscriptions)}', '']
+    for info in subscriptions:
+        lines += _endpoint_lines(info)
+    return lines
