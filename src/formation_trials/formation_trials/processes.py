@@ -12,6 +12,7 @@ layout can be tested without starting anything; the trial itself is
 
 import ctypes
 import os
+import shlex
 import signal
 import subprocess
 import time
@@ -51,17 +52,27 @@ class NodeProcess:
         self.log_path = None
         self.reported = False
 
-    def command(self, params_file, enclave_prefix=None):
-        """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
-        command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
-                                self.executable), *self.arguments,
-                   '--ros-args', '--params-file', str(params_file)]
+    def ros_arguments(self, params_file, enclave_prefix=None):
+        """What follows the executable: its own arguments, then ``--ros-args`` with the
+        namespace, the params file and (SROS2) the enclave."""
+        arguments = [*self.arguments, '--ros-args']
         if self.namespace:
-            command += ['-r', f'__ns:={self.namespace}']
+            arguments += ['-r', f'__ns:={self.namespace}']
+        arguments += ['--params-file', str(params_file)]
         if enclave_prefix:
             # One enclave per process: a container's nodes share its participant.
-            command += ['--enclave', enclave_path(enclave_prefix, '/' + self.label.strip('/'))]
-        return command
+            arguments += ['--enclave', enclave_path(enclave_prefix, '/' + self.label.strip('/'))]
+        return arguments
+
+    def command(self, params_file, enclave_prefix=None):
+        """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
+        return [os.path.join(get_package_prefix(self.package), 'lib', self.package,
+                             self.executable), *self.ros_arguments(params_file, enclave_prefix)]
+
+    def ros2_run_line(self, params_file, enclave_prefix=None):
+        """The ``ros2 run`` line that starts this process as :meth:`command` does."""
+        return shlex.join(['ros2', 'run', self.package, self.executable,
+                           *self.ros_arguments(params_file, enclave_prefix)])
 
     def start(self, params_file, env, log_dir, enclave_prefix=None):
         command = self.command(params_file, enclave_prefix)
@@ -79,8 +90,9 @@ class ToolProcess(NodeProcess):
         super().__init__('formation_trials', executable, executable)
         self.params_file = params_file
 
-    def start(self, params_file, env, log_dir, enclave_prefix=None):
-        super().start(self.params_file, env, log_dir, enclave_prefix)
+    def ros_arguments(self, params_file, enclave_prefix=None):
+        """As :meth:`NodeProcess.ros_arguments`, with the tool's own params file."""
+        return super().ros_arguments(Path(self.params_file).resolve(), enclave_prefix)
 
 
 def enclave_path(prefix, name):

@@ -203,19 +203,18 @@ class TrialRunner:
         finally:
             claim.release()
 
-    def _run(self, command_line):
+    def _write_params_files(self, command_line):
+        """The run marker (unfinished), ``params.yaml`` and the tools' params files,
+        where the processes read them; the path of ``params.yaml``."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
         relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}
         # Written first, and again at the end: a run that did not finish says so.
         write_provenance(self.out_dir / MARKER, command_line=command_line, mode=self.mode,
                          extra={'ros_domain_id': self.domain_id, 'relay': relay,
                                 'finished': False})
-        log_dir = self.out_dir / 'logs'
-        log_dir.mkdir(exist_ok=True)
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay,
                           self.stall_timeout_s if self.mode == 'lockstep' else None, self.monitor)
-        env = self._environment()
         if self.record:
             # Like the other outputs, the bag of an earlier run into DIR is replaced.
             shutil.rmtree(self.out_dir / 'bag', ignore_errors=True)
@@ -226,6 +225,41 @@ class TrialRunner:
                 {'ros_domain_id': self.domain_id, 'relay': relay}, self.monitor is not None)
         if self.markers:
             write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
+        return params_file
+
+    def commands(self, command_line=None):
+        """The shell lines that do by hand what :meth:`run` does, without running
+        anything: the params files written into ``out_dir`` as for a run, the
+        discovery settings of the trial's environment, one ``ros2 run`` line per
+        process (each to be started in a terminal of its own), then the ``ros2
+        lifecycle set`` lines in the runner's order (configure every node; activate
+        all but the reference generator and the clock, then those two)."""
+        params_file = self._write_params_files(command_line or ['trial']).resolve()
+        lines = ['# the environment of every terminal below']
+        if self.requested_domain is not None:
+            lines.append(f'export ROS_DOMAIN_ID={self.requested_domain}')
+        lines.append('unset ROS_AUTOMATIC_DISCOVERY_RANGE' if self.network
+                     else 'export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
+        lines.append('# one process per terminal')
+        lines += [proc.ros2_run_line(params_file, self.enclave_prefix) for proc in self.nodes]
+        hosted = [fqn for proc in self.nodes for _, fqn in proc.hosted]
+        hosted += [fqn for _, fqn in hosted_nodes(self.remote_robots)]
+        starters = [fqn for proc in self.nodes for exe, fqn in proc.hosted
+                    if exe in ('reference_generator', 'lockstep_clock')]
+        starters.sort(key=lambda fqn: fqn.endswith(names.CLOCK_NODE))
+        lines.append('# once every node is up: configure all, then activate, the reference '
+                     'generator and the clock last')
+        lines += [f'ros2 lifecycle set {fqn} configure' for fqn in hosted]
+        lines += [f'ros2 lifecycle set {fqn} activate' for fqn in hosted if fqn not in starters]
+        lines += [f'ros2 lifecycle set {fqn} activate' for fqn in starters]
+        return lines
+
+    def _run(self, command_line):
+        params_file = self._write_params_files(command_line)
+        relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}
+        log_dir = self.out_dir / 'logs'
+        log_dir.mkdir(exist_ok=True)
+        env = self._environment()
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             if key in env:

@@ -6,6 +6,10 @@ the centralized simulation written to DIR from what the nodes published, and eve
 topic recorded to ``DIR/bag``. The trial is :class:`formation_trials.trial.TrialRunner`;
 this is only its command line.
 
+``--print-commands`` writes the params files into DIR as a run would and prints
+the ``ros2 run`` and ``ros2 lifecycle set`` lines that start the same trial by hand
+(:meth:`formation_trials.trial.TrialRunner.commands`), starting nothing.
+
 Outputs follow :mod:`formation_trials.run_dirs` (a new or empty ``--out``, ``--force``
 to replace a previous run, a fresh timestamped directory without ``--out``); the
 trial's ROS_DOMAIN_ID follows :mod:`formation_trials.domains` (one trial per domain on
@@ -88,6 +92,10 @@ def main(argv=None):
     parser.add_argument('--print-enclaves', action='store_true',
                         help='print the enclave of every node of the trial (with '
                              '--enclave-prefix) and exit, for `ros2 security create_enclave`')
+    parser.add_argument('--print-commands', action='store_true',
+                        help='write the params files into --out as a run would, print the '
+                             '`ros2 run` line of every process and the `ros2 lifecycle set` '
+                             'lines that bring the trial up, and exit without starting anything')
     parser.add_argument('--processes', type=_process_layout, default='per-node',
                         help="per-node (default: every node its own process), one (every node "
                              "in one process) or K (K robots' nodes per process)")
@@ -133,10 +141,14 @@ def main(argv=None):
     except (ScenarioError, RunDirError, DomainError) as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
+    command_line = ['trial', *(argv if argv is not None else sys.argv[1:])]
     if args.print_enclaves:
         print('\n'.join(runner.enclaves(args.enclave_prefix or '/formation')))
         return EXIT_OK
-    return runner.run(command_line=['trial', *(argv if argv is not None else sys.argv[1:])])
+    if args.print_commands:
+        print('\n'.join(runner.commands(command_line)))
+        return EXIT_OK
+    return runner.run(command_line=command_line)
 
 
 if __name__ == '__main__':
