@@ -1,5 +1,5 @@
-"""Recording a real distributed trial, in real processes: the runner's bag read back by
-an independent reader, the analysis of that bag against the runner's own metrics, a
+"""Recording a real distributed trial, in real processes: the runner's bag (with the
+/tf the recorder writes from the odometry) read back by an independent reader, the analysis of that bag against the runner's own metrics, a
 second recorder started on its own and killed by SIGKILL mid-trial, the replay of
 the bag and the topic inspector on it."""
 
@@ -100,7 +100,7 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
             last_clock = msg
     recorded = {topic for topic, _ in trial_topics(scenario, 'lockstep')}
     # /e_stop is recorded too, and empty: nobody stopped this trial.
-    assert recorded - {'/e_stop'} | {SCENARIO_TOPIC, PROVENANCE_TOPIC} == set(counts)
+    assert recorded - {'/e_stop'} | {SCENARIO_TOPIC, PROVENANCE_TOPIC, '/tf'} == set(counts)
     print('\nmessages per topic:', json.dumps(counts, sort_keys=True))
     per_period = ('internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')
     for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4)
@@ -109,6 +109,10 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
     for i in (1, 2, 3, 4):
         # The dynamics node also publishes the state after the last command.
         assert counts[f'/robot_{i}/odom'] in (PERIODS, PERIODS + 1)
+    # One transform per odometry message, written by the recorder (tf_bag).
+    assert counts['/tf'] == sum(counts[f'/robot_{i}/odom'] for i in (1, 2, 3, 4))
+    assert first['/tf'].transforms[0].header.frame_id == 'map'
+    assert first['/tf'].transforms[0].child_frame_id.endswith('/base_link')
     assert seconds(last_clock.clock) == pytest.approx(4.0)
     ref = reference_from_msg(first['/reference'])
     assert ref == scenario.reference.sample(0.0)

@@ -22,6 +22,9 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- /tf in bags (tf_bag): replayed and recorded live where tf2_msgs is installed;
+       the venv has no tf2_msgs wheel, and rosbags supplies its definition there. -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -78,6 +78,9 @@ DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 TRIAL_SCENARIO = Topic('/trial/scenario', 'std_msgs/msg/String')
 TRIAL_PROVENANCE = Topic('/trial/provenance', 'std_msgs/msg/String')
 TRIAL_MARKERS = Topic('/trial/markers', 'visualization_msgs/msg/MarkerArray')
+#: The transform tree; in bags only: the recorder writes it from each robot's odometry
+#: (map -> <namespace>/base_link; :mod:`formation_trials.tf_bag`).
+TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 
 # Topics of one robot, relative to its namespace.
 ODOM = Topic('odom', 'nav_msgs/msg/Odometry')

@@ -8,9 +8,12 @@ killed is read record by record with ``mcap``'s stream reader.
 
 Message definitions come from the ``.msg`` files of the installed interface
 packages (``share/<package>/msg``), so a bag describes exactly the types that were
-on the wire. Nothing here imports rclpy or ROS message types.
+on the wire; a type no installed package defines (``tf2_msgs/msg/TFMessage`` of the
+``/tf`` the recorder writes, :mod:`formation_trials.tf_bag`) takes rosbags' own
+Jazzy definition. Nothing here imports rclpy or ROS message types.
 """
 
+import functools
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,12 +61,29 @@ def add_types(store, msgtypes):
         name = pending.pop()
         if name in found or name in store.fielddefs:
             continue
-        types = get_types_from_msg(_msg_text(name), name)
+        types = _definitions(name)
         found.update(types)
         for _, fields in types.values():
             pending.extend(_used_types(fields))
     if found:
         store.register(found)
+
+
+def _definitions(name):
+    """``{name: definition}`` of one type: from its installed ``.msg`` file, else
+    (a type this machine lacks, tf2_msgs in the venv) rosbags' own Jazzy one."""
+    try:
+        return get_types_from_msg(_msg_text(name), name)
+    except BagError:
+        jazzy = _jazzy_store()
+        if name not in jazzy.fielddefs:
+            raise
+        return {name: jazzy.fielddefs[name]}
+
+
+@functools.cache
+def _jazzy_store():
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 def _msg_text(name):

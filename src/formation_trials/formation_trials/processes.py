@@ -3,7 +3,8 @@
 A trial's nodes run in child processes started as ``ros2 run`` starts them (one node
 each, or many in a ``trial_container``), each with its log file, dying with the
 runner (``PR_SET_PDEATHSIG``). This module lays them out (:func:`trial_nodes`),
-starts them, has them print their Python stacks (SIGUSR1, handled by
+orders their activation (:func:`activation_groups`), says how to start them by hand
+(:func:`by_hand`, the runner's ``--print-commands``), starts them, has them print their Python stacks (SIGUSR1, handled by
 :func:`formation_common.executor.init_with_stop_flag`), and stops them: SIGINT, a
 grace period, then SIGKILL. It knows nothing of ROS beyond the command line, so the
 layout can be tested without starting anything; the trial itself is
@@ -148,6 +149,45 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
     if mode == 'lockstep':
         nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
     return nodes + safety
+
+
+#: The nodes that start a trial's time, activated last and in this order: the
+#: reference generator, then (lockstep) the clock, whose t = 0 tick the others must
+#: not miss.
+STARTERS = ('reference_generator', 'lockstep_clock')
+
+
+def activation_groups(hosted):
+    """``hosted``, tuples ending ``(executable, fully qualified name)``, in the groups
+    to activate one after the other: everything that reacts to time, then each of
+    :data:`STARTERS`."""
+    groups = [[h for h in hosted if h[-2] not in STARTERS]]
+    groups += [[h for h in hosted if h[-2] == name] for name in STARTERS]
+    return [group for group in groups if group]
+
+
+def by_hand(procs, params_file, enclave_prefix=None, remote_robots=(), network=False,
+            domain_id=None):
+    """The shell lines that start the processes ``procs`` of a trial by hand, as the
+    runner starts them (``--print-commands``): the discovery settings of the trial's
+    environment, one ``ros2 run`` line per process (each in a terminal of its own),
+    then the ``ros2 lifecycle set`` lines in the runner's order: configure every node
+    (those of ``remote_robots`` too), then activate them by
+    :func:`activation_groups`."""
+    lines = ['# the environment of every terminal below']
+    if domain_id is not None:
+        lines.append(f'export ROS_DOMAIN_ID={domain_id}')
+    lines.append('unset ROS_AUTOMATIC_DISCOVERY_RANGE' if network
+                 else 'export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
+    lines.append('# one process per terminal')
+    lines += [proc.ros2_run_line(params_file, enclave_prefix) for proc in procs]
+    hosted = [entry for proc in procs for entry in proc.hosted] + hosted_nodes(remote_robots)
+    lines.append('# once every node is up: configure all, then activate them, the reference '
+                 'generator and the clock last')
+    lines += [f'ros2 lifecycle set {fqn} configure' for _, fqn in hosted]
+    lines += [f'ros2 lifecycle set {fqn} activate'
+              for group in activation_groups(hosted) for _, fqn in group]
+    return lines
 
 
 def tail(path, lines=15):

@@ -14,7 +14,10 @@ pending chunk goes to disk, so a recorder killed outright loses at most that muc
 (``recover`` completes such a bag). The scenario file and the trial's
 provenance are stored as the first messages of ``/trial/scenario`` and
 ``/trial/provenance`` (``std_msgs/String``, YAML and JSON), so the bag alone is
-enough to analyse the trial.
+enough to analyse the trial. Every recorded ``nav_msgs/Odometry`` also gives one
+``/tf`` message (``map -> robot_<id>/base_link``, :mod:`formation_trials.tf_bag`),
+so RViz and Foxglove place the robots on replay; not when the graph has a ``/tf``
+of its own to record, nor with ``tf_from_odometry: false`` (``--no-tf``).
 """
 
 import argparse
@@ -34,6 +37,7 @@ from formation_trials.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, Ba
 from formation_trials.qos_matching import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class, qos_settings)
 from formation_trials.outputs import provenance_record
+from formation_trials.tf_bag import OdometryTf
 from formation_common import names
 from formation_trials.params import dump_params
 from formation_common.executor import run_node, start_at_once
@@ -114,6 +118,9 @@ class TrialRecorderNode(ProjectNode):
         self._drained = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.written = 0
+        # /tf from the odometry: the converter (None: not written) and its topics.
+        self._tf = None
+        self._tf_sources = set()
 
     def configure(self):
         p = declare(self, [
@@ -133,6 +140,9 @@ class TrialRecorderNode(ProjectNode):
             Param('command_line', '', 'command that started the trial, for the provenance'),
             Param('trial_mode', '', 'lockstep or realtime, for the provenance'),
             Param('provenance_extra', '{}', 'JSON object merged into the provenance'),
+            Param('tf_from_odometry', True, 'write /tf into the bag from every recorded '
+                                            "odometry (its frame -> its child frame), unless "
+                                            'the graph has a /tf to record'),
         ])
         topics = [t for t in p['topics'] if t]
         types = [t for t in p['types'] if t]
@@ -146,6 +156,8 @@ class TrialRecorderNode(ProjectNode):
             extra = json.loads(p['provenance_extra'])
         except json.JSONDecodeError as err:
             raise ParameterError(f'provenance_extra is not JSON: {err}') from None
+        if p['tf_from_odometry'] and names.TF.name not in topics:
+            self._tf = OdometryTf()
         try:
             self._bag = BagWriter(p['bag_path'])
             self._store_trial(p, extra)
@@ -184,6 +196,8 @@ class TrialRecorderNode(ProjectNode):
     def _subscribe(self, topic, type_name, offered):
         cls = message_class(type_name)
         self._bag.add_topic(topic, type_name, offered)
+        if type_name == names.ODOM.type:
+            self._tf_sources.add(topic)
         self._recorded[topic] = self.subscribe(
             cls, topic, lambda data, topic=topic: self._on_message(topic, data),
             matching_subscription_qos(offered), raw=True)
@@ -193,10 +207,27 @@ class TrialRecorderNode(ProjectNode):
         self._bag.write(topic, now, data)
         self._last_ns[topic] = now
         self.written += 1
+        if self._tf is not None and topic in self._tf_sources:
+            self._write_tf(topic, now, data)
         if topic not in self._live:
             self._drained += 1
 
+    def _write_tf(self, topic, now, data):
+        try:
+            tf = self._tf.tf_message(data)
+        except ValueError as err:
+            self.get_logger().warning(f'{topic}: no /tf from this message: {err}',
+                                      throttle_duration_sec=5.0)
+            return
+        self._tf.add_topic(self._bag)
+        self._bag.write(names.TF.name, now, tf)
+        self.written += 1
+
     def _discover(self):
+        if self._tf is not None and self.count_publishers(names.TF.name):
+            # A live /tf is the truth; it is recorded like any topic (with --all).
+            self._tf = None
+            self.get_logger().info('the graph has a /tf: no /tf written from the odometry')
         for topic, types in self.get_topic_names_and_types():
             if topic in self._recorded or topic in self._unrecordable or \
                     not (self._all or topic in self._pending):
@@ -269,6 +300,8 @@ def main(args=None):
     parser.add_argument('--scenario', type=Path, help='scenario file to store in the bag')
     parser.add_argument('--flush-period-s', type=float, default=1.0,
                         help='wall seconds between chunks written to disk (default 1)')
+    parser.add_argument('--no-tf', action='store_true',
+                        help='do not write /tf from the recorded odometry')
     opts = parser.parse_args(argv)
     if opts.bag.exists():
         print(f'trial_recorder: {opts.bag} exists already', file=sys.stderr)
@@ -278,6 +311,7 @@ def main(args=None):
         Parameter('all_topics', value=opts.all),
         Parameter('topics', value=opts.topics or ['']),
         Parameter('flush_period_s', value=opts.flush_period_s),
+        Parameter('tf_from_odometry', value=not opts.no_tf),
         Parameter('scenario_file', value=str(opts.scenario) if opts.scenario else ''),
         Parameter('command_line', value=' '.join(['trial_recorder', *argv])),
     ]

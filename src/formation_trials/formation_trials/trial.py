@@ -60,8 +60,8 @@ from formation_trials.params import write_params_file
 from formation_trials.run_dirs import MARKER
 from formation_trials.stalls import stall_report
 from formation_trials.periods import build_trace, divergence
-from formation_trials.processes import ToolProcess, dump_stacks, enclave_path, stop_processes, \
-    tail, trial_nodes
+from formation_trials.processes import ToolProcess, activation_groups, dump_stacks, \
+    enclave_path, stop_processes, tail, trial_nodes
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import expected_endpoints, realization_warning
@@ -203,7 +203,7 @@ class TrialRunner:
         finally:
             claim.release()
 
-    def _write_params_files(self, command_line):
+    def write_params_files(self, command_line):
         """The run marker (unfinished), ``params.yaml`` and the tools' params files,
         where the processes read them; the path of ``params.yaml``."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -227,35 +227,8 @@ class TrialRunner:
             write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
         return params_file
 
-    def commands(self, command_line=None):
-        """The shell lines that do by hand what :meth:`run` does, without running
-        anything: the params files written into ``out_dir`` as for a run, the
-        discovery settings of the trial's environment, one ``ros2 run`` line per
-        process (each to be started in a terminal of its own), then the ``ros2
-        lifecycle set`` lines in the runner's order (configure every node; activate
-        all but the reference generator and the clock, then those two)."""
-        params_file = self._write_params_files(command_line or ['trial']).resolve()
-        lines = ['# the environment of every terminal below']
-        if self.requested_domain is not None:
-            lines.append(f'export ROS_DOMAIN_ID={self.requested_domain}')
-        lines.append('unset ROS_AUTOMATIC_DISCOVERY_RANGE' if self.network
-                     else 'export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
-        lines.append('# one process per terminal')
-        lines += [proc.ros2_run_line(params_file, self.enclave_prefix) for proc in self.nodes]
-        hosted = [fqn for proc in self.nodes for _, fqn in proc.hosted]
-        hosted += [fqn for _, fqn in hosted_nodes(self.remote_robots)]
-        starters = [fqn for proc in self.nodes for exe, fqn in proc.hosted
-                    if exe in ('reference_generator', 'lockstep_clock')]
-        starters.sort(key=lambda fqn: fqn.endswith(names.CLOCK_NODE))
-        lines.append('# once every node is up: configure all, then activate, the reference '
-                     'generator and the clock last')
-        lines += [f'ros2 lifecycle set {fqn} configure' for fqn in hosted]
-        lines += [f'ros2 lifecycle set {fqn} activate' for fqn in hosted if fqn not in starters]
-        lines += [f'ros2 lifecycle set {fqn} activate' for fqn in starters]
-        return lines
-
     def _run(self, command_line):
-        params_file = self._write_params_files(command_line)
+        params_file = self.write_params_files(command_line)
         relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}
         log_dir = self.out_dir / 'logs'
         log_dir.mkdir(exist_ok=True)
@@ -303,17 +276,10 @@ class TrialRunner:
             hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(node)
-            # Everything that reacts to time first, then what starts it: the
-            # reference generator, then (lockstep) the clock, whose t = 0 tick the
-            # others must not miss.
-            starters = ('reference_generator', 'lockstep_clock')
-            groups = [[h for h in hosted if h[1] not in starters]]
-            groups += [[h for h in hosted if h[1] == name] for name in starters]
             # Realtime: no node's trial time, which starts at its activation, runs ahead.
             self._activating = time.monotonic()
-            for group in groups:
-                if group:
-                    self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
+            for group in activation_groups(hosted):
+                self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
             start_wall = time.monotonic()
             diverged = self._monitor(node, observer)
             observer.last_look()

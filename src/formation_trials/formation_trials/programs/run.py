@@ -8,7 +8,7 @@ this is only its command line.
 
 ``--print-commands`` writes the params files into DIR as a run would and prints
 the ``ros2 run`` and ``ros2 lifecycle set`` lines that start the same trial by hand
-(:meth:`formation_trials.trial.TrialRunner.commands`), starting nothing.
+(:func:`formation_trials.processes.by_hand`), starting nothing.
 
 Outputs follow :mod:`formation_trials.run_dirs` (a new or empty ``--out``, ``--force``
 to replace a previous run, a fresh timestamped directory without ``--out``); the
@@ -35,6 +35,7 @@ from pathlib import Path
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
+from formation_trials.processes import by_hand
 from formation_trials.run_dirs import RunDirError, add_run_dir_arguments, prepare_run_dir
 from formation_trials.trial import EXIT_OK, EXIT_SCENARIO, TrialRunner
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, MonitorSettings
@@ -146,7 +147,9 @@ def main(argv=None):
         print('\n'.join(runner.enclaves(args.enclave_prefix or '/formation')))
         return EXIT_OK
     if args.print_commands:
-        print('\n'.join(runner.commands(command_line)))
+        params_file = runner.write_params_files(command_line).resolve()
+        print('\n'.join(by_hand(runner.nodes, params_file, args.enclave_prefix,
+                                 args.remote_robots, args.network, domain_id)))
         return EXIT_OK
     return runner.run(command_line=command_line)
 
