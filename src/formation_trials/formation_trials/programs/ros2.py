@@ -40,6 +40,9 @@ SUPPORTED = {'run': (), 'topic': ('list', 'echo', 'hz', 'info'),
              'bag': ('info', 'play', 'record'), 'lifecycle': ('get', 'set'),
              'param': ('list', 'get', 'set', 'describe'), 'node': ('list',)}
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
+#: Discovery time without a daemon: Fast DDS announces a participant again every 3 s,
+#: so one that missed a busy peer's first announcements has heard it by then.
+SPIN_TIME_S = 3.0
 
 
 def supported_line():
@@ -112,8 +115,9 @@ def _parser():
         if verb == 'set':
             each.add_argument('value', help='YAML: 0.3, true, [1, 2], lockstep')
     for each in (listing, node_list, info, get, change, *param.choices.values()):
-        each.add_argument('--spin-time', type=float, default=2.0,
-                          help='seconds to discover the graph or await a service (default 2)')
+        each.add_argument('--spin-time', type=float, default=SPIN_TIME_S,
+                          help='seconds to discover the graph or await a service (default '
+                               f'{SPIN_TIME_S:g})')
     bag = commands.add_parser('bag').add_subparsers(dest='verb', required=True)
     bag_info = bag.add_parser('info')
     bag_info.add_argument('bag_path')
@@ -167,9 +171,7 @@ def _graph(args, node, stop):
             return (_lifecycle if args.command == 'lifecycle' else _param)(args, node, executor)
         finally:
             executor.shutdown()
-    end = time.monotonic() + args.spin_time
-    while time.monotonic() < end and not stop:
-        rclpy.spin_once(node, timeout_sec=0.1)
+    _discover(node, args.spin_time, stop)
     if args.command == 'node':
         for name in topics.node_names(node):
             print(name)
@@ -184,6 +186,21 @@ def _graph(args, node, stop):
         return EXIT_FAILED
     print('\n'.join(lines))
     return EXIT_OK
+
+
+def _discover(node, seconds, stop):
+    """Let ``node`` discover the graph for ``seconds``, and on (up to as long again)
+    while the graph still changed in the last second."""
+    start = last_change = time.monotonic()
+    seen = None
+    while not stop:
+        now = time.monotonic()
+        view = (node.get_node_names_and_namespaces(), node.get_topic_names_and_types())
+        if view != seen:
+            seen, last_change = view, now
+        if now - start >= seconds and (now - last_change >= 1.0 or now - start >= 2 * seconds):
+            return
+        rclpy.spin_once(node, timeout_sec=0.1)
 
 
 def _hz_line(topic, figures):
@@ -270,8 +287,9 @@ def main(argv=None):
     if argv[0] not in SUPPORTED:
         return refuse(argv[:1])
     if argv[0] == 'run':
-        if len(argv) < 3:
-            print('usage: ros2 run PKG EXE [ARGS ...]', file=sys.stderr)
+        if len(argv) < 3 or argv[1].startswith('-'):
+            print('usage: ros2 run PKG EXE [ARGS ...] (no options of its own here, such as '
+                  '--prefix)', file=sys.stderr)
             return EXIT_FAILED
         return run_executable(argv[1], argv[2], argv[3:])
     verbs = [word for word in argv[1:] if not word.startswith('-')][:1]

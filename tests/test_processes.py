@@ -1,6 +1,7 @@
-"""The trial runner without running it: ``--print-commands`` prints the ``ros2 run``
-line of every process as the runner starts it, with the params files written where
-the runner writes them, and the lifecycle lines in the runner's order."""
+"""The processes of a trial by hand (processes.by_hand, the runner's
+``--print-commands``): the ``ros2 run`` line of every process as the runner starts
+it, with the params files written where the runner writes them, and the lifecycle
+lines in the runner's order; nothing started."""
 
 import shlex
 import subprocess
