@@ -4,6 +4,7 @@ it, with the params files written where the runner writes them, and the lifecycl
 lines in the runner's order; nothing started."""
 
 import shlex
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -69,3 +70,32 @@ def test_print_commands_leaves_a_directory_a_run_may_replace(tmp_path):
     assert not any('lockstep_clock' in line or 'trial_recorder' in line for line in again)
     assert not (out / 'recorder.yaml').exists()
     assert "mode: realtime" in (out / 'params.yaml').read_text()
+
+
+def test_a_printed_line_starts_the_nodes_the_runner_would(ros_domain, tmp_path):
+    """The container line of ``--processes one``, run by the venv's ``ros2``: its nodes
+    come up unconfigured and configure with the params file written beside it."""
+    shim = str(ROOT / 'scripts' / 'ros2_shim' / 'ros2')
+    lines = print_commands(tmp_path / 'out', '--processes', 'one', '--no-bag')
+    words = shlex.split(next(line for line in lines if line.startswith('ros2 run ')))
+    log = open(tmp_path / 'container.log', 'w')
+    container = subprocess.Popen([shim, *words[1:]], stdout=log, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL)
+
+    def ros2(*args):
+        return subprocess.run([shim, *args], capture_output=True, text=True, timeout=60,
+                              check=False)
+    try:
+        node = '/robot_3/formation_controller'
+        assert ros2('lifecycle', 'get', node).stdout == 'unconfigured [1]\n'
+        configured = ros2('lifecycle', 'set', node, 'configure')
+        assert configured.stdout == 'Transitioning successful\n', configured.stderr
+        assert ros2('param', 'get', node, 'robot_id').stdout == 'Integer value is: 3\n'
+    finally:
+        container.send_signal(signal.SIGINT)
+        try:
+            container.wait(20)
+        except subprocess.TimeoutExpired:
+            container.kill()
+            container.wait()
+        log.close()
