@@ -108,13 +108,18 @@ def test_anything_else_is_refused_with_one_line_naming_what_is_supported(words):
     assert 'topic list|echo|hz|info' in lines[0] and 'bag info|play|record' in lines[0]
 
 
-def test_run_execs_the_installed_executable_with_its_arguments(simulated_bag):
+def test_run_execs_the_installed_executable_with_its_arguments(trial, simulated_bag):
     bag, _, _ = simulated_bag
     ran = ros2(dict(os.environ), 'run', 'formation_trials', 'baginfo', str(bag))
     assert ran.returncode == 0, ran.stderr
     info = ros2(dict(os.environ), 'bag', 'info', str(bag))
     assert info.returncode == 0 and info.stdout == ran.stdout
     assert '/robot_1/odom' in ran.stdout
+    # In the trial's domain, a program on its graph.
+    clock = ros2(trial['env'], 'run', 'formation_trials', 'topics', 'echo', '/clock',
+                 '--count', '1')
+    assert clock.returncode == 0, clock.stderr
+    assert [d for d in yaml.safe_load_all(clock.stdout) if d][0]['clock']['sec'] >= 0
     missing = ros2(dict(os.environ), 'run', 'formation_trials', 'no_such_program')
     assert missing.returncode == 1 and 'No executable found' in missing.stderr
 
