@@ -87,7 +87,10 @@ def test_a_printed_line_starts_the_nodes_the_runner_would(ros_domain, tmp_path):
                               check=False)
     try:
         node = '/robot_3/formation_controller'
-        assert ros2('lifecycle', 'get', node).stdout == 'unconfigured [1]\n'
+        # Up to 20 s for the container to start on a loaded machine (its services then).
+        state = ros2('lifecycle', 'get', node, '--spin-time', '20')
+        assert state.stdout == 'unconfigured [1]\n', (state.stderr, (tmp_path / 'container.log')
+                                                       .read_text()[-2000:])
         configured = ros2('lifecycle', 'set', node, 'configure')
         assert configured.stdout == 'Transitioning successful\n', configured.stderr
         assert ros2('param', 'get', node, 'robot_id').stdout == 'Integer value is: 3\n'
