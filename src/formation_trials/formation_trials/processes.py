@@ -3,7 +3,8 @@
 A trial's nodes run in child processes started as ``ros2 run`` starts them (one node
 each, or many in a ``trial_container``), each with its log file, dying with the
 runner (``PR_SET_PDEATHSIG``). This module lays them out (:func:`trial_nodes`),
-starts them, has them print their Python stacks (SIGUSR1, handled by
+orders their activation (:func:`activation_groups`), says how to start them by hand
+(:func:`by_hand`, the runner's ``--print-commands``), starts them, has them print their Python stacks (SIGUSR1, handled by
 :func:`formation_common.executor.init_with_stop_flag`), and stops them: SIGINT, a
 grace period, then SIGKILL. It knows nothing of ROS beyond the command line, so the
 layout can be tested without starting anything; the trial itself is
@@ -12,6 +13,7 @@ layout can be tested without starting anything; the trial itself is
 
 import ctypes
 import os
+import shlex
 import signal
 import subprocess
 import time
@@ -21,6 +23,7 @@ from ament_index_python.packages import get_package_prefix
 
 from formation_common.names import COLLISION_MONITOR_NODE, robot_namespace
 from formation_trials.container import container_arguments, hosted_nodes
+from formation_trials.manager_plan import activation_groups as plan_activation_groups
 
 _PR_SET_PDEATHSIG = 1
 
@@ -51,17 +54,27 @@ class NodeProcess:
         self.log_path = None
         self.reported = False
 
-    def command(self, params_file, enclave_prefix=None):
-        """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
-        command = [os.path.join(get_package_prefix(self.package), 'lib', self.package,
-                                self.executable), *self.arguments,
-                   '--ros-args', '--params-file', str(params_file)]
+    def ros_arguments(self, params_file, enclave_prefix=None):
+        """What follows the executable: its own arguments, then ``--ros-args`` with the
+        namespace, the params file and (SROS2) the enclave."""
+        arguments = [*self.arguments, '--ros-args']
         if self.namespace:
-            command += ['-r', f'__ns:={self.namespace}']
+            arguments += ['-r', f'__ns:={self.namespace}']
+        arguments += ['--params-file', str(params_file)]
         if enclave_prefix:
             # One enclave per process: a container's nodes share its participant.
-            command += ['--enclave', enclave_path(enclave_prefix, '/' + self.label.strip('/'))]
-        return command
+            arguments += ['--enclave', enclave_path(enclave_prefix, '/' + self.label.strip('/'))]
+        return arguments
+
+    def command(self, params_file, enclave_prefix=None):
+        """The command line, as ``ros2 run`` would give it (``--enclave`` for SROS2)."""
+        return [os.path.join(get_package_prefix(self.package), 'lib', self.package,
+                             self.executable), *self.ros_arguments(params_file, enclave_prefix)]
+
+    def ros2_run_line(self, params_file, enclave_prefix=None):
+        """The ``ros2 run`` line that starts this process as :meth:`command` does."""
+        return shlex.join(['ros2', 'run', self.package, self.executable,
+                           *self.ros_arguments(params_file, enclave_prefix)])
 
     def start(self, params_file, env, log_dir, enclave_prefix=None):
         command = self.command(params_file, enclave_prefix)
@@ -79,8 +92,9 @@ class ToolProcess(NodeProcess):
         super().__init__('formation_trials', executable, executable)
         self.params_file = params_file
 
-    def start(self, params_file, env, log_dir, enclave_prefix=None):
-        super().start(self.params_file, env, log_dir, enclave_prefix)
+    def ros_arguments(self, params_file, enclave_prefix=None):
+        """As :meth:`NodeProcess.ros_arguments`, with the tool's own params file."""
+        return super().ros_arguments(Path(self.params_file).resolve(), enclave_prefix)
 
 
 def enclave_path(prefix, name):
@@ -136,6 +150,39 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
     if mode == 'lockstep':
         nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
     return nodes + safety
+
+
+def activation_groups(hosted):
+    """``hosted``, tuples ending ``(executable, fully qualified name)``, in the groups
+    to activate one after the other (:func:`formation_trials.manager_plan.
+    activation_groups`: everything that reacts to time, then what starts it)."""
+    by_fqn = {entry[-1]: entry for entry in hosted}
+    return [[by_fqn[fqn] for fqn in group]
+            for group in plan_activation_groups([entry[-1] for entry in hosted])]
+
+
+def by_hand(procs, params_file, enclave_prefix=None, remote_robots=(), network=False,
+            domain_id=None):
+    """The shell lines that start the processes ``procs`` of a trial by hand, as the
+    runner starts them (``--print-commands``): the discovery settings of the trial's
+    environment, one ``ros2 run`` line per process (each in a terminal of its own),
+    then the ``ros2 lifecycle set`` lines in the runner's order: configure every node
+    (those of ``remote_robots`` too), then activate them by
+    :func:`activation_groups`."""
+    lines = ['# the environment of every terminal below']
+    if domain_id is not None:
+        lines.append(f'export ROS_DOMAIN_ID={domain_id}')
+    lines.append('unset ROS_AUTOMATIC_DISCOVERY_RANGE' if network
+                 else 'export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
+    lines.append('# one process per terminal')
+    lines += [proc.ros2_run_line(params_file, enclave_prefix) for proc in procs]
+    hosted = [entry for proc in procs for entry in proc.hosted] + hosted_nodes(remote_robots)
+    lines.append('# once every node is up: configure all, then activate them, the reference '
+                 'generator and the clock last')
+    lines += [f'ros2 lifecycle set {fqn} configure' for _, fqn in hosted]
+    lines += [f'ros2 lifecycle set {fqn} activate'
+              for group in activation_groups(hosted) for _, fqn in group]
+    return lines
 
 
 def tail(path, lines=15):

@@ -56,13 +56,12 @@ from formation_trials.container import hosted_nodes
 from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
 from formation_trials.lifecycle_client import TransitionFailed, change_states
-from formation_trials.manager_plan import activation_groups
 from formation_trials.params import write_params_file
 from formation_trials.run_dirs import MARKER
 from formation_trials.stalls import stall_report
 from formation_trials.periods import build_trace, divergence
-from formation_trials.processes import ToolProcess, dump_stacks, enclave_path, stop_processes, \
-    tail, trial_nodes
+from formation_trials.processes import ToolProcess, activation_groups, dump_stacks, \
+    enclave_path, stop_processes, tail, trial_nodes
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import expected_endpoints, realization_warning
@@ -135,7 +134,7 @@ class TrialRunner:
         self.scenario = load_scenario(self.scenario_path)
         self.out_dir = Path(out_dir)
         self.mode = mode
-        self.relay = dict(relay or {})
+        self.relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **(relay or {})}
         env_domain = os.environ.get('ROS_DOMAIN_ID')
         #: The domain asked for (None: draw a free one); claimed when the trial runs.
         self.requested_domain = domain_id if domain_id is not None else (env_domain or None)
@@ -204,20 +203,18 @@ class TrialRunner:
         finally:
             claim.release()
 
-    def _run(self, command_line):
+    def write_params_files(self, command_line):
+        """The run marker (unfinished), ``params.yaml`` and the tools' params files,
+        where the processes read them; the path of ``params.yaml``."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **self.relay}
         # Written first, and again at the end: a run that did not finish says so.
         write_provenance(self.out_dir / MARKER, command_line=command_line, mode=self.mode,
-                         extra={'ros_domain_id': self.domain_id, 'relay': relay,
+                         extra={'ros_domain_id': self.domain_id, 'relay': self.relay,
                                 'finished': False})
-        log_dir = self.out_dir / 'logs'
-        log_dir.mkdir(exist_ok=True)
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay,
                           self.stall_timeout_s if self.mode == 'lockstep' else None, self.monitor,
                           with_monitor=self.monitor is not None)
-        env = self._environment()
         if self.record:
             # Like the other outputs, the bag of an earlier run into DIR is replaced.
             shutil.rmtree(self.out_dir / 'bag', ignore_errors=True)
@@ -225,9 +222,16 @@ class TrialRunner:
                 self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
                 self.scenario_path.resolve(), params_file.resolve(),
                 ' '.join(command_line or ['trial']),
-                {'ros_domain_id': self.domain_id, 'relay': relay}, self.monitor is not None)
+                {'ros_domain_id': self.domain_id, 'relay': self.relay}, self.monitor is not None)
         if self.markers:
             write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
+        return params_file
+
+    def _run(self, command_line):
+        params_file = self.write_params_files(command_line)
+        log_dir = self.out_dir / 'logs'
+        log_dir.mkdir(exist_ok=True)
+        env = self._environment()
         # The runner's own participant reads its discovery settings from the environment.
         for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             if key in env:
@@ -271,16 +275,10 @@ class TrialRunner:
             hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(node)
-            # Everything that reacts to time first, then what starts it: the
-            # reference generator, then (lockstep) the clock, whose t = 0 tick the
-            # others must not miss (the lifecycle manager's order).
-            by_fqn = {h[2]: h for h in hosted}
-            groups = activation_groups([fqn for _, _, fqn in hosted])
             # Realtime: no node's trial time, which starts at its activation, runs ahead.
             self._activating = time.monotonic()
-            for group in groups:
-                self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate',
-                                     [by_fqn[fqn] for fqn in group])
+            for group in activation_groups(hosted):
+                self._transition_all(node, Transition.TRANSITION_ACTIVATE, 'activate', group)
             start_wall = time.monotonic()
             diverged = self._monitor(node, observer)
             observer.last_look()
@@ -311,7 +309,7 @@ class TrialRunner:
             metrics = write_trial_outputs(
                 trace, self.scenario_path, self.out_dir,
                 command_line=command_line or ['trial'], mode=self.mode,
-                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id, 'relay': relay,
+                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id, 'relay': self.relay,
                        'finished': status not in (EXIT_FAILURE, EXIT_INTERRUPTED),
                        'exit_status': status,
                        'processes': len(self.nodes), 'process_layout': self.processes,
