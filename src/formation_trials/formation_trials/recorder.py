@@ -269,8 +269,11 @@ class TrialRecorderNode(ProjectNode):
             if self._drained != before:
                 quiet_until = time.monotonic() + QUIET_S
         recent = time.time_ns() - 2 * QUIET_S * 1e9
+        # Every node says how it is once a second until its process ends: that
+        # /diagnostics still comes is no message of the trial left in flight.
         busy = sorted(topic for topic, last in self._last_ns.items()
-                      if topic in self._live and last > recent)
+                      if topic in self._live and last > recent
+                      and topic != names.DIAGNOSTICS.name)
         if busy:
             self.get_logger().warning(
                 f'closing the bag while {len(busy)} topic(s) still publish: {", ".join(busy)}')
