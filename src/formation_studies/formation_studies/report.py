@@ -1,0 +1,165 @@
+"""What a finished study writes: the tables, the figures, the failed runs' scenario
+files with the command that reruns each alone, and ``report.md`` tying them together."""
+
+import shlex
+from datetime import datetime, timezone
+
+import yaml
+
+from formation_studies.figures import write_figures
+from formation_studies.runner import WALL_COLUMNS
+from formation_studies.summary import paired_comparison, runs_table, summary_table
+
+#: Directory of the failed runs' scenario files.
+FAILED_DIR = 'failed'
+#: The rerun commands of the failed runs, one a line.
+RERUN_FILE = 'failed_runs.sh'
+_SHOWN_FAILURES = 20
+
+
+def rerun_command(task, scenario_path, out_dir):
+    """The shell command that reruns ``task`` alone, from the project root."""
+    radio = task['radio']
+    return shlex.join(['./scripts/simulate', str(scenario_path), '--loss', repr(radio['loss']),
+                       '--delay-s', repr(radio['delay_s']), '--seed', str(radio['seed']),
+                       '--out', str(out_dir / 'rerun' / task['run_id']), '--force'])
+
+
+def write_outputs(study, tasks, rows, factor_columns, out, machine=''):
+    """Write every output of the finished study into ``out``.
+
+    Parameters
+    ----------
+    study : formation_studies.study_spec.Study
+    tasks : list of dict
+        All tasks of the study.
+    rows : list of dict
+        One row per task (from this invocation and the journal).
+    factor_columns : list of str
+    out : pathlib.Path
+    machine : str
+        One line naming the machine, for the report.
+
+    Returns
+    -------
+    tuple
+        ``(runs, summary)`` DataFrames.
+    """
+    runs = runs_table(rows, factor_columns)
+    runs.to_csv(out / 'runs.csv', index=False)
+    runs.to_parquet(out / 'runs.parquet', index=False)
+    summary = summary_table(runs, factor_columns)
+    summary.to_csv(out / 'summary.csv', index=False)
+    paired = paired_comparison(runs, factor_columns)
+    if len(paired):
+        paired.to_csv(out / 'paired.csv', index=False)
+    figures = write_figures(runs, factor_columns, study.phase, out)
+    commands = _write_failures(tasks, runs, out)
+    _write_report(study, runs, summary, paired, figures, commands, out, machine)
+    return runs, summary
+
+
+def _write_failures(tasks, runs, out):
+    failed = set(runs.loc[~runs['success'].astype(bool), 'run_id'])
+    commands = []
+    if not failed:
+        return commands
+    folder = out / FAILED_DIR
+    folder.mkdir(exist_ok=True)
+    for task in tasks:
+        if task['run_id'] not in failed:
+            continue
+        path = folder / f'{task["run_id"]}.yaml'
+        header = (f'# Run {task["run_id"]} of a study ({task["label"]}, seed {task["seed"]}); '
+                  f'radio: loss {task["radio"]["loss"]}, delay {task["radio"]["delay_s"]} s, '
+                  f'seed {task["radio"]["seed"]}.\n')
+        path.write_text(header + yaml.safe_dump(task['scenario'], sort_keys=False),
+                        encoding='utf-8')
+        commands.append((task['run_id'], rerun_command(task, path.resolve(), out.resolve())))
+    (out / RERUN_FILE).write_text(
+        '# Each line reruns one failed run of the study alone (from the project root).\n'
+        + ''.join(f'{command}\n' for _, command in commands), encoding='utf-8')
+    return commands
+
+
+def _fmt(value, digits=3):
+    if value is None or (isinstance(value, float) and value != value):
+        return '-'
+    if isinstance(value, float):
+        return f'{value:.{digits}g}'
+    return str(value)
+
+
+def _markdown(frame, columns):
+    lines = ['| ' + ' | '.join(columns) + ' |', '|' + '---|' * len(columns)]
+    for _, row in frame.iterrows():
+        lines.append('| ' + ' | '.join(_fmt(row[c]) for c in columns) + ' |')
+    return '\n'.join(lines)
+
+
+def _write_report(study, runs, summary, paired, figures, commands, out, machine):
+    wall = runs[list(WALL_COLUMNS)].sum().iloc[0]
+    shown = summary.assign(
+        success=[f'{k}/{n} = {r:.2f} [{lo:.2f}, {hi:.2f}]' for k, n, r, lo, hi in zip(
+            summary['successes'], summary['runs'], summary['success_rate'],
+            summary['success_low'], summary['success_high'])],
+        min_clearance=[f'{m:.3g} [{a:.3g}, {b:.3g}]' if m == m else '-' for m, a, b in zip(
+            summary['min_clearance_m_median'], summary['min_clearance_m_q25'],
+            summary['min_clearance_m_q75'])],
+        convergence=[f'{m:.3g} [{a:.3g}, {b:.3g}] (n={n})' if m == m else f'- (n={n})'
+                     for m, a, b, n in zip(summary['convergence_time_s_median'],
+                                           summary['convergence_time_s_q25'],
+                                           summary['convergence_time_s_q75'],
+                                           summary['convergence_time_s_n'])],
+        effort=[f'{m:.3g}' if m == m else '-' for m in summary['control_effort_median']])
+    text = [
+        f'# Study {study.name}',
+        '',
+        f'Written {datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}'
+        + (f' on {machine}' if machine else '') + '.',
+        f'Study file `{study.path}`, base scenario `{study.scenario_path}`, '
+        f'hash `{study.sha256[:16]}`.',
+        f'{len(runs)} runs in {runs["cell"].nunique()} cells, seeds {study.first_seed} to '
+        f'{study.first_seed + study.runs_per_cell - 1} in every cell (a seed draws the same '
+        'start in every cell of the same robots, so the cells are compared on the same '
+        f'starts); {wall:.0f} s of run time in the workers.',
+        '',
+        f'A run succeeds when it has no collision, does not diverge and ends with every '
+        f'robot within {study.success_error_m:g} m of its slot. The interval is the Wilson '
+        '95 % score interval of the success rate; clearance, convergence time [s] and '
+        'control effort [N^2 m^2 s, mean over robots of the integral of the squared wheel '
+        'torques] are medians with the interquartile range in brackets (convergence time '
+        'over the runs that converged: n).',
+        '',
+        '## Per cell',
+        '',
+        _markdown(shown, ['label', 'success', 'collisions', 'divergences', 'converged',
+                          'min_clearance', 'convergence', 'effort']),
+        '',
+        'All numbers: `summary.csv`; every run: `runs.csv`, `runs.parquet`.',
+        '',
+    ]
+    if len(paired):
+        text += ['## Controllers on the same starts', '',
+                 'Per setting of the other factors and pair of controllers: seeds where only '
+                 'A succeeded, only B, and both (the discordant pairs are what a McNemar test '
+                 'counts).', '',
+                 _markdown(paired, [c for c in paired.columns]), '']
+    text += ['## Figures', '']
+    text += [f'![{name}]({name})' for name in figures]
+    text += ['', '## Failed runs', '']
+    if commands:
+        text.append(f'{len(commands)} failed runs; each scenario is in `{FAILED_DIR}/`, and '
+                    f'`{RERUN_FILE}` reruns each alone. The first:')
+        text.append('')
+        reasons = runs.set_index('run_id')
+        for run_id, command in commands[:_SHOWN_FAILURES]:
+            row = reasons.loc[run_id]
+            why = ('diverged: ' + row['diverged_reason'] if row['diverged']
+                   else 'collided' if row['collided'] else
+                   f'final position error {_fmt(row["final_position_error_m"])} m')
+            text.append(f'- `{run_id}` ({row["label"]}, seed {row["seed"]}): {why}  ')
+            text.append(f'  `{command}`')
+    else:
+        text.append('None.')
+    (out / 'report.md').write_text('\n'.join(text) + '\n', encoding='utf-8')

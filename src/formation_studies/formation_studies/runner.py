@@ -1,0 +1,166 @@
+"""Running a study's tasks: one run in a worker, many in parallel, each row kept as
+it finishes.
+
+A run parses its scenario, simulates it centrally
+(:func:`formation_controller.simulation.simulate`) with the cell's radio and the
+seed's loss draws, and turns :func:`formation_trials.metrics.compute_metrics` into
+one flat row. The rows go, in the order runs finish, one JSON line each, into the
+study's journal (``runs.jsonl``), flushed and synced before the next is taken, so
+an interrupted study loses no finished run and ``--resume`` skips them.
+
+The runs are spread by joblib over worker processes (``loky`` by default); the
+backend is named, so a registered cluster backend (Dask, Ray: see
+:func:`use_backend`) takes the same tasks without other changes.
+"""
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+from joblib import Parallel, delayed, parallel_config
+from tqdm import tqdm
+
+from formation_controller.scenario import parse_scenario
+from formation_controller.simulation import make_radio, simulate
+from formation_trials.metrics import compute_metrics
+
+#: The journal of finished runs in a study directory.
+JOURNAL = 'runs.jsonl'
+#: Columns that differ between two runs of the same study (everything else is equal).
+WALL_COLUMNS = ('wall_time_s',)
+
+
+def control_effort(trace):
+    """Mean over robots of the integral of ``tau_R^2 + tau_L^2`` [N^2 m^2 s], each
+    period's torque held over the period (the last row holds no period)."""
+    if len(trace.t) < 2:
+        return 0.0
+    dt = float(trace.t[1] - trace.t[0])
+    squared = np.sum(trace.torque[:-1] ** 2, axis=2)
+    return float(np.mean(np.sum(squared, axis=0)) * dt)
+
+
+def run_task(task):
+    """Run one task (:func:`formation_studies.tasks.build_tasks`); returns its row.
+
+    The row holds ``run_id``, ``cell``, ``label``, every factor, ``seed``, ``draws``,
+    every scalar of metrics.json (``min_clearance_pair`` as text ``"i-j"``,
+    ``diverged`` as a bool with ``diverged_reason`` and ``diverged_t_s`` beside it),
+    ``control_effort``, the three counts ``collided``, ``diverged`` and
+    ``converged`` (final position error below ``success_error_m``), ``success`` (all
+    three right) and ``wall_time_s``.
+    """
+    start = time.perf_counter()
+    scenario = parse_scenario(task['scenario'], source=task['run_id'])
+    radio = task['radio']
+    trace = simulate(scenario, radio=make_radio(scenario, radio['delay_s'], radio['loss'],
+                                                radio['seed']))
+    metrics = compute_metrics(trace)
+    row = {'run_id': task['run_id'], 'cell': task['cell'], 'label': task['label'],
+           **task['factors'], 'seed': task['seed'], 'draws': task['draws']}
+    row.update(flat_metrics(metrics))
+    row['control_effort'] = control_effort(trace)
+    error = metrics['final_position_error_m']
+    row['collided'] = metrics['collisions'] > 0
+    row['converged'] = error is not None and error < task['success_error_m']
+    row['success'] = not row['collided'] and not row['diverged'] and row['converged']
+    row['wall_time_s'] = time.perf_counter() - start
+    return row
+
+
+def flat_metrics(metrics):
+    """The scalars of ``metrics`` (metrics.json), lists and mappings made flat."""
+    out = {}
+    for key, value in metrics.items():
+        if key == 'diverged':
+            out['diverged'] = bool(value)
+            out['diverged_reason'] = value['reason'] if value else ''
+            out['diverged_t_s'] = value['t_s'] if value else None
+        elif key == 'min_clearance_pair':
+            out[key] = '' if value is None else '-'.join(str(i) for i in value)
+        elif key == 'torque_limit_hits_per_robot':
+            out[key] = json.dumps(value, sort_keys=True)
+        elif key == 'robots':
+            out['robot_count'] = len(value)
+        else:
+            out[key] = value
+    return out
+
+
+def read_journal(path):
+    """The rows in the journal at ``path`` (none if it does not exist). A last line cut
+    short by an interruption is dropped: that run is simply done again."""
+    rows = []
+    if not os.path.exists(path):
+        return rows
+    with open(path, encoding='utf-8') as handle:
+        for line in handle:
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                break
+    return rows
+
+
+def use_backend(name):
+    """Make joblib backend ``name`` usable: ``loky``, ``threading`` and
+    ``multiprocessing`` are built in; ``ray`` is registered from ray (installed
+    separately); ``dask`` needs dask.distributed installed and connects a client to
+    the scheduler at ``$DASK_SCHEDULER_ADDRESS`` (a local cluster without it).
+    Returns what must stay alive while the study runs (the dask client), or None."""
+    if name == 'ray':
+        from ray.util.joblib import register_ray
+        register_ray()
+    elif name == 'dask':
+        from dask.distributed import Client
+        address = os.environ.get('DASK_SCHEDULER_ADDRESS')
+        return Client(address) if address else Client()
+    return None
+
+
+def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
+    """Run ``tasks`` in parallel, appending each row to the journal as it finishes.
+
+    Parameters
+    ----------
+    tasks : list of dict
+    journal_path : str or os.PathLike
+    workers : int
+        Parallel jobs (joblib's ``n_jobs``; -1 for every core).
+    backend : str
+        A joblib backend name (:func:`use_backend`).
+    progress : bool
+        Show a progress bar with the estimated time left (on stderr).
+
+    Returns
+    -------
+    list of dict
+        The rows of ``tasks``, in the order they finished.
+    """
+    rows = []
+    if not tasks:
+        return rows
+    keep = use_backend(backend)
+    try:
+        with open(journal_path, 'a', encoding='utf-8') as journal, \
+                parallel_config(backend=backend, n_jobs=workers):
+            results = Parallel(return_as='generator_unordered')(
+                delayed(run_task)(task) for task in tasks)
+            for row in tqdm(results, total=len(tasks), disable=not progress, unit='run',
+                            smoothing=0.1):
+                journal.write(json.dumps(_json_ready(row), sort_keys=True) + '\n')
+                journal.flush()
+                os.fsync(journal.fileno())
+                rows.append(row)
+    finally:
+        if keep is not None:
+            keep.close()
+    return rows
+
+
+def _json_ready(row):
+    """``row`` with non-finite floats as None (JSON has no NaN)."""
+    return {key: None if isinstance(value, float) and not math.isfinite(value) else value
+            for key, value in row.items()}
