@@ -260,9 +260,18 @@ REFUSALS = [
     # missing required keys
     *[refusal(f'missing-{key}', delete_at((key,)), 'top level', f"missing key '{key}'")
       for key in ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')],
-    *[refusal(f'missing-{key}', delete_at(('controller', key)),
-              'controller', f"missing key '{key}'")
-      for key in ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')],
+    # controller types: each refuses the keys of the others
+    refusal('controller-type', set_at(('controller',), {'type': 'pid'}), 'controller.type',
+            'do_backstepping, barrier_qp, potential_field'),
+    refusal('baseline-law-gain', set_at(('controller',), {'type': 'barrier_qp', 'k0': 0.5}),
+            'controller (type barrier_qp)', "'k0'", 'refuses the gains of the others'),
+    refusal('law-baseline-gain', set_at(('controller', 'k_p'), 1.0), 'controller', "'k_p'"),
+    refusal('baseline-gain-sign', set_at(('controller',), {'type': 'potential_field',
+                                                           'k_p': -1.0}),
+            'controller.k_p', 'positive'),
+    refusal('repulsion-inside-a', set_at(('controller',), {'type': 'potential_field',
+                                                           'repulsion_distance_m': 1.5}),
+            'repulsion_distance_m', 'a_12'),
     refusal('missing-offset', delete_at((R2, 'offset_m')), 'robot 2', "missing key 'offset_m'"),
     refusal('missing-pose', delete_at((R2, 'initial_pose')),
             'robot 2', "missing key 'initial_pose'"),
@@ -419,3 +428,24 @@ def test_a_velocity_robot_cannot_take_the_torque_loop(swap4):
     swap4['torque_loop'] = {'at': 'robot', 'period_s': 0.001}
     robot(swap4, 3)['output'] = 'velocity'
     refused(swap4, 'torque_loop.at: robot', 'robots [3] have output: velocity')
+
+
+def test_a_controller_block_without_gains_takes_the_defaults(swap4):
+    shipped = parse_scenario(copy.deepcopy(swap4)).controller
+    swap4['controller'] = {'type': 'do_backstepping'}
+    assert parse_scenario(swap4).controller == shipped
+
+
+@pytest.mark.parametrize('kind', ['barrier_qp', 'potential_field'])
+def test_a_baseline_type_alone_is_complete_and_drives_velocity_robots(swap4, kind):
+    swap4['controller'] = {'type': kind}
+    scenario = parse_scenario(swap4)
+    assert type(scenario.controller).__name__ == {
+        'barrier_qp': 'BarrierQPGains', 'potential_field': 'PotentialFieldGains'}[kind]
+    assert {spec.output for spec in scenario.robots} == {'velocity'}
+
+
+def test_a_baseline_refuses_the_torque_loop_at_the_robot(swap4):
+    swap4['controller'] = {'type': 'barrier_qp'}
+    swap4['torque_loop'] = {'at': 'robot', 'period_s': 0.001}
+    refused(swap4, 'torque_loop.at', 'kinematic baseline')

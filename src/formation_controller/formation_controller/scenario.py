@@ -20,6 +20,12 @@ The file form (YAML; units in the key names)::
     reference: {type: circle, center_m: [0.0, 0.0], radius_m: 15.0, speed_mps: 0.5}
     controller: {k0: 0.9, k_phi: 1.0, L_diag: [20.0, 20.0],
                  gamma_diag: [2, 2, 2, 2, 2, 2], p: 3}
+                                  # optional type: do_backstepping (default, the paper's
+                                  # law), barrier_qp or potential_field; every gain of a
+                                  # type has a default (these for do_backstepping; the
+                                  # baselines': formation_controller.baselines), so
+                                  # {type: barrier_qp} is a whole block, and a type
+                                  # refuses the keys of the others
     divergence: {max_speed_mps: 20.0, max_yaw_rate_radps: 60.0}   # optional
     robot_defaults:               # optional; every key may be set per robot instead
       safety_radius_m: 1.0
@@ -52,6 +58,7 @@ advances neighbours from their stamp to the instant of use. See
 """
 
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 from collections.abc import Mapping
 from types import MappingProxyType
@@ -65,6 +72,8 @@ from formation_controller.assumptions import (
 from formation_controller.config_fields import (
     ScenarioError, check_keys, describe, expect_integer, expect_mapping, expect_number,
     expect_numbers)
+from formation_controller.baselines import (
+    CONTROLLER_TYPES, PAPER_LAW, check_baseline, is_baseline, parse_baseline)
 from formation_controller.law import ControllerGains
 from formation_controller.pairs import PairConstants, default_pair_constants
 from formation_controller.realization import TorqueLoop, parse_prediction, parse_torque_loop
@@ -80,6 +89,9 @@ _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'control
 _TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
                  'robot_defaults', 'pairs', 'torque_loop', 'neighbour_prediction')
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
+# The paper's gains when a do_backstepping block leaves them out (the shipped swap4's).
+_LAW_DEFAULTS = {'k0': 0.9, 'k_phi': 1.0, 'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6,
+                 'p': 3}
 _DIVERGENCE_KEYS = ('max_speed_mps', 'max_yaw_rate_radps')
 # A simulated robot takes torques or a velocity set point; the effort output is for a
 # controller beside ros2_control on a real robot's own computer.
@@ -133,8 +145,9 @@ class Scenario:
         The common reference q_od(t).
     reference_config : Mapping
         The ``reference`` block as written, to pass on in parameter files.
-    controller : ControllerGains
-        Gains of the law.
+    controller : ControllerGains or a baseline's gains
+        Gains of the law (``controller.type: do_backstepping``, the default), or of a
+        baseline of :mod:`formation_controller.baselines`.
     robots : tuple of RobotSpec
         Robots in ascending id order.
     pairs : Mapping
@@ -155,7 +168,7 @@ class Scenario:
     neighbour_hold_s: float = 3.0
     reference: Trajectory
     reference_config: Mapping
-    controller: ControllerGains
+    controller: object
     robots: tuple[RobotSpec, ...]
     pairs: Mapping[tuple[int, int], PairConstants]
     divergence: DivergenceLimits = field(default_factory=DivergenceLimits)
@@ -301,11 +314,17 @@ def _parse(data):
         check_keys(block, 'robot_defaults', (), ROBOT_SHARED_KEYS)
         defaults = shared_robot_fields(block, 'robot_defaults')
     robots = parse_robots(top['robots'], defaults)
+    if is_baseline(controller):
+        # A kinematic baseline drives each robot through its own wheel-speed loop.
+        robots = tuple(dataclasses.replace(spec, output='velocity') for spec in robots)
     check_offset_spacing(robots)
     pairs = _pairs(top.get('pairs', []), robots)
     check_initial_clearance(robots, pairs)
-    check_k0(controller.k0, reference.max_speed)
-    _check_realization(optional.get('torque_loop'), robots)
+    if is_baseline(controller):
+        check_baseline(controller, pairs)
+    else:
+        check_k0(controller.k0, reference.max_speed)
+    _check_realization(optional.get('torque_loop'), robots, controller)
     return Scenario(
         name=name,
         reference=reference,
@@ -318,7 +337,10 @@ def _parse(data):
     )
 
 
-def _check_realization(torque_loop, robots):
+def _check_realization(torque_loop, robots, controller):
+    if torque_loop is not None and torque_loop.at_robot and is_baseline(controller):
+        raise ScenarioError('torque_loop.at: robot runs the torque law (38) beside the robot; '
+                            'a kinematic baseline has none (its robots are velocity-controlled)')
     # A velocity-controlled robot's own wheel-speed loop takes the torque loop's place.
     if torque_loop is not None and torque_loop.at_robot:
         velocity = [spec.id for spec in robots if spec.output == 'velocity']
@@ -341,7 +363,14 @@ def _check_size(timing):
 
 def _controller(value):
     block = expect_mapping(value, 'controller')
-    check_keys(block, 'controller', _CONTROLLER_KEYS)
+    kind = block.get('type', PAPER_LAW)
+    if kind not in CONTROLLER_TYPES:
+        raise ScenarioError(f'controller.type: must be one of {", ".join(CONTROLLER_TYPES)}, '
+                            f'got {describe(kind)}')
+    if kind != PAPER_LAW:
+        return parse_baseline(block, kind)
+    check_keys(block, 'controller', (), ('type', *_CONTROLLER_KEYS))
+    block = {**_LAW_DEFAULTS, **block}
     p = expect_integer(block['p'], 'controller.p')
     if p < _MIN_BUMP_ORDER:
         raise ScenarioError(

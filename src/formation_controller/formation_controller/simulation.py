@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from formation_controller.baselines import BaselineController, is_baseline
 from formation_controller.law import RobotController, RobotState, known_lyapunov_share
 from formation_controller.neighbours import NeighbourMemory
 from formation_controller.prediction import advance_terms
@@ -64,7 +65,11 @@ class SimulationDiverged(Exception):
 
 
 def make_controllers(scenario):
-    """One :class:`RobotController` per robot of ``scenario``, in id order."""
+    """One :class:`RobotController` per robot of ``scenario``, in id order (a
+    :class:`~formation_controller.baselines.BaselineController` for a baseline type)."""
+    if is_baseline(scenario.controller):
+        return [BaselineController(spec.id, spec.offset, scenario.controller)
+                for spec in scenario.robots]
     return [RobotController(spec.id, spec.offset, scenario.controller, spec.physical.r,
                             spec.physical.b, spec.theta_hat0) for spec in scenario.robots]
 
@@ -138,7 +143,9 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
               if spec.output == 'velocity' else None for spec in specs]
     mbar = [spec.physical.mbar() for spec in specs]
     theta_true = np.array([spec.physical.true_theta() for spec in specs])
-    inv_gamma = [1.0 / g for g in scenario.controller.gamma_diag]
+    # phi_II (37) is the paper's law's; a baseline has none (NaN in the trace).
+    inv_gamma = (None if is_baseline(scenario.controller)
+                 else [1.0 / g for g in scenario.controller.gamma_diag])
     radius = np.array([spec.safety_radius for spec in specs])
     limits = scenario.divergence
 
@@ -149,6 +156,7 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     lyapunov = np.zeros(n_rows)
     theta_hat = np.zeros((n_rows, n_rob, 6))
     torque = np.zeros((n_rows, n_rob, 2))
+    applied = np.zeros((n_rows, n_rob, 2))
     progress_every = max(1, round(progress_every_s / dt))
 
     diverged = None
@@ -187,13 +195,13 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
                              for loop, guard, plant in zip(loops, held, plants)]
             break
         try:
-            first = _advance(plants, outs, (loops, drives, locals_, held), specs, k, dt,
-                             substeps, limits)
+            applied[k] = _advance(plants, outs, (loops, drives, locals_, held), specs, k, dt,
+                                  substeps, limits)
         except SimulationDiverged as stop:
             diverged = stop.report
             break
         if loops is not None:
-            torque[k] = first
+            torque[k] = applied[k]
 
     return Trace(
         robot_ids=tuple(spec.id for spec in specs), safety_radius=radius,
@@ -201,9 +209,10 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         **{name: values[:rows] for name, values in rec.items()},
         heading_ref=heading_ref[:rows], theta_hat=theta_hat[:rows], theta_true=theta_true,
         torque=torque[:rows], lyapunov=lyapunov[:rows],
-        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
+        lyapunov_applies=inv_gamma is not None and all(
+            spec.physical.d11 == spec.physical.d22 for spec in specs),
         torque_limit_hits=np.array([plant.torque_limit_hits for plant in plants]),
-        sample_every=scenario.sample_every, diverged=diverged)
+        sample_every=scenario.sample_every, diverged=diverged, applied_torque=applied[:rows])
 
 
 def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio, sent, mbar,
@@ -265,8 +274,11 @@ def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio
             varpi_e = (loc.state.v - out.alpha_v, loc.state.w - out.alpha_w)
         outs.append(out)
         used.append(theta_used)
-        lyap += robot_lyapunov(known_lyapunov_share(loc), varpi_e, theta_used, mbar[n],
-                               theta_true[n], inv_gamma)
+        if inv_gamma is None:
+            lyap = math.nan
+        else:
+            lyap += robot_lyapunov(known_lyapunov_share(loc), varpi_e, theta_used, mbar[n],
+                                   theta_true[n], inv_gamma)
         for j, k_sent in deliveries[n]:
             memories[n].hear_broadcast(k_sent * dt, *sent[k_sent][j])
     keep_from = k - radio.max_delay_periods
@@ -296,7 +308,8 @@ def _advance(plants, outs, drives, specs, k, dt, substeps, limits):
     :class:`VelocityRobot` in ``velocity`` takes the period's ``alpha_v`` (of its
     phase-1 terms in ``locals_``) and ``alpha_w``, and the others hold the torques of
     ``outs``, those within the sanity bound, else the last accepted (``held``).
-    Returns the loops' first torques."""
+    Returns every robot's torques of the period's first substep (those held, for
+    the robots driven by torques), before any limit."""
     loops, velocity, locals_, held = drives
     t, t_next = k * dt, (k + 1) * dt
     first = []
@@ -306,13 +319,14 @@ def _advance(plants, outs, drives, specs, k, dt, substeps, limits):
                 first.append(plant.step_with_loop(_loop_torques(loops[n], held[n], k), t, dt,
                                                   substeps))
             elif velocity[n] is not None:
-                velocity[n].advance(plant, t, locals_[n].shared.alpha_v, outs[n].alpha_w, dt,
-                                    substeps)
+                first.append(velocity[n].advance(plant, t, locals_[n].shared.alpha_v,
+                                                 outs[n].alpha_w, dt, substeps))
             else:
                 tau = (outs[n].tau_right, outs[n].tau_left)
                 if torque_refusal(spec.torque_sanity_bound, *tau) is None:
                     held[n].accept(k, tau)
-                plant.step(*(held[n].at(k) or _ZERO_TORQUE), dt, substeps)
+                first.append(held[n].at(k) or _ZERO_TORQUE)
+                plant.step(*first[-1], dt, substeps)
         except PhysicsError as err:
             raise SimulationDiverged(spec.id, t_next, str(err)) from None
         reason = absurd_speed(plant.v, plant.w, limits)

@@ -57,6 +57,11 @@ class Trace:
         ``{'robot': id, 't_s': t, 'reason': text}`` when the run stopped early.
     sample_every : int
         Periods per row of ``samples.csv``.
+    applied_torque : ndarray, shape (K, N, 2), or None
+        The wheel torques the robots applied at the start of each period [N m],
+        before any limit: the held command, or the first substep's of a loop beside
+        the motors (the torque loop, a velocity-controlled robot's wheel-speed loop);
+        0 in the last row. Only the centralized simulation records it.
     """
 
     robot_ids: tuple
@@ -79,3 +84,4 @@ class Trace:
     torque_limit_hits: np.ndarray
     sample_every: int
     diverged: dict | None = field(default=None)
+    applied_torque: np.ndarray | None = field(default=None)

@@ -126,6 +126,7 @@ class VelocityRobot:
                                 loop_class.PARAMETERS.items()}, r, b, period / substeps)
 
     def advance(self, plant, t, alpha_v, alpha_w, dt, substeps):
-        """Send ``(alpha_v, alpha_w)`` of time ``t`` [s] and step ``plant`` over ``dt``."""
+        """Send ``(alpha_v, alpha_w)`` of time ``t`` [s] and step ``plant`` over ``dt``;
+        returns the loop's wheel torques of the first substep [N m]."""
         self.loop.set_command(t, self.limiter.limit(t, alpha_v, alpha_w))
-        plant.step_with_loop(self.loop.torques, t, dt, substeps)
+        return plant.step_with_loop(self.loop.torques, t, dt, substeps)
