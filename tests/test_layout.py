@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: The project's packages, each importing only from itself and those to its left.
 PACKAGES = ('formation_common', 'formation_safety', 'reference_generator', 'robot_sim_node',
-            'formation_controller', 'formation_trials')
+            'formation_controller', 'formation_trials', 'formation_studies')
 
 #: The modules that talk to ROS: node plumbing, nodes, message conversions and the tools
 #: on the ROS graph. Every other module of the project is core: it imports neither
@@ -44,10 +44,11 @@ ROS_MODULES = frozenset({
 #: import that is neither the standard library nor a project package is a ROS package
 #: and its key is its name.
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
-               'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil'}
+               'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil',
+               'pandas': 'python3-pandas', 'joblib': 'python3-joblib', 'tqdm': 'python3-tqdm'}
 
 #: Imports without a rosdep key: a package.xml comment must name them with a pip note.
-PIP_ONLY = ('rosbags', 'mcap')
+PIP_ONLY = ('rosbags', 'mcap', 'quadprog', 'ray', 'dask')
 
 MAX_LINES = 500
 #: What the docstring of a longer module says, in the sentence that gives the reason.

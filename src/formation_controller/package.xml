@@ -17,6 +17,8 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- quadprog (the QP of the barrier_qp baseline) has no rosdep key:
+       pip install quadprog==0.1.14 (the version of requirements.txt). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -11,7 +11,6 @@
   <exec_depend>formation_controller</exec_depend>
   <exec_depend>formation_trials</exec_depend>
   <exec_depend>reference_generator</exec_depend>
-  <exec_depend>robot_sim_node</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
@@ -19,6 +18,8 @@
   <exec_depend>python3-pyarrow</exec_depend>
   <exec_depend>python3-joblib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- Optional cluster backends of joblib, imported only when the study's backend option names them:
+       ray (pip install ray) and dask (pip install "dask[distributed]"). -->
 
   <test_depend>python3-pytest</test_depend>
 

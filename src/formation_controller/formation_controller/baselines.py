@@ -154,10 +154,24 @@ def check_baseline(gains, pairs):
                 f'beyond a_{i}{j} = {constants.a:g} m of robots {i} and {j}')
 
 
-def baseline_parameters(type_name):
-    """``{name: default}`` of the node parameters of a baseline's gains
-    (``baseline.<gain>``), the same for every robot."""
-    return {f'baseline.{f.name}': f.default for f in fields(BASELINE_GAINS[type_name])}
+def baseline_parameters(gains=None):
+    """``{name: value}`` of the controller node's parameters of the baselines' gains
+    (``baseline.<gain>``): every gain of every baseline at its default, those of
+    ``gains`` (a baseline's) at their values."""
+    out = {}
+    for cls in BASELINE_GAINS.values():
+        for f in fields(cls):
+            out.setdefault(f'baseline.{f.name}', f.default)
+    if gains is not None:
+        out.update({f'baseline.{f.name}': getattr(gains, f.name) for f in fields(gains)})
+    return out
+
+
+def gains_from_parameters(type_name, values):
+    """The gains of baseline ``type_name`` from node parameter ``values``
+    (``{'baseline.<gain>': value}``, :func:`baseline_parameters`)."""
+    cls = BASELINE_GAINS[type_name]
+    return cls(**{f.name: float(values[f'baseline.{f.name}']) for f in fields(cls)})
 
 
 def slot_target(ref, offset, ell):

@@ -80,6 +80,8 @@ from std_msgs.msg import Float64MultiArray
 from rclpy.clock import Clock, ClockType
 
 from formation_controller import command_output, conversions
+from formation_controller.baselines import (
+    CONTROLLER_TYPES, PAPER_LAW, BaselineController, baseline_parameters, gains_from_parameters)
 from formation_controller.law import (
     ControlOutput, ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share)
 from formation_controller.prediction import ClockOffset, advance_terms
@@ -122,6 +124,10 @@ class FormationControllerNode(ProjectNode):
             Param('gains.gamma_diag', [2.0] * 6, 'diagonal of Gamma_i', low=0.0, positive=True,
                   length=6),
             Param('gains.p', 3, 'bump function order p >= 3', low=3),
+            Param('controller.type', PAPER_LAW,
+                  f"the law: {', '.join(CONTROLLER_TYPES)} (docs/baselines.md)"),
+            *[Param(name, default, 'gain of a baseline (docs/baselines.md)', low=0.0,
+                    positive=True) for name, default in baseline_parameters().items()],
             Param('theta_hat0', [0.0] * 6, 'initial estimate of Theta', length=6),
             Param('pairs.ids', [-1], 'ids of the robots this one may interact with'),
             Param('pairs.a_m', [0.0], 'a_ij for each of pairs.ids [m]', low=0.0),
@@ -161,8 +167,7 @@ class FormationControllerNode(ProjectNode):
         try:
             self._gains = ControllerGains(p['gains.k0'], p['gains.k_phi'], tuple(p['gains.L_diag']),
                                           tuple(p['gains.gamma_diag']), p['gains.p'])
-            self._ctrl = RobotController(p['robot_id'], tuple(p['offset_m']), self._gains,
-                                         p['wheel_radius_m'], p['half_axle_m'], p['theta_hat0'])
+            self._ctrl = self._law(p)
         except LawError as err:
             raise ParameterError(str(err)) from None
         self._id = p['robot_id']
@@ -209,6 +214,20 @@ class FormationControllerNode(ProjectNode):
                        EXCHANGE_QOS, sole=True)
         self.subscribe(Float64MultiArray, names.NEIGHBOUR_BROADCASTS.name, self._on_broadcasts,
                        EXCHANGE_QOS, sole=True)
+
+    def _law(self, p):
+        """The paper's law, or the baseline ``controller.type`` names (velocity output only)."""
+        kind = p['controller.type']
+        if kind == PAPER_LAW:
+            return RobotController(p['robot_id'], tuple(p['offset_m']), self._gains,
+                                   p['wheel_radius_m'], p['half_axle_m'], p['theta_hat0'])
+        if kind not in CONTROLLER_TYPES:
+            raise ParameterError(f'controller.type must be one of {CONTROLLER_TYPES}, got {kind!r}')
+        if p['output'] != 'velocity' or p['torque_loop.at'] != 'controller':
+            raise ParameterError(f'controller.type {kind!r} is a kinematic baseline: it needs '
+                                 "output 'velocity' and torque_loop.at 'controller'")
+        return BaselineController(p['robot_id'], tuple(p['offset_m']),
+                                  gains_from_parameters(kind, p))
 
     def activate(self):
         if self.mode == 'realtime':

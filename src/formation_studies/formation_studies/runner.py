@@ -33,12 +33,14 @@ WALL_COLUMNS = ('wall_time_s',)
 
 
 def control_effort(trace):
-    """Mean over robots of the integral of ``tau_R^2 + tau_L^2`` [N^2 m^2 s], each
-    period's torque held over the period (the last row holds no period)."""
+    """Mean over robots of the integral of ``tau_R^2 + tau_L^2`` [N^2 m^2 s] of the
+    wheel torques the robots applied (``trace.applied_torque``: whatever drives the
+    wheels, the law, the torque loop or a velocity loop), each period's first
+    torque taken over the period (the last row holds no period)."""
     if len(trace.t) < 2:
         return 0.0
     dt = float(trace.t[1] - trace.t[0])
-    squared = np.sum(trace.torque[:-1] ** 2, axis=2)
+    squared = np.sum(trace.applied_torque[:-1] ** 2, axis=2)
     return float(np.mean(np.sum(squared, axis=0)) * dt)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import yaml
 
 from formation_common import names
+from formation_controller.baselines import baseline_parameters, baseline_type, is_baseline
 from formation_controller.realization import ROBOT_LOOP_NAME, loop_config
 from formation_controller.scenario import ScenarioError, load_scenario
 from formation_safety.stops import MonitorSettings
@@ -67,6 +68,13 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
         'safety_radii_m': [spec.safety_radius for spec in scenario.robots],
         'clearance_m': float(monitor.clearance_m), 'odom_timeout_s': float(monitor.odom_timeout_s)}
     gains = scenario.controller
+    # The node declares the law's gains and every baseline's; a scenario sets its type's.
+    if is_baseline(gains):
+        law = {'controller.type': baseline_type(gains), **baseline_parameters(gains)}
+    else:
+        law = {'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi,
+               'gains.L_diag': list(gains.L_diag), 'gains.gamma_diag': list(gains.gamma_diag),
+               'gains.p': gains.p}
     loop = scenario.torque_loop
     for spec in scenario.robots:
         phys = spec.physical
@@ -95,8 +103,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
         out[names.robot_node(spec.id, names.CONTROLLER_NODE)] = {
             **common, 'robot_id': spec.id, 'offset_m': list(spec.offset),
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
-            'gains.k0': gains.k0, 'gains.k_phi': gains.k_phi, 'gains.L_diag': list(gains.L_diag),
-            'gains.gamma_diag': list(gains.gamma_diag), 'gains.p': gains.p,
+            **law,
             'theta_hat0': list(spec.theta_hat0), 'neighbour_hold_s': scenario.neighbour_hold_s,
             'output': spec.output,
             'torque_loop.at': loop.at, 'neighbour_prediction': scenario.neighbour_prediction,

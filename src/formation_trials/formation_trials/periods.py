@@ -13,6 +13,7 @@ from collections import defaultdict
 import numpy as np
 
 from formation_common import names
+from formation_controller.baselines import is_baseline
 from formation_controller.simulation import absurd_speed, robot_lyapunov
 from formation_controller.trace import Trace
 
@@ -193,7 +194,9 @@ def build_trace(log, rows, diverged=None):
     lyapunov = np.zeros(rows)
     mbar = [spec.physical.mbar() for spec in specs]
     theta_true = np.array([spec.physical.true_theta() for spec in specs])
-    inv_gamma = [1.0 / g for g in sc.controller.gamma_diag]
+    # phi_II (37) is the paper's law's; a baseline has none (NaN, as in the simulation).
+    inv_gamma = (None if is_baseline(sc.controller)
+                 else [1.0 / g for g in sc.controller.gamma_diag])
     hits = np.zeros(n, dtype=int)
     for k in range(rows):
         ref = log.reference[k]
@@ -213,15 +216,19 @@ def build_trace(log, rows, diverged=None):
             torque[k, c] = (law['tau_right'], law['tau_left'])
             if spec.torque_limit is not None:
                 hits[c] += sum(abs(tau) > spec.torque_limit for tau in torque[k, c])
-            lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']), used,
-                                          mbar[c], theta_true[c], inv_gamma)
+            if inv_gamma is None:
+                lyapunov[k] = math.nan
+            else:
+                lyapunov[k] += robot_lyapunov(rec['lyapunov_share'], (rec['v_e'], rec['w_e']),
+                                              used, mbar[c], theta_true[c], inv_gamma)
     arrays['yaw'] = np.unwrap(arrays['yaw'], axis=0)
     return Trace(
         robot_ids=tuple(spec.id for spec in specs),
         safety_radius=np.array([spec.safety_radius for spec in specs]),
         t=np.arange(rows) * sc.control_period_s, **arrays, heading_ref=heading_ref,
         theta_hat=theta_hat, theta_true=theta_true, torque=torque, lyapunov=lyapunov,
-        lyapunov_applies=all(spec.physical.d11 == spec.physical.d22 for spec in specs),
+        lyapunov_applies=inv_gamma is not None and all(
+            spec.physical.d11 == spec.physical.d22 for spec in specs),
         torque_limit_hits=hits, sample_every=sc.sample_every, diverged=diverged)
 
 
