@@ -106,6 +106,17 @@ def read_journal(path):
     return rows
 
 
+def drop_cut_line(path):
+    """Cut the journal at ``path`` after its last whole line, so rows appended next do
+    not run into a line an interruption cut short."""
+    if not os.path.exists(path):
+        return
+    with open(path, 'rb+') as handle:
+        data = handle.read()
+        if data and not data.endswith(b'\n'):
+            handle.truncate(data.rfind(b'\n') + 1)
+
+
 def use_backend(name):
     """Make joblib backend ``name`` usable: ``loky``, ``threading`` and
     ``multiprocessing`` are built in; ``ray`` is registered from ray (installed
@@ -144,6 +155,7 @@ def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
     rows = []
     if not tasks:
         return rows
+    drop_cut_line(journal_path)
     keep = use_backend(backend)
     try:
         with open(journal_path, 'a', encoding='utf-8') as journal, \
@@ -152,7 +164,7 @@ def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
                 delayed(run_task)(task) for task in tasks)
             for row in tqdm(results, total=len(tasks), disable=not progress, unit='run',
                             smoothing=0.1):
-                journal.write(json.dumps(_json_ready(row), sort_keys=True) + '\n')
+                journal.write(json.dumps(_json_ready(row)) + '\n')
                 journal.flush()
                 os.fsync(journal.fileno())
                 rows.append(row)

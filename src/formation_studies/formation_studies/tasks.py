@@ -77,7 +77,9 @@ def _start(data):
 
 
 def check_cells(study):
-    """Parse every cell's scenario once; returns ``[(factors, data, Scenario)]``.
+    """Parse every cell's scenario once; returns ``[(factors, data, Scenario)]``, ``data``
+    with the base's initial poses, the Scenario (when the seeds draw positions) with
+    every robot at its slot.
 
     Raises
     ------
@@ -90,10 +92,10 @@ def check_cells(study):
     out = []
     for factors in cells(study):
         data = cell_scenario(study, factors)
-        if study.draw.positions is not None and 'robots' not in factors:
-            data = _at_slots(data)
+        # Drawn positions need not start from a valid base start.
+        checked = _at_slots(data) if study.draw.positions is not None else data
         try:
-            scenario = parse_scenario(data, source=f'cell {cell_label(factors)}')
+            scenario = parse_scenario(checked, source=f'cell {cell_label(factors)}')
         except ScenarioError as err:
             raise StudyError(str(err)) from None
         out.append((factors, data, scenario))
@@ -130,7 +132,9 @@ def build_tasks(study):
     tasks = []
     starts = {}
     for index, (factors, data, scenario) in enumerate(check_cells(study)):
-        robots = [(spec.id, spec.offset, spec.initial_pose) for spec in scenario.robots]
+        pose_of = {entry['id']: tuple(float(v) for v in entry['initial_pose'])
+                   for entry in data['robots']}
+        robots = [(spec.id, spec.offset, pose_of[spec.id]) for spec in scenario.robots]
         ref = scenario.reference.sample(0.0)
         pair_a = {key: pc.a for key, pc in scenario.pairs.items()}
         # The start depends on the robots only: cells of the same robots share it.
@@ -150,7 +154,8 @@ def build_tasks(study):
                 'run_id': f'c{index:03d}-s{seed:04d}', 'cell': index,
                 'label': cell_label(factors), 'factors': plain, 'seed': seed,
                 'draws': start.draws,
-                'scenario': _run_scenario(study, data, index, seed, start),
+                'scenario': _run_scenario(study, data, index, seed,
+                                          [robot_id for robot_id, _, _ in robots], start),
                 'radio': {'loss': factors.get('radio_loss', 0.0),
                           'delay_s': factors.get('radio_delay_s', 0.0), 'seed': seed},
                 'success_error_m': study.success_error_m,
@@ -158,13 +163,16 @@ def build_tasks(study):
     return tasks
 
 
-def _run_scenario(study, data, cell, seed, start):
+def _run_scenario(study, data, cell, seed, ids, start):
+    """The run's scenario: the cell's with the start of ``start`` (robots ``ids``)."""
     out = copy.deepcopy(data)
     out['name'] = f'{study.name}-c{cell:03d}-s{seed:04d}'
-    for robot, pose, drawn in zip(out['robots'], start.poses, start.physical):
+    drawn = dict(zip(ids, zip(start.poses, start.physical)))
+    for robot in out['robots']:
+        pose, physical = drawn[robot['id']]
         robot['initial_pose'] = list(pose)
-        if drawn:
-            robot['physical'] = dict(robot.get('physical') or {}, **drawn)
+        if physical:
+            robot['physical'] = dict(robot.get('physical') or {}, **physical)
     return out
 
 

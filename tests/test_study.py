@@ -1,0 +1,75 @@
+"""``study`` end to end on a tiny study: every output written, the summary with an
+interval for every cell, the same runs.csv from a second run (wall times aside), and a
+resumed study that runs only what its journal lacks."""
+
+import pandas as pd
+
+from formation_studies.programs.study import main
+from formation_studies.runner import JOURNAL, WALL_COLUMNS
+from study_checks import write_study
+
+OUTPUTS = ('study.json', 'runs.jsonl', 'runs.csv', 'runs.parquet', 'summary.csv', 'paired.csv',
+           'report.md', 'failed_runs.sh', 'success_vs_comm_radius_m.png', 'success_vs_radio_loss.png',
+           'min_clearance_m_by_cell.png', 'convergence_time_s_by_cell.png',
+           'phase_comm_radius_m_x_radio_loss.png')
+
+
+def tiny(tmp_path):
+    return write_study(tmp_path, grid={'controller': ['do_backstepping', 'barrier_qp'],
+                                       'comm_radius_m': [5.0, 8.0], 'radio_loss': [0.0, 0.2]},
+                       seeds={'runs_per_cell': 2})
+
+
+def runs_without_wall(out):
+    return pd.read_csv(out / 'runs.csv').drop(columns=list(WALL_COLUMNS))
+
+
+def test_a_tiny_study_writes_everything_and_twice_the_same(tmp_path, capsys):
+    spec = tiny(tmp_path)
+    assert main([str(spec), '--out', str(tmp_path / 'a'), '--workers', '2', '--quiet']) == 0
+    out = tmp_path / 'a'
+    for name in OUTPUTS:
+        assert (out / name).is_file(), name
+    runs = pd.read_csv(out / 'runs.csv')
+    assert len(runs) == 16 and set(runs['controller']) == {'do_backstepping', 'barrier_qp'}
+    parquet = pd.read_parquet(out / 'runs.parquet')
+    assert list(parquet.columns) == list(runs.columns)
+    for column in ('run_id', 'seed', 'success', 'min_clearance_m', 'final_position_error_m'):
+        assert parquet[column].tolist() == runs[column].tolist()
+    summary = pd.read_csv(out / 'summary.csv')
+    assert len(summary) == 8
+    assert summary[['success_low', 'success_high']].notna().all().all()
+    assert (summary['success_low'] <= summary['success_rate']).all()
+    # 1 s is too short for the crossing: every run fails, and each has a scenario file.
+    assert len(list((out / 'failed').glob('*.yaml'))) == 16
+    assert 'phase_comm_radius_m_x_radio_loss.png' in (out / 'report.md').read_text()
+    assert main([str(spec), '--out', str(tmp_path / 'b'), '--workers', '1', '--quiet']) == 0
+    assert runs_without_wall(tmp_path / 'b').equals(runs_without_wall(out))
+
+
+def test_resume_runs_only_what_the_journal_lacks(tmp_path, capsys):
+    spec = write_study(tmp_path)
+    out = tmp_path / 'out'
+    assert main([str(spec), '--out', str(out), '--workers', '1', '--quiet']) == 0
+    whole = runs_without_wall(out)
+    # As after a Ctrl-C: three rows finished, the fourth cut short mid-line.
+    lines = (out / JOURNAL).read_text().splitlines(keepends=True)
+    (out / JOURNAL).write_text(''.join(lines[:3]) + lines[3][:25])
+    (out / 'runs.csv').unlink()
+    capsys.readouterr()
+    assert main([str(spec), '--out', str(out), '--workers', '1', '--quiet']) == 2
+    assert 'not empty' in capsys.readouterr().err
+    assert main([str(spec), '--out', str(out), '--workers', '1', '--quiet', '--resume']) == 0
+    assert '3 already done, 1 to run' in capsys.readouterr().err
+    assert runs_without_wall(out).equals(whole)
+
+
+def test_a_changed_study_does_not_resume_and_a_bad_one_is_refused(tmp_path, capsys):
+    out = tmp_path / 'out'
+    assert main([str(write_study(tmp_path)), '--out', str(out), '--quiet']) == 0
+    changed = write_study(tmp_path, seeds={'runs_per_cell': 3})
+    assert main([str(changed), '--out', str(out), '--resume', '--quiet']) == 2
+    assert 'differs' in capsys.readouterr().err
+    bad = write_study(tmp_path, name='bad', grid={'radio_loss': [2.0]})
+    assert main([str(bad), '--out', str(tmp_path / 'new'), '--quiet']) == 2
+    assert 'grid.radio_loss[0]' in capsys.readouterr().err
