@@ -168,6 +168,8 @@ class FormationControllerNode(ProjectNode):
             self._gains = ControllerGains(p['gains.k0'], p['gains.k_phi'], tuple(p['gains.L_diag']),
                                           tuple(p['gains.gamma_diag']), p['gains.p'])
             self._ctrl = self._law(p)
+            # What the stopping torques need, whichever law runs (a baseline knows neither).
+            self._wheel_geometry = (p['wheel_radius_m'], p['half_axle_m'])
         except LawError as err:
             raise ParameterError(str(err)) from None
         self._id = p['robot_id']
@@ -526,7 +528,7 @@ class FormationControllerNode(ProjectNode):
             self._command_loop(self._own_stamp(t), STAND_STILL)
             return
         tau_right, tau_left = stopping_torques(own.v, own.w, self._gains.L_diag,
-                                               self._ctrl.wheel_radius, self._ctrl.half_axle)
+                                               *self._wheel_geometry)
         self._command(t, tau_right, tau_left)
 
 

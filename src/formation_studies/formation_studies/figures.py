@@ -83,8 +83,8 @@ def _phase(runs, axes, series, path):
     panels = list(runs.groupby(series, sort=False)) if series else [(('all runs',), runs)]
     xs = sorted(runs[x_factor].unique(), key=_order)
     ys = sorted(runs[y_factor].unique(), key=_order)
-    fig, grid = plt.subplots(1, len(panels), figsize=(3.6 * len(panels) + 1.0, 3.4),
-                             squeeze=False)
+    fig, grid = plt.subplots(1, len(panels), figsize=(4.0 * len(panels) + 1.2, 3.6),
+                             squeeze=False, layout='constrained')
     image = None
     for ax, (key, group) in zip(grid[0], panels):
         rates = rate_by(group, [y_factor, x_factor]).set_index([y_factor, x_factor])
