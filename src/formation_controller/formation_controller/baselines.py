@@ -243,7 +243,8 @@ def barrier_filter(state, u_nom, neighbours, gains):
         h = d[0] * d[0] + d[1] * d[1] - reach * reach
         rows.append((2.0 * d[0], 2.0 * d[1]))
         bounds.append(-0.5 * gains.barrier_gain * h ** 3)
-    if not rows:
+    # Where u_nom meets every constraint it is the QP's solution: no solve needed.
+    if all(r[0] * u_nom[0] + r[1] * u_nom[1] >= bound for r, bound in zip(rows, bounds)):
         return u_nom, False
     # quadprog: min 1/2 x^T G x - a^T x subject to C^T x >= b.
     try:
