@@ -6,7 +6,10 @@ from datetime import datetime, timezone
 
 import yaml
 
+import pandas as pd
+
 from formation_studies.figures import write_figures
+from formation_studies.intervals import wilson_interval
 from formation_studies.runner import WALL_COLUMNS
 from formation_studies.summary import paired_comparison, runs_table, summary_table
 
@@ -25,7 +28,7 @@ def rerun_command(task, scenario_path, out_dir):
                        '--out', str(out_dir / 'rerun' / task['run_id']), '--force'])
 
 
-def write_outputs(study, tasks, rows, factor_columns, out, machine=''):
+def write_outputs(study, tasks, rows, factor_columns, out, machine='', trials=()):
     """Write every output of the finished study into ``out``.
 
     Parameters
@@ -39,6 +42,9 @@ def write_outputs(study, tasks, rows, factor_columns, out, machine=''):
     out : pathlib.Path
     machine : str
         One line naming the machine, for the report.
+    trials : sequence of dict
+        Rows of real trials (:mod:`formation_studies.trials`), written to
+        ``trials.csv`` and compared in the report.
 
     Returns
     -------
@@ -55,7 +61,11 @@ def write_outputs(study, tasks, rows, factor_columns, out, machine=''):
         paired.to_csv(out / 'paired.csv', index=False)
     figures = write_figures(runs, factor_columns, study.phase, out)
     commands = _write_failures(tasks, runs, out)
-    _write_report(study, runs, summary, paired, figures, commands, out, machine)
+    trials = pd.DataFrame(list(trials))
+    if len(trials):
+        trials = trials.sort_values(['mode', 'cell', 'seed'], kind='stable')
+        trials.to_csv(out / 'trials.csv', index=False)
+    _write_report(study, runs, summary, paired, figures, commands, out, machine, trials)
     return runs, summary
 
 
@@ -97,7 +107,41 @@ def _markdown(frame, columns):
     return '\n'.join(lines)
 
 
-def _write_report(study, runs, summary, paired, figures, commands, out, machine):
+def _trials_section(trials, summary):
+    """The report's lines on the real trials: lockstep against the centralized runs,
+    realtime success beside the simulated."""
+    lines = ['## Real trials', '']
+    labels = dict(zip(summary['cell'], summary['label']))
+    lockstep = trials[trials['mode'] == 'lockstep']
+    if len(lockstep):
+        ran = lockstep[lockstep['error'].fillna('') == '']
+        worst = pd.to_numeric(ran['difference_m']).max() if len(ran) else float('nan')
+        lines.append(f'Lockstep (real processes, `--distributed`): {len(lockstep)} trials, '
+                     f'{len(ran)} ran to their end; the largest position difference from '
+                     f'their centralized runs is {_fmt(worst)} m'
+                     + (' (equal to the centralized simulation).' if worst <= 1e-6 else '.'))
+        lines.append('')
+    live = trials[trials['mode'] == 'realtime']
+    if len(live):
+        lines += ['Realtime (`--live`): the live success rate beside the simulated one, per '
+                  'cell (Wilson 95 %).', '', '| cell | live | simulated |', '|---|---|---|']
+        for cell, group in live.groupby('cell', sort=True):
+            k, n = int(group['success'].sum()), len(group)
+            low, high = wilson_interval(k, n)
+            row = summary[summary['cell'] == cell].iloc[0]
+            lines.append(f'| {labels[cell]} | {k}/{n} [{low:.2f}, {high:.2f}] | '
+                         f'{row["successes"]}/{row["runs"]} [{row["success_low"]:.2f}, '
+                         f'{row["success_high"]:.2f}] |')
+        lines.append('')
+    failed = trials[trials['error'].fillna('') != '']
+    if len(failed):
+        lines.append(f'{len(failed)} trials did not run to their end (`trials.csv`, column '
+                     '`error`).')
+        lines.append('')
+    return lines
+
+
+def _write_report(study, runs, summary, paired, figures, commands, out, machine, trials):
     wall = runs[list(WALL_COLUMNS)].sum().iloc[0]
     shown = summary.assign(
         success=[f'{k}/{n} = {r:.2f} [{lo:.2f}, {hi:.2f}]' for k, n, r, lo, hi in zip(
@@ -145,6 +189,8 @@ def _write_report(study, runs, summary, paired, figures, commands, out, machine)
                  'A succeeded, only B, and both (the discordant pairs are what a McNemar test '
                  'counts).', '',
                  _markdown(paired, [c for c in paired.columns]), '']
+    if len(trials):
+        text += _trials_section(trials, summary)
     text += ['## Figures', '']
     text += [f'![{name}]({name})' for name in figures]
     text += ['', '## Failed runs', '']

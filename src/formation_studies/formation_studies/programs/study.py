@@ -1,8 +1,11 @@
-"""``study SPEC --out DIR [--workers N] [--backend NAME] [--resume]``: a seeded study.
+"""``study SPEC --out DIR [--workers N] [--backend NAME] [--resume] [--distributed K]
+[--live K]``: a seeded study.
 
 Loads and validates the study file (:mod:`formation_studies.study_spec`), draws every
 seed's start, runs every cell's seeds in the centralized simulation in parallel
-(:mod:`formation_studies.runner`), then writes the tables, figures, failed runs and
+(:mod:`formation_studies.runner`), then, with ``--distributed K`` and ``--live K``,
+the first K seeds of every cell as lockstep and realtime trials, one at a time
+(:mod:`formation_studies.trials`), and writes the tables, figures, failed runs and
 ``report.md`` (:mod:`formation_studies.report`). Exit status: 0 when every run
 finished (whatever their outcomes), 2 for a study that cannot be run or a directory
 that may not be written, 130 when interrupted (the finished runs are kept:
@@ -20,12 +23,20 @@ from formation_studies.runner import JOURNAL, read_journal, run_tasks
 from formation_studies.study_dir import StudyDirError, prepare_study_dir
 from formation_studies.study_spec import StudyError, load_study
 from formation_studies.tasks import build_tasks, factor_columns
+from formation_studies.trials import TRIALS_JOURNAL, run_trials, trial_tasks
 
 
 def _workers(text):
     value = int(text)
     if value == 0 or value < -1:
         raise argparse.ArgumentTypeError('a positive number of workers, or -1 for every core')
+    return value
+
+
+def _count(text):
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError('a number of seeds per cell, at least 0')
     return value
 
 
@@ -42,6 +53,10 @@ def main(argv=None):
                              'dask, ray')
     parser.add_argument('--resume', action='store_true',
                         help='go on with the study in --out (same study file and scenario)')
+    parser.add_argument('--distributed', type=_count, default=0, metavar='K',
+                        help='also the first K seeds of every cell as lockstep trials')
+    parser.add_argument('--live', type=_count, default=0, metavar='K',
+                        help='also the first K seeds of every cell as realtime trials')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
 
@@ -64,9 +79,18 @@ def main(argv=None):
         print(f'study: interrupted; the finished runs are in {journal}; run again with '
               '--resume to go on', file=sys.stderr)
         return 130
+    modes = [(mode, trial_tasks(tasks, k)) for mode, k in
+             (('lockstep', args.distributed), ('realtime', args.live)) if k]
+    try:
+        trials = run_trials(modes, out, out / TRIALS_JOURNAL,
+                            progress=lambda line: print(line, file=sys.stderr)) if modes else []
+    except KeyboardInterrupt:
+        print(f'study: interrupted; the finished trials are in {out / TRIALS_JOURNAL}; run '
+              'again with --resume to go on', file=sys.stderr)
+        return 130
     machine = f'{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)'
     runs, summary = write_outputs(study, tasks, [*done.values(), *rows], factor_columns(study),
-                                  out, machine)
+                                  out, machine, trials)
     print(f'study: {int(runs["success"].sum())} of {len(runs)} runs succeeded; report in '
           f'{out / "report.md"}', file=sys.stderr)
     return 0
