@@ -1,11 +1,17 @@
 """``study`` end to end on a tiny study: every output written, the summary with an
-interval for every cell, the same runs.csv from a second run (wall times aside), and a
-resumed study that runs only what its journal lacks."""
+interval for every cell, the same runs.csv from a second run (wall times aside), a
+resumed study that runs only what its journal lacks, and Ctrl-C."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import pandas as pd
 
 from formation_studies.programs.study import main
-from formation_studies.runner import JOURNAL, WALL_COLUMNS
+from formation_studies.runner import JOURNAL, WALL_COLUMNS, read_journal
 from study_checks import write_study
 
 OUTPUTS = ('study.json', 'runs.jsonl', 'runs.csv', 'runs.parquet', 'summary.csv', 'paired.csv',
@@ -73,3 +79,32 @@ def test_a_changed_study_does_not_resume_and_a_bad_one_is_refused(tmp_path, caps
     bad = write_study(tmp_path, name='bad', grid={'radio_loss': [2.0]})
     assert main([str(bad), '--out', str(tmp_path / 'new'), '--quiet']) == 2
     assert 'grid.radio_loss[0]' in capsys.readouterr().err
+
+
+def test_ctrl_c_keeps_every_finished_run_and_resume_completes_the_study(tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C: exit 130, the
+    journal holds whole rows only, and --resume ends with the runs.csv of a study
+    that was never interrupted."""
+    spec = write_study(tmp_path, seeds={'runs_per_cell': 12},
+                       scenario_overrides={'duration_s': 4.0, 'control_period_s': 0.02})
+    out = tmp_path / 'out'
+    command = [sys.executable, '-m', 'formation_studies.programs.study', str(spec), '--out',
+               str(out), '--workers', '2', '--quiet']
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    journal = out / JOURNAL
+    deadline = time.monotonic() + 50
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.is_file() and len(journal.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, 'the study ended before it could be interrupted'
+    os.killpg(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=30) == 130, proc.stderr.read().decode()[-2000:]
+    proc.stderr.close()
+    kept = read_journal(journal)
+    assert 2 <= len(kept) < 24
+    assert not (out / 'runs.csv').exists()
+    assert main([str(spec), '--out', str(out), '--workers', '2', '--quiet', '--resume']) == 0
+    assert main([str(spec), '--out', str(tmp_path / 'whole'), '--workers', '2', '--quiet']) == 0
+    assert runs_without_wall(out).equals(runs_without_wall(tmp_path / 'whole'))
