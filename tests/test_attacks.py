@@ -21,7 +21,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from attacks import answer, oversized_record, play
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
+from formation_common import names
+from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import pack_records
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_controller.scenario import load_scenario
@@ -33,8 +34,9 @@ from formation_trials.recorder import STILL_PUBLISHING_KEY
 from reference_generator.conversions import reference_from_msg, reference_to_msg
 from robot_sim_node.conversions import odometry, planar_state, seconds, stamp, wheel_command
 from test_distributed import start_robot_1
-from trial_checks import largest_difference, read_ros2_messages, short_scenario, spin_until, \
-    wait_for_subscribers
+from trial_checks import (DIAGNOSTICS_LISTEN_QOS, largest_difference, latest_status,
+                          read_ros2_messages,
+                          short_scenario, spin_until, wait_for_subscribers)
 
 
 def refusals(diagnostics, node_name, topic):
@@ -43,6 +45,13 @@ def refusals(diagnostics, node_name, topic):
               if status.name == node_name for kv in status.values
               if kv.key == f'rejected {topic}']
     return counts[-1] if counts else 0
+
+
+def active(diagnostics, node_name):
+    """Whether the latest /diagnostics status of ``node_name`` says it is active."""
+    status = latest_status(diagnostics, node_name)
+    return status is not None and any(
+        kv.key == names.LIFECYCLE_STATE_KEY and kv.value == 'active' for kv in status.values)
 
 
 def run_trial(path, out):
@@ -87,7 +96,7 @@ def test_a_million_values_on_the_relayed_broadcasts_are_refused_undecoded_and_th
     trial has robots), says so on /diagnostics, and the trial is the clean one."""
     node, executor = ros_node
     diagnostics = []
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_LISTEN_QOS)
     path = short_scenario(tmp_path, duration_s=3.0)
     out = tmp_path / 'trial'
     runner = run_trial(path, out)
@@ -95,6 +104,9 @@ def test_a_million_values_on_the_relayed_broadcasts_are_refused_undecoded_and_th
     try:
         # The controller and the recorder subscribe to it.
         assert wait_for_subscribers(node, executor, [topic], timeout=60.0, count=2)
+        # An inactive node ignores its inputs: the attack must meet an active one.
+        assert spin_until(executor, lambda: active(diagnostics, '/robot_1/formation_controller'),
+                          60.0)
         stranger = play(node, executor, Float64MultiArray, topic,
                         [oversized_record(BROADCAST_FIELDS, fill=0.02 * k) for k in (1, 2)],
                         0.3)
@@ -129,7 +141,7 @@ def robot_1_dynamics(ros_processes, ros_node, tmp_path, mode, *overrides):
     node.create_subscription(JointState, '/robot_1/joint_states', lambda msg: heard['wheels'].append(
         (seconds(msg.header.stamp), tuple(msg.effort))), EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', heard['diagnostics'].append,
-                             DIAGNOSTICS_QOS)
+                             DIAGNOSTICS_LISTEN_QOS)
     fqn = ['/robot_1/robot_sim']
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
@@ -276,7 +288,7 @@ def listen_to_diagnostics(node):
     def on_diagnostics(msg):
         for status in msg.status:
             heard[status.name].append(status)
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_LISTEN_QOS)
     return heard
 
 

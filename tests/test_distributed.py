@@ -35,10 +35,10 @@ from formation_controller.simulation import make_radio, simulate
 from formation_common.records import pack_records, record_fields, unpack_records
 from formation_controller.robot_loop import FormationTorqueLoop
 from reference_generator.conversions import reference_to_msg
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
-from trial_checks import (ROOT, largest_difference, latest_status, refusals, scenario_file, spin_until,
-                          wait_for_subscribers)
+from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
+                          refusals, scenario_file, spin_until, wait_for_subscribers)
 
 PERIOD = 0.01
 
@@ -463,7 +463,7 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     scenario = start_robot_1(ros_processes, tmp_path)
     commands, diagnostics = [], []
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', commands.append, EXCHANGE_QOS)
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_LISTEN_QOS)
     odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
     reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
     casts = node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_broadcasts',
@@ -489,13 +489,14 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
 
     bad_reference = reference_to_msg(scenario.reference.sample(0.2))
     bad_reference.data[3] = float('nan')
+    # Realtime, the controller keeps only the newest reference and own state unread
+    # (a queue of one): each bad one must be taken before the next comes.
     reference.publish(bad_reference)
+    spin_until(executor, lambda: False, 0.2)
     short = reference_to_msg(scenario.reference.sample(0.2))
     short.data = list(short.data)[:-1]
     reference.publish(short)
     odom.publish(odometry(0.2, '/robot_1', float('inf'), 0.0, 0.0, 0.0, 0.0))
-    # Realtime, the controller keeps only the newest own state unread (LATEST_QOS):
-    # each bad one must be taken before the next comes.
     spin_until(executor, lambda: False, 0.2)
     odom.publish(odometry(0.01, '/robot_1', *spec.initial_pose, 0.0, 0.0))   # older than 0.1 s
     casts.publish(pack_records(('t', 'id', 'x'), [[0.2, 2.0, 1.0]]))
@@ -528,7 +529,7 @@ def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_sec
     broadcasts, diagnostics = [], []
     node.create_subscription(Float64MultiArray, '/robot_1/radio/broadcast', broadcasts.append,
                              EXCHANGE_QOS)
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_LISTEN_QOS)
     reference = generator.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
     spoof = stranger.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
     fqn = ['/robot_1/formation_controller']

@@ -12,13 +12,13 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from formation_common import names
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.container import container_arguments
 from formation_trials.params import managed_nodes, node_params, write_params_file
 from formation_trials.processes import trial_nodes
-from trial_checks import ROOT, short_scenario, spin_until
+from trial_checks import DIAGNOSTICS_LISTEN_QOS, ROOT, short_scenario, spin_until
 
 MANAGER = '/' + names.LIFECYCLE_MANAGER_NODE
 TRIAL_WIDE = ('reference_generator', 'range_relay', 'lockstep_clock')
@@ -44,7 +44,7 @@ class TrialWatch:
                 Odometry, names.robot_topic(spec.id, names.ODOM),
                 lambda msg, rid=spec.id: self._on_odom(rid, msg), EXCHANGE_QOS)
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
-                                 DIAGNOSTICS_QOS)
+                                 DIAGNOSTICS_LISTEN_QOS)
 
     def _on_clock(self, msg):
         self.clock = _stamp_s(msg.clock)

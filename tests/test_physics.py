@@ -312,3 +312,18 @@ def test_divergence_raises_and_keeps_the_state():
     with pytest.raises(PhysicsError, match='diverged'):
         robot.step(1e308, 1e308, dt=0.01, substeps=10)
     assert as_tuple(robot) == before
+
+
+def test_wheel_angles_follow_the_distance_and_the_heading_turned():
+    """The angles joint_states carries: their mean is the distance P0 travelled over r,
+    their difference the heading turned times 2 b / r (up to the trapezoid rule)."""
+    p = make_params()
+    robot = RobotPhysics(p, x=0.0, y=0.0, phi=0.0, v=0.5, w=0.2)
+    distance = 0.0
+    for _ in range(200):
+        v_before = robot.v
+        robot.step(1.0, 2.0, 0.01, 10)
+        distance += 0.005 * (v_before + robot.v)
+    right, left = robot.wheel_angles
+    assert math.isclose(p.r * (right + left) / 2.0, distance, rel_tol=1e-9)
+    assert math.isclose(p.r * (right - left) / (2.0 * p.b), robot.state.phi, abs_tol=1e-4)

@@ -17,7 +17,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS
 from formation_controller.conversions import internals_from_msg
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
@@ -25,7 +25,8 @@ from formation_trials.lifecycle_client import TransitionFailed, change_states
 from reference_generator.conversions import reference_to_msg
 from robot_sim_node.conversions import odometry, planar_state, seconds
 from test_distributed import start_robot_1
-from trial_checks import ROOT, largest_difference, refusals, spin_until, wait_for_subscribers
+from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, refusals,
+                          spin_until, wait_for_subscribers)
 
 PERIOD = 0.02   # swap4_realtime's control period, which start_robot_1 runs
 
@@ -88,7 +89,7 @@ def realtime_controller(ros_processes, ros_node, tmp_path, command_topic, comman
                              lambda msg: heard['internals'].append(internals_from_msg(msg)),
                              EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', heard['diagnostics'].append,
-                             DIAGNOSTICS_QOS)
+                             DIAGNOSTICS_LISTEN_QOS)
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', heard['torques'].append,
                              EXCHANGE_QOS)
     odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)

@@ -11,6 +11,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 
 from formation_common.names import robot_namespace
@@ -270,6 +271,12 @@ def wait_for_subscribers(node, executor, topics, timeout=20.0, count=1):
     """Spin until every one of ``topics`` has at least ``count`` subscribers."""
     return spin_until(executor, lambda: all(node.count_subscribers(t) >= count for t in topics),
                       timeout)
+
+
+#: What the tests hear /diagnostics with: volatile, as every node publishes it, and deep
+#: enough to hold a whole short trial's statuses (12 nodes, each once a second and at
+#: every refusal) while a test waits for the runner without spinning.
+DIAGNOSTICS_LISTEN_QOS = QoSProfile(depth=2000)
 
 
 def latest_status(arrays, name):

@@ -9,6 +9,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, TransitionCallbackReturn
+from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rcl_interfaces.msg import SetParametersResult
 
@@ -30,35 +31,17 @@ STATUS_PERIOD_S = 1.0
 
 
 def quiet_subscription(node, msg_type, topic, callback, qos, raw=False, **kwargs):
-    """A subscription without rclpy's default QoS-event handlers, but one that says
-    once, naming the topic and the policy, when a publisher's QoS is incompatible.
+    """A subscription without rclpy's default QoS-event handlers.
 
-    The default handlers are waitables that the executor walks on every wake-up;
-    leaving out all but one makes each wake-up cheaper, and the one kept is what a
-    user needs: otherwise such a publisher's data is missing without a word.
-    ``raw``: the callback gets the serialized message (bytes). ``kwargs`` go to
-    ``create_subscription`` (``qos_overriding_options``).
+    Those handlers are waitables that the executor walks on every wake-up; on the
+    project's fixed, matching QoS they never fire, and leaving them out makes each
+    wake-up cheaper (a project node looks for incompatible publishers itself,
+    :meth:`ProjectNode.subscribe`). ``raw``: the callback gets the serialized message
+    (bytes). ``kwargs`` go to ``create_subscription`` (``qos_overriding_options``).
     """
     return node.create_subscription(
         msg_type, topic, callback, qos, raw=raw,
-        event_callbacks=SubscriptionEventCallbacks(
-            incompatible_qos=_incompatible_once(node, topic, 'publisher', 'offers'),
-            use_default_callbacks=False), **kwargs)
-
-
-def _incompatible_once(node, topic, other, verb):
-    """An incompatible-QoS event callback that logs its first event."""
-    said = []
-
-    def callback(event):
-        if not said:
-            said.append(True)
-            policy = getattr(event.last_policy_kind, 'name', event.last_policy_kind)
-            node.get_logger().warning(
-                f'{node.resolve_topic_name(topic)}: a {other} {verb} an incompatible QoS '
-                f'(policy {str(policy).replace("RMW_QOS_POLICY_", "")}); no messages pass '
-                'between them (said once)')
-    return callback
+        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False), **kwargs)
 
 
 class SourceGuard:
@@ -161,8 +144,9 @@ class ProjectNode(LifecycleNode):
 
     Every subscription and publisher takes QoS overrides from parameters
     (rclpy's ``QoSOverridingOptions``: ``qos_overrides.<topic>.<kind>.<policy>``,
-    history, depth and reliability, read at configure) and says once when a peer's
-    QoS is incompatible (:func:`quiet_subscription`).
+    history, depth and reliability, read at configure), and each status tick looks
+    at every input's publishers: one whose QoS the subscription cannot match is
+    named once in the log, with the policy (``qos_check_compatible``).
 
     Parameters declared ``read_only=False`` may be set while the node runs: a value
     that breaks its :class:`Param` rule is refused with the reason (rclpy itself
@@ -188,6 +172,10 @@ class ProjectNode(LifecycleNode):
         #: Configured: the entities the node had before configure (the rest is the trial's).
         self._owned = None
         self._health = InputHealth(time.monotonic())
+        # Each input's subscription QoS, and the publishers found incompatible (gids).
+        self._inputs = {}
+        self._incompatible = set()
+        self._publisher_counts = {}
         self._rates = []
         self._diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS.name,
                                                   DIAGNOSTICS_QOS)
@@ -249,18 +237,17 @@ class ProjectNode(LifecycleNode):
         subscription = quiet_subscription(
             self, msg_type, topic, take, copy.copy(qos), raw,
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self._inputs[name] = subscription.qos_profile
         if sole:
             self.sources.add(topic)
         return subscription
 
     def publisher(self, msg_type, topic, qos):
-        """A lifecycle publisher, QoS overridable by parameters, that says once when
-        a subscriber's QoS is incompatible (see :func:`quiet_subscription`)."""
+        """A lifecycle publisher without default QoS-event handlers (see
+        :func:`quiet_subscription`), QoS overridable by parameters."""
         return self.create_lifecycle_publisher(
             msg_type, topic, copy.copy(qos),
-            event_callbacks=PublisherEventCallbacks(
-                incompatible_qos=_incompatible_once(self, topic, 'subscriber', 'asks for'),
-                use_default_callbacks=False),
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
 
     # The lifecycle.
@@ -321,6 +308,8 @@ class ProjectNode(LifecycleNode):
         self._destroy(self._new_since(self._owned))
         self._owned = None
         self._health.clear()
+        self._inputs.clear()
+        self._publisher_counts.clear()
         self.mode = None
         self.period = None
 
@@ -408,7 +397,33 @@ class ProjectNode(LifecycleNode):
 
     def _status_tick(self):
         self._rates = self._health.report(time.monotonic())
+        self._look_for_incompatible_publishers()
         self._publish_diagnostics()
+
+    def _look_for_incompatible_publishers(self):
+        """Say once per publisher when one of an input's publishers offers a QoS this
+        node's subscription cannot match: no message of it would ever arrive, and
+        rclpy's own warning is an event handler the project leaves out (it costs
+        every wake-up, and at shutdown handlers were seen to hang the process)."""
+        for topic, qos in self._inputs.items():
+            # The endpoints' details only when the publishers have changed: a count is
+            # a tenth of their cost (see SourceGuard), and most ticks see no change.
+            count = self.count_publishers(topic)
+            if self._publisher_counts.get(topic) == count:
+                continue
+            self._publisher_counts[topic] = count
+            for info in self.get_publishers_info_by_topic(topic):
+                gid = bytes(info.endpoint_gid)
+                if gid in self._incompatible:
+                    continue
+                compatibility, reason = qos_check_compatible(info.qos_profile, qos)
+                if compatibility == QoSCompatibility.ERROR:
+                    self._incompatible.add(gid)
+                    self.get_logger().warning(
+                        f'{topic}: the publisher of '
+                        f'{info.node_namespace.rstrip("/")}/{info.node_name} offers a QoS '
+                        f'this subscription cannot match ({reason.strip(" ;")}); no message '
+                        'of it arrives (said once)')
 
     def _publish_diagnostics(self):
         found = self.second_publishers.values()

@@ -86,6 +86,9 @@ TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 # Topics of one robot, relative to its namespace.
 ODOM = Topic('odom', 'nav_msgs/msg/Odometry')
 JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState')
+#: The URDF of the simulated robot (robot_sim_node.urdf), latched, for
+#: robot_state_publisher and RViz.
+ROBOT_DESCRIPTION = Topic('robot_description', 'std_msgs/msg/String')
 CMD_WHEEL_TORQUE = Topic('cmd_wheel_torque', 'sensor_msgs/msg/JointState')
 CMD_VEL = Topic('cmd_vel', 'geometry_msgs/msg/TwistStamped')
 EFFORT_COMMANDS = Topic('effort_controller/commands', 'std_msgs/msg/Float64MultiArray')

@@ -70,11 +70,13 @@ def planar_state(msg):
             msg.twist.twist.angular.z)
 
 
-def wheel_states(t, omega_right, omega_left, tau_right, tau_left):
-    """``sensor_msgs/JointState`` of the wheels: speeds [rad/s] and applied torques [N m]."""
+def wheel_states(t, angles, omega_right, omega_left, tau_right, tau_left):
+    """``sensor_msgs/JointState`` of the wheels: angles ``(right, left)`` [rad], speeds
+    [rad/s] and applied torques [N m]."""
     msg = JointState()
     msg.header.stamp = stamp(t)
     msg.name = list(WHEELS)
+    msg.position = [float(angles[0]), float(angles[1])]
     msg.velocity = [omega_right, omega_left]
     msg.effort = [tau_right, tau_left]
     return msg

@@ -268,6 +268,10 @@ class RobotPhysics:
         self.state = WheelState(x, y, phi, (v + params.b * w) / params.r,
                                 (v - params.b * w) / params.r)
         self.torque_limit_hits = 0
+        #: The wheels' angles [rad] (right, left), from 0 at the start: for
+        #: joint_states only, so robot_state_publisher turns the wheels; integrated
+        #: by the trapezoid rule over each step (nothing reads them back).
+        self.wheel_angles = (0.0, 0.0)
         # Cached because the derived values are properties and the step is hot;
         # params is frozen and read-only here, so the cache cannot go stale.
         self._half_r = 0.5 * params.r
@@ -458,6 +462,9 @@ class RobotPhysics:
                 f'integration diverged: state became non-finite over dt = {dt!r} with '
                 f'tau_right = {tau1!r}, tau_left = {tau2!r} (state left unchanged)')
         s = self.state
+        right, left = self.wheel_angles
+        self.wheel_angles = (right + 0.5 * dt * (s.omega_right + w1),
+                             left + 0.5 * dt * (s.omega_left + w2))
         s.x, s.y, s.phi, s.omega_right, s.omega_left = x, y, phi, w1, w2
 
 

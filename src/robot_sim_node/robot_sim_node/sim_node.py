@@ -73,18 +73,19 @@ from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Bool, Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray, String
 
 from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
-from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, input_qos
+from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, input_qos
 from formation_common.records import RecordError
 from formation_common.robot_loop import RobotLoopError, load_robot_loop
 from formation_common.sources import Source
 from formation_common.stamps import ahead_refusal
 from robot_sim_node import conversions, wheel_speed_loop
+from robot_sim_node.urdf import robot_urdf
 from robot_sim_node.command_guard import (
     COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, HeldCommand, check_sanity_bound,
     torque_refusal)
@@ -190,6 +191,8 @@ class RobotSimNode(ProjectNode):
         self._ns = self.get_namespace()
         self._odom = self.publisher(Odometry, names.ODOM.name, EXCHANGE_QOS)
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
+        self._description = self.publisher(String, names.ROBOT_DESCRIPTION.name, LATCHED_QOS)
+        self._urdf = robot_urdf(params)
         command_qos = input_qos(self.mode, 'newest')
         if self._loop is None:
             self.subscribe(JointState, self._command_topic, self._on_command, command_qos)
@@ -238,6 +241,7 @@ class RobotSimNode(ProjectNode):
         return loop
 
     def activate(self):
+        self._description.publish(String(data=self._urdf))
         if self.mode == 'realtime':
             # Activated again after a pause, the robot goes on from the period it
             # stopped at (its time does not count the pause).
@@ -463,8 +467,8 @@ class RobotSimNode(ProjectNode):
         t = self._k * self.period + self._clock_offset
         x, y, phi, v, w = self._noise.measure(st.x, st.y, st.phi, plant.v, plant.w)
         self._odom.publish(conversions.odometry(t, self._ns, x, y, phi, v, w))
-        self._wheels.publish(conversions.wheel_states(t, st.omega_right, st.omega_left,
-                                                      tau_right, tau_left))
+        self._wheels.publish(conversions.wheel_states(t, plant.wheel_angles, st.omega_right,
+                                                      st.omega_left, tau_right, tau_left))
 
     def _is_active(self):
         return self._odom.is_activated
