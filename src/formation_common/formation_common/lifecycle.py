@@ -266,6 +266,7 @@ class ProjectNode(LifecycleNode):
             self.configure()
         except (ParameterError, ParameterException, ValueError) as err:
             self._destroy(self._new_since(before))
+            self._forget_inputs()
             self.get_logger().error(f'configuration refused: {err}')
             return TransitionCallbackReturn.FAILURE
         # What configure and the node's callbacks create from now on is the trial's.
@@ -307,11 +308,15 @@ class ProjectNode(LifecycleNode):
         self.cleanup()
         self._destroy(self._new_since(self._owned))
         self._owned = None
+        self._forget_inputs()
+        self.mode = None
+        self.period = None
+
+    def _forget_inputs(self):
+        """The inputs of destroyed subscriptions leave the status and its QoS look."""
         self._health.clear()
         self._inputs.clear()
         self._publisher_counts.clear()
-        self.mode = None
-        self.period = None
 
     def _entered(self, label):
         self.lifecycle_state = label

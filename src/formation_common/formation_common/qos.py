@@ -23,6 +23,10 @@ STOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+#: A trial-long value a late joiner needs (the scenario, provenance, a robot's
+#: description, the last picture of markers): the latched profile of STOP_QOS.
+LATCHED_QOS = STOP_QOS
+
 #: What ``/e_stop`` is listened to with: volatile, so that every reliable publisher
 #: matches, also one that does not latch (``ros2 topic pub`` offers volatile unless
 #: told otherwise). A transient-local reader does not match a volatile writer, and
@@ -40,7 +44,9 @@ E_STOP_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # a volatile reader matches too. A sensor-like input is best effort (REP-2003: a
 # best-effort reader matches reliable and best-effort writers alike).
 
-#: Realtime: odometry (a sensor), newest only (see LATEST_QOS for why one).
+#: Realtime: odometry (a sensor), newest only: states that queue up while the process
+#: is starved of CPU are replaced rather than worked through one by one, each older
+#: than the last.
 SENSOR_LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                reliability=ReliabilityPolicy.BEST_EFFORT,
                                durability=DurabilityPolicy.VOLATILE)
@@ -50,10 +56,9 @@ SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
 
-#: Realtime: a command or a reference, of which the newest is what is used.
-NEWEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+#: Realtime: a command or a reference, of which the newest is what is used: the
+#: profile of E_STOP_LISTEN_QOS (reliable, volatile, depth 1).
+NEWEST_QOS = E_STOP_LISTEN_QOS
 
 #: Realtime: the radio's records (several per period may be queued for one reader).
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -65,12 +70,6 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-
-#: A trial-long value a late joiner needs (the scenario, provenance, a robot's
-#: description): transient local, depth 1.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: Input roles: what a subscription is in realtime. Lockstep takes every input with
 #: EXCHANGE_QOS: a closed, deterministic world of the project's own nodes, where

@@ -24,7 +24,6 @@ from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -39,7 +38,7 @@ from reference_generator.conversions import reference_from_msg
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import input_qos
+from formation_common.qos import LATCHED_QOS, input_qos
 from robot_sim_node.conversions import WORLD_FRAME, planar_state
 from robot_sim_node.frames import yaw_to_quaternion
 from robot_sim_node.radio import hears
@@ -47,9 +46,7 @@ from robot_sim_node.radio import hears
 MARKER_TOPIC = names.TRIAL_MARKERS.name
 
 #: What a late viewer gets at once: the last picture (transient local, depth 1).
-MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+MARKER_QOS = LATCHED_QOS
 
 _PALETTE = ((0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16),
             (0.58, 0.4, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5),
