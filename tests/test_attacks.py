@@ -392,6 +392,9 @@ def test_a_second_publisher_of_wheel_torques_brakes_the_robot_and_ends_the_trial
     assert ('UNSAFE: /robot_2/cmd_wheel_torque has a second publisher: /test_probe '
             '(expected only /robot_2/formation_controller)') in output
     statuses = diagnostics['/robot_2/robot_sim']
+    # Statuses still queued while the test waited for the runner without spinning.
+    spin_until(executor, lambda: reported(statuses, 'second publisher /robot_2/cmd_wheel_torque'),
+               5.0)
     assert reported(statuses, 'second publisher /robot_2/cmd_wheel_torque') == '/test_probe'
     assert statuses[-1].level == DiagnosticStatus.ERROR
     # No stranger's torque reached the wheels: robot 2 was never faster than the law
