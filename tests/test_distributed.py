@@ -38,7 +38,8 @@ from reference_generator.conversions import reference_to_msg
 from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
-                          refusals, scenario_file, spin_until, wait_for_subscribers)
+                          publish_trial_start, refusals, scenario_file, spin_until,
+                          wait_for_subscribers)
 
 PERIOD = 0.01
 
@@ -158,6 +159,9 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
     fqns = ['/robot_1/robot_sim', '/robot_1/formation_controller']
     change_states(node, executor, fqns, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqns, Transition.TRANSITION_ACTIVATE)
+    # As the reference generator: the trial's start instant (the loop beside the
+    # motors needs it), and the reference from it.
+    publish_trial_start(node)
     start = time.monotonic()
     node.create_timer(0.02, lambda: reference.publish(
         reference_to_msg(scenario.reference.sample(time.monotonic() - start))))
@@ -367,7 +371,8 @@ def test_lockstep_torque_loop_at_robot_with_prediction_equals_centralized(ros_pr
 @pytest.mark.slow
 def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     """Wall-clock timers on this 2-core machine: no collision, every process alive to
-    the end, and the formation closer at the end than at the start."""
+    the end, the formation closer at the end than at the start, and the analysis of
+    the trial's bag agrees."""
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
         'formation_trials.programs.run', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
@@ -382,6 +387,11 @@ def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
     end = max(math.hypot(s['x'][-1] - s['x_ref'][-1], s['y'][-1] - s['y_ref'][-1]) for s in samples.values())
     print(f'\nrealtime: largest tracking error {start:.2f} m at the start, {end:.2f} m at 40 s')
     assert end < start
+    # The bag's odometry, stamped with ROS time, is read on the trial's time from the
+    # start instant the bag holds: its analysis agrees with the runner's.
+    analysed = compute_metrics(analyse_source(out).trace)
+    assert analysed['min_clearance_m'] == pytest.approx(metrics['min_clearance_m'], abs=0.01)
+    assert analysed['duration_s'] >= 39.0
 
 
 @pytest.mark.parametrize('name, seconds', [

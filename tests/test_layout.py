@@ -24,6 +24,7 @@ PACKAGES = ('formation_common', 'formation_safety', 'reference_generator', 'robo
 #: rclpy nor message types, directly or through one of these.
 ROS_MODULES = frozenset({
     'formation_common.executor', 'formation_common.lifecycle', 'formation_common.parameters',
+    'formation_common.source_guard',
     'formation_common.qos', 'formation_common.records',
     'formation_safety.conversions', 'formation_safety.e_stop', 'formation_safety.node',
     'reference_generator.conversions', 'reference_generator.node',

@@ -28,7 +28,7 @@ from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import change_states, get_states
 from formation_trials.manager_plan import activation_groups
 from reference_generator.conversions import reference_from_msg, reference_to_msg
-from robot_sim_node.conversions import odometry
+from robot_sim_node.conversions import odometry, seconds
 from test_distributed import start_robot_1
 from test_lifecycle_manager import TrialWatch, lockstep_trial, start_container
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, largest_difference, latest_status,
@@ -126,7 +126,8 @@ def test_an_inactive_dynamics_node_publishes_nothing_but_its_status(ros_processe
     angles in joint_states; deactivated, it stops again, and activated once more its
     time goes on from the period it stopped at."""
     node, executor = ros_node
-    start_robot_1(ros_processes, tmp_path, executables=(('robot_sim_node', 'robot_sim'),))
+    scenario = start_robot_1(ros_processes, tmp_path,
+                             executables=(('robot_sim_node', 'robot_sim'),))
     fqn = ['/robot_1/robot_sim']
     states = []
     node.create_subscription(Odometry, '/robot_1/odom', states.append, QoSProfile(depth=10))
@@ -151,11 +152,23 @@ def test_an_inactive_dynamics_node_publishes_nothing_but_its_status(ros_processe
     count, last = len(states), states[-1].header.stamp
     spin_until(executor, lambda: False, 1.0)
     assert len(states) == count
+    paused_at = len(arrays)
+    assert spin_until(executor, lambda: len(arrays) > paused_at, 5.0)
+
+    def period():
+        return int(next(kv.value for kv in latest_status(arrays, fqn[0]).values
+                        if kv.key == 'period'))
+    stopped_at = period()
     change_states(node, executor, fqn, T.TRANSITION_ACTIVATE)
+    resumed = time.monotonic()
     assert spin_until(executor, lambda: len(states) > count, 10.0)
-    gap = (states[count].header.stamp.sec + states[count].header.stamp.nanosec * 1e-9
-           - last.sec - last.nanosec * 1e-9)
-    assert gap < 0.2, gap
+    # Stamps are the node's ROS clock, which went on during the pause ...
+    gap = seconds(states[count].header.stamp) - seconds(last)
+    assert gap > 1.0, gap
+    # ... and the robot's physics did not: it goes on from the period it stopped at.
+    seen = len(arrays)
+    assert spin_until(executor, lambda: len(arrays) > seen + 1, 5.0)
+    assert period() - stopped_at <= (time.monotonic() - resumed + 0.5) / scenario.control_period_s
 
 
 def test_default_qos_nodes_drive_a_realtime_controller_and_hear_it(ros_processes, ros_node,

@@ -129,7 +129,9 @@ def test_velocity_output_sends_alpha_v_and_alpha_w_in_the_base_frame(ros_process
                       and len(heard['internals']) == len(heard['commands']), 5.0)
     for command, internals in zip(heard['commands'], heard['internals']):
         assert command.header.frame_id == 'robot_1/base_link'
-        assert seconds(command.header.stamp) == pytest.approx(internals['t'], abs=1e-9)
+        # Stamped as the odometry it was computed from (drive_controller's k * PERIOD).
+        assert seconds(command.header.stamp) / PERIOD == pytest.approx(
+            round(seconds(command.header.stamp) / PERIOD), abs=1e-6)
         assert (command.twist.linear.x, command.twist.angular.z) == (
             internals['alpha_v'], internals['alpha_w'])
     assert any(command.twist.linear.x != 0.0 for command in heard['commands'])
@@ -167,10 +169,11 @@ def robot_sim_of_robot_1(ros_processes, ros_node, tmp_path, mode, *overrides):
 def test_odometry_noise_and_clock_offset_are_what_the_dynamics_node_publishes(
         ros_processes, ros_node, tmp_path):
     """Realtime, no command: the robot rests at its initial pose, so what varies on
-    odom is the noise; every stamp is shifted by the offset, joint_states' too."""
+    odom is the noise; every stamp is the ROS time of its period shifted by the
+    offset, joint_states' too."""
     node, executor, scenario, fqn = robot_sim_of_robot_1(
         ros_processes, ros_node, tmp_path, 'realtime', 'odometry_noise.position_std_m:=0.01',
-        'odometry_noise.heading_std_rad:=0.02', 'clock_offset_s:=0.25')
+        'odometry_noise.heading_std_rad:=0.02', 'clock_offset_s:=1.0')
     states, wheels = [], []
     node.create_subscription(Odometry, '/robot_1/odom',
                              lambda msg: states.append(planar_state(msg)), EXCHANGE_QOS)
@@ -178,11 +181,12 @@ def test_odometry_noise_and_clock_offset_are_what_the_dynamics_node_publishes(
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
     assert spin_until(executor, lambda: len(states) >= 150, 30.0)
+    now = node.get_clock().now().nanoseconds * 1e-9
     x0, y0, yaw0 = scenario.robot(1).initial_pose
     stamps = np.array([state[0] for state in states])
-    periods = np.round((stamps - 0.25) / PERIOD)
-    np.testing.assert_allclose(stamps, 0.25 + PERIOD * periods, atol=1e-9)
-    assert periods[0] <= 1 and np.all(np.diff(periods) == 1)
+    # One period apart, ahead of this node's clock by the offset (less the latency).
+    np.testing.assert_allclose(np.diff(stamps), PERIOD, atol=1e-6)
+    assert 0.5 < stamps[-1] - now < 1.0
     assert seconds(wheels[0].header.stamp) == pytest.approx(stamps[0], abs=1e-9)
     for index, centre, std in ((1, x0, 0.01), (2, y0, 0.01), (3, yaw0, 0.02)):
         values = np.array([state[index] for state in states]) - centre

@@ -9,12 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from builtin_interfaces.msg import Time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 
-from formation_common.names import robot_namespace
+from formation_common.names import TRIAL_START, robot_namespace
+from formation_common.qos import LATCHED_QOS
 from formation_common.records import pack_records
 from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
@@ -290,3 +292,15 @@ def refusals(arrays, name):
     status = latest_status(arrays, name)
     return {} if status is None else {kv.key: int(kv.value) for kv in status.values
                                       if kv.key.startswith('rejected ')}
+
+
+def publish_trial_start(node, every_s=0.2):
+    """Publish, as the reference generator does, a realtime trial's start instant: the
+    node's ROS time now, on ``/trial/start_time`` every ``every_s`` (the subscriptions
+    are volatile). Returns the instant [ns]."""
+    start_ns = node.get_clock().now().nanoseconds
+    publisher = node.create_publisher(Time, TRIAL_START.name, LATCHED_QOS)
+    message = Time(sec=start_ns // 1_000_000_000, nanosec=start_ns % 1_000_000_000)
+    publisher.publish(message)
+    node.create_timer(every_s, lambda: publisher.publish(message))
+    return start_ns

@@ -7,6 +7,7 @@
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>formation_common</exec_depend>
   <exec_depend>formation_safety</exec_depend>
   <exec_depend>reference_generator</exec_depend>

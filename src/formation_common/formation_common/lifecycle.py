@@ -4,6 +4,7 @@ import copy
 import time
 from collections import Counter
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -16,8 +17,9 @@ from rcl_interfaces.msg import SetParametersResult
 from formation_common import names
 from formation_common.health import InputHealth
 from formation_common.parameters import Param, ParameterError, check, declare
-from formation_common.qos import DIAGNOSTICS_QOS
-from formation_common.sources import SourceWatch, endpoint
+from formation_common.qos import DIAGNOSTICS_QOS, input_qos
+from formation_common.source_guard import SourceGuard
+from formation_common.trial_time import TrialStart, nanoseconds
 
 #: The parameters every node of the project has.
 COMMON_PARAMETERS = (
@@ -42,69 +44,6 @@ def quiet_subscription(node, msg_type, topic, callback, qos, raw=False, **kwargs
     return node.create_subscription(
         msg_type, topic, callback, qos, raw=raw,
         event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False), **kwargs)
-
-
-class SourceGuard:
-    """Looks, on a node's behalf, at who publishes each topic it takes from one
-    trusted source (:mod:`formation_common.sources`), and reports a second publisher.
-
-    Every ``period_s`` of wall time (a timer of its own on the steady clock: a
-    lockstep trial's ``/clock`` may stall, and a look must not wait for it) it reads
-    each watched topic's publishers from the ROS graph
-    (``get_publishers_info_by_topic``) and calls ``report`` with each
-    :class:`~formation_common.sources.SecondPublisher` that is news (once per
-    stranger). :meth:`look` looks at one topic at once: a motor command's, before
-    each command is applied (a count of its publishers, cheap, unless it has more
-    than one).
-
-    Parameters
-    ----------
-    node : rclpy.node.Node
-    report : callable
-        Called with a :class:`~formation_common.sources.SecondPublisher`.
-    period_s : float
-    """
-
-    def __init__(self, node, report, period_s=1.0):
-        self._node = node
-        self._report = report
-        self._period_s = period_s
-        self.state = SourceWatch()
-        self._timer = None
-
-    def add(self, topic, source=None):
-        """Take ``topic`` (resolved like a subscription's name) from one publisher:
-        ``source`` (default: :func:`formation_common.sources.expected_publisher`)."""
-        self.state.watch(self._node.resolve_topic_name(topic), source)
-        if self._timer is None:
-            self._timer = self._node.create_timer(
-                self._period_s, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def check(self, final=False):
-        """Look at every watched topic now; ``final``: report strangers whose node is
-        not known yet without waiting for it (the last look)."""
-        for topic in list(self.state.sources):
-            self._look(topic, final)
-
-    def look(self, topic):
-        """Look at the watched ``topic`` now; whether it has more than one publisher
-        (it then stays in ``state.crowded``)."""
-        return self._look(self._node.resolve_topic_name(topic))
-
-    def _look(self, topic, final=False):
-        """Whether ``topic`` has more than one publisher; report what is news."""
-        # A count costs a tenth of the endpoints' details (measured: about 5 us of CPU
-        # against 50-60 us for a topic of two publishers), which only a crowded topic
-        # needs.
-        if self._node.count_publishers(topic) <= 1:
-            return False
-        self.state.crowded.add(topic)
-        found = self.state.judge(topic, [
-            endpoint(info.node_name, info.node_namespace, info.endpoint_gid)
-            for info in self._node.get_publishers_info_by_topic(topic)], final)
-        if found is not None:
-            self._report(found)
-        return True
 
 
 class ProjectNode(LifecycleNode):
@@ -169,6 +108,8 @@ class ProjectNode(LifecycleNode):
         self.second_publishers = {}
         self.sources = SourceGuard(self, self._second_publisher)
         self.tunable = {}
+        #: The trial's start instant, in a node that follows it (:meth:`follow_trial_start`).
+        self.trial_start = None
         #: Configured: the entities the node had before configure (the rest is the trial's).
         self._owned = None
         self._health = InputHealth(time.monotonic())
@@ -242,6 +183,21 @@ class ProjectNode(LifecycleNode):
             self.sources.add(topic)
         return subscription
 
+    def follow_trial_start(self):
+        """Keep the trial's start instant in :attr:`trial_start` (configure calls this
+        in a node that needs trial times, :mod:`formation_common.trial_time`): realtime
+        from ``/trial/start_time`` (one source, heard inactive too), lockstep 0."""
+        self.trial_start = TrialStart(0 if self.mode == 'lockstep' else None)
+        if self.mode == 'realtime':
+            self.subscribe(Time, names.TRIAL_START.name, self._on_trial_start,
+                           input_qos(self.mode, 'newest'), sole=True, inactive=True)
+
+    def _on_trial_start(self, msg):
+        refused = self.trial_start.hear(nanoseconds(msg),
+                                        self.get_clock().now().nanoseconds)
+        if refused:
+            self.reject(names.TRIAL_START.name, refused)
+
     def publisher(self, msg_type, topic, qos):
         """A lifecycle publisher without default QoS-event handlers (see
         :func:`quiet_subscription`), QoS overridable by parameters."""
@@ -309,6 +265,7 @@ class ProjectNode(LifecycleNode):
         self._destroy(self._new_since(self._owned))
         self._owned = None
         self._forget_inputs()
+        self.trial_start = None
         self.mode = None
         self.period = None
 
@@ -445,6 +402,10 @@ class ProjectNode(LifecycleNode):
         values = [(names.LIFECYCLE_STATE_KEY, self.lifecycle_state)]
         if self._owned is not None:
             values += self._rates + self.status_values()
+            if self.trial_start is not None and self.mode == 'realtime':
+                start = self.trial_start.start_ns
+                values.append(('trial start [s, ROS time]',
+                               'not heard' if start is None else f'{start * 1e-9:.3f}'))
         values += [(f'rejected {topic}', str(count)) for topic, count in sorted(self.rejected.items())]
         values += sorted(f.diagnostic() for f in found)
         status = DiagnosticStatus(

@@ -77,6 +77,9 @@ CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 REFERENCE = Topic('/reference', RECORD_TYPE)
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 TRIAL_SCENARIO = Topic('/trial/scenario', 'std_msgs/msg/String')
+#: Realtime: the instant (ROS time) the trial's time counts from, published by the
+#: reference generator, the owner of the trial's time (:mod:`formation_common.trial_time`).
+TRIAL_START = Topic('/trial/start_time', 'builtin_interfaces/msg/Time')
 TRIAL_PROVENANCE = Topic('/trial/provenance', 'std_msgs/msg/String')
 TRIAL_MARKERS = Topic('/trial/markers', 'visualization_msgs/msg/MarkerArray')
 #: The transform tree; in bags only: the recorder writes it from each robot's odometry

@@ -8,7 +8,7 @@ relayed bundles the range relay (:func:`expected_publisher`). Without DDS securi
 any process on the machine can add a publisher to one of them, and a message does
 not say which publisher sent it (rclpy's message info carries no publisher id); the
 ROS graph does say who publishes. A node that subscribes to such a topic looks at
-its publishers now and then (:class:`formation_common.lifecycle.SourceGuard`) and
+its publishers now and then (:class:`formation_common.source_guard.SourceGuard`) and
 hands them to a :class:`SourceWatch`, which decides what is news: a second
 publisher, said once per stranger, named by its fully qualified node name (which
 the stranger chose, so it names the intruder rather than proving who it is).
@@ -51,6 +51,7 @@ MOTOR_TOPICS = frozenset({names.CMD_WHEEL_TORQUE.name, names.EFFORT_COMMANDS.nam
 _GLOBAL_SOURCES = {
     names.CLOCK.name: '/' + names.CLOCK_NODE,
     names.REFERENCE.name: '/' + names.REFERENCE_GENERATOR_NODE,
+    names.TRIAL_START.name: '/' + names.REFERENCE_GENERATOR_NODE,
 }
 
 

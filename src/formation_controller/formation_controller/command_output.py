@@ -35,7 +35,9 @@ ODOM_QOS = {'exchange': EXCHANGE_QOS, 'latest': NEWEST_QOS, 'sensor': SENSOR_LAT
 #: state; realtime skips the states that queued up while the process was starved,
 #: and takes them from any publisher, as a robot driver's may be best effort.
 ODOM_QOS_OF_MODE = {'lockstep': 'exchange', 'realtime': 'sensor'}
-STAMPS = ('trial', 'now')
+#: How a velocity set point is stamped: with the stamp of the odometry it was computed
+#: from (the instant it holds for), or with the node's ROS clock when it is sent.
+STAMPS = ('state', 'now')
 
 
 def parameters():
@@ -57,8 +59,9 @@ def parameters():
         Param('cmd_vel_topic', names.CMD_VEL.name, 'output velocity: the command topic'),
         Param('base_frame', '', 'output velocity: frame_id of the set point '
                                 "(empty: '<namespace>/base_link')"),
-        Param('command_stamp', 'trial', "output velocity: stamp set points with the trial time "
-                                        "('trial') or with the node's clock ('now')"),
+        Param('command_stamp', 'state', "output velocity: stamp set points with the stamp of "
+                                        "the odometry they were computed from ('state') or "
+                                        "with the node's clock when sent ('now')"),
         Param('linear.x.max_velocity', limits.linear_velocity,
               'output velocity: largest |v| [m/s], 0 = none', low=0.0),
         Param('linear.x.max_acceleration', limits.linear_acceleration,

@@ -17,8 +17,8 @@ torques (38), sent on ``cmd_wheel_torque`` and held by the dynamics for the peri
 ``robot``: phase 2 ends in the kinematic command, sent instead on
 ``robot_loop/command``: one record ``t, alpha_v, alpha_w, alpha_v_dot, alpha_w_dot,
 kappa_x, kappa_y, phi_e`` (:data:`formation_controller.robot_loop.FormationTorqueLoop.
-COMMAND_FIELDS`), where ``t`` is the instant it holds for, the stamp of the odometry
-it was computed from (in lockstep that is the period's instant); the loop beside the
+COMMAND_FIELDS`), where ``t`` is the instant it holds for, the trial time of the
+odometry it was computed from (in lockstep that is the period's instant); the loop beside the
 motors computes (38) and Theta_hat from it (its ``tau`` and Theta_hat are then on
 ``robot_loop/internals``; the ones in ``internals`` are 0). With
 ``neighbour_prediction`` every neighbour's state and terms are advanced from their
@@ -60,14 +60,20 @@ point at once: the robot's own velocity loop brakes. With the torque loop at the
 robot, both cases send the command to stand still (every value 0): the loop, which
 has the robot's own fresh state, then drives v and w to zero.
 
-In realtime the controller keeps the trial time on the reference generator's clock,
-and each dynamics node's it hears from, each as its own clock minus the smallest (arrival - stamp)
-of the messages it has had (:class:`formation_controller.prediction.ClockOffset`), so
-a message handled late, by a process short of CPU, does not set it back. The instant
-of use of a run of the law is the instant its own state holds for, on the reference
-generator's clock: neighbours are advanced (prediction) or remembered to it, and the
-broadcast is stamped with it, rather than with the latest reference stamp, which is
-up to a reference period older than the state it carries.
+Time (:mod:`formation_common.trial_time`): in realtime the controller reads trial
+times from the trial's start instant (``/trial/start_time``; until it has heard one,
+from its estimate out of the reference's stamps, so a reference of any publisher
+drives the law), and the clock of each dynamics node it hears from (its own robot's,
+through odometry, and each neighbour's, through the relay) as its own clock minus the
+smallest (arrival - stamp) of the messages it has had
+(:class:`formation_controller.prediction.ClockOffset`), so a message handled late, by
+a process short of CPU, does not set it back. The instant of use of a run of the law
+is the trial time its own state holds for: neighbours are advanced (prediction) or
+remembered to it, and the broadcast, the internals and the loop's set point carry it,
+rather than the latest reference's, which is up to a reference period older than
+the state. The header of a wheel or velocity command carries the stamp of the
+odometry it was computed from (the robot's ROS clock, what its driver times it out
+by).
 """
 
 import math
@@ -183,7 +189,9 @@ class FormationControllerNode(ProjectNode):
         self._reference_timeout_ns = p['reference_timeout_s'] * 1e9
         self._state_timeout_ns = p['state_timeout_s'] * 1e9
         self._reference_received_ns = None
-        # Realtime: the reference generator's clock and the dynamics node's, as seen here.
+        # Realtime: the trial's start instant (and, until it is heard, its estimate from
+        # the reference's stamps), and the dynamics nodes' clocks, as seen here.
+        self.follow_trial_start()
         self._reference_clock = ClockOffset()
         self._own_clock = ClockOffset()
         self._neighbour_clocks = {}
@@ -319,8 +327,8 @@ class FormationControllerNode(ProjectNode):
             now_ns = self.get_clock().now().nanoseconds
             if (self._reference_received_ns is not None
                     and now_ns - self._reference_received_ns > self._reference_timeout_ns):
-                # The reference was stale (paused, or its generator restarted): its
-                # clock is learnt anew, the pause having shifted it.
+                # The reference was stale (paused, or its generator restarted): the
+                # estimate of the start instant is learnt anew, the pause having shifted it.
                 self._reference_clock = ClockOffset()
             self._reference_received_ns = now_ns
             self._reference_clock.hear(now_ns, ref.t)
@@ -357,13 +365,14 @@ class FormationControllerNode(ProjectNode):
             if self._first_of_period(topic, store, self._k, records):
                 self._step_lockstep()
         elif store is self._heard_states:
-            # A relayed state is stamped by its robot's dynamics node: kept at the
-            # instant it held for, on the reference generator's clock.
+            # A relayed state's t is its odometry's stamp on the trial's time, read
+            # through its robot's clock: kept at the instant it held for, on this
+            # node's view of the trial's time.
             now_ns = self.get_clock().now().nanoseconds
             for t_j, j, state in records:
                 clock = self._neighbour_clocks.setdefault(j, ClockOffset())
                 clock.hear(now_ns, t_j)
-                instant = self._reference_clock.remote(clock.local(t_j))
+                instant = self._trial_time(clock.local(t_j))
                 if instant is not None:
                     self._memory.hear_state(instant, j, state)
         else:
@@ -436,16 +445,16 @@ class FormationControllerNode(ProjectNode):
         if 'latest' not in self._own or 'latest' not in self._ref:
             return
         own, ref = self._own['latest'][1], self._ref['latest'][1]
-        age_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
-        if age_ns > self._reference_timeout_ns:
-            self._stop(ref.t, own, 'stale reference',
-                       f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
-            return
         # Neighbours are taken to the instant the own state holds for (predicted, or
         # state and terms from one broadcast, which hold for the same instant).
         instant = self._instant_of(self._own['latest'][0])
+        age_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
+        if age_ns > self._reference_timeout_ns:
+            self._stop(instant, own, 'stale reference',
+                       f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
+            return
         self._local = self._phase1(instant, own, ref, self._select(instant, own))
-        self._phase2(ref.t, own, {})
+        self._phase2(instant, own, {})
         self._local = None
 
     def _check_own_state(self):
@@ -477,18 +486,34 @@ class FormationControllerNode(ProjectNode):
             t, FormationTorqueLoop.COMMAND_FIELDS, values))
 
     def _own_stamp(self, t):
-        """The stamp of the own state used at ``t``: ``t`` itself in lockstep."""
+        """The header stamp of a command computed at trial time ``t``: realtime, the
+        stamp of the own state it was computed from (the robot's ROS clock, what a
+        driver times a command out by); lockstep, ``t`` itself."""
         return self._own['latest'][0] if self.mode == 'realtime' else t
 
+    def _start_ns(self):
+        """Realtime: the trial's start instant [ns, this node's ROS clock], as heard on
+        ``/trial/start_time``; until it is, its estimate from the reference's stamps (the
+        least arrival - t seen), so a reference from any publisher can drive the law."""
+        if self.trial_start.known:
+            return self.trial_start.start_ns
+        return self._reference_clock.offset_ns
+
+    def _trial_time(self, ros_ns):
+        """Realtime: the trial time [s] at ``ros_ns`` [ns, this node's ROS clock], or
+        None before the start instant is known."""
+        start = self._start_ns()
+        return None if start is None or ros_ns is None else (ros_ns - start) * 1e-9
+
     def _trial_time_now(self):
-        """Realtime: the trial time [s] now, on the reference generator's clock."""
-        now = self._reference_clock.remote(self.get_clock().now().nanoseconds)
+        """Realtime: the trial time [s] now (0 before the start instant is known)."""
+        now = self._trial_time(self.get_clock().now().nanoseconds)
         return 0.0 if now is None else now
 
     def _instant_of(self, t_own):
-        """Realtime: the trial time [s] on the reference generator's clock at which an
-        own state stamped ``t_own`` (the dynamics node's clock) held."""
-        return self._reference_clock.remote(self._own_clock.local(t_own))
+        """Realtime: the trial time [s] at which an own state stamped ``t_own`` (the
+        dynamics node's clock) held."""
+        return self._trial_time(self._own_clock.local(t_own))
 
     def _phase1(self, t, own, ref, neighbours):
         try:
@@ -534,9 +559,10 @@ class FormationControllerNode(ProjectNode):
             self.get_logger().info('law running again')
             self._stopped_reason = None
         if self._at_robot:
-            self._command_loop(self._own_stamp(t), command_values(command))
+            self._command_loop(t, command_values(command))
         else:
-            self._command(t, out.tau_right, out.tau_left, (local.shared.alpha_v, out.alpha_w))
+            self._command(self._own_stamp(t), out.tau_right, out.tau_left,
+                          (local.shared.alpha_v, out.alpha_w))
         age = max((kn.age for kn in self._known), default=0.0)
         remembered = sum(kn.source != 'heard' for kn in self._known)
         self._pub_internals.publish(conversions.internals_msg(
@@ -549,11 +575,11 @@ class FormationControllerNode(ProjectNode):
             self.get_logger().error(f't = {t:.3f} s: {detail}; commanding v, w -> 0')
             self._stopped_reason = kind
         if self._at_robot:
-            self._command_loop(self._own_stamp(t), STAND_STILL)
+            self._command_loop(t, STAND_STILL)
             return
         tau_right, tau_left = stopping_torques(own.v, own.w, self._gains.L_diag,
                                                *self._wheel_geometry)
-        self._command(t, tau_right, tau_left)
+        self._command(self._own_stamp(t), tau_right, tau_left)
 
 
 def main(args=None):

@@ -42,6 +42,7 @@ from formation_trials.outputs import write_trial_outputs
 from formation_controller.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
 from formation_common.records import RecordError
+from formation_common.trial_time import TrialStart, nanoseconds
 from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import loop_internals_from_msg, planar_state
 
@@ -188,8 +189,11 @@ def analyse_bag(path, scenario_path=None):
                      'torques and phi_II are not available')
     relayed = [spec.id for spec in robots
                if contents.topics.get(_heard_topic(spec.id), (None, 0))[1]]
+    # A realtime bag's odometry is stamped with ROS time, on the trial's time from the
+    # start instant it recorded (a bag without one stamped trial times).
+    timed = mode == 'realtime' and contents.topics.get(names.TRIAL_START.name, (None, 0))[1]
     log, span, filed, heard = _fill_log(path, scenario, mode, without_internals, without_loop,
-                                        relayed, notes)
+                                        relayed, notes, TrialStart(None if timed else 0))
     rows, diverged = _complete_rows(log, scenario, filed)
     if rows == 0:
         raise AnalysisError(f'{path}: no complete control period in the bag'
@@ -219,17 +223,20 @@ def _nan_loop(t):
     return record
 
 
-def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, notes):
+def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, notes, start):
     """A :class:`PeriodLog` of the bag's messages, the wall span they cover [s],
     (realtime) the number of rows filed, and who heard whom
-    (``{period: {receiver: ids}}``) for the robots in ``relayed``.
+    (``{period: {receiver: ids}}``) for the robots in ``relayed``; odometry stamps
+    are read on the trial's time from ``start`` (a :class:`TrialStart`, filled from the
+    bag's ``/trial/start_time`` if it holds none; odometry before it is not filed).
 
     Realtime rows are filed as the runner files them: the latest of everything at
     every control period of receive time from the first reference on. In lockstep
     the relay sends each robot one message per period, so a robot's n-th is period n.
     """
     log = PeriodLog(scenario)
-    by_topic = {names.REFERENCE.name: ('reference', None)}
+    by_topic = {names.REFERENCE.name: ('reference', None),
+                names.TRIAL_START.name: ('start', None)}
     for spec in scenario.robots:
         by_topic[names.robot_topic(spec.id, names.ODOM)] = ('odom', spec.id)
         if spec.id not in without_internals:
@@ -245,7 +252,8 @@ def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, no
     heard, relayed_count = {}, dict.fromkeys(relayed, 0)
     classes = {'reference': message_class(RECORD_TYPE), 'internals': message_class(RECORD_TYPE),
                'odom': message_class(ODOM_TYPE), 'heard': message_class(RECORD_TYPE),
-               'loop': message_class(RECORD_TYPE)}
+               'loop': message_class(RECORD_TYPE),
+               'start': message_class(names.TRIAL_START.type)}
     refused = {}
     first = last = None
     next_sample = None
@@ -262,8 +270,14 @@ def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, no
         except Exception as err:  # noqa: BLE001 - rclpy raises whatever the C side reports
             raise BagError(f'{path}: {topic}: a message does not deserialize: {err}') from None
         try:
-            if kind == 'odom':
-                t, *state = planar_state(msg)
+            if kind == 'start':
+                if start.hear(nanoseconds(msg), stamp):
+                    refused[topic] = refused.get(topic, 0) + 1
+            elif kind == 'odom':
+                _, *state = planar_state(msg)
+                t = start.trial_time(nanoseconds(msg.header.stamp))
+                if t is None or log.before_start(t):
+                    continue
                 log.add_odom(rid, t, tuple(state))
                 if rid in without_internals:
                     log.internals[round(t / scenario.control_period_s)][rid] = _nan_internals(t)
@@ -273,7 +287,9 @@ def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, no
                 log.add_internals(rid, internals_from_msg(msg))
                 last = stamp
             elif kind == 'loop':
-                log.add_loop_internals(rid, loop_internals_from_msg(msg))
+                record = loop_internals_from_msg(msg)
+                if not log.before_start(record['t']):
+                    log.add_loop_internals(rid, record)
             elif kind == 'heard':
                 k = relayed_count[rid] if mode == 'lockstep' else rows
                 relayed_count[rid] += 1

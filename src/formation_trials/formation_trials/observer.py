@@ -8,7 +8,7 @@ what the trial's own node sent (:class:`formation_trials.periods.PeriodLog`).
 
 It also looks at who publishes each topic the trial needs one publisher on
 (:func:`formation_trials.trial_plan.expected_endpoints`; every second of wall time,
-:class:`formation_common.lifecycle.SourceGuard`): a second publisher is said once,
+:class:`formation_common.source_guard.SourceGuard`): a second publisher is said once,
 naming the topic and the stranger, and kept for ``provenance.json``; one on a robot's
 command topic makes the trial unsafe (:attr:`TrialObserver.unsafe`): that robot's
 dynamics node brakes, and the runner ends the trial. The dynamics node looks before
@@ -28,24 +28,27 @@ was taken. Each record is decoded with a bound on its size (one record).
 
 from collections import Counter
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
-from formation_common.lifecycle import SourceGuard, quiet_subscription
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
+from formation_common.lifecycle import quiet_subscription
+from formation_common.source_guard import SourceGuard
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS
 from formation_common.records import RecordError
 from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
+from formation_common.trial_time import TrialStart, nanoseconds
 from formation_controller.conversions import internals_from_msg
 from formation_trials.periods import PeriodLog
 from formation_trials.trial_plan import expected_endpoints
 from reference_generator.conversions import reference_from_msg
 from robot_sim_node.conversions import WORLD_FRAME, loop_internals_from_msg, planar_state
 
-#: Realtime, how far past the trial's end the nodes' stamps may run (their clocks
-#: start at their own activations, up to about a second before the reference's).
+#: Realtime, how far past the trial's end the nodes' stamps may run (they publish
+#: until they are stopped, after the reference generator).
 REALTIME_OVERRUN_S = 2.0
 
 
@@ -78,6 +81,8 @@ class TrialObserver(PeriodLog):
         self.refused = Counter()
         self.second_publishers = {}
         self.unsafe = None
+        self._node = node
+        self._start = TrialStart(0 if mode == 'lockstep' else None)
         self._sources = SourceGuard(node, self._second_publisher)
         for topic, _, _ in expected_endpoints(scenario, mode):
             self._sources.add(topic)
@@ -95,6 +100,8 @@ class TrialObserver(PeriodLog):
                            EXCHANGE_QOS)
         quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self.take_reports,
                            DIAGNOSTICS_QOS)
+        if mode == 'realtime':
+            quiet_subscription(node, Time, names.TRIAL_START.name, self._on_start, LATCHED_QOS)
 
     def last_look(self):
         """Look at every topic's publishers once more (the trial is over)."""
@@ -132,7 +139,12 @@ class TrialObserver(PeriodLog):
         if msg.header.frame_id != WORLD_FRAME:
             self._refuse(topic, f'frame {msg.header.frame_id[:40]!r}, not {WORLD_FRAME!r}')
             return
-        t, *state = planar_state(msg)
+        _, *state = planar_state(msg)
+        # The header is the dynamics node's ROS clock: on the trial's time from its
+        # start instant (none heard yet: no trial to file it in).
+        t = self._start.trial_time(nanoseconds(msg.header.stamp))
+        if t is None or self.before_start(t):
+            return
         refused = self.add_odom(rid, t, tuple(state))
         if refused:
             self._refuse(topic, refused)
@@ -159,9 +171,17 @@ class TrialObserver(PeriodLog):
         except RecordError as err:
             self._refuse(topic, str(err))
             return
+        if self.before_start(record['t']):
+            return
         refused = self.add_loop_internals(rid, record)
         if refused:
             self._refuse(topic, refused)
+
+    def _on_start(self, msg):
+        refused = self._start.hear(nanoseconds(msg),
+                                   self._node.get_clock().now().nanoseconds)
+        if refused:
+            self._refuse(names.TRIAL_START.name, refused)
 
     def _on_reference(self, msg):
         self.heard += 1

@@ -68,6 +68,12 @@ class PeriodLog:
     def _k(self, t):
         return round(t / self.period)
 
+    def before_start(self, t):
+        """Realtime: whether trial time ``t`` is before the trial's first period (a
+        robot's nodes run before the reference generator starts the trial's time);
+        such a value is not filed, nor refused."""
+        return self._k(t) < 0
+
     def _check(self, t, values):
         """Why a value for trial time ``t`` (``values``: its numbers) is refused
         whatever the period holds, or None."""

@@ -72,7 +72,8 @@ def trial_topics(scenario, mode, monitor=False):
     """``[(topic, type)]`` of everything a trial publishes, in a stable order: the
     e-stop too (a person's, heeded by every dynamics node; it has no message unless one
     was sent), and with the collision monitor (``monitor``) every robot's stop."""
-    trial_wide = [names.REFERENCE, names.DIAGNOSTICS] + ([names.CLOCK] if mode == 'lockstep' else [])
+    trial_wide = [names.REFERENCE, names.TRIAL_START, names.DIAGNOSTICS] + (
+        [names.CLOCK] if mode == 'lockstep' else [])
     trial_wide.append(names.E_STOP)
     out = [(topic.name, topic.type) for topic in trial_wide]
     robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot

@@ -15,6 +15,10 @@ def expected_endpoints(scenario, mode, recorded=False, monitor=False):
     out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
     if lockstep:
         out.append((names.CLOCK.name, 1, len(scenario.robots) + 1))
+    else:
+        # The controllers, the relay, the loops beside the motors and the runner.
+        n = len(scenario.robots)
+        out.append((names.TRIAL_START.name, 1, n * (1 + scenario.torque_loop.at_robot) + 2))
     safety = ((names.SAFETY_STOP, 2),) if monitor else ()
     for spec in scenario.robots:
         out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (

@@ -8,11 +8,18 @@ time starting when the node is first activated; deactivated, it pauses the trial
 reference, and activated again it goes on from the instant it paused at (the start
 instant shifts by the pause), so a controller sees a reference that went stale for
 the pause, never one that went back.
+
+The node owns the trial's time (:mod:`formation_common.trial_time`): it publishes the
+start instant on ``/trial/start_time`` (``builtin_interfaces/Time``, ROS time;
+transient local) when activated, and in realtime again every second while active
+(a volatile subscription hears it within a second of joining) and at once when it
+resumes from a pause, shifted. In lockstep the instant is 0, the start of ``/clock``.
 """
 
 import math
 import sys
 
+from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
@@ -21,13 +28,15 @@ from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import EXCHANGE_QOS
+from formation_common.qos import EXCHANGE_QOS, LATCHED_QOS
 from reference_generator.trajectories import CONFIG_KEYS, TrajectoryError, from_config
 
 _VECTOR_KEYS = {'center_m', 'start_m', 'velocity_mps'}
 #: Every trajectory parameter of every type.
 _KEYS = sorted({key for kind_keys in CONFIG_KEYS.values() for key in kind_keys})
 _UNSET = math.nan
+#: Realtime: seconds between two publications of the trial's start instant.
+START_REPEAT_S = 1.0
 
 
 class ReferenceGeneratorNode(ProjectNode):
@@ -35,7 +44,7 @@ class ReferenceGeneratorNode(ProjectNode):
 
     def __init__(self, **kwargs):
         super().__init__(names.REFERENCE_GENERATOR_NODE, **kwargs)
-        self._timer = None
+        self._timers = []
 
     def parameters(self):
         return [
@@ -67,6 +76,7 @@ class ReferenceGeneratorNode(ProjectNode):
             raise ParameterError(str(err)) from None
         self._publish_period = p['publish_period_s'] or self.period
         self._pub = self.publisher(Float64MultiArray, names.REFERENCE.name, EXCHANGE_QOS)
+        self._pub_start = self.publisher(Time, names.TRIAL_START.name, LATCHED_QOS)
         if self.mode == 'lockstep':
             self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS, sole=True)
         self.get_logger().info(f'reference: {self._trajectory}')
@@ -82,13 +92,22 @@ class ReferenceGeneratorNode(ProjectNode):
                 self.get_logger().info(
                     f'resumed at t = {(now - self._start_ns) * 1e-9:.3f} s after a pause of '
                     f'{(now - self._paused_ns) * 1e-9:.3f} s')
-            self._timer = self.create_timer(self._publish_period, self._on_timer)
+            self._timers = [self.create_timer(self._publish_period, self._on_timer),
+                            self.create_timer(START_REPEAT_S, self._publish_start)]
+        else:
+            self._start_ns = 0
+        self._publish_start()
 
     def deactivate(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        if self._timers:
+            for timer in self._timers:
+                self.destroy_timer(timer)
+            self._timers = []
             self._paused_ns = self.get_clock().now().nanoseconds
+
+    def _publish_start(self):
+        self._pub_start.publish(Time(sec=self._start_ns // 1_000_000_000,
+                                     nanosec=self._start_ns % 1_000_000_000))
 
     def status_values(self):
         if self.mode == 'lockstep':

@@ -30,13 +30,20 @@ class CommandError(ValueError):
 
 
 def stamp(t):
-    """``builtin_interfaces/Time`` of a trial time ``t`` [s] (>= 0)."""
-    nanoseconds = round(t * 1e9)
+    """``builtin_interfaces/Time`` of a time ``t`` [s] (>= 0), or ``t`` itself if it is
+    one already."""
+    if isinstance(t, Time):
+        return t
+    return time_of_ns(round(t * 1e9))
+
+
+def time_of_ns(nanoseconds):
+    """``builtin_interfaces/Time`` of ``nanoseconds`` (an int, >= 0), exactly."""
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def seconds(time_msg):
-    """Trial time [s] of a ``builtin_interfaces/Time``."""
+    """The time [s] of a ``builtin_interfaces/Time``."""
     return time_msg.sec + time_msg.nanosec * 1e-9
 
 

@@ -6,7 +6,9 @@ odometry, not from what the robots claim) is within i's communication radius:
 
 1. its state: the robot's odometry, bundled with the others i hears into one
    ``radio/neighbour_states`` message (records :data:`robot_sim_node.conversions.
-   STATE_FIELDS`, ascending id);
+   STATE_FIELDS`, ascending id; ``t`` is the odometry's stamp on the trial's time,
+   :mod:`formation_common.trial_time`: in realtime the relay relays nothing until it
+   has heard the trial's start instant);
 2. what its controller then broadcasts on ``radio/broadcast`` (state, reference and
    the law's terms), bundled into one ``radio/neighbour_broadcasts`` message.
 
@@ -35,6 +37,7 @@ from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS, input_qos
+from formation_common.trial_time import nanoseconds
 from robot_sim_node import conversions
 from robot_sim_node.radio import RadioError, RadioLinks
 
@@ -94,6 +97,7 @@ class RangeRelayNode(ProjectNode):
         self._next = [0, 0]
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
+        self.follow_trial_start()
         for rid in self._ids:
             self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg),
@@ -125,6 +129,12 @@ class RangeRelayNode(ProjectNode):
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
             self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
+        if self.mode == 'realtime':
+            # The record's t is on the trial's time; before its start instant is
+            # heard there is no trial to relay.
+            t = self.trial_start.trial_time(nanoseconds(msg.header.stamp))
+            if t is None:
+                return
         self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), names.robot_topic(rid, names.ODOM))
 
     def _on_broadcast(self, rid, msg):

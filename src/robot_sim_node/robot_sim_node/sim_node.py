@@ -3,8 +3,9 @@
 Lockstep: the state of period 0 goes out on the first ``/clock`` tick; every wheel
 command stamped for the current period advances the physics by one period and
 publishes the next state. Realtime: a timer advances the physics by one period
-under the last command and publishes; the robot's trial time is ``k * period`` from
-the node's activation, and a tick that comes late (a process starved of CPU misses
+under the last command and publishes; period k of the robot is ``k * period`` after
+the node's activation (its physics time), and the header of its odometry and
+joint_states carries that instant on the node's ROS clock. A tick that comes late (a process starved of CPU misses
 timer ticks) integrates every period that is due by then, publishing each, so the
 robot's physics keeps up with the wall clock as a real robot's does. A command older than
 ``command_timeout_periods`` periods (default 10: 200 ms at 50 Hz, wide of the
@@ -27,7 +28,7 @@ not stall the trial.
 
 The command topic has one trusted publisher, the robot's controller: a second one
 (seen in the ROS graph: every command is first a count of the topic's publishers,
-and :class:`formation_common.lifecycle.SourceGuard` looks every second) makes the
+and :class:`formation_common.source_guard.SourceGuard` looks every second) makes the
 robot brake from then to the end of the trial, zero torque or the loop's brake
 below, whatever it is commanded (ERROR on ``/diagnostics``).
 
@@ -49,8 +50,10 @@ state, logged like the coasting above. Two take that place:
   (``cmd_wheel_torque`` is then not subscribed); the loop period is the substep,
   ``control_period_s / substeps``. Each period it publishes ``robot_loop/internals``
   (the loop's torque at the period's start and its internals at that instant) before
-  the state. A command is stamped with the instant it holds for, on this node's clock
-  (the stamp of the odometry it was computed from).
+  the state. A set point's ``t`` is the trial time of the state it was computed from
+  (:mod:`formation_common.trial_time`), which the node turns into its physics time
+  through the trial's start instant; before it has heard one, set points are refused
+  and the loop brakes. The loop's internals are records on the trial's time too.
 
 A stop outranks every command: while True holds on the robot's ``safety_stop`` (the
 collision monitor's, :mod:`formation_safety.node`) or on ``/e_stop`` (anybody's),
@@ -64,7 +67,11 @@ Off by default, for measuring live robustness: seeded noise on the published
 odometry (``odometry_noise.*``, see :mod:`robot_sim_node.odometry_noise` for what
 is noisy), and ``clock_offset_s``, added to the stamp of everything the node
 publishes (``odom`` and ``joint_states``): the robot's clock runs that far ahead of
-the trial's. Realtime only; lockstep time is one clock by construction.
+the other nodes'. Realtime only; lockstep time is one clock by construction.
+
+The module is over 500 lines because its three kinds of command (torques, velocity
+set points, a loop's set points), each checked in both time modes, feed one physics
+step; the physics itself is in :mod:`robot_sim_node.physics`.
 """
 
 import sys
@@ -187,7 +194,8 @@ class RobotSimNode(ProjectNode):
         self._noise = OdometryNoise(*(p[f'odometry_noise.{name}'] for name in (
             'position_std_m', 'heading_std_rad', 'speed_std_mps', 'yaw_rate_std_radps',
             'seed')), p['robot_id'])
-        self._clock_offset = p['clock_offset_s']
+        self._clock_offset_ns = round(p['clock_offset_s'] * 1e9)
+        self._period_ns = round(self.period * 1e9)
         self._ns = self.get_namespace()
         self._odom = self.publisher(Odometry, names.ODOM.name, EXCHANGE_QOS)
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
@@ -203,6 +211,8 @@ class RobotSimNode(ProjectNode):
                                                   EXCHANGE_QOS)
             self.subscribe(Float64MultiArray, self._command_topic, self._on_loop_command,
                            command_qos)
+            # Its set points and internals are records, on the trial's time.
+            self.follow_trial_start()
         # The command reaches the motors: from its controller alone.
         self._command_fqn = self.resolve_topic_name(self._command_topic)
         self.sources.add(self._command_topic, Source(
@@ -245,7 +255,7 @@ class RobotSimNode(ProjectNode):
         if self.mode == 'realtime':
             # Activated again after a pause, the robot goes on from the period it
             # stopped at (its time does not count the pause).
-            self._start_ns = self.get_clock().now().nanoseconds - self._k * round(self.period * 1e9)
+            self._start_ns = self.get_clock().now().nanoseconds - self._k * self._period_ns
             self._publish_state()
             self._timer = self.create_timer(self.period, self._tick)
 
@@ -301,7 +311,12 @@ class RobotSimNode(ProjectNode):
         except RecordError as err:
             self.reject(self._command_topic, str(err))
             return
-        self._take_loop_command(t, values)
+        at = self._physics_time(t)
+        if at is None:
+            self.reject(self._command_topic, f'no trial start instant heard on '
+                                             f'{names.TRIAL_START.name} yet: the loop brakes')
+            return
+        self._take_loop_command(t, values, at)
 
     def _on_stop(self, topic, msg):
         """A stop (True) or its release (False) on ``topic``; each change said once."""
@@ -319,11 +334,13 @@ class RobotSimNode(ProjectNode):
                     f'still stopped by {", ".join(sorted(self._stopped_by))}' if self._stopped_by
                     else 'commands are applied again'))
 
-    def _take_loop_command(self, t, values):
+    def _take_loop_command(self, t, values, at=None):
+        """A set point of stamp ``t``, given the loop at its physics time ``at`` (the
+        loop's own clock; None: ``t`` itself)."""
         if not self._take(t):
             return
         try:
-            self._loop.set_command(t, values)
+            self._loop.set_command(t if at is None else at, values)
         except RobotLoopError as err:
             # The loop keeps the set point it had.
             self._refuse_command(str(err))
@@ -411,7 +428,7 @@ class RobotSimNode(ProjectNode):
         """Realtime: every period due by now, under the command the robot has."""
         if not self._is_active():
             return
-        due = (self.get_clock().now().nanoseconds - self._start_ns) // round(self.period * 1e9)
+        due = (self.get_clock().now().nanoseconds - self._start_ns) // self._period_ns
         command = self._realtime_command()
         while self._k < due and self._advance(command):
             pass
@@ -436,8 +453,7 @@ class RobotSimNode(ProjectNode):
                                     f't = {t:.3f} s: {err}')
             return False
         if self._loop_internals is not None:
-            self._loop_internals.publish(
-                conversions.loop_internals_msg(t, tau_right, tau_left, internals))
+            self._publish_loop_internals(tau_right, tau_left, internals)
         self._k += 1
         self._publish_state(tau_right, tau_left)
         return True
@@ -461,10 +477,42 @@ class RobotSimNode(ProjectNode):
             return applied
         return self._command if applied else (0.0, 0.0)
 
+    def _publish_loop_internals(self, tau_right, tau_left, internals):
+        """The loop's record of the current period, on the trial's time (none before
+        its start instant is heard)."""
+        t = self._trial_time(self._k)
+        if t is not None:
+            self._loop_internals.publish(
+                conversions.loop_internals_msg(t, tau_right, tau_left, internals))
+
+    def _physics_time(self, t):
+        """The physics time [s] (``k * period`` at period k) of trial time ``t`` [s]:
+        ``t`` in lockstep; realtime, through the trial's start instant and this node's
+        (None before the trial's is heard)."""
+        if self.mode == 'lockstep':
+            return t
+        start = self.trial_start.ros_ns(t)
+        return None if start is None else (start - self._start_ns) * 1e-9
+
+    def _trial_time(self, k):
+        """The trial time [s] period ``k`` starts at (None before the trial's start
+        instant is heard)."""
+        if self.mode == 'lockstep':
+            return k * self.period
+        return self.trial_start.trial_time(self._start_ns + k * self._period_ns)
+
+    def _stamp(self):
+        """The header stamp of the current period's state: its instant on this node's
+        ROS clock (realtime: plus ``clock_offset_s``; lockstep: ``k * period`` of /clock)."""
+        if self.mode == 'lockstep':
+            return self._k * self.period
+        return conversions.time_of_ns(self._start_ns + self._k * self._period_ns
+                                      + self._clock_offset_ns)
+
     def _publish_state(self, tau_right=0.0, tau_left=0.0):
         plant = self._plant
         st = plant.state
-        t = self._k * self.period + self._clock_offset
+        t = self._stamp()
         x, y, phi, v, w = self._noise.measure(st.x, st.y, st.phi, plant.v, plant.w)
         self._odom.publish(conversions.odometry(t, self._ns, x, y, phi, v, w))
         self._wheels.publish(conversions.wheel_states(t, plant.wheel_angles, st.omega_right,
