@@ -105,6 +105,15 @@ def test_optional_keys_take_their_defaults(swap4):
     assert all(spec.torque_limit is None for spec in scenario.robots)
     assert scenario.torque_loop == TorqueLoop('controller', 0.001)
     assert scenario.neighbour_prediction is False
+    assert scenario.robot_namespace == '/robot_{id}'
+    assert scenario.robot_names.topic(3, 'odom') == '/robot_3/odom'
+
+
+def test_robots_may_live_in_other_namespaces(swap4):
+    swap4['robot_namespace'] = '/fleet/tb3_{id}'
+    robots = parse_scenario(swap4).robot_names
+    assert robots.topic(2, 'odom') == '/fleet/tb3_2/odom'
+    assert robots.node(2, 'robot_sim') == '/fleet/tb3_2/robot_sim'
 
 
 def test_torque_loop_at_robot_takes_one_substep_per_loop_step(swap4):
@@ -343,6 +352,14 @@ REFUSALS = [
     refusal('prediction-not-bool', set_at(('neighbour_prediction',), 'yes please'),
             'neighbour_prediction', 'true or false'),
     refusal('prediction-int', set_at(('neighbour_prediction',), 1), 'neighbour_prediction'),
+    refusal('namespace-without-id', set_at(('robot_namespace',), '/robot'), 'robot_namespace',
+            '{id} once'),
+    refusal('namespace-relative', set_at(('robot_namespace',), 'robot_{id}'), 'robot_namespace',
+            'absolute ROS namespace'),
+    refusal('namespace-token-digit', set_at(('robot_namespace',), '/fleet/{id}'),
+            'robot_namespace', 'starting with a digit'),
+    refusal('namespace-braces', set_at(('robot_namespace',), '/r_{id}_{x}'), 'robot_namespace',
+            'absolute ROS namespace'),
 ]
 
 

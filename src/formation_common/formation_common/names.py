@@ -10,6 +10,7 @@ analysis) can name them too; :func:`formation_trials.qos_matching.message_class`
 turns one into its class.
 """
 
+import re
 from dataclasses import dataclass
 
 #: The two time modes: ``lockstep`` (simulated time on /clock, advanced when every
@@ -22,8 +23,13 @@ MODES = ('lockstep', 'realtime')
 #: for a velocity-controlled robot (what diff_drive_controller takes).
 OUTPUTS = ('wheel_torque', 'effort', 'velocity')
 
-#: The namespace of one robot's nodes and topics; ``{id}`` is its integer id.
+#: The namespace of one robot's nodes and topics; ``{id}`` is its integer id. A trial
+#: may name its robots otherwise (the scenario's ``robot_namespace``, the
+#: ``robot_namespace_format`` parameter of the nodes outside the robots').
 ROBOT_NAMESPACE_FORMAT = '/robot_{id}'
+#: The parameter that holds it in a node outside the robots' namespaces.
+ROBOT_NAMESPACE_PARAM = 'robot_namespace_format'
+_NAMESPACE = re.compile(r'(/[A-Za-z_][A-Za-z0-9_]*)+')
 
 #: The project's stamped records (see :mod:`formation_common.records`).
 RECORD_TYPE = 'std_msgs/msg/Float64MultiArray'
@@ -35,6 +41,18 @@ class Topic:
 
     name: str
     type: str
+
+
+def namespace_format_refusal(namespace_format):
+    """Why ``namespace_format`` cannot name the robots' namespaces, or None: an
+    absolute ROS namespace with ``{id}`` once, as ``/robot_{id}`` or ``/fleet/tb3_{id}``
+    (each token starting with a letter or an underscore)."""
+    if not isinstance(namespace_format, str) or namespace_format.count('{id}') != 1:
+        return f'a robot namespace format holds {{id}} once, got {namespace_format!r}'
+    if not _NAMESPACE.fullmatch(namespace_format.replace('{id}', '1')):
+        return (f'robot namespace format {namespace_format!r} is not an absolute ROS namespace '
+                "(tokens of letters, digits and '_', none starting with a digit)")
+    return None
 
 
 def robot_namespace(robot_id, namespace_format=ROBOT_NAMESPACE_FORMAT):
@@ -51,6 +69,27 @@ def robot_topic(robot_id, topic, namespace_format=ROBOT_NAMESPACE_FORMAT):
 def robot_node(robot_id, node, namespace_format=ROBOT_NAMESPACE_FORMAT):
     """The fully qualified name of robot ``robot_id``'s node ``node``."""
     return f'{robot_namespace(robot_id, namespace_format)}/{node}'
+
+
+@dataclass(frozen=True)
+class RobotNames:
+    """The names of every robot's namespace, topics and nodes in one trial, whose
+    namespaces follow ``namespace_format`` (checked by whoever takes it from a user:
+    :func:`namespace_format_refusal`)."""
+
+    namespace_format: str = ROBOT_NAMESPACE_FORMAT
+
+    def namespace(self, robot_id):
+        """Robot ``robot_id``'s namespace."""
+        return robot_namespace(robot_id, self.namespace_format)
+
+    def topic(self, robot_id, topic):
+        """The absolute name of robot ``robot_id``'s ``topic``."""
+        return robot_topic(robot_id, topic, self.namespace_format)
+
+    def node(self, robot_id, node):
+        """The fully qualified name of robot ``robot_id``'s node ``node``."""
+        return robot_node(robot_id, node, self.namespace_format)
 
 
 # Node names (a robot's nodes live in its namespace).

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
+from formation_common import names
+
 
 class ParameterError(ValueError):
     """A parameter value that a node refuses at configuration."""
@@ -31,6 +33,28 @@ class Param:
     read_only: bool = True
     length: int | None = None
     finite: bool = True
+
+
+#: The robots' namespaces, for a node that reaches into them from outside (the relay,
+#: the clock, the collision monitor, the markers).
+NAMESPACE_FORMAT = Param(names.ROBOT_NAMESPACE_PARAM, names.ROBOT_NAMESPACE_FORMAT,
+                         "each robot's namespace, {id} its id")
+
+
+def robot_names(values):
+    """The :class:`formation_common.names.RobotNames` of the declared ``values``'
+    ``robot_namespace_format``, checked.
+
+    Raises
+    ------
+    ParameterError
+        For a format that cannot name the robots (:func:`formation_common.names.
+        namespace_format_refusal`).
+    """
+    refused = names.namespace_format_refusal(values[NAMESPACE_FORMAT.name])
+    if refused:
+        raise ParameterError(refused)
+    return names.RobotNames(values[NAMESPACE_FORMAT.name])
 
 
 def declare(node, params, check_values=True):

@@ -17,6 +17,7 @@ The file form (YAML; units in the key names)::
     neighbour_hold_s: 3.0         # optional, default 3.0 (memory of a silent neighbour)
     torque_loop: {at: controller, period_s: 0.001}   # optional, this default
     neighbour_prediction: false   # optional, this default
+    robot_namespace: /robot_{id}  # optional, this default: each robot's ROS namespace
     reference: {type: circle, center_m: [0.0, 0.0], radius_m: 15.0, speed_mps: 0.5}
     controller: {k0: 0.9, k_phi: 1.0, L_diag: [20.0, 20.0],
                  gamma_diag: [2, 2, 2, 2, 2, 2], p: 3}
@@ -66,6 +67,7 @@ from types import MappingProxyType
 from reference_generator.trajectories import Trajectory, TrajectoryError, from_config
 from robot_sim_node.physics import substeps_for
 
+from formation_common import names
 from formation_common.bounded_yaml import YamlError, read_yaml_file
 from formation_controller.assumptions import (
     check_initial_clearance, check_k0, check_offset_spacing, check_pair)
@@ -87,7 +89,8 @@ MAX_DURATION_S = 86_400.0
 MAX_PERIODS = 10_000_000
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
 _TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
-                 'robot_defaults', 'pairs', 'torque_loop', 'neighbour_prediction')
+                 'robot_defaults', 'pairs', 'torque_loop', 'neighbour_prediction',
+                 'robot_namespace')
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
 # The paper's gains when a do_backstepping block leaves them out (the shipped swap4's).
 _LAW_DEFAULTS = {'k0': 0.9, 'k_phi': 1.0, 'L_diag': [20.0, 20.0], 'gamma_diag': [2.0] * 6,
@@ -158,6 +161,9 @@ class Scenario:
         Where the torque law runs.
     neighbour_prediction : bool
         Whether neighbours are predicted to the instant of use.
+    robot_namespace : str
+        The format of each robot's ROS namespace, ``{id}`` its id
+        (:func:`formation_common.names.namespace_format_refusal`).
     """
 
     name: str
@@ -174,6 +180,7 @@ class Scenario:
     divergence: DivergenceLimits = field(default_factory=DivergenceLimits)
     torque_loop: TorqueLoop = field(default_factory=TorqueLoop)
     neighbour_prediction: bool = False
+    robot_namespace: str = names.ROBOT_NAMESPACE_FORMAT
 
     def __post_init__(self):
         # Time is k * control_period_s for integer k, so a trial and its samples
@@ -181,6 +188,11 @@ class Scenario:
         # rather than when a run reaches its end.
         _whole_multiple(self.duration_s, self.control_period_s, 'duration_s')
         _whole_multiple(self.sample_period_s, self.control_period_s, 'sample_period_s')
+
+    @property
+    def robot_names(self):
+        """:class:`formation_common.names.RobotNames` of the robots' namespaces."""
+        return names.RobotNames(self.robot_namespace)
 
     @property
     def n_periods(self):
@@ -308,6 +320,11 @@ def _parse(data):
             timing.get('integration_step_s', Scenario.integration_step_s))
     if 'neighbour_prediction' in top:
         optional['neighbour_prediction'] = parse_prediction(top['neighbour_prediction'])
+    if 'robot_namespace' in top:
+        refused = names.namespace_format_refusal(top['robot_namespace'])
+        if refused:
+            raise ScenarioError(f'robot_namespace: {refused}')
+        optional['robot_namespace'] = top['robot_namespace']
     defaults = {}
     if 'robot_defaults' in top:
         block = expect_mapping(top['robot_defaults'], 'robot_defaults')

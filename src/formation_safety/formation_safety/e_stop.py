@@ -46,10 +46,11 @@ EXIT_OK, EXIT_UNDELIVERED, EXIT_INTERRUPTED = 0, 1, 130
 HOLD_S = 3.0
 
 
-def deliveries(command, robot_ids):
-    """``[(topic, value)]`` that ``command`` (``on``, ``off``, ``release``) sends."""
+def deliveries(command, robot_ids, robots=names.RobotNames()):
+    """``[(topic, value)]`` that ``command`` (``on``, ``off``, ``release``) sends; the
+    robots' topics in the namespaces of ``robots``."""
     if command == 'release':
-        return [(names.robot_topic(rid, names.SAFETY_STOP), False) for rid in robot_ids]
+        return [(robots.topic(rid, names.SAFETY_STOP), False) for rid in robot_ids]
     return [(names.E_STOP.name, command == 'on')]
 
 
@@ -91,14 +92,20 @@ def main(args=None):
     parser.add_argument('--timeout-s', type=float, default=10.0,
                         help='wait this long for the subscribers and for their '
                              'acknowledgements (default 10)')
+    parser.add_argument('--robot-namespace', default=names.ROBOT_NAMESPACE_FORMAT,
+                        help="release: the robots' namespaces, {id} the robot's id "
+                             '(default %(default)s)')
     opts = parser.parse_args(remove_ros_args(argv)[1:])
     if (opts.command == 'release') != bool(opts.robots):
         parser.error('release takes the ids of the robots to release; on and off take none')
+    if names.namespace_format_refusal(opts.robot_namespace):
+        parser.error(names.namespace_format_refusal(opts.robot_namespace))
     stop = init_with_stop_flag(argv)
     node = rclpy.create_node(f'e_stop_{os.getpid()}', start_parameter_services=False)
     status = EXIT_OK
     try:
-        for topic, value in deliveries(opts.command, opts.robots):
+        for topic, value in deliveries(opts.command, opts.robots,
+                                       names.RobotNames(opts.robot_namespace)):
             publisher = node.create_publisher(Bool, topic, STOP_QOS)
             subscribers = _deliver(node, publisher, stop_msg(value), opts.timeout_s, stop)
             if stop:

@@ -30,7 +30,8 @@ from std_msgs.msg import Bool
 from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
-from formation_common.parameters import Param, ParameterError, declare
+from formation_common.parameters import (
+    NAMESPACE_FORMAT, Param, ParameterError, declare, robot_names)
 from formation_common.qos import E_STOP_LISTEN_QOS, STOP_QOS, input_qos
 from formation_safety import conversions
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, StopMonitor
@@ -47,6 +48,7 @@ class CollisionMonitorNode(ProjectNode):
 
     def parameters(self):
         return [
+            NAMESPACE_FORMAT,
             Param('robot_ids', [0], 'ids of every robot to watch'),
             Param('safety_radii_m', [1.0], 'their safety radii R_i [m], in the order of '
                   'robot_ids', low=0.0, positive=True),
@@ -59,6 +61,7 @@ class CollisionMonitorNode(ProjectNode):
 
     def configure(self):
         p = declare(self, self.parameters())
+        self._robots = robot_names(p)
         ids = [int(rid) for rid in p['robot_ids']]
         if len(p['safety_radii_m']) != len(ids) or len(set(ids)) != len(ids):
             raise ParameterError(f'robot_ids must be distinct and safety_radii_m give one radius '
@@ -68,11 +71,11 @@ class CollisionMonitorNode(ProjectNode):
                                     p['odom_timeout_s'])
         self._stops = {}
         for rid in ids:
-            topic = names.robot_topic(rid, names.SAFETY_STOP)
+            topic = self._robots.topic(rid, names.SAFETY_STOP)
             self._stops[rid] = self.publisher(Bool, topic, STOP_QOS)
             self.subscribe(Bool, topic, lambda msg, rid=rid: self._on_stop(rid, msg),
                            input_qos(self.mode, 'stop'))
-            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
+            self.subscribe(Odometry, self._robots.topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg),
                            input_qos(self.mode, 'sensor'))
         self.subscribe(Bool, names.E_STOP.name, self._on_e_stop, E_STOP_LISTEN_QOS)
@@ -111,7 +114,7 @@ class CollisionMonitorNode(ProjectNode):
     def _on_odom(self, rid, msg):
         if not self._active():
             return
-        topic = names.robot_topic(rid, names.ODOM)
+        topic = self._robots.topic(rid, names.ODOM)
         frame, stamp, x, y, v = conversions.position(msg)
         if frame != names.WORLD_FRAME:
             self.reject(topic, f'frame {frame[:40]!r}, not {names.WORLD_FRAME!r}')

@@ -171,24 +171,24 @@ def analyse_bag(path, scenario_path=None):
     if not present(names.REFERENCE.name, RECORD_TYPE):
         raise AnalysisError(f'{path}: nothing to analyse: ' + '; '.join(notes))
     robots = [spec for spec in scenario.robots
-              if present(names.robot_topic(spec.id, names.ODOM), ODOM_TYPE)]
+              if present(scenario.robot_names.topic(spec.id, names.ODOM), ODOM_TYPE)]
     if not robots:
         raise AnalysisError(f'{path}: nothing to analyse: no robot odometry ({"; ".join(notes)})')
     if len(robots) < len(scenario.robots):
         notes.append(f'analysed robots {[s.id for s in robots]} only')
         scenario = dataclasses.replace(scenario, robots=tuple(robots))
     without_internals = [spec.id for spec in robots
-                         if not present(names.robot_topic(spec.id, names.INTERNALS), RECORD_TYPE)]
+                         if not present(scenario.robot_names.topic(spec.id, names.INTERNALS), RECORD_TYPE)]
     if without_internals:
         notes.append(f'no internals of robots {without_internals}: their estimates, torques '
                      'and phi_II are not available')
     without_loop = [spec.id for spec in robots if scenario.torque_loop.at_robot and not present(
-        names.robot_topic(spec.id, names.LOOP_INTERNALS), RECORD_TYPE)]
+        scenario.robot_names.topic(spec.id, names.LOOP_INTERNALS), RECORD_TYPE)]
     if without_loop:
         notes.append(f'no robot-loop internals of robots {without_loop}: their estimates, '
                      'torques and phi_II are not available')
     relayed = [spec.id for spec in robots
-               if contents.topics.get(_heard_topic(spec.id), (None, 0))[1]]
+               if contents.topics.get(_heard_topic(scenario, spec.id), (None, 0))[1]]
     # A realtime bag's odometry is stamped with ROS time, on the trial's time from the
     # start instant it recorded (a bag without one stamped trial times).
     timed = mode == 'realtime' and contents.topics.get(names.TRIAL_START.name, (None, 0))[1]
@@ -206,8 +206,8 @@ def analyse_bag(path, scenario_path=None):
                     heard if relayed else None)
 
 
-def _heard_topic(rid):
-    return names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS)
+def _heard_topic(scenario, rid):
+    return scenario.robot_names.topic(rid, names.NEIGHBOUR_BROADCASTS)
 
 
 def _nan_internals(t):
@@ -238,17 +238,17 @@ def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, no
     by_topic = {names.REFERENCE.name: ('reference', None),
                 names.TRIAL_START.name: ('start', None)}
     for spec in scenario.robots:
-        by_topic[names.robot_topic(spec.id, names.ODOM)] = ('odom', spec.id)
+        by_topic[scenario.robot_names.topic(spec.id, names.ODOM)] = ('odom', spec.id)
         if spec.id not in without_internals:
-            by_topic[names.robot_topic(spec.id, names.INTERNALS)] = ('internals', spec.id)
+            by_topic[scenario.robot_names.topic(spec.id, names.INTERNALS)] = ('internals', spec.id)
         else:
             log.latest['internals'][spec.id] = _nan_internals(0.0)
         if spec.id in without_loop:
             log.latest['loop'][spec.id] = _nan_loop(0.0)
         elif scenario.torque_loop.at_robot:
-            by_topic[names.robot_topic(spec.id, names.LOOP_INTERNALS)] = ('loop', spec.id)
+            by_topic[scenario.robot_names.topic(spec.id, names.LOOP_INTERNALS)] = ('loop', spec.id)
     for rid in relayed:
-        by_topic[_heard_topic(rid)] = ('heard', rid)
+        by_topic[_heard_topic(scenario, rid)] = ('heard', rid)
     heard, relayed_count = {}, dict.fromkeys(relayed, 0)
     classes = {'reference': message_class(RECORD_TYPE), 'internals': message_class(RECORD_TYPE),
                'odom': message_class(ODOM_TYPE), 'heard': message_class(RECORD_TYPE),

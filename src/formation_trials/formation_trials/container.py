@@ -24,7 +24,6 @@ from rclpy.utilities import remove_ros_args
 
 from formation_controller.node import FormationControllerNode
 from formation_common import names
-from formation_common.names import robot_namespace
 from reference_generator.node import ReferenceGeneratorNode
 from formation_common.executor import run_nodes
 from robot_sim_node.clock_node import LockstepClockNode
@@ -38,25 +37,28 @@ TRIAL_NODES = {'reference_generator': ReferenceGeneratorNode, 'range_relay': Ran
 ROBOT_NODES = {names.SIM_NODE: RobotSimNode, names.CONTROLLER_NODE: FormationControllerNode}
 
 
-def hosted_nodes(robot_ids, trial_nodes=()):
-    """``[(executable, fully qualified name)]`` of the nodes one container runs."""
+def hosted_nodes(robot_ids, trial_nodes=(), robots=names.RobotNames()):
+    """``[(executable, fully qualified name)]`` of the nodes one container runs, the
+    robots' in the namespaces of ``robots`` (a :class:`formation_common.names.RobotNames`)."""
     out = [(name, f'/{name}') for name in trial_nodes]
     for rid in robot_ids:
-        out += [(name, names.robot_node(rid, name)) for name in ROBOT_NODES]
+        out += [(name, robots.node(rid, name)) for name in ROBOT_NODES]
     return out
 
 
-def container_arguments(robot_ids, trial_nodes=()):
+def container_arguments(robot_ids, trial_nodes=(), robots=names.RobotNames()):
     """The command-line arguments (before ``--ros-args``) selecting those nodes."""
     out = ['--robots', ','.join(str(rid) for rid in robot_ids)] if robot_ids else []
+    if robot_ids and robots != names.RobotNames():
+        out += ['--robot-namespace', robots.namespace_format]
     return out + (['--with', ','.join(trial_nodes)] if trial_nodes else [])
 
 
-def make_nodes(robot_ids, trial_nodes=()):
+def make_nodes(robot_ids, trial_nodes=(), robots=names.RobotNames()):
     """Create the nodes of :func:`hosted_nodes` (after ``rclpy.init``)."""
     nodes = [TRIAL_NODES[name]() for name in trial_nodes]
     for rid in robot_ids:
-        nodes += [node_class(namespace=robot_namespace(rid)) for node_class in ROBOT_NODES.values()]
+        nodes += [node_class(namespace=robots.namespace(rid)) for node_class in ROBOT_NODES.values()]
     return nodes
 
 
@@ -93,10 +95,15 @@ def main(args=None):
                         help='ids of the robots whose two nodes to run: 1,2,5 or 1-16,20')
     parser.add_argument('--with', dest='trial_nodes', type=_node_list, default=[],
                         help=f'comma-separated trial-wide nodes to run too: {", ".join(TRIAL_NODES)}')
+    parser.add_argument('--robot-namespace', default=names.ROBOT_NAMESPACE_FORMAT,
+                        help="the robots' namespaces, {id} the robot's id (default %(default)s)")
     own = parser.parse_args(remove_ros_args(argv)[1:])
     if not own.robots and not own.trial_nodes:
         parser.error('nothing to run: give --robots and/or --with')
-    return run_nodes(lambda: make_nodes(own.robots, own.trial_nodes), argv)
+    if names.namespace_format_refusal(own.robot_namespace):
+        parser.error(names.namespace_format_refusal(own.robot_namespace))
+    robots = names.RobotNames(own.robot_namespace)
+    return run_nodes(lambda: make_nodes(own.robots, own.trial_nodes, robots), argv)
 
 
 if __name__ == '__main__':

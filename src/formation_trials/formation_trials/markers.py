@@ -171,7 +171,7 @@ class TrialMarkersNode(ProjectNode):
     def _use(self, scenario):
         self._scenario = scenario
         for spec in scenario.robots:
-            self.subscribe(Odometry, names.robot_topic(spec.id, names.ODOM),
+            self.subscribe(Odometry, self._scenario.robot_names.topic(spec.id, names.ODOM),
                            partial(self._on_odom, spec.id), input_qos(self.mode, 'sensor'))
         self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference,
                        input_qos(self.mode, 'newest'))

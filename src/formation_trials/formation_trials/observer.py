@@ -88,13 +88,13 @@ class TrialObserver(PeriodLog):
             self._sources.add(topic)
         self.ahead_s = AHEAD_PERIODS * self.period if mode == 'lockstep' else AHEAD_LIMIT_S
         for rid in self.ids:
-            quiet_subscription(node, Odometry, names.robot_topic(rid, names.ODOM),
+            quiet_subscription(node, Odometry, self.scenario.robot_names.topic(rid, names.ODOM),
                                lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
-            quiet_subscription(node, Float64MultiArray, names.robot_topic(rid, names.INTERNALS),
+            quiet_subscription(node, Float64MultiArray, self.scenario.robot_names.topic(rid, names.INTERNALS),
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
             if self.at_robot:
                 quiet_subscription(node, Float64MultiArray,
-                                   names.robot_topic(rid, names.LOOP_INTERNALS),
+                                   self.scenario.robot_names.topic(rid, names.LOOP_INTERNALS),
                                    lambda msg, rid=rid: self._on_loop(rid, msg), EXCHANGE_QOS)
         quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
                            EXCHANGE_QOS)
@@ -135,7 +135,7 @@ class TrialObserver(PeriodLog):
 
     def _on_odom(self, rid, msg):
         self.heard += 1
-        topic = names.robot_topic(rid, names.ODOM)
+        topic = self.scenario.robot_names.topic(rid, names.ODOM)
         if msg.header.frame_id != WORLD_FRAME:
             self._refuse(topic, f'frame {msg.header.frame_id[:40]!r}, not {WORLD_FRAME!r}')
             return
@@ -151,7 +151,7 @@ class TrialObserver(PeriodLog):
 
     def _on_internals(self, rid, msg):
         self.heard += 1
-        topic = names.robot_topic(rid, names.INTERNALS)
+        topic = self.scenario.robot_names.topic(rid, names.INTERNALS)
         try:
             record = internals_from_msg(msg)
         except RecordError as err:
@@ -165,7 +165,7 @@ class TrialObserver(PeriodLog):
 
     def _on_loop(self, rid, msg):
         self.heard += 1
-        topic = names.robot_topic(rid, names.LOOP_INTERNALS)
+        topic = self.scenario.robot_names.topic(rid, names.LOOP_INTERNALS)
         try:
             record = loop_internals_from_msg(msg)
         except RecordError as err:

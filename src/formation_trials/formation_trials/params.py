@@ -55,22 +55,25 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     common = {'mode': mode, 'use_sim_time': mode == 'lockstep',
               'control_period_s': scenario.control_period_s}
     ids = [spec.id for spec in scenario.robots]
+    robots = scenario.robot_names
+    # The nodes outside the robots' namespaces reach into them.
+    outside = {**common, names.ROBOT_NAMESPACE_PARAM: scenario.robot_namespace}
     trajectory = {f'trajectory.{key}': _plain(value)
                   for key, value in scenario.reference_config.items()}
     out = {
         '/' + names.REFERENCE_GENERATOR_NODE: {**common, **trajectory},
-        '/' + names.RELAY_NODE: {**common, 'robot_ids': ids,
+        '/' + names.RELAY_NODE: {**outside, 'robot_ids': ids,
                          'comm_radii_m': [spec.comm_radius for spec in scenario.robots],
                          **(relay or {})},
     }
     if mode == 'lockstep':
-        clock = {**common, 'robot_ids': ids, 'n_periods': scenario.n_periods}
+        clock = {**outside, 'robot_ids': ids, 'n_periods': scenario.n_periods}
         if stall_timeout_s is not None:
             clock['stall_timeout_s'] = float(stall_timeout_s)
         out['/' + names.CLOCK_NODE] = clock
     monitor = monitor or MonitorSettings()
     out['/' + names.COLLISION_MONITOR_NODE] = {
-        **common, 'robot_ids': ids,
+        **outside, 'robot_ids': ids,
         'safety_radii_m': [spec.safety_radius for spec in scenario.robots],
         'clearance_m': float(monitor.clearance_m), 'odom_timeout_s': float(monitor.odom_timeout_s)}
     gains = scenario.controller
@@ -89,7 +92,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
             f'robot_loop.{key}': value
             for key, value in loop_config(spec, gains, scenario.control_period_s).items()}
         } if loop.at_robot else {}
-        out[names.robot_node(spec.id, names.SIM_NODE)] = {
+        out[robots.node(spec.id, names.SIM_NODE)] = {
             **common, 'robot_id': spec.id,
             'integration_step_s': loop.period_s if loop.at_robot else scenario.integration_step_s,
             'initial_pose': list(spec.initial_pose),
@@ -106,7 +109,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
         pairs = {'pairs.ids': [o.id for o in others],
                  'pairs.a_m': [scenario.pair(spec.id, o.id).a for o in others],
                  'pairs.b_m': [scenario.pair(spec.id, o.id).b for o in others]} if others else {}
-        out[names.robot_node(spec.id, names.CONTROLLER_NODE)] = {
+        out[robots.node(spec.id, names.CONTROLLER_NODE)] = {
             **common, 'robot_id': spec.id, 'offset_m': list(spec.offset),
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
             **law,
@@ -130,8 +133,8 @@ def managed_nodes(scenario, mode, with_monitor):
     their own and are left out."""
     out = ['/' + names.REFERENCE_GENERATOR_NODE, '/' + names.RELAY_NODE]
     for spec in scenario.robots:
-        out += [names.robot_node(spec.id, names.SIM_NODE),
-                names.robot_node(spec.id, names.CONTROLLER_NODE)]
+        out += [scenario.robot_names.node(spec.id, names.SIM_NODE),
+                scenario.robot_names.node(spec.id, names.CONTROLLER_NODE)]
     if mode == 'lockstep':
         out.append('/' + names.CLOCK_NODE)
     if with_monitor:

@@ -165,11 +165,11 @@ class PeriodLog:
     def missing(self, k):
         """Who has not been heard of for period ``k``, for a stall report."""
         out = [] if k in self.reference else [names.REFERENCE.name]
-        out += [names.robot_topic(r, names.ODOM) for r in self.ids if r not in self.odom.get(k, {})]
-        out += [names.robot_topic(r, names.INTERNALS) for r in self.ids
+        out += [self.scenario.robot_names.topic(r, names.ODOM) for r in self.ids if r not in self.odom.get(k, {})]
+        out += [self.scenario.robot_names.topic(r, names.INTERNALS) for r in self.ids
                 if r not in self.internals.get(k, {})]
         if self.at_robot:
-            out += [names.robot_topic(r, names.LOOP_INTERNALS) for r in self.ids
+            out += [self.scenario.robot_names.topic(r, names.LOOP_INTERNALS) for r in self.ids
                     if r not in self.loop.get(k, {})]
         return out
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
 
-from formation_common.names import COLLISION_MONITOR_NODE, robot_namespace
+from formation_common.names import COLLISION_MONITOR_NODE, RobotNames
 from formation_trials.container import container_arguments, hosted_nodes
 from formation_trials.manager_plan import activation_groups as plan_activation_groups
 
@@ -103,11 +103,12 @@ def enclave_path(prefix, name):
     return '/' + '/'.join(part for part in (prefix + '/' + name).split('/') if part)
 
 
-def container_process(name, robot_ids, trial_nodes=()):
-    """A ``trial_container`` process running those robots' nodes and trial-wide nodes."""
+def container_process(name, robot_ids, trial_nodes=(), robots=RobotNames()):
+    """A ``trial_container`` process running those robots' nodes (in the namespaces of
+    ``robots``) and trial-wide nodes."""
     return NodeProcess('formation_trials', 'trial_container', name,
-                       arguments=container_arguments(robot_ids, trial_nodes),
-                       hosted=hosted_nodes(robot_ids, trial_nodes))
+                       arguments=container_arguments(robot_ids, trial_nodes, robots),
+                       hosted=hosted_nodes(robot_ids, trial_nodes, robots))
 
 
 def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=False):
@@ -128,25 +129,27 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
     if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
         raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
     ids = [spec.id for spec in scenario.robots if spec.id not in remote_robots]
+    robots = scenario.robot_names
     safety = [NodeProcess('formation_safety', 'collision_monitor',
                           COLLISION_MONITOR_NODE)] if monitor else []
     if processes == 'one':
         trial_wide = ['reference_generator', 'range_relay']
         if mode == 'lockstep':
             trial_wide.append('lockstep_clock')
-        return [container_process('trial_container', ids, trial_wide), *safety]
+        return [container_process('trial_container', ids, trial_wide, robots), *safety]
     nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
              NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
     if processes == 'per-node':
         for rid in ids:
-            ns = robot_namespace(rid)
+            ns = robots.namespace(rid)
             nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
                       NodeProcess('formation_controller', 'formation_controller',
                                   'formation_controller', ns)]
     else:
         for start in range(0, len(ids), processes):
             group = ids[start:start + processes]
-            nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group))
+            nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group,
+                                           robots=robots))
     if mode == 'lockstep':
         nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
     return nodes + safety
@@ -162,13 +165,13 @@ def activation_groups(hosted):
 
 
 def by_hand(procs, params_file, enclave_prefix=None, remote_robots=(), network=False,
-            domain_id=None):
+            domain_id=None, robots=RobotNames()):
     """The shell lines that start the processes ``procs`` of a trial by hand, as the
     runner starts them (``--print-commands``): the discovery settings of the trial's
     environment, one ``ros2 run`` line per process (each in a terminal of its own),
     then the ``ros2 lifecycle set`` lines in the runner's order: configure every node
-    (those of ``remote_robots`` too), then activate them by
-    :func:`activation_groups`."""
+    (those of ``remote_robots`` too, in the namespaces of ``robots``), then activate
+    them by :func:`activation_groups`."""
     lines = ['# the environment of every terminal below']
     if domain_id is not None:
         lines.append(f'export ROS_DOMAIN_ID={domain_id}')
@@ -176,7 +179,8 @@ def by_hand(procs, params_file, enclave_prefix=None, remote_robots=(), network=F
                  else 'export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
     lines.append('# one process per terminal')
     lines += [proc.ros2_run_line(params_file, enclave_prefix) for proc in procs]
-    hosted = [entry for proc in procs for entry in proc.hosted] + hosted_nodes(remote_robots)
+    hosted = ([entry for proc in procs for entry in proc.hosted]
+              + hosted_nodes(remote_robots, robots=robots))
     lines.append('# once every node is up: configure all, then activate them, the reference '
                  'generator and the clock last')
     lines += [f'ros2 lifecycle set {fqn} configure' for _, fqn in hosted]

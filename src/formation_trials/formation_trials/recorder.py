@@ -79,11 +79,11 @@ def trial_topics(scenario, mode, monitor=False):
     robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot
                     else ROBOT_TOPICS)
     for spec in scenario.robots:
-        out += [(names.robot_topic(spec.id, topic), topic.type) for topic in robot_topics]
+        out += [(scenario.robot_names.topic(spec.id, topic), topic.type) for topic in robot_topics]
         if spec.output == 'velocity':
-            out.append((names.robot_topic(spec.id, names.CMD_VEL), names.CMD_VEL.type))
+            out.append((scenario.robot_names.topic(spec.id, names.CMD_VEL), names.CMD_VEL.type))
         if monitor:
-            out.append((names.robot_topic(spec.id, names.SAFETY_STOP), names.SAFETY_STOP.type))
+            out.append((scenario.robot_names.topic(spec.id, names.SAFETY_STOP), names.SAFETY_STOP.type))
     return out
 
 

@@ -272,7 +272,8 @@ class TrialRunner:
             quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
                                DIAGNOSTICS_QOS)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
-            hosted += [(None, exe, fqn) for exe, fqn in hosted_nodes(self.remote_robots)]
+            hosted += [(None, exe, fqn) for exe, fqn in
+                       hosted_nodes(self.remote_robots, robots=self.scenario.robot_names)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(node)
             # Realtime: no node's trial time, which starts at its activation, runs ahead.

@@ -21,7 +21,7 @@ def expected_endpoints(scenario, mode, recorded=False, monitor=False):
         out.append((names.TRIAL_START.name, 1, n * (1 + scenario.torque_loop.at_robot) + 2))
     safety = ((names.SAFETY_STOP, 2),) if monitor else ()
     for spec in scenario.robots:
-        out += [(names.robot_topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
+        out += [(scenario.robot_names.topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
             (names.ODOM, 3 + lockstep + monitor), *_command_endpoints(scenario, spec),
             (names.BROADCAST, 1), (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1),
             (names.INTERNALS, 1), *safety)]

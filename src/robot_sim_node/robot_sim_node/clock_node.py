@@ -35,7 +35,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode, quiet_subscription
-from formation_common.parameters import Param, declare
+from formation_common.parameters import NAMESPACE_FORMAT, Param, declare, robot_names
 from formation_common.qos import EXCHANGE_QOS
 from robot_sim_node import conversions
 
@@ -56,6 +56,7 @@ class LockstepClockNode(ProjectNode):
 
     def parameters(self):
         return [
+            NAMESPACE_FORMAT,
             Param('robot_ids', [0], 'ids of every robot whose state the clock waits for'),
             Param('n_periods', 1, 'periods after which the clock stops', low=1),
             Param('stall_timeout_s', 10.0,
@@ -65,6 +66,7 @@ class LockstepClockNode(ProjectNode):
 
     def configure(self):
         p = declare(self, self.parameters())
+        self._robots = robot_names(p)
         self._k = None
         self._seen = defaultdict(dict)    # period -> {robot id: its first state}
         self._progress_ns = None
@@ -77,7 +79,7 @@ class LockstepClockNode(ProjectNode):
         for rid in sorted(self._ids):
             # Kept while paused (inactive): the states of the period under way
             # complete it, and the clock goes on from there once activated.
-            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
+            self.subscribe(Odometry, self._robots.topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS, sole=True,
                            inactive=True)
 
@@ -107,7 +109,7 @@ class LockstepClockNode(ProjectNode):
 
     def _on_odom(self, rid, msg):
         if msg.header.frame_id != conversions.WORLD_FRAME:
-            self.reject(names.robot_topic(rid, names.ODOM),
+            self.reject(self._robots.topic(rid, names.ODOM),
                         f'odometry in frame {msg.header.frame_id[:40]!r}, not '
                         f'{conversions.WORLD_FRAME!r}')
             return
@@ -115,7 +117,7 @@ class LockstepClockNode(ProjectNode):
         if not all(math.isfinite(value) for value in (t, *state)):
             # Not a state of the trial (a stranger's, or broken): it must not count
             # towards completing a period.
-            self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state {state}')
+            self.reject(self._robots.topic(rid, names.ODOM), f'non-finite state {state}')
             return
         k = self.period_index(t)
         if k < (self._k or 0) or self._stalled:
@@ -124,7 +126,7 @@ class LockstepClockNode(ProjectNode):
         # second publisher's) is refused, also once the period is complete.
         kept = self._seen[k].setdefault(rid, state)
         if kept != state:
-            self.reject(names.robot_topic(rid, names.ODOM),
+            self.reject(self._robots.topic(rid, names.ODOM),
                         f'a second, different state for t = {k * self.period:.3f} s '
                         '(the first is kept)')
             return
@@ -153,7 +155,7 @@ class LockstepClockNode(ProjectNode):
         now = time.monotonic_ns()
         if self._asking is None:
             if now - self._progress_ns > self._stall_ns:
-                self._asking = (now, _Histories(self, sorted(self._ids)))
+                self._asking = (now, _Histories(self, sorted(self._ids), self._robots))
         elif now - self._asking[0] > _ASK_S * 1e9:
             self._end_stalled(self._asking[1])
 
@@ -186,24 +188,25 @@ class LockstepClockNode(ProjectNode):
 class _Histories:
     """What each node of the trial last published, heard by late subscriptions."""
 
-    def __init__(self, node, ids):
+    def __init__(self, node, ids, robots):
         self._node = node
         self._ids = ids
+        self._robots = robots
         self.latest = {}          # topic -> latest stamp [s], or -1.0 for any message
         self._subs = []
         self._listen(Float64MultiArray, names.REFERENCE.name, self._record_time)
         for rid in ids:
-            self._listen(Odometry, names.robot_topic(rid, names.ODOM), self._header_time)
-            self._listen(Float64MultiArray, names.robot_topic(rid, names.BROADCAST),
+            self._listen(Odometry, self._robots.topic(rid, names.ODOM), self._header_time)
+            self._listen(Float64MultiArray, self._robots.topic(rid, names.BROADCAST),
                          self._record_time)
-            self._listen(JointState, names.robot_topic(rid, names.CMD_WHEEL_TORQUE),
+            self._listen(JointState, self._robots.topic(rid, names.CMD_WHEEL_TORQUE),
                          self._header_time)
-            self._listen(Float64MultiArray, names.robot_topic(rid, names.LOOP_COMMAND),
+            self._listen(Float64MultiArray, self._robots.topic(rid, names.LOOP_COMMAND),
                          self._record_time)
-            self._listen(TwistStamped, names.robot_topic(rid, names.CMD_VEL), self._header_time)
-            self._listen(Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES),
+            self._listen(TwistStamped, self._robots.topic(rid, names.CMD_VEL), self._header_time)
+            self._listen(Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_STATES),
                          self._any)
-            self._listen(Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS),
+            self._listen(Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_BROADCASTS),
                          self._any)
 
     def _listen(self, msg_type, topic, stamp_of):
@@ -226,14 +229,14 @@ class _Histories:
     def _outputs(self):
         """``{node fqn: [its output topics]}``."""
         out = {'/' + names.REFERENCE_GENERATOR_NODE: [names.REFERENCE.name],
-               '/' + names.RELAY_NODE: [names.robot_topic(r, topic) for r in self._ids
+               '/' + names.RELAY_NODE: [self._robots.topic(r, topic) for r in self._ids
                                         for topic in (names.NEIGHBOUR_STATES,
                                                       names.NEIGHBOUR_BROADCASTS)]}
         for rid in self._ids:
-            out[names.robot_node(rid, names.SIM_NODE)] = [names.robot_topic(rid, names.ODOM)]
-            out[names.robot_node(rid, names.CONTROLLER_NODE)] = [
-                names.robot_topic(rid, names.BROADCAST),
-                *(names.robot_topic(rid, topic) for topic in COMMANDS)]
+            out[self._robots.node(rid, names.SIM_NODE)] = [self._robots.topic(rid, names.ODOM)]
+            out[self._robots.node(rid, names.CONTROLLER_NODE)] = [
+                self._robots.topic(rid, names.BROADCAST),
+                *(self._robots.topic(rid, topic) for topic in COMMANDS)]
         return out
 
     def silent(self):
@@ -245,21 +248,21 @@ class _Histories:
         """For the robots ``waiting`` at period time ``t``: the first node of the
         period's chain (dynamics state, reference, controller phase 1, relay,
         controller phase 2, dynamics) whose output for ``t`` is missing."""
-        out = [names.robot_node(rid, names.SIM_NODE) for rid in self._ids
-               if self.latest.get(names.robot_topic(rid, names.ODOM), -1.0) < t - 1e-9]
+        out = [self._robots.node(rid, names.SIM_NODE) for rid in self._ids
+               if self.latest.get(self._robots.topic(rid, names.ODOM), -1.0) < t - 1e-9]
         if out:
             return out
         for rid in waiting:
-            ns = names.robot_namespace(rid)
+            ns = self._robots.namespace(rid)
             if self.latest.get(names.REFERENCE.name, -1.0) < t - 1e-9:
                 culprit = '/' + names.REFERENCE_GENERATOR_NODE
-            elif max(self.latest.get(names.robot_topic(rid, topic), -1.0)
+            elif max(self.latest.get(self._robots.topic(rid, topic), -1.0)
                      for topic in COMMANDS) >= t - 1e-9:
-                culprit = names.robot_node(rid, names.SIM_NODE)
-            elif self.latest.get(names.robot_topic(rid, names.BROADCAST), -1.0) >= t - 1e-9:
+                culprit = self._robots.node(rid, names.SIM_NODE)
+            elif self.latest.get(self._robots.topic(rid, names.BROADCAST), -1.0) >= t - 1e-9:
                 culprit = f'/{names.RELAY_NODE} or a neighbour of {ns} (its broadcasts of round 2)'
             else:
-                culprit = (f'{names.robot_node(rid, names.CONTROLLER_NODE)} or '
+                culprit = (f'{self._robots.node(rid, names.CONTROLLER_NODE)} or '
                            f'/{names.RELAY_NODE} (round 1)')
             if culprit not in out:
                 out.append(culprit)

@@ -35,7 +35,8 @@ from formation_common import names
 from formation_common.records import RecordError, pack_records, record_fields, unpack_records
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
-from formation_common.parameters import Param, ParameterError, declare
+from formation_common.parameters import (
+    NAMESPACE_FORMAT, Param, ParameterError, declare, robot_names)
 from formation_common.qos import EXCHANGE_QOS, input_qos
 from formation_common.trial_time import nanoseconds
 from robot_sim_node import conversions
@@ -57,6 +58,7 @@ class RangeRelayNode(ProjectNode):
 
     def parameters(self):
         return [
+            NAMESPACE_FORMAT,
             Param('robot_ids', [0], 'ids of every robot of the trial'),
             Param('comm_radii_m', [1.0], 'communication radius Rc of each robot [m]', low=0.0,
                   positive=True),
@@ -74,6 +76,7 @@ class RangeRelayNode(ProjectNode):
 
     def configure(self):
         p = declare(self, self.parameters())
+        self._robots = robot_names(p)
         ids = [int(i) for i in p['robot_ids']]
         if len(set(ids)) != len(ids) or len(ids) != len(p['comm_radii_m']):
             raise ParameterError('robot_ids must be distinct, one per entry of comm_radii_m')
@@ -99,16 +102,16 @@ class RangeRelayNode(ProjectNode):
         self._out = [{}, {}]
         self.follow_trial_start()
         for rid in self._ids:
-            self.subscribe(Odometry, names.robot_topic(rid, names.ODOM),
+            self.subscribe(Odometry, self._robots.topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg),
                            input_qos(self.mode, 'sensor'), sole=True)
-            self.subscribe(Float64MultiArray, names.robot_topic(rid, names.BROADCAST),
+            self.subscribe(Float64MultiArray, self._robots.topic(rid, names.BROADCAST),
                            lambda msg, rid=rid: self._on_broadcast(rid, msg),
                            input_qos(self.mode, 'stream'), sole=True)
             self._out[STATES][rid] = self.publisher(
-                Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_STATES), EXCHANGE_QOS)
+                Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_STATES), EXCHANGE_QOS)
             self._out[BROADCASTS][rid] = self.publisher(
-                Float64MultiArray, names.robot_topic(rid, names.NEIGHBOUR_BROADCASTS), EXCHANGE_QOS)
+                Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_BROADCASTS), EXCHANGE_QOS)
 
     def activate(self):
         if self.mode == 'realtime':
@@ -121,13 +124,13 @@ class RangeRelayNode(ProjectNode):
 
     def _on_odom(self, rid, msg):
         if msg.header.frame_id != conversions.WORLD_FRAME:
-            self.reject(names.robot_topic(rid, names.ODOM),
+            self.reject(self._robots.topic(rid, names.ODOM),
                         f'odometry in frame {msg.header.frame_id[:40]!r}, not '
                         f'{conversions.WORLD_FRAME!r}')
             return
         t, x, y, yaw, v, w = conversions.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
-            self.reject(names.robot_topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            self.reject(self._robots.topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
         if self.mode == 'realtime':
             # The record's t is on the trial's time; before its start instant is
@@ -135,7 +138,7 @@ class RangeRelayNode(ProjectNode):
             t = self.trial_start.trial_time(nanoseconds(msg.header.stamp))
             if t is None:
                 return
-        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), names.robot_topic(rid, names.ODOM))
+        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), self._robots.topic(rid, names.ODOM))
 
     def _on_broadcast(self, rid, msg):
         try:
@@ -148,10 +151,10 @@ class RangeRelayNode(ProjectNode):
             if len(rows) != 1 or rows[0][1] != rid:
                 raise RecordError(f'expected one record of robot {rid}')
         except RecordError as err:
-            self.reject(names.robot_topic(rid, names.BROADCAST), str(err))
+            self.reject(self._robots.topic(rid, names.BROADCAST), str(err))
             return
         self._fields[BROADCASTS] = fields
-        self._heard(BROADCASTS, rid, rows[0], names.robot_topic(rid, names.BROADCAST))
+        self._heard(BROADCASTS, rid, rows[0], self._robots.topic(rid, names.BROADCAST))
 
     def _heard(self, n, rid, row, topic):
         if self.mode == 'lockstep':

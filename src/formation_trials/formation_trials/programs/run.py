@@ -149,7 +149,8 @@ def main(argv=None):
     if args.print_commands:
         params_file = runner.write_params_files(command_line).resolve()
         print('\n'.join(by_hand(runner.nodes, params_file, args.enclave_prefix,
-                                 args.remote_robots, args.network, domain_id)))
+                                 args.remote_robots, args.network, domain_id,
+                                 runner.scenario.robot_names)))
         return EXIT_OK
     return runner.run(command_line=command_line)
 
