@@ -468,7 +468,8 @@ def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
 def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_processes, ros_node,
                                                                        tmp_path):
     """NaN, infinity, a wrong array length, a foreign layout and out-of-order stamps
-    are refused and counted on /diagnostics; every command stays finite."""
+    are refused and counted on /diagnostics; a state that makes the law overflow is
+    braked from; every command stays finite."""
     node, executor = ros_node
     scenario = start_robot_1(ros_processes, tmp_path)
     commands, diagnostics = [], []
@@ -512,6 +513,17 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     casts.publish(pack_records(('t', 'id', 'x'), [[0.2, 2.0, 1.0]]))
     for k in range(6, 10):
         good_step(k)
+    # Finite but absurd: the law's torques overflow. Not sent, and the estimate is kept,
+    # so the law runs again on the next good state.
+    reference.publish(reference_to_msg(scenario.reference.sample(0.2)))
+    spin_until(executor, lambda: False, 0.02)
+    odom.publish(odometry(0.2, '/robot_1', *spec.initial_pose, 1e300, 0.0))
+    spin_until(executor, lambda: False, 0.2)
+    before = len(commands)
+    for k in range(11, 14):
+        good_step(k)
+    assert spin_until(executor, lambda: len(commands) > before + 1, 5.0)
+    assert any(tau != 0.0 for tau in commands[-1].effort)
 
     def counts():
         return refusals(diagnostics, '/robot_1/formation_controller')

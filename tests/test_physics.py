@@ -327,3 +327,20 @@ def test_wheel_angles_follow_the_distance_and_the_heading_turned():
     right, left = robot.wheel_angles
     assert math.isclose(p.r * (right + left) / 2.0, distance, rel_tol=1e-9)
     assert math.isclose(p.r * (right - left) / (2.0 * p.b), robot.state.phi, abs_tol=1e-4)
+
+
+def test_a_loop_whose_torques_blow_the_state_up_is_said_as_divergence():
+    """A loop beside the motors is asked every substep: torques that overflow the
+    state within the period are the integration's divergence, said with the state the
+    period started from, not the loop's non-finite torque at the next substep."""
+    robot = RobotPhysics(make_params(), x=1.0, y=2.0, phi=0.5, v=0.3)
+    before = as_tuple(robot)
+    asked = []
+
+    def torques(t, state):
+        asked.append(state)
+        return (1e306 * (1 + state.v ** 2), 1e306)
+    with pytest.raises(PhysicsError, match=r'diverged: .* substep \d+ of 10 .* v = 0\.3 m/s'):
+        robot.step_with_loop(torques, 0.0, 0.01, 10)
+    assert as_tuple(robot) == before
+    assert all(math.isfinite(state.v) for state in asked)

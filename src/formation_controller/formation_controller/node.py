@@ -555,6 +555,16 @@ class FormationControllerNode(ProjectNode):
         except LawError as err:
             self._stop(t, own, 'law error', str(err))
             return
+        sent = command_values(command) if self._at_robot else (
+            out.tau_right, out.tau_left, local.shared.alpha_v, out.alpha_w)
+        if not all(map(math.isfinite, (*sent, *self._ctrl.theta_hat))):
+            # Never to the robot (the law met an absurd state or terms, or diverged), and
+            # the estimate stays the one it had: the step is not taken.
+            if not self._at_robot:
+                self._ctrl.theta_hat = used
+            self._stop(t, own, 'law error', f'the law gave a non-finite command {sent} or '
+                                            'estimate')
+            return
         if self._stopped_reason is not None:
             self.get_logger().info('law running again')
             self._stopped_reason = None

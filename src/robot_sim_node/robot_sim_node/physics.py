@@ -420,6 +420,14 @@ class RobotPhysics:
             tau1, tau2, clipped = self._clip(tau1, tau2)
             hits += clipped
             x, y, phi, w1, w2 = self._rk4(x, y, phi, w1, w2, tau1, tau2, h)
+            if not all(map(math.isfinite, (x, y, phi, w1, w2))):
+                # Said here, not as the loop's non-finite torque at the next substep.
+                raise PhysicsError(
+                    f'integration diverged: state became non-finite in substep {n + 1} of '
+                    f'{substeps} of the period from t = {t:.4f} s, which started at '
+                    f'v = {half_r * (s.omega_right + s.omega_left):.6g} m/s, '
+                    f'w = {yaw_gain * (s.omega_right - s.omega_left):.6g} rad/s '
+                    f'(first torques {first[0]:.6g}, {first[1]:.6g} N m; state left unchanged)')
         self._commit(x, y, phi, w1, w2, dt, *first)
         self.torque_limit_hits += hits
         return first
