@@ -298,19 +298,23 @@ def test_states_are_asked_at_once_and_a_node_without_service_is_named(ros_node):
 @pytest.mark.slow
 def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     """Real processes, lockstep: every position at every sample within 1e-6 m of the
-    centralized simulation run with the same control period; no collision; converged."""
-    # 20 ms halves the wall time of 10 ms; swap4 converges at that period too.
-    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=120.0)
+    centralized simulation run with the same control period, through the crossing and
+    most of the way in (that the centralized run converges is tests/test_simulation.py's);
+    no collision."""
+    # 20 ms halves the wall time of 10 ms; 60 s covers the crossing (within the first 40 s).
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=60.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
     assert result.returncode == 0, result.stderr[-3000:]
-    worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
+    central = simulate(load_scenario(path))
+    worst = largest_difference(out, central, tmp_path)
     print(f'\nlockstep vs centralized: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     metrics = yaml.safe_load((out / 'metrics.json').read_text())
     assert metrics['collisions'] == 0
-    assert metrics['final_position_error_m'] < 0.1
+    assert metrics['final_position_error_m'] == pytest.approx(
+        compute_metrics(central)['final_position_error_m'], abs=1e-6)
     provenance = yaml.safe_load((out / 'provenance.json').read_text())
     assert provenance['mode'] == 'lockstep'
 
