@@ -23,6 +23,7 @@ from std_msgs.msg import Float64MultiArray, String
 from formation_common import names
 from formation_common.lifecycle import ProjectNode, guard_change_state, offered_transitions
 from formation_common.qos import EXCHANGE_QOS, LATCHED_QOS
+from formation_controller.conversions import internals_from_msg
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import change_states, get_states
@@ -296,23 +297,30 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
         ros_processes, ros_node, tmp_path):
     """Realtime trial; the reference generator is deactivated for 2 s: the reference's
     time goes on from where it paused, the controllers brake meanwhile and none refuses
-    a reference."""
+    a reference; after it, the neighbours' states (on the trial's time, whose start
+    moved by the pause) are as fresh as before."""
     node, executor = ros_node
     path = scenario_file(tmp_path, 'swap4_realtime', duration_s=8.0)
     out = tmp_path / 'trial'
     runner = ros_processes.start_module('formation_trials.programs.run', str(path), '--out',
                                         str(out), '--quiet', '--no-bag', '--realtime')
-    references, arrays = [], statuses(node)
+    references, arrays, internals = [], statuses(node), []
     node.create_subscription(Float64MultiArray, names.REFERENCE.name,
                              lambda msg: references.append(reference_from_msg(msg).t),
+                             QoSProfile(depth=100))
+    node.create_subscription(Float64MultiArray, '/robot_1/internals',
+                             lambda msg: internals.append(internals_from_msg(msg)),
                              QoSProfile(depth=100))
     assert spin_until(executor, lambda: references and references[-1] >= 2.0, 60.0)
     generator = ['/' + names.REFERENCE_GENERATOR_NODE]
     change_states(node, executor, generator, T.TRANSITION_DEACTIVATE)
     spin_until(executor, lambda: False, 2.0)
     paused = len(references)
+    before = len(internals)
     change_states(node, executor, generator, T.TRANSITION_ACTIVATE)
     assert spin_until(executor, lambda: runner.poll() is not None, 120.0)
+    after = [rec['neighbour_age_s'] for rec in internals[before:] if rec['neighbours_heard']]
+    assert len(after) > 50 and max(after) < 0.5, max(after)
     assert len(references) > paused + 50
     steps = [b - a for a, b in zip(references, references[1:])]
     worst = steps.index(max(steps))

@@ -7,7 +7,8 @@ import pytest
 
 from formation_controller.law import LawError, RobotState, SharedTerms
 from formation_controller.neighbours import NeighbourMemory, terms_at_rest
-from formation_controller.prediction import HORIZON_S, ClockOffset, advance_state, advance_terms
+from formation_common.trial_time import ClockOffset
+from formation_controller.prediction import HORIZON_S, advance_state, advance_terms
 
 PAIRS = {2: (2.0, 4.0), 3: (2.0, 4.0)}
 

@@ -1,7 +1,8 @@
 """Time in a realtime trial, in real processes (formation_common.trial_time): headers
 carry each node's ROS clock, records the trial time from the start instant that the
-reference generator shares on /trial/start_time, and a controller started late joins
-the running trial on it and drives its robot towards its slot."""
+reference generator shares on /trial/start_time, a controller started late joins the
+running trial on it and drives its robot towards its slot, and the relayed states stay
+fresh when a pause moves the start."""
 
 import math
 
@@ -107,3 +108,47 @@ def test_a_controller_started_late_joins_the_running_trial_on_its_time(
     print(f'\nlate controller: tracking error {error(first):.3f} m when it joined at '
           f't = {joined:.2f} s, {error(-1):.3f} m 10 s later')
     assert error(-1) < 0.75 * error(first)
+
+
+def test_relayed_states_stay_fresh_through_a_pause_of_the_trials_time(
+        ros_processes, ros_node, tmp_path):
+    """Robot 1's controller alone among four robots' dynamics: what it knows of the
+    others comes from their relayed states only (their controllers are not running).
+    The reference generator is paused 2 s, which moves the trial's start instant by
+    as much: the relayed states are as fresh after it as before."""
+    node, executor = ros_node
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    params = tmp_path / 'params.yaml'
+    write_params_file(scenario, params, mode='realtime')
+    ros_processes.start('reference_generator', 'reference_generator', '--params-file',
+                        str(params))
+    ros_processes.start('robot_sim_node', 'range_relay', '--params-file', str(params))
+    fqns = ['/' + names.RELAY_NODE]
+    for spec in scenario.robots:
+        ros_processes.start('robot_sim_node', 'robot_sim', '-r', f'__ns:=/robot_{spec.id}',
+                            '--params-file', str(params))
+        fqns.append(names.robot_node(spec.id, names.SIM_NODE))
+    ros_processes.start('formation_controller', 'formation_controller', '-r', '__ns:=/robot_1',
+                        '--params-file', str(params))
+    fqns.append(CONTROLLER)
+    heard = {}
+    listen(node, heard, '/robot_1/internals', Float64MultiArray, internals_from_msg)
+    generator = ['/' + names.REFERENCE_GENERATOR_NODE]
+    change_states(node, executor, fqns + generator, Transition.TRANSITION_CONFIGURE)
+    change_states(node, executor, fqns, Transition.TRANSITION_ACTIVATE)
+    change_states(node, executor, generator, Transition.TRANSITION_ACTIVATE)
+    spin_until(executor, lambda: False, 3.0)
+    change_states(node, executor, generator, Transition.TRANSITION_DEACTIVATE)
+    spin_until(executor, lambda: False, 2.0)
+    paused = len(heard['/robot_1/internals'])
+    change_states(node, executor, generator, Transition.TRANSITION_ACTIVATE)
+    spin_until(executor, lambda: False, 3.0)
+
+    def ages(records):
+        return [rec['neighbour_age_s'] for _, rec in records if rec['neighbours_heard']]
+    before, after = ages(heard['/robot_1/internals'][:paused]), ages(
+        heard['/robot_1/internals'][paused:])
+    print(f'\nrelayed states: oldest {max(before):.3f} s before the pause, '
+          f'{max(after):.3f} s after it')
+    assert len(before) > 50 and len(after) > 50
+    assert max(before) < LATENCY_S and max(after) < LATENCY_S

@@ -6,7 +6,7 @@ stamped after the current period (:func:`relayed_refusal`).
 
 Realtime: the clocks of the senders need not agree with the receiver's (each node's
 trial time starts at its own activation, a real robot stamps with its own clock; the
-controller measures the offsets, :class:`formation_controller.prediction.ClockOffset`),
+controller measures the offsets, :class:`formation_common.trial_time.ClockOffset`),
 so a stamp is held to its own source: not older than the last one taken from it (where
 order matters), and not further ahead of that one than the time since it came plus
 :data:`AHEAD_LIMIT_S` (:class:`StampWindow`). A stamp beyond is not a late or early

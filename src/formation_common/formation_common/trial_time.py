@@ -20,10 +20,10 @@ dynamics node with a loop beside the motors, the runner) keeps the start instant
 heard in a :class:`TrialStart`; a node started late hears it like the others, so it
 joins the running trial on the trial's time.
 
-The clocks of the hosts must agree (NTP or PTP; one host's do): a robot whose own
-clock is off stamps its odometry off by as much, and the controller measures that
-offset from the arrivals (:class:`formation_controller.prediction.ClockOffset`)
-before it reads the stamp on the trial's time.
+The clocks of the hosts must agree (NTP or PTP; one host's do). A robot whose own
+clock is off stamps its odometry off by as much; its controller and the relay measure
+that offset from the arrivals (:class:`ClockOffset`) before they read a stamp on the
+trial's time.
 
 The module imports neither rclpy nor message types.
 """
@@ -78,3 +78,35 @@ def nanoseconds(time_msg):
     """The ROS time [ns] of a ``builtin_interfaces/Time`` (anything with ``sec`` and
     ``nanosec``), exactly."""
     return time_msg.sec * 1_000_000_000 + time_msg.nanosec
+
+
+class ClockOffset:
+    """Where another node's clock stands against this one, from its stamped messages.
+
+    A message stamped ``t`` [s] by the other clock arrives at this clock's ``arrival``
+    [ns] = ``t`` + offset + latency, latency >= 0; the smallest ``arrival - t`` seen is
+    the best estimate of the offset (within the least latency, well under a
+    millisecond on one host). A message handled late, by a process short of CPU,
+    only looks older: it never moves the estimate, unlike "the latest stamp plus the
+    time since it arrived". It assumes the two clocks run at the same rate, as the
+    system clocks of one host do (hosts apart: synchronised by NTP/PTP).
+    """
+
+    def __init__(self):
+        self.offset_ns = None
+
+    def hear(self, arrival_ns, stamp_s):
+        """A message stamped ``stamp_s`` [s] arrived at ``arrival_ns`` [ns] here."""
+        offset_ns = arrival_ns - round(stamp_s * 1e9)
+        if self.offset_ns is None or offset_ns < self.offset_ns:
+            self.offset_ns = offset_ns
+
+    def remote(self, local_ns):
+        """The other clock's time [s] at this clock's ``local_ns`` [ns] (None before
+        any message)."""
+        return None if self.offset_ns is None else (local_ns - self.offset_ns) * 1e-9
+
+    def local(self, stamp_s):
+        """This clock's time [ns] at the other clock's ``stamp_s`` [s] (None before
+        any message)."""
+        return None if self.offset_ns is None else round(stamp_s * 1e9) + self.offset_ns

@@ -63,11 +63,11 @@ has the robot's own fresh state, then drives v and w to zero.
 Time (:mod:`formation_common.trial_time`): in realtime the controller reads trial
 times from the trial's start instant (``/trial/start_time``; until it has heard one,
 from its estimate out of the reference's stamps, so a reference of any publisher
-drives the law), and the clock of each dynamics node it hears from (its own robot's,
-through odometry, and each neighbour's, through the relay) as its own clock minus the
-smallest (arrival - stamp) of the messages it has had
-(:class:`formation_controller.prediction.ClockOffset`), so a message handled late, by
-a process short of CPU, does not set it back. The instant of use of a run of the law
+drives the law), and its own robot's odometry stamps through where that robot's
+clock stands against its own, the smallest (arrival - stamp) of the messages it has
+had (:class:`formation_common.trial_time.ClockOffset`), so a message handled late, by
+a process short of CPU, does not set it back; the relay does the same for the
+neighbours' states it relays. The instant of use of a run of the law
 is the trial time its own state holds for: neighbours are advanced (prediction) or
 remembered to it, and the broadcast, the internals and the loop's set point carry it,
 rather than the latest reference's, which is up to a reference period older than
@@ -90,7 +90,7 @@ from formation_controller.baselines import (
     CONTROLLER_TYPES, PAPER_LAW, BaselineController, baseline_parameters, gains_from_parameters)
 from formation_controller.law import (
     ControlOutput, ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share)
-from formation_controller.prediction import ClockOffset, advance_terms
+from formation_controller.prediction import advance_terms
 from formation_controller.realization import TORQUE_LOOP_SITES
 from formation_controller.robot_loop import FormationTorqueLoop, command_values
 from formation_controller.torque_law import stopping_torques
@@ -103,6 +103,7 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS, input_qos
 from formation_common.stamps import StampWindow, period_refusal, relayed_refusal
+from formation_common.trial_time import ClockOffset
 from robot_sim_node import conversions as sim_conversions
 
 
@@ -194,7 +195,6 @@ class FormationControllerNode(ProjectNode):
         self.follow_trial_start()
         self._reference_clock = ClockOffset()
         self._own_clock = ClockOffset()
-        self._neighbour_clocks = {}
         self._state_received_ns = None
         self._stamps = StampWindow()
         self._command_t = 0.0
@@ -365,16 +365,11 @@ class FormationControllerNode(ProjectNode):
             if self._first_of_period(topic, store, self._k, records):
                 self._step_lockstep()
         elif store is self._heard_states:
-            # A relayed state's t is its odometry's stamp on the trial's time, read
-            # through its robot's clock: kept at the instant it held for, on this
-            # node's view of the trial's time.
-            now_ns = self.get_clock().now().nanoseconds
+            # A relayed state's t is the instant it held for on the trial's time (the
+            # relay reads each robot's stamps through where that robot's clock stands,
+            # as a broadcast's t is its sender's instant).
             for t_j, j, state in records:
-                clock = self._neighbour_clocks.setdefault(j, ClockOffset())
-                clock.hear(now_ns, t_j)
-                instant = self._trial_time(clock.local(t_j))
-                if instant is not None:
-                    self._memory.hear_state(instant, j, state)
+                self._memory.hear_state(t_j, j, state)
         else:
             for sent, state, _, shared in records:
                 self._memory.hear_broadcast(sent, state, shared)

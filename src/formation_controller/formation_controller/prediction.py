@@ -18,15 +18,14 @@ What it assumes
   ``Omega_j`` by ``Omega_dot_j``, ``alpha_v_j`` by ``alpha_v_dot_j``; ``alpha_phi_j``
   and ``phi_e_j A_Omega_j`` are held (no rate is broadcast for them).
 - ``t`` and ``t_j`` are on one clock. In lockstep and in the centralized simulation
-  both are period instants, exact. In realtime both are trial times on the
-  reference generator's clock as each controller reconstructs it
-  (:class:`ClockOffset`), so their difference is right to within the least
-  transport latency of the messages the clocks are read from (well under a
-  millisecond on one host); an error ``e`` there moves the neighbour by ``v e``
-  (0.5 mm for 1 ms at 0.5 m/s). Offsets between clocks need not be known (they are
-  measured, least latency included); the clocks must run at one rate, as those of
-  one host do and NTP keeps those of several (drift over a trial well under a
-  millisecond).
+  both are period instants, exact. In realtime both are trial times: ROS time since
+  the trial's start instant (:mod:`formation_common.trial_time`), a robot's odometry
+  read through where its clock stands against the reader's
+  (:class:`formation_common.trial_time.ClockOffset`, good to the least transport
+  latency, well under a millisecond on one host). An error ``e`` there moves the
+  neighbour by ``v e`` (0.5 mm for 1 ms at 0.5 m/s). The hosts of the controllers
+  and of the relay must agree on the time, as those of one host do and NTP keeps
+  those of several to about a millisecond.
 
 - Not beyond :data:`HORIZON_S`: the memory holds a silent neighbour's broadcast for
   seconds (``neighbour_hold_s``), and an arc extrapolated that far can bring a robot
@@ -75,35 +74,3 @@ def advance_terms(terms, dt):
     return SharedTerms(terms.id, (ox + odx * dt, oy + ody * dt), terms.omega_dot,
                        terms.alpha_phi, terms.alpha_v + terms.alpha_v_dot * dt,
                        terms.alpha_v_dot, terms.phi_e_a_omega)
-
-
-class ClockOffset:
-    """Where another node's clock stands against this one, from its stamped messages.
-
-    A message stamped ``t`` [s] by the other clock arrives at this clock's ``arrival``
-    [ns] = ``t`` + offset + latency, latency >= 0; the smallest ``arrival - t`` seen is
-    the best estimate of the offset (within the least latency, well under a
-    millisecond on one host). A message handled late, by a process short of CPU,
-    only looks older: it never moves the estimate, unlike "the latest stamp plus the
-    time since it arrived". It assumes the two clocks run at the same rate, as the
-    system clocks of one host do (hosts apart: synchronised by NTP/PTP).
-    """
-
-    def __init__(self):
-        self.offset_ns = None
-
-    def hear(self, arrival_ns, stamp_s):
-        """A message stamped ``stamp_s`` [s] arrived at ``arrival_ns`` [ns] here."""
-        offset_ns = arrival_ns - round(stamp_s * 1e9)
-        if self.offset_ns is None or offset_ns < self.offset_ns:
-            self.offset_ns = offset_ns
-
-    def remote(self, local_ns):
-        """The other clock's time [s] at this clock's ``local_ns`` [ns] (None before
-        any message)."""
-        return None if self.offset_ns is None else (local_ns - self.offset_ns) * 1e-9
-
-    def local(self, stamp_s):
-        """This clock's time [ns] at the other clock's ``stamp_s`` [s] (None before
-        any message)."""
-        return None if self.offset_ns is None else round(stamp_s * 1e9) + self.offset_ns

@@ -6,9 +6,10 @@ odometry, not from what the robots claim) is within i's communication radius:
 
 1. its state: the robot's odometry, bundled with the others i hears into one
    ``radio/neighbour_states`` message (records :data:`robot_sim_node.conversions.
-   STATE_FIELDS`, ascending id; ``t`` is the odometry's stamp on the trial's time,
-   :mod:`formation_common.trial_time`: in realtime the relay relays nothing until it
-   has heard the trial's start instant);
+   STATE_FIELDS`, ascending id; ``t`` is the instant the odometry held for on the
+   trial's time, :mod:`formation_common.trial_time`: in realtime each robot's stamps
+   are read through where its clock stands against the relay's, and the relay relays
+   nothing until it has heard the trial's start instant);
 2. what its controller then broadcasts on ``radio/broadcast`` (state, reference and
    the law's terms), bundled into one ``radio/neighbour_broadcasts`` message.
 
@@ -38,7 +39,8 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import (
     NAMESPACE_FORMAT, Param, ParameterError, declare, robot_names)
 from formation_common.qos import EXCHANGE_QOS, input_qos
-from formation_common.trial_time import nanoseconds
+from formation_common.stamps import StampWindow
+from formation_common.trial_time import ClockOffset
 from robot_sim_node import conversions
 from robot_sim_node.radio import RadioError, RadioLinks
 
@@ -101,6 +103,8 @@ class RangeRelayNode(ProjectNode):
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
         self.follow_trial_start()
+        self._clocks = {}
+        self._stamps = StampWindow()
         for rid in self._ids:
             self.subscribe(Odometry, self._robots.topic(rid, names.ODOM),
                            lambda msg, rid=rid: self._on_odom(rid, msg),
@@ -133,12 +137,25 @@ class RangeRelayNode(ProjectNode):
             self.reject(self._robots.topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
         if self.mode == 'realtime':
-            # The record's t is on the trial's time; before its start instant is
-            # heard there is no trial to relay.
-            t = self.trial_start.trial_time(nanoseconds(msg.header.stamp))
+            t = self._trial_time(rid, t)
             if t is None:
                 return
         self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), self._robots.topic(rid, names.ODOM))
+
+    def _trial_time(self, rid, stamp):
+        """Realtime: the trial time of robot ``rid``'s odometry stamped ``stamp`` [s, its
+        clock], read through where that clock stands against this node's (a robot's
+        clock may be off); None if the stamp is refused, or before the trial's start
+        instant is heard (no trial to relay yet)."""
+        now_ns = self.get_clock().now().nanoseconds
+        # Held to its source's last first: a stamp far off would set the clock off.
+        refused = self._stamps.admit({rid: stamp}, now_ns * 1e-9, in_order=False)
+        if refused:
+            self.reject(self._robots.topic(rid, names.ODOM), refused)
+            return None
+        clock = self._clocks.setdefault(rid, ClockOffset())
+        clock.hear(now_ns, stamp)
+        return self.trial_start.trial_time(clock.local(stamp))
 
     def _on_broadcast(self, rid, msg):
         try:
