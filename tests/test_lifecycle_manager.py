@@ -68,9 +68,9 @@ class TrialWatch:
                 for spec in self.scenario.robots}
 
 
-def lockstep_trial(tmp_path, relay=None):
-    """``(scenario, params file)``: swap4 for 1 s at 20 ms, lockstep, no monitor."""
-    scenario = load_scenario(short_scenario(tmp_path))
+def lockstep_trial(tmp_path, relay=None, duration_s=1.0):
+    """``(scenario, params file)``: swap4 for ``duration_s`` at 20 ms, lockstep, no monitor."""
+    scenario = load_scenario(short_scenario(tmp_path, duration_s))
     params = tmp_path / 'params.yaml'
     write_params_file(scenario, params, 'lockstep', relay)
     return scenario, params
@@ -235,9 +235,10 @@ def test_bad_parameters_end_the_manager_with_one_line(ros_processes, tmp_path, p
 def test_pause_and_resume_a_lockstep_trial_equals_the_unpaused_run(ros_processes, ros_node,
                                                                    tmp_path):
     """Pause at t >= 0.4 s: /clock stays where it is for 2 s; resumed, the trial
-    reaches its end equal to the centralized simulation."""
+    reaches its end equal to the centralized simulation. The trial is 4 s long: a 1 s
+    one once ended before the pause took effect."""
     node, executor = ros_node
-    scenario, params = lockstep_trial(tmp_path)
+    scenario, params = lockstep_trial(tmp_path, duration_s=4.0)
     start_container(ros_processes, params, [1, 2, 3, 4])
     start_manager(ros_processes, params)
     watch = TrialWatch(node, scenario)
