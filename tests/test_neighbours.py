@@ -173,10 +173,9 @@ def test_memory_with_prediction_changes_nothing_for_fresh_states():
 
 def test_a_clock_offset_is_the_least_latency_and_late_handling_never_moves_it():
     clock = ClockOffset()
-    assert clock.remote(5_000_000_000) is None and clock.local(1.0) is None
+    assert clock.local(1.0) is None
     clock.hear(10_003_000_000, 2.0)     # 3 ms of latency
     clock.hear(10_021_000_000, 2.02)    # 1 ms: the best so far
     clock.hear(10_500_000_000, 2.04)    # handled 460 ms late by a starved process
     assert clock.offset_ns == 8_001_000_000
-    assert clock.remote(10_101_000_000) == pytest.approx(2.1)
     assert clock.local(2.1) == 10_101_000_000

@@ -13,6 +13,7 @@ from builtin_interfaces.msg import Time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.qos import QoSProfile
+from rclpy.time import Time as RosTime
 from rclpy.serialization import serialize_message
 
 from formation_common.names import TRIAL_START, robot_namespace
@@ -300,7 +301,7 @@ def publish_trial_start(node, every_s=0.2):
     are volatile). Returns the instant [ns]."""
     start_ns = node.get_clock().now().nanoseconds
     publisher = node.create_publisher(Time, TRIAL_START.name, LATCHED_QOS)
-    message = Time(sec=start_ns // 1_000_000_000, nanosec=start_ns % 1_000_000_000)
+    message = RosTime(nanoseconds=start_ns).to_msg()
     publisher.publish(message)
     node.create_timer(every_s, lambda: publisher.publish(message))
     return start_ns

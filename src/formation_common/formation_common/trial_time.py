@@ -101,11 +101,6 @@ class ClockOffset:
         if self.offset_ns is None or offset_ns < self.offset_ns:
             self.offset_ns = offset_ns
 
-    def remote(self, local_ns):
-        """The other clock's time [s] at this clock's ``local_ns`` [ns] (None before
-        any message)."""
-        return None if self.offset_ns is None else (local_ns - self.offset_ns) * 1e-9
-
     def local(self, stamp_s):
         """This clock's time [ns] at the other clock's ``stamp_s`` [s] (None before
         any message)."""

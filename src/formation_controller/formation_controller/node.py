@@ -498,7 +498,7 @@ class FormationControllerNode(ProjectNode):
         """Realtime: the trial time [s] at ``ros_ns`` [ns, this node's ROS clock], or
         None before the start instant is known."""
         start = self._start_ns()
-        return None if start is None or ros_ns is None else (ros_ns - start) * 1e-9
+        return None if start is None else (ros_ns - start) * 1e-9
 
     def _trial_time_now(self):
         """Realtime: the trial time [s] now (0 before the start instant is known)."""

@@ -98,8 +98,9 @@ def main(args=None):
     opts = parser.parse_args(remove_ros_args(argv)[1:])
     if (opts.command == 'release') != bool(opts.robots):
         parser.error('release takes the ids of the robots to release; on and off take none')
-    if names.namespace_format_refusal(opts.robot_namespace):
-        parser.error(names.namespace_format_refusal(opts.robot_namespace))
+    refused = names.namespace_format_refusal(opts.robot_namespace)
+    if refused:
+        parser.error(refused)
     stop = init_with_stop_flag(argv)
     node = rclpy.create_node(f'e_stop_{os.getpid()}', start_parameter_services=False)
     status = EXIT_OK

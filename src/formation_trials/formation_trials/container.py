@@ -100,8 +100,9 @@ def main(args=None):
     own = parser.parse_args(remove_ros_args(argv)[1:])
     if not own.robots and not own.trial_nodes:
         parser.error('nothing to run: give --robots and/or --with')
-    if names.namespace_format_refusal(own.robot_namespace):
-        parser.error(names.namespace_format_refusal(own.robot_namespace))
+    refused = names.namespace_format_refusal(own.robot_namespace)
+    if refused:
+        parser.error(refused)
     robots = names.RobotNames(own.robot_namespace)
     return run_nodes(lambda: make_nodes(own.robots, own.trial_nodes, robots), argv)
 

@@ -20,6 +20,7 @@ import math
 import sys
 
 from builtin_interfaces.msg import Time
+from rclpy.time import Time as RosTime
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
@@ -106,8 +107,7 @@ class ReferenceGeneratorNode(ProjectNode):
             self._paused_ns = self.get_clock().now().nanoseconds
 
     def _publish_start(self):
-        self._pub_start.publish(Time(sec=self._start_ns // 1_000_000_000,
-                                     nanosec=self._start_ns % 1_000_000_000))
+        self._pub_start.publish(RosTime(nanoseconds=self._start_ns).to_msg())
 
     def status_values(self):
         if self.mode == 'lockstep':
