@@ -234,11 +234,13 @@ def test_bad_parameters_end_the_manager_with_one_line(ros_processes, tmp_path, p
 
 def test_pause_and_resume_a_lockstep_trial_equals_the_unpaused_run(ros_processes, ros_node,
                                                                    tmp_path):
-    """Pause at t >= 0.4 s: /clock stays where it is for 2 s; resumed, the trial
-    reaches its end equal to the centralized simulation. The trial is 4 s long: a 1 s
-    one once ended before the pause took effect."""
+    """Pause at t >= 0.4 s: once what was sent before the pause has arrived, /clock
+    stays where it is for 2 s; resumed, the trial
+    reaches its end equal to the centralized simulation. The trial is 20 s long (1000
+    periods, about 5 s of lockstep here): a 1 s one, and once a 4 s one, ended before
+    the pause took effect."""
     node, executor = ros_node
-    scenario, params = lockstep_trial(tmp_path, duration_s=4.0)
+    scenario, params = lockstep_trial(tmp_path, duration_s=20.0)
     start_container(ros_processes, params, [1, 2, 3, 4])
     start_manager(ros_processes, params)
     watch = TrialWatch(node, scenario)
@@ -246,6 +248,8 @@ def test_pause_and_resume_a_lockstep_trial_equals_the_unpaused_run(ros_processes
     assert spin_until(executor, lambda: (watch.clock or 0.0) >= 0.4, 30.0)
     assert call(node, executor, 'pause') == (True, 'pause: deactivate 1; nodes mixed')
     assert not watch.finished()
+    # /clock messages sent before the pause took effect may still be on their way.
+    spin_until(executor, lambda: False, 1.0)
     paused_at = watch.clock
     spin_until(executor, lambda: False, 2.0)
     assert watch.clock == paused_at

@@ -19,18 +19,40 @@ state of every robot it may interact with, and at each control instant uses:
    most ``hold_s`` old;
 4. otherwise nothing: j is forgotten, and said to be.
 
-A remembered neighbour is also forgotten as soon as its last known position is at
-least ``b_ij`` away: its potential and every derivative the law uses are exactly
-zero there, so dropping it changes nothing, whereas keeping a robot that merely
-left the radio range would keep a ghost. Forgetting one within ``b_ij`` after
-``hold_s`` is the single remaining switch, and it is logged by the nodes.
+Silence is not always a lost message: a robot that left the radio range is not heard
+either, and the paper's law has forgotten it (its potential is zero beyond ``b_ij <=
+Rc_i``). So a remembered neighbour is kept only while it cannot have left robot i's
+range ``Rc_i`` since its newest stamp ``t_j`` (:meth:`NeighbourMemory.within_range`)::
+
+    |q_i(t) - q_j(t_j)| + (max(|v_j|, v_bound) + |v_i|) (t - t_j)  <=  Rc_i
+
+``q_i(t), v_i`` is robot i's own state now, ``q_j(t_j), v_j`` j's newest known state
+(broadcast or relayed, never predicted) and ``v_bound`` the fastest a neighbour is
+taken to move (``speed_bound``). The left side bounds how far j can be now; where it
+stays within ``Rc_i`` j is in range, so its silence is a lost message and it is
+bridged; where it exceeds ``Rc_i`` j may have left, and it is forgotten at once.
+With a lossless radio a neighbour that left is therefore forgotten at the first
+instant it is not heard, exactly as the memory-free law forgets it: j was heard at
+``t_j`` and is beyond ``Rc_i`` at ``t``, so it travelled at least the gap, which
+``v_bound (t - t_j)`` covers (``|v_i|`` covers robot i's own motion since the relay
+decided, on a delayed link). This never switches a potential inside
+``b_ij - (max(|v_j|, v_bound) + |v_i|) (t - t_j)``: nearer than that, the test
+keeps the neighbour. In the band just inside ``b_ij`` (only where ``b_ij`` is within
+that reach of ``Rc_i``, as the default ``b_ij = Rc`` is) a neighbour forgotten for a
+lost message takes away a potential that is, with all the derivatives the law uses,
+all but zero there (docs/equations.md, "The neighbour memory").
+
+A remembered neighbour is also skipped while the state used for it is at least
+``b_ij`` away: its potential and every derivative the law uses are exactly zero
+there. Forgetting one within ``b_ij`` after ``hold_s`` is the single remaining
+switch, and it is logged by the nodes.
 
 With ``predict`` on, every state used is first advanced from its stamp to the
 instant of use along the neighbour's own ``v, w``
 (:func:`formation_controller.prediction.advance_state`, over at most
 :data:`~formation_controller.prediction.HORIZON_S`), and a remembered broadcast's
 terms by their rates: the hold and the ``b_ij`` test above then work on the
-predicted state. A state heard for this very instant is used as it is. Rule 2 then
+predicted state (the range test on the newest known one). A state heard for this very instant is used as it is. Rule 2 then
 takes the neighbour's state from its latest relayed state when that is newer than
 its latest broadcast (realtime: the dynamics node's odometry, relayed every period,
 is fresher than what the controller last broadcast, and it still moves when the
@@ -44,6 +66,11 @@ from dataclasses import dataclass
 
 from formation_controller.law import LawError, NeighbourState, SharedTerms
 from formation_controller.prediction import HORIZON_S, advance_state, advance_terms
+
+#: The default fastest speed [m/s] a neighbour is taken to move between hearings
+#: (``speed_bound``): above the shipped scenarios' peak of 0.93 m/s (their reference
+#: moves at 0.5 m/s). A robot measured faster is taken at its own speed.
+SPEED_BOUND_MPS = 1.0
 
 
 def terms_at_rest(robot_id):
@@ -92,6 +119,11 @@ class NeighbourMemory:
     silent_s : float
         A neighbour whose latest broadcast is more than this [s] older than its
         latest relayed state counts as one whose controller is silent (rule 3).
+    comm_radius : float
+        ``Rc_i`` [m]: robot i hears a robot at most this far away (> 0).
+    speed_bound : float, optional
+        ``v_bound`` [m/s] of the range test (module docstring), > 0; default
+        :data:`SPEED_BOUND_MPS`.
     predict : bool, optional
         Advance every state (and remembered terms) to the instant of use
         (module docstring); default False.
@@ -99,16 +131,21 @@ class NeighbourMemory:
     Raises
     ------
     LawError
-        If ``hold_s`` or ``silent_s`` is not a positive finite number.
+        If ``hold_s``, ``silent_s``, ``comm_radius`` or ``speed_bound`` is not a
+        positive finite number.
     """
 
-    def __init__(self, pairs, hold_s, silent_s, predict=False):
-        for name, value in (('hold_s', hold_s), ('silent_s', silent_s)):
+    def __init__(self, pairs, hold_s, silent_s, *, comm_radius, speed_bound=SPEED_BOUND_MPS,
+                 predict=False):
+        for name, value in (('hold_s', hold_s), ('silent_s', silent_s),
+                            ('comm_radius', comm_radius), ('speed_bound', speed_bound)):
             if not (math.isfinite(value) and value > 0.0):
                 raise LawError(f'{name} must be finite and > 0, got {value!r}')
         self._pairs = dict(pairs)
         self.hold_s = float(hold_s)
         self.silent_s = float(silent_s)
+        self.comm_radius = float(comm_radius)
+        self.speed_bound = float(speed_bound)
         self.predict = bool(predict)
         self._broadcast = {}    # j -> (t, RobotState, SharedTerms)
         self._state = {}        # j -> (t, RobotState)
@@ -125,15 +162,16 @@ class NeighbourMemory:
                                         or t >= self._state[robot_id][0]):
             self._state[robot_id] = (t, state)
 
-    def select(self, t, own_xy, heard_now=None):
+    def select(self, t, own, heard_now=None):
         """The neighbours to use at time ``t``, by ascending id.
 
         Parameters
         ----------
         t : float
             The control instant [s].
-        own_xy : tuple of float
-            The robot's own position [m], to forget those at least ``b_ij`` away.
+        own : formation_controller.law.RobotState
+            The robot's own state at ``t``: its position and speed for the range
+            test, its position to skip those at least ``b_ij`` away.
         heard_now : dict, optional
             ``{j: (t_j, RobotState)}`` heard this instant (lockstep round 1), each
             with the stamp ``t_j`` it holds for (``t`` unless the link delays it);
@@ -143,9 +181,11 @@ class NeighbourMemory:
         -------
         tuple
             ``(known, forgotten)``: a list of :class:`Known`, and the ids forgotten
-            at this call while still within ``b_ij`` (worth a log line).
+            at this call by the hold while still within ``b_ij`` (worth a log line;
+            those forgotten by the range test are not: that is the paper's law).
         """
         heard_now = heard_now or {}
+        own_xy = (own.x, own.y)
         known = []
         forgotten = []
         for j in sorted(set(heard_now) | set(self._broadcast) | set(self._state)):
@@ -160,9 +200,9 @@ class NeighbourMemory:
                                    'heard', ahead))
                 continue
             entry = self._recall(t, j)
-            if entry is None:
-                last = self._last_position(j)
-                if last is not None and math.dist(own_xy, last) < b:
+            newest = self._newest(j)
+            if entry is None or not self.within_range(t, own, newest):
+                if entry is None and math.dist(own_xy, (newest[1].x, newest[1].y)) < b:
                     forgotten.append(j)
                 self._broadcast.pop(j, None)
                 self._state.pop(j, None)
@@ -175,6 +215,14 @@ class NeighbourMemory:
                 continue
             known.append(Known(_neighbour(j, state, a, b), terms, age, source))
         return known, forgotten
+
+    def within_range(self, t, own, newest):
+        """Whether a neighbour whose newest known state is ``newest = (t_j, state)``
+        cannot have left the range ``Rc_i`` of robot i (state ``own`` at ``t``) by
+        ``t``: the range test of the module docstring."""
+        t_j, state = newest
+        reach = (max(abs(state.v), self.speed_bound) + abs(own.v)) * max(t - t_j, 0.0)
+        return math.dist((own.x, own.y), (state.x, state.y)) + reach <= self.comm_radius
 
     def _ahead(self, age):
         """How far [s] to advance what is ``age`` old: up to the horizon, if predicting."""
@@ -193,10 +241,11 @@ class NeighbourMemory:
             return st[0], st[1], terms_at_rest(j), 'state', st[0]
         return None
 
-    def _last_position(self, j):
+    def _newest(self, j):
+        """``(t_j, RobotState)`` of the newest of j's broadcast and relayed state, or None."""
         latest = max((entry for entry in (self._broadcast.get(j), self._state.get(j)) if entry),
                      key=lambda entry: entry[0], default=None)
-        return None if latest is None else (latest[1].x, latest[1].y)
+        return None if latest is None else latest[:2]
 
 
 def _neighbour(j, state, a, b):

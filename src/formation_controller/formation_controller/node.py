@@ -94,7 +94,7 @@ from formation_controller.prediction import advance_terms
 from formation_controller.realization import TORQUE_LOOP_SITES
 from formation_controller.robot_loop import FormationTorqueLoop, command_values
 from formation_controller.torque_law import stopping_torques
-from formation_controller.neighbours import NeighbourMemory
+from formation_controller.neighbours import SPEED_BOUND_MPS, NeighbourMemory
 from formation_common import names
 from formation_common.records import RecordError
 from reference_generator.conversions import reference_from_msg
@@ -140,6 +140,13 @@ class FormationControllerNode(ProjectNode):
             Param('pairs.b_m', [0.0], 'b_ij for each of pairs.ids [m]', low=0.0),
             Param('neighbour_hold_s', 3.0, 'how long a neighbour no longer heard is remembered [s]',
                   low=0.0, positive=True),
+            Param('comm_radius_m', 0.0,
+                  'Rc_i: this robot hears robots at most this far away [m] (0: the largest '
+                  'pairs.b_m); a neighbour that may have left it since it was last heard '
+                  'is forgotten', low=0.0),
+            Param('neighbour_speed_bound_mps', SPEED_BOUND_MPS,
+                  'the fastest a neighbour is taken to move between hearings [m/s]',
+                  low=0.0, positive=True),
             Param('neighbour_silent_s', 0.25,
                   'realtime: a neighbour whose broadcasts lag its relayed state by more than '
                   'this counts as one without a controller [s]', low=0.0, positive=True),
@@ -156,6 +163,19 @@ class FormationControllerNode(ProjectNode):
             Param('neighbour_prediction', False,
                   'advance neighbours from their stamp to the instant of use'),
         ]
+
+    def _comm_radius(self, value):
+        """``Rc_i`` from the ``comm_radius_m`` parameter: the largest ``b_ij`` for 0,
+        which never overstates the range (``b_ij <= Rc_i``), so the memory's range
+        test then forgets a neighbour sooner, never later."""
+        largest_b = max((b for _, b in self._pairs.values()), default=0.0)
+        if value == 0.0:
+            # A robot without pairs remembers nobody: any positive range will do.
+            return largest_b or 1.0
+        if value < largest_b:
+            raise ParameterError(f'comm_radius_m = {value:g} m is less than the largest '
+                                 f'pairs.b_m, {largest_b:g} m: b_ij <= Rc_i (21)')
+        return value
 
     def configure(self):
         p = declare(self, self.parameters())
@@ -185,6 +205,8 @@ class FormationControllerNode(ProjectNode):
             raise ParameterError(str(err)) from None
         self._id = p['robot_id']
         self._memory = NeighbourMemory(self._pairs, p['neighbour_hold_s'], p['neighbour_silent_s'],
+                                       comm_radius=self._comm_radius(p['comm_radius_m']),
+                                       speed_bound=p['neighbour_speed_bound_mps'],
                                        predict=p['neighbour_prediction'])
         self._known = None
         self._reference_timeout_ns = p['reference_timeout_s'] * 1e9
@@ -401,7 +423,7 @@ class FormationControllerNode(ProjectNode):
         return heard
 
     def _select(self, t, own, heard=None):
-        self._known, forgotten = self._memory.select(t, (own.x, own.y), heard)
+        self._known, forgotten = self._memory.select(t, own, heard)
         for j in forgotten:
             self.get_logger().warning(
                 f't = {t:.3f} s: robot {j} not heard for {self._memory.hold_s:g} s while '

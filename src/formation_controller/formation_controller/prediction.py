@@ -27,10 +27,10 @@ What it assumes
   and of the relay must agree on the time, as those of one host do and NTP keeps
   those of several to about a millisecond.
 
-- Not beyond :data:`HORIZON_S`: the memory holds a silent neighbour's broadcast for
-  seconds (``neighbour_hold_s``), and an arc extrapolated that far can bring a robot
-  that has left back within reach (a ghost, then forgotten within ``b_ij``: a
-  switch). Information older than the horizon is advanced by the horizon and held.
+- Not beyond :data:`HORIZON_S`: the memory may hold a silent neighbour for seconds
+  (``neighbour_hold_s``), and an arc extrapolated that far drifts from where the
+  neighbour is. Information older than the horizon is advanced by the horizon and
+  held.
 
 Fresh information (``t == t_j``) is returned as it is, the very object: with
 prediction on, a lockstep trial without radio delay or loss is unchanged bit for

@@ -15,6 +15,7 @@ The file form (YAML; units in the key names)::
     sample_period_s: 0.1          # optional, default 0.1
     integration_step_s: 0.001     # optional, default 0.001 (largest RK4 substep)
     neighbour_hold_s: 3.0         # optional, default 3.0 (memory of a silent neighbour)
+    neighbour_speed_bound_mps: 1.0   # optional, this default (the memory's range test)
     torque_loop: {at: controller, period_s: 0.001}   # optional, this default
     neighbour_prediction: false   # optional, this default
     robot_namespace: /robot_{id}  # optional, this default: each robot's ROS namespace
@@ -77,6 +78,7 @@ from formation_controller.config_fields import (
 from formation_controller.baselines import (
     CONTROLLER_TYPES, PAPER_LAW, check_baseline, is_baseline, parse_baseline)
 from formation_controller.law import ControllerGains
+from formation_controller.neighbours import SPEED_BOUND_MPS
 from formation_controller.pairs import PairConstants, default_pair_constants
 from formation_controller.realization import TorqueLoop, parse_prediction, parse_torque_loop
 from formation_controller.robot_spec import (
@@ -88,7 +90,8 @@ from formation_controller.robot_spec import (
 MAX_DURATION_S = 86_400.0
 MAX_PERIODS = 10_000_000
 _TOP_REQUIRED = ('name', 'duration_s', 'control_period_s', 'reference', 'controller', 'robots')
-_TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s', 'divergence',
+_TOP_OPTIONAL = ('sample_period_s', 'integration_step_s', 'neighbour_hold_s',
+                 'neighbour_speed_bound_mps', 'divergence',
                  'robot_defaults', 'pairs', 'torque_loop', 'neighbour_prediction',
                  'robot_namespace')
 _CONTROLLER_KEYS = ('k0', 'k_phi', 'L_diag', 'gamma_diag', 'p')
@@ -144,6 +147,10 @@ class Scenario:
     neighbour_hold_s : float
         How long a robot remembers a neighbour it no longer hears [s]
         (:mod:`formation_controller.neighbours`).
+    neighbour_speed_bound_mps : float
+        The fastest a neighbour is taken to move between hearings [m/s]: a
+        remembered one that may have left the radio range is forgotten
+        (:mod:`formation_controller.neighbours`).
     reference : Trajectory
         The common reference q_od(t).
     reference_config : Mapping
@@ -172,6 +179,7 @@ class Scenario:
     sample_period_s: float = 0.1
     integration_step_s: float = 0.001
     neighbour_hold_s: float = 3.0
+    neighbour_speed_bound_mps: float = SPEED_BOUND_MPS
     reference: Trajectory
     reference_config: Mapping
     controller: object
@@ -300,7 +308,7 @@ def _parse(data):
         raise ScenarioError(f'name: must be a non-empty string, got {describe(name)}')
     timing = {key: expect_number(top[key], key, positive=True)
               for key in ('duration_s', 'control_period_s', 'sample_period_s', 'integration_step_s',
-                          'neighbour_hold_s')
+                          'neighbour_hold_s', 'neighbour_speed_bound_mps')
               if key in top}
     _check_size(timing)
     reference_block = expect_mapping(top['reference'], 'reference')

@@ -9,8 +9,9 @@ hears another through the range relay's link model
 receiver's communication radius, and, given a lossy or delayed radio, with the same
 seeded losses and whole-period delays as a lockstep trial; neighbours are taken in
 ascending id order, and each robot remembers the
-broadcasts it heard as the controller nodes do (:mod:`formation_controller.neighbours`),
-so a neighbour that just left its range is used until forgotten. Each controller
+broadcasts it heard as the controller nodes do (:mod:`formation_controller.neighbours`):
+one not heard is bridged while it cannot have left the range, and forgotten once it
+may have. Each controller
 sees its heading as the distributed controllers do, through the quaternion of its
 odometry. A robot with ``output: velocity`` is driven as its two nodes drive it
 (:class:`formation_controller.velocity_output.VelocityRobot`): the limited
@@ -85,6 +86,8 @@ def make_memories(scenario):
                 pc = scenario.pair(spec.id, other.id)
                 pairs[other.id] = (pc.a, pc.b)
         out.append(NeighbourMemory(pairs, scenario.neighbour_hold_s, scenario.neighbour_hold_s,
+                                   comm_radius=spec.comm_radius,
+                                   speed_bound=scenario.neighbour_speed_bound_mps,
                                    predict=scenario.neighbour_prediction))
     return out
 
@@ -240,7 +243,7 @@ def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio
         delivered = radio.deliveries(spec.id, k)
         deliveries.append(delivered)
         heard = {j: (k_sent * dt, sent[k_sent][j][0]) for j, k_sent in delivered}
-        known, _ = memory.select(t, (me.x, me.y), heard)
+        known, _ = memory.select(t, me, heard)
         known_by_robot.append(known)
         try:
             locals_.append(ctrl.phase1(me, ref, [kn.neighbour for kn in known]))

@@ -114,6 +114,8 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
             **law,
             'theta_hat0': list(spec.theta_hat0), 'neighbour_hold_s': scenario.neighbour_hold_s,
+            'comm_radius_m': spec.comm_radius,
+            'neighbour_speed_bound_mps': scenario.neighbour_speed_bound_mps,
             'output': spec.output,
             'torque_loop.at': loop.at, 'neighbour_prediction': scenario.neighbour_prediction,
             **pairs,
