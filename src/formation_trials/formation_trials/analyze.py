@@ -38,7 +38,7 @@ from formation_common import names
 from formation_trials.periods import PeriodLog, build_trace, divergence
 from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
-from formation_trials.outputs import write_trial_outputs
+from formation_trials.outputs import trial_metrics, write_trial_outputs
 from formation_controller.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
 from formation_common.records import RecordError
@@ -329,12 +329,13 @@ def write_analysis(analysis, source, out_dir, command_line, animation=True):
     with tempfile.TemporaryDirectory() as scratch:
         scenario_file = Path(scratch) / 'scenario.yaml'
         scenario_file.write_text(analysis.scenario_text, encoding='utf-8')
-        metrics = write_trial_outputs(
-            analysis.trace, scenario_file, out_dir, command_line=command_line,
+        metrics = trial_metrics(analysis.trace, None if analysis.timing is None
+                                else {'timing': analysis.timing})
+        write_trial_outputs(
+            analysis.trace, metrics, scenario_file, out_dir, command_line=command_line,
             mode=f'analysis of a {analysis.mode} trial',
             extra={'source': str(source), 'recorded': analysis.provenance,
-                   'notes': analysis.notes},
-            extra_metrics={'timing': analysis.timing} if analysis.timing is not None else None)
+                   'notes': analysis.notes})
     radii = [spec.comm_radius for spec in analysis.scenario.robots]
     write_trial_figures(analysis.trace, radii, out_dir, animation=animation,
                         heard=analysis.heard)

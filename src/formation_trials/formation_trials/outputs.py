@@ -193,18 +193,21 @@ def _git_state(directory: Path) -> tuple[str | None, bool | None]:
     return commit, dirty
 
 
-def write_trial_outputs(trace, scenario_path, out_dir, *, command_line, mode, extra=None,
-                        extra_metrics=None):
-    """Write every output file of a trial to ``out_dir`` and return its metrics.
+def trial_metrics(trace, extra_metrics=None):
+    """The content of ``metrics.json``: :func:`~.metrics.compute_metrics` of ``trace``
+    and ``extra_metrics`` (timing, ...)."""
+    return {**compute_metrics(trace), **(extra_metrics or {})}
 
-    ``extra`` goes into provenance.json, ``extra_metrics`` into metrics.json.
-    """
+
+def write_trial_outputs(trace, metrics, scenario_path, out_dir, *, command_line, mode,
+                        extra=None):
+    """Write every output file of a trial to ``out_dir``: ``metrics`` (from
+    :func:`trial_metrics`, computed first so that the exit status that goes into
+    ``extra`` can depend on them) to metrics.json, ``extra`` into provenance.json."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    metrics = {**compute_metrics(trace), **(extra_metrics or {})}
     write_metrics_json(metrics, out_dir / 'metrics.json')
     write_samples_csv(trace, out_dir / 'samples.csv')
     shutil.copyfile(scenario_path, out_dir / 'scenario.yaml')
     write_provenance(out_dir / 'provenance.json', command_line=command_line, mode=mode,
                      extra=extra)
     write_plots(trace, out_dir)
-    return metrics

@@ -31,13 +31,10 @@ With the collision monitor (default in realtime, :mod:`formation_safety.node`), 
 runner follows its status on ``/diagnostics``: it says each stop once (the e-stop's
 too) and lists them in ``provenance.json`` (``safety_stops``).
 
-Exit status (:meth:`TrialRunner.run`): 0 for a clean trial; 1 for a collision, a
-divergence, a robot the collision monitor or the e-stop stopped (it no longer ran
-the law), or a second publisher on a robot's command topic (the trial ends there:
-:attr:`formation_trials.observer.TrialObserver.unsafe`); 3 when a node could not
-start or be configured, a process died, or the lockstep exchange stalled; 130 when
-interrupted; and, for the command line, 2 for a scenario that cannot be run
-(:class:`TrialRunner` raises ``ScenarioError``).
+Exit status (:meth:`TrialRunner.run`): decided once, after the processes stopped and
+before any output is written (:func:`formation_trials.exit_status.exit_status`), so
+``provenance.json`` holds the status the process exits with: 0 clean, 1 unsafe, 3
+failed, 130 interrupted; 2, for the command line, a scenario that cannot be run.
 """
 
 import os
@@ -67,7 +64,8 @@ from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import expected_endpoints, realization_warning
 from formation_trials.recorder import STILL_PUBLISHING_KEY, write_recorder_params
 from formation_controller.scenario import ScenarioError, load_scenario
-from formation_trials.outputs import write_provenance, write_trial_outputs
+from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
+from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
 from formation_controller.simulation import progress_figures
 from formation_safety.conversions import stops_in
 from formation_safety.stops import MonitorSettings
@@ -75,7 +73,6 @@ from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription
 from formation_common.qos import DIAGNOSTICS_QOS
 
-EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
 #: lockstep trial of 36 participants started, one of 37 stalled at t = 0 (some
 #: participants never matched), and the same 37 started with --network.
@@ -261,8 +258,10 @@ class TrialRunner:
         node = Node(names.RUNNER_NODE)
         self._executor = make_executor()
         self._executor.add_node(node)
-        status = EXIT_FAILURE
+        failure = None
+        interrupted = False
         diverged = None
+        observer = None
         self._rows = 0
         start_wall = time.monotonic()
         try:
@@ -283,53 +282,56 @@ class TrialRunner:
             start_wall = time.monotonic()
             diverged = self._monitor(node, observer)
             observer.last_look()
-            status = EXIT_UNSAFE if diverged or observer.unsafe else EXIT_OK
             if self.died:
                 self._say(f'the trial ran to its end without {", ".join(self.died)}')
-                status = EXIT_FAILURE
         except TrialFailure as err:
             self._say(f'FAILED: {err}')
-            status = EXIT_FAILURE
+            failure = str(err)
         except KeyboardInterrupt:
             self._say('interrupted')
-            status = EXIT_INTERRUPTED
+            interrupted = True
         finally:
             wall = time.monotonic() - start_wall
-            status = self._stop_all(status)
+            unclean_stop = stop_processes(self.nodes, self._say)
             self._executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown()
-        if self.stops and status == EXIT_OK:
-            # Before the outputs, so that provenance.json has the exit status.
-            self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
-            status = EXIT_UNSAFE
         # Whatever ended the trial, what was recorded up to there is written.
-        rows = self._rows
-        if rows > 0:
-            trace = build_trace(observer, rows, diverged)
-            metrics = write_trial_outputs(
-                trace, self.scenario_path, self.out_dir,
-                command_line=command_line or ['trial'], mode=self.mode,
-                extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id, 'relay': self.relay,
-                       'finished': status not in (EXIT_FAILURE, EXIT_INTERRUPTED),
-                       'exit_status': status,
-                       'processes': len(self.nodes), 'process_layout': self.processes,
-                       'remote_robots': self.remote_robots, 'died': self.died,
-                       'runner_refused': dict(sorted(observer.refused.items())),
-                       'second_publishers': observer.second_publishers,
-                       'safety_stops': self.stops},
-                extra_metrics={'timing': observer.timing(wall)})
-            self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
-                      f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
-                      f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
-                      f'{_fmt(metrics["convergence_time_s"], "s")}')
-            self._say(f'metrics, samples and plots in {self.out_dir}')
-            if self.record:
-                self._report_bag()
-            if metrics['collisions'] and status == EXIT_OK:
-                self._say(f'{metrics["collisions"]} COLLISION samples')
-                status = EXIT_UNSAFE
+        trace = metrics = None
+        if self._rows > 0:
+            trace = build_trace(observer, self._rows, diverged)
+            metrics = trial_metrics(trace, {'timing': observer.timing(wall)})
+        status = exit_status(TrialOutcome(
+            interrupted=interrupted, failure=failure, died=tuple(self.died),
+            unclean_stop=unclean_stop, diverged=diverged,
+            unsafe=None if observer is None else observer.unsafe, stops=dict(self.stops),
+            collisions=metrics['collisions'] if metrics else 0))
+        if self.stops:
+            self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
+        if metrics is not None:
+            self._write_outputs(trace, metrics, command_line, wall, status, observer)
         return status
+
+    def _write_outputs(self, trace, metrics, command_line, wall, status, observer):
+        write_trial_outputs(
+            trace, metrics, self.scenario_path, self.out_dir,
+            command_line=command_line or ['trial'], mode=self.mode,
+            extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id, 'relay': self.relay,
+                   'finished': finished(status), 'exit_status': status,
+                   'processes': len(self.nodes), 'process_layout': self.processes,
+                   'remote_robots': self.remote_robots, 'died': self.died,
+                   'runner_refused': dict(sorted(observer.refused.items())),
+                   'second_publishers': observer.second_publishers,
+                   'safety_stops': self.stops})
+        self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
+                  f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
+                  f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
+                  f'{_fmt(metrics["convergence_time_s"], "s")}')
+        self._say(f'metrics, samples and plots in {self.out_dir}')
+        if self.record:
+            self._report_bag()
+        if metrics['collisions']:
+            self._say(f'{metrics["collisions"]} COLLISION samples')
 
     def _report_bag(self):
         """Say whether the bag was closed, and which topics still published then."""
@@ -489,11 +491,6 @@ class TrialRunner:
         t = k * self.scenario.control_period_s
         self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
                   f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
-
-    def _stop_all(self, status):
-        if stop_processes(self.nodes, self._say):
-            status = status or EXIT_FAILURE
-        return status
 
 
 def _fmt(value, unit):

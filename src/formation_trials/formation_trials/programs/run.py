@@ -37,7 +37,8 @@ from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
 from formation_trials.processes import by_hand
 from formation_trials.run_dirs import RunDirError, add_run_dir_arguments, prepare_run_dir
-from formation_trials.trial import EXIT_OK, EXIT_SCENARIO, TrialRunner
+from formation_trials.exit_status import EXIT_OK, EXIT_SCENARIO
+from formation_trials.trial import TrialRunner
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, MonitorSettings
 
 

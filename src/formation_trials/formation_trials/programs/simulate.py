@@ -5,7 +5,8 @@ Writes ``metrics.json``, ``samples.csv``, the PNG plots, a copy of the scenario 
 empty DIR, ``--force`` to replace a previous run, a fresh timestamped directory
 without ``--out``). Exit status: 0 for a trial without collision or
 divergence, 1 when it collided or diverged (the outputs are still written, up to
-where it stopped), 2 for a scenario that cannot be run or an output directory that
+where it stopped; :func:`formation_trials.exit_status.exit_status` decides, and
+``provenance.json`` holds it as ``exit_status``), 2 for a scenario that cannot be run or an output directory that
 may not be written.
 """
 
@@ -14,7 +15,8 @@ import sys
 import time
 from pathlib import Path
 
-from formation_trials.outputs import write_provenance, write_trial_outputs
+from formation_trials.exit_status import TrialOutcome, exit_status
+from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
 from formation_trials.run_dirs import (MARKER, RunDirError, add_run_dir_arguments,
                                        prepare_run_dir)
 from formation_controller.scenario import ScenarioError, load_scenario
@@ -66,9 +68,12 @@ def main(argv=None):
     start = time.perf_counter()
     trace = simulate(scenario, progress=None if args.quiet else progress, radio=radio)
     wall = time.perf_counter() - start
-    metrics = write_trial_outputs(
-        trace, args.scenario, out, command_line=command_line, mode='centralized',
-        extra={'wall_time_s': wall, 'relay': relay, 'finished': True})
+    metrics = trial_metrics(trace)
+    status = exit_status(TrialOutcome(diverged=metrics['diverged'] or None,
+                                      collisions=metrics['collisions']))
+    write_trial_outputs(trace, metrics, args.scenario, out, command_line=command_line,
+                        mode='centralized', extra={'wall_time_s': wall, 'relay': relay,
+                                                   'finished': True, 'exit_status': status})
     print(f'simulate: {trace.t[-1]:.1f} s simulated in {wall:.1f} s wall; '
           f'min clearance {_clearance(metrics["min_clearance_m"])}, '
           f'final position error {metrics["final_position_error_m"]:.3g} m, '
@@ -76,11 +81,9 @@ def main(argv=None):
     print(f'simulate: metrics, samples and plots in {out}', file=sys.stderr)
     if metrics['diverged']:
         print(f'simulate: DIVERGED: {metrics["diverged"]}', file=sys.stderr)
-        return 1
     if metrics['collisions']:
         print(f'simulate: {metrics["collisions"]} COLLISION samples', file=sys.stderr)
-        return 1
-    return 0
+    return status
 
 
 if __name__ == '__main__':
