@@ -24,15 +24,15 @@ from attacks import answer, oversized_record, play
 from formation_common import names
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.records import pack_records
-from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
+from formation_common.codecs import (
+    BROADCAST_FIELDS, INTERNAL_FIELDS, odometry, planar_state, reference_from_msg,
+    reference_to_msg, seconds, stamp, wheel_command)
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import change_states
 from formation_trials.metrics import compute_metrics
 from formation_trials.outputs import read_samples_csv, write_metrics_json, write_samples_csv
 from formation_trials.recorder import STILL_PUBLISHING_KEY
-from reference_generator.conversions import reference_from_msg, reference_to_msg
-from robot_sim_node.conversions import odometry, planar_state, seconds, stamp, wheel_command
 from test_distributed import start_robot_1
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, largest_difference, latest_status,
                           read_ros2_messages,

@@ -5,6 +5,8 @@ one constraint, and both run as the controller node in lockstep exactly as in th
 centralized simulation."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -96,6 +98,15 @@ def test_baseline_controller_refuses_the_torque_loop():
     ctrl = BaselineController(1, (0.0, 0.0), BarrierQPGains())
     with pytest.raises(ValueError, match='kinematic baseline'):
         ctrl.kinematic(None, [])
+
+
+def test_the_controller_node_imports_no_qp_solver_until_a_barrier_qp_runs():
+    """quadprog is a pip-only wheel: a robot of the paper's law does not need it."""
+    code = ('import sys, formation_controller.node; '
+            'print("quadprog" in sys.modules)')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60, check=True)
+    assert done.stdout.strip() == 'False'
 
 
 @pytest.mark.slow

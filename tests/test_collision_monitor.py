@@ -1,5 +1,5 @@
 """The collision monitor node and the e-stop (formation_safety.node, .e_stop,
-.conversions) through the real processes of a trial: a pair that crosses the
+formation_common.codecs) through the real processes of a trial: a pair that crosses the
 threshold is stopped and why is recorded; the e-stop stops every robot of a running
 trial until it is released; a clean lockstep trial with the monitor equals the
 centralized simulation."""
@@ -21,7 +21,7 @@ from formation_common import names
 from formation_common.qos import EXCHANGE_QOS, STOP_QOS
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-from formation_safety.conversions import diagnostics, stop_msg, stops_in, stops_status
+from formation_common.codecs import diagnostics, seconds, stop_msg, stops_in, stops_status
 from formation_safety.stops import StopMonitor
 from formation_trials.lifecycle_client import TransitionFailed, change_states
 from formation_trials.outputs import read_samples_csv, write_samples_csv
@@ -29,7 +29,6 @@ from formation_trials.params import node_params
 from formation_trials.processes import trial_nodes
 from formation_trials.recorder import trial_topics
 from formation_trials.trial_plan import expected_endpoints
-from robot_sim_node.conversions import seconds
 from formation_safety.stops import MonitorSettings
 from trial_checks import ROOT, largest_difference, read_ros2_messages, short_scenario, spin_until
 

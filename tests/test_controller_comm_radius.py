@@ -28,8 +28,8 @@ def configured(context, radius):
         *PAIRS, Parameter('comm_radius_m', value=radius)])
     try:
         node.trigger_configure()
-        memory = getattr(node, '_memory', None)
-        return node.lifecycle_state, memory and memory.comm_radius
+        runtime = getattr(node, 'runtime', None)
+        return node.lifecycle_state, runtime and runtime.memory.comm_radius
     finally:
         node.destroy_node()
 

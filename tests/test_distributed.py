@@ -21,7 +21,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
+from formation_common.codecs import (
+    BROADCAST_FIELDS, INTERNAL_FIELDS, STATE_FIELDS, WHEELS, odometry, reference_to_msg)
 from formation_trials.analyze import analyse_source
 from formation_trials.metrics import compute_metrics
 from formation_trials.outputs import read_samples_csv
@@ -34,9 +35,7 @@ from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
 from formation_common.records import pack_records, record_fields, unpack_records
 from formation_controller.robot_loop import FormationTorqueLoop
-from reference_generator.conversions import reference_to_msg
 from formation_common.qos import EXCHANGE_QOS
-from robot_sim_node.conversions import STATE_FIELDS, WHEELS, odometry
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
                           publish_trial_start, refusals, scenario_file, spin_until,
                           wait_for_subscribers)

@@ -23,13 +23,12 @@ from std_msgs.msg import Float64MultiArray, String
 from formation_common import names
 from formation_common.lifecycle import ProjectNode, guard_change_state, offered_transitions
 from formation_common.qos import EXCHANGE_QOS, LATCHED_QOS
-from formation_controller.conversions import internals_from_msg
+from formation_common.codecs import (
+    internals_from_msg, odometry, reference_from_msg, reference_to_msg, seconds)
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import change_states, get_states
 from formation_trials.manager_plan import activation_groups
-from reference_generator.conversions import reference_from_msg, reference_to_msg
-from robot_sim_node.conversions import odometry, seconds
 from test_distributed import start_robot_1
 from test_lifecycle_manager import TrialWatch, lockstep_trial, start_container
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, largest_difference, latest_status,

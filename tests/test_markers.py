@@ -3,7 +3,7 @@ in range."""
 
 from formation_controller.scenario import load_scenario
 from formation_trials.markers import marker_array
-from robot_sim_node.conversions import stamp
+from formation_common.codecs import stamp
 from trial_checks import short_scenario
 
 

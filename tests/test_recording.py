@@ -24,9 +24,8 @@ from formation_trials.recorder import trial_topics
 from formation_trials.programs import analyze as analyze_program, recover
 from formation_controller.scenario import load_scenario
 from formation_trials.trial_figures import link_status, links
-from reference_generator.conversions import reference_from_msg
+from formation_common.codecs import reference_from_msg, seconds
 from formation_common.qos import EXCHANGE_QOS
-from robot_sim_node.conversions import seconds
 from trial_checks import scenario_file
 
 PERIODS = 201   # 4 s at 20 ms, t = 0 included

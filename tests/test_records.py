@@ -9,10 +9,9 @@ import pytest
 from attacks import oversized_record
 from formation_common.records import (
     MAX_LABEL_CHARS, RecordError, pack_records, record_fields, unpack_records)
-from formation_controller.conversions import (
-    BROADCAST_FIELDS, broadcasts_from_msg, internals_from_msg, states_from_msg)
-from reference_generator.conversions import reference_from_msg
-from robot_sim_node.conversions import STATE_FIELDS, loop_command, loop_internals_from_msg
+from formation_common.codecs import (
+    BROADCAST_FIELDS, STATE_FIELDS, broadcasts_from_msg, internals_from_msg, loop_command,
+    loop_internals_from_msg, reference_from_msg, states_from_msg)
 
 FIELDS = ('t', 'id', 'x')
 

@@ -18,12 +18,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from formation_common.qos import EXCHANGE_QOS
-from formation_controller.conversions import internals_from_msg
+from formation_common.codecs import (
+    internals_from_msg, odometry, planar_state, reference_to_msg, seconds)
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import TransitionFailed, change_states
-from reference_generator.conversions import reference_to_msg
-from robot_sim_node.conversions import odometry, planar_state, seconds
 from test_distributed import start_robot_1
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, refusals,
                           spin_until, wait_for_subscribers)

@@ -126,11 +126,16 @@ def test_run_execs_the_installed_executable_with_its_arguments(trial, simulated_
 
 def test_node_and_topic_verbs_see_the_running_trial(trial):
     env = trial['env']
-    nodes = ros2(env, 'node', 'list')
-    assert nodes.returncode == 0, nodes.stderr
-    assert {'/lockstep_clock', '/range_relay', '/reference_generator', '/trial_markers',
-            '/trial_runner', '/robot_1/formation_controller', '/robot_4/robot_sim'} \
-        <= set(nodes.stdout.split())
+    expected = {'/lockstep_clock', '/range_relay', '/reference_generator', '/trial_markers',
+                '/trial_runner', '/robot_1/formation_controller', '/robot_4/robot_sim'}
+    # A listing sees what discovery found in its window: under load one missed the
+    # runner's participant, which the next listing saw.
+    for _ in range(3):
+        nodes = ros2(env, 'node', 'list')
+        assert nodes.returncode == 0, nodes.stderr
+        if expected <= set(nodes.stdout.split()):
+            break
+    assert expected <= set(nodes.stdout.split())
     assert not any(name.rsplit('/', 1)[-1].startswith('_') for name in nodes.stdout.split())
     listing = ros2(env, 'topic', 'list', '-t')
     assert '/clock [rosgraph_msgs/msg/Clock]' in listing.stdout.splitlines()

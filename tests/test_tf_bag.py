@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 from formation_common.qos import EXCHANGE_QOS
 from formation_trials.bag import BagWriter, recover
 from formation_trials.tf_bag import OdometryTf
-from robot_sim_node.conversions import odometry
+from formation_common.codecs import odometry
 from trial_checks import read_ros2_messages, spin_until
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)

@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from formation_trials.topics import message_to_plain, rate_figures
-from robot_sim_node.conversions import odometry
+from formation_common.codecs import odometry
 
 
 def test_inspector_pieces():

@@ -17,12 +17,11 @@ from std_msgs.msg import Float64MultiArray
 from formation_common import names
 from formation_common.qos import LATCHED_QOS
 from formation_common.trial_time import nanoseconds
-from formation_controller.conversions import internals_from_msg
+from formation_common.codecs import (
+    internals_from_msg, loop_internals_from_msg, planar_state, reference_from_msg)
 from formation_controller.scenario import load_scenario
 from formation_trials.lifecycle_client import change_states
 from formation_trials.params import write_params_file
-from reference_generator.conversions import reference_from_msg
-from robot_sim_node.conversions import loop_internals_from_msg, planar_state
 from trial_checks import DIAGNOSTICS_LISTEN_QOS, ROOT, latest_status, spin_until
 
 #: How far [s] a stamp may lag its arrival, beside a busy core (a period is 0.02 s).

@@ -3,7 +3,7 @@ and the masses of the scenario's physical parameters."""
 
 import xml.etree.ElementTree as ET
 
-from robot_sim_node.conversions import WHEELS
+from formation_common.codecs import WHEELS
 from robot_sim_node.physics import PhysicalParams
 from robot_sim_node.urdf import robot_urdf
 

@@ -19,15 +19,15 @@ from rclpy.serialization import serialize_message
 from formation_common.names import TRIAL_START, robot_namespace
 from formation_common.qos import LATCHED_QOS
 from formation_common.records import pack_records
-from formation_controller.conversions import BROADCAST_FIELDS, INTERNAL_FIELDS
+from formation_common.codecs import BROADCAST_FIELDS, INTERNAL_FIELDS, odometry, reference_to_msg
+from formation_controller.law import RobotState
+from formation_controller.runtime import ControllerRuntime, RuntimeConfig
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
-from formation_controller.simulation import simulate
+from formation_controller.simulation import make_controllers, make_memories, simulate
 from formation_controller.trace import Trace
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings
 from formation_trials.outputs import read_samples_csv, write_samples_csv
 from formation_trials.trial_figures import links
-from reference_generator.conversions import reference_to_msg
-from robot_sim_node.conversions import odometry
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / 'src' / 'formation_controller' / 'config' / 'scenarios'
@@ -305,3 +305,25 @@ def publish_trial_start(node, every_s=0.2):
     publisher.publish(message)
     node.create_timer(every_s, lambda: publisher.publish(message))
     return start_ns
+
+
+# --- controller runtimes fed by hand (tests/test_runtime.py, test_controller_node.py) --
+
+#: The control period of the runtimes :func:`runtimes` makes [s].
+PERIOD = 0.01
+
+
+def runtimes(scenario, mode='lockstep', at_robot=False, **timeouts):
+    """Robot 1's and robot 2's runtimes of ``scenario``."""
+    gains = scenario.controller.L_diag
+    out = []
+    for spec, law, memory in list(zip(scenario.robots, make_controllers(scenario),
+                                      make_memories(scenario)))[:2]:
+        out.append(ControllerRuntime(law, memory, RuntimeConfig(
+            mode, PERIOD, at_robot, (gains, spec.physical.r, spec.physical.b), **timeouts)))
+    return out
+
+
+def start_state(spec):
+    x, y, phi = spec.initial_pose
+    return RobotState(x, y, phi, 0.0, 0.0)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>formation_common</name>
   <version>0.1.0</version>
-  <description>Node plumbing every package of the formation-control project shares: declared parameters, QoS profiles, the lifecycle base node, the executor and signal handling, the stamped-record codec, and the names of namespaces, nodes and topics.</description>
+  <description>Node plumbing every package of the formation-control project shares: declared parameters, QoS profiles, the lifecycle base node, the executor and signal handling, every message codec (the stamped records, odometry, wheel commands, the radio's records, the safety path) and the plain values they carry, and the names of namespaces, nodes and topics.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

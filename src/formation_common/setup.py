@@ -14,6 +14,6 @@ setup(
     zip_safe=True,
     maintainer='Formation control project',
     maintainer_email='formation@example.org',
-    description='Node plumbing, record codec and graph names shared by every package of the project',
+    description='Node plumbing, message codecs and graph names shared by every package of the project',
     license='Apache-2.0',
 )

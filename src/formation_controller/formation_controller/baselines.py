@@ -34,7 +34,6 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-import quadprog
 
 from formation_controller.config_fields import (
     ScenarioError, check_keys, expect_mapping, expect_number)
@@ -96,6 +95,9 @@ class PotentialFieldGains:
 BASELINE_GAINS = {'barrier_qp': BarrierQPGains, 'potential_field': PotentialFieldGains}
 #: Every controller type a scenario may name.
 CONTROLLER_TYPES = (PAPER_LAW, *BASELINE_GAINS)
+#: The ``L_i`` diagonal of the torques that stop a baseline robot (a baseline has no
+#: ``L_i`` of its own): the paper's law's, which the node's ``gains.L_diag`` defaults to.
+BASELINE_STOPPING_GAINS = (20.0, 20.0)
 
 
 def is_baseline(gains):
@@ -246,7 +248,9 @@ def barrier_filter(state, u_nom, neighbours, gains):
     # Where u_nom meets every constraint it is the QP's solution: no solve needed.
     if all(r[0] * u_nom[0] + r[1] * u_nom[1] >= bound for r, bound in zip(rows, bounds)):
         return u_nom, False
-    # quadprog: min 1/2 x^T G x - a^T x subject to C^T x >= b.
+    # Imported here: a robot that runs the paper's law or potential_field needs neither
+    # quadprog nor its wheel. It solves min 1/2 x^T G x - a^T x subject to C^T x >= b.
+    import quadprog
     try:
         solution = quadprog.solve_qp(np.eye(2), np.array(u_nom, dtype=float),
                                      np.array(rows, dtype=float).T,

@@ -19,12 +19,10 @@ from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from formation_common import names
+from formation_common import codecs, names
 from formation_common.parameters import Param, ParameterError
 from formation_common.qos import EXCHANGE_QOS, NEWEST_QOS, SENSOR_LATEST_QOS
-from formation_controller import conversions
 from formation_controller.velocity_output import VelocityLimiter, VelocityLimitError, VelocityLimits
-from robot_sim_node import conversions as sim_conversions
 
 #: The subscriptions ``odom_qos`` offers: the project's exchange QoS (its dynamics
 #: node publishes reliable, transient local), reliable and volatile with a queue of
@@ -45,16 +43,16 @@ def parameters():
     limits = VelocityLimits()
     return [
         Param('output', 'wheel_torque', f'command to the robot: one of {", ".join(names.OUTPUTS)}'),
-        Param('world_frame', sim_conversions.WORLD_FRAME,
+        Param('world_frame', codecs.WORLD_FRAME,
               'frame_id odometry must carry; other odometry is refused'),
         Param('odom_qos', '', "QoS of the odom subscription: 'exchange' (reliable, "
                               "transient local, depth 100), 'latest' (reliable, volatile, a "
                               "queue of one), 'sensor' (the same, best effort: matches any "
                               "publisher) or '' (lockstep 'exchange', realtime 'sensor')"),
         Param('effort_topic', names.EFFORT_COMMANDS.name, 'output effort: the command topic'),
-        Param('joints', list(sim_conversions.WHEELS),
+        Param('joints', list(codecs.WHEELS),
               "output effort: the effort controller's joints, in its order"),
-        Param('wheel_joints', list(sim_conversions.WHEELS),
+        Param('wheel_joints', list(codecs.WHEELS),
               'output effort: the names of the right and of the left wheel joint'),
         Param('cmd_vel_topic', names.CMD_VEL.name, 'output velocity: the command topic'),
         Param('base_frame', '', 'output velocity: frame_id of the set point '
@@ -126,7 +124,7 @@ class CommandOutput:
                 raise ParameterError(f'command_stamp must be one of {STAMPS}, '
                                      f"got {p['command_stamp']!r}")
             self._stamp_now = p['command_stamp'] == 'now'
-            self._base_frame = p['base_frame'] or sim_conversions.base_frame(node.get_namespace())
+            self._base_frame = p['base_frame'] or codecs.base_frame(node.get_namespace())
             try:
                 self._limiter = VelocityLimiter(VelocityLimits(
                     p['linear.x.max_velocity'], p['linear.x.max_acceleration'],
@@ -139,14 +137,14 @@ class CommandOutput:
         """Send the command of time ``t`` [s]: the torques [N m], or the set point
         ``velocity`` ``(v, w)`` within the limits (``(0, 0)``: stop)."""
         if self.output == 'wheel_torque':
-            self.publisher.publish(sim_conversions.wheel_command(t, tau_right, tau_left))
+            self.publisher.publish(codecs.wheel_command(t, tau_right, tau_left))
         elif self.output == 'effort':
-            self.publisher.publish(conversions.effort_msg(self._joints, self._wheel_joints,
+            self.publisher.publish(codecs.effort_msg(self._joints, self._wheel_joints,
                                                           tau_right, tau_left))
         else:
             v, w = self._limiter.limit(t, *velocity)
             stamp_t = self._node.get_clock().now().nanoseconds * 1e-9 if self._stamp_now else t
-            self.publisher.publish(conversions.velocity_msg(stamp_t, self._base_frame, v, w))
+            self.publisher.publish(codecs.velocity_msg(stamp_t, self._base_frame, v, w))
 
     def stop_without_state(self, t):
         """Send the stop of a controller that has no state of its own at ``t``: zero

@@ -26,6 +26,7 @@ simulation exactly.
 import math
 from dataclasses import dataclass
 
+from formation_common.values import RobotState, SharedTerms
 from formation_controller.bump import Bump
 from formation_controller.heading import heading_terms, sinc_terms, wrap_angle
 from formation_controller.torque_law import KinematicCommand, torque_law
@@ -75,17 +76,6 @@ class ControllerGains:
 
 
 @dataclass(frozen=True)
-class RobotState:
-    """Planar state of a robot: P0 position [m], heading [rad], v [m/s], w [rad/s]."""
-
-    x: float
-    y: float
-    phi: float
-    v: float
-    w: float
-
-
-@dataclass(frozen=True)
 class NeighbourState:
     """What robot ``i`` hears of neighbour ``j`` in phase 1.
 
@@ -101,31 +91,6 @@ class NeighbourState:
     w: float
     a: float
     b: float
-
-
-@dataclass(frozen=True)
-class SharedTerms:
-    """What a robot tells its neighbours after phase 1 (besides its state).
-
-    Attributes
-    ----------
-    id : int
-    omega, omega_dot : tuple of float
-        ``Omega_i`` (23) and its exact time derivative.
-    alpha_phi, alpha_v, alpha_v_dot : float
-        The virtual controls of (28) and ``d alpha_v / dt``; sent rather than
-        recomputed from ``Omega`` so a neighbour with other gains is still right.
-    phi_e_a_omega : tuple of float
-        ``phi_e_i * dA/dOmega_i``, the robot's term in its neighbours' ``kappa``.
-    """
-
-    id: int
-    omega: tuple
-    omega_dot: tuple
-    alpha_phi: float
-    alpha_v: float
-    alpha_v_dot: float
-    phi_e_a_omega: tuple
 
 
 @dataclass(frozen=True)

@@ -150,6 +150,10 @@ class NeighbourMemory:
         self._broadcast = {}    # j -> (t, RobotState, SharedTerms)
         self._state = {}        # j -> (t, RobotState)
 
+    def has_pair(self, robot_id):
+        """Whether ``robot_id`` is one of the robots this one has pair constants with."""
+        return robot_id in self._pairs
+
     def hear_broadcast(self, t, state, terms):
         """Keep the broadcast of time ``t`` of robot ``terms.id`` if it is the newest."""
         j = terms.id

@@ -6,10 +6,16 @@ reference), ``radio/neighbour_states`` and ``radio/neighbour_broadcasts`` (what 
 range relay lets it hear). Outputs: ``radio/broadcast`` (its state, reference and
 phase-1 terms), its command to the robot (``cmd_wheel_torque`` by default; the
 ``output`` parameter of :mod:`formation_controller.command_output`, see
-docs/real_robot.md) and ``internals`` (everything worth analysing). The module is
-over 500 lines because both time modes' checks of every input (the first valid
-message of a period, stamps, sizes, second publishers) sit beside the two phases
-they feed; the law itself is in :mod:`formation_controller.law`.
+docs/real_robot.md) and ``internals`` (everything worth analysing).
+
+The node is thin: what it decides (the phases, the first valid message of a
+lockstep period, the neighbour memory, the stop rules, the command) is
+:class:`formation_controller.runtime.ControllerRuntime`'s, the object the
+centralized simulation drives too. The node decodes each message
+(:mod:`formation_common.codecs`), refuses what only a node can judge (the odometry's
+frame, a non-finite state, a record too large, the realtime stamp windows, second
+publishers), reads trial times off its clocks, hands the event to the runtime and
+sends what it returns.
 
 Where the torque law runs is the parameter ``torque_loop.at``
 (:mod:`formation_controller.realization`). ``controller``: phase 2 ends in the wheel
@@ -85,30 +91,29 @@ from std_msgs.msg import Float64MultiArray
 
 from rclpy.clock import Clock, ClockType
 
-from formation_controller import command_output, conversions
-from formation_controller.baselines import (
-    CONTROLLER_TYPES, PAPER_LAW, BaselineController, baseline_parameters, gains_from_parameters)
-from formation_controller.law import (
-    ControlOutput, ControllerGains, LawError, RobotController, RobotState, known_lyapunov_share)
-from formation_controller.prediction import advance_terms
-from formation_controller.realization import TORQUE_LOOP_SITES
-from formation_controller.robot_loop import FormationTorqueLoop, command_values
-from formation_controller.torque_law import stopping_torques
-from formation_controller.neighbours import SPEED_BOUND_MPS, NeighbourMemory
-from formation_common import names
-from formation_common.records import RecordError
-from reference_generator.conversions import reference_from_msg
+from formation_common import codecs, names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS, input_qos
-from formation_common.stamps import StampWindow, period_refusal, relayed_refusal
+from formation_common.records import RecordError
+from formation_common.stamps import StampWindow
 from formation_common.trial_time import ClockOffset
-from robot_sim_node import conversions as sim_conversions
+from formation_controller import command_output
+from formation_controller.baselines import (
+    CONTROLLER_TYPES, PAPER_LAW, BaselineController, baseline_parameters, gains_from_parameters)
+from formation_controller.law import ControllerGains, LawError, RobotController, RobotState
+from formation_controller.neighbours import SPEED_BOUND_MPS, NeighbourMemory
+from formation_controller.realization import TORQUE_LOOP_SITES
+from formation_controller.robot_loop import FormationTorqueLoop
+from formation_controller.runtime import (
+    STAND_STILL, Broadcast, ControllerRuntime, Internals, Log, LoopCommand, NoStateCommand,
+    Refusal, RuntimeConfig, WheelCommand)
 
 
-#: The kinematic command of a robot told to stand still: every value 0.
-STAND_STILL = (0.0,) * len(FormationTorqueLoop.COMMAND_FIELDS)
+#: The topic of each input the runtime refuses.
+TOPIC_OF = {'own': names.ODOM.name, 'reference': names.REFERENCE.name,
+            'states': names.NEIGHBOUR_STATES.name, 'broadcasts': names.NEIGHBOUR_BROADCASTS.name}
 
 
 class FormationControllerNode(ProjectNode):
@@ -179,8 +184,6 @@ class FormationControllerNode(ProjectNode):
 
     def configure(self):
         p = declare(self, self.parameters())
-        self._stopped_reason = None
-        self._violation = None
         if p['torque_loop.at'] not in TORQUE_LOOP_SITES:
             raise ParameterError(f"torque_loop.at must be one of {TORQUE_LOOP_SITES}, "
                                  f"got {p['torque_loop.at']!r}")
@@ -198,35 +201,25 @@ class FormationControllerNode(ProjectNode):
         try:
             self._gains = ControllerGains(p['gains.k0'], p['gains.k_phi'], tuple(p['gains.L_diag']),
                                           tuple(p['gains.gamma_diag']), p['gains.p'])
-            self._ctrl = self._law(p)
-            # What the stopping torques need, whichever law runs (a baseline knows neither).
-            self._wheel_geometry = (p['wheel_radius_m'], p['half_axle_m'])
+            law = self._law(p)
+            memory = NeighbourMemory(self._pairs, p['neighbour_hold_s'], p['neighbour_silent_s'],
+                                     comm_radius=self._comm_radius(p['comm_radius_m']),
+                                     speed_bound=p['neighbour_speed_bound_mps'],
+                                     predict=p['neighbour_prediction'])
         except LawError as err:
             raise ParameterError(str(err)) from None
-        self._id = p['robot_id']
-        self._memory = NeighbourMemory(self._pairs, p['neighbour_hold_s'], p['neighbour_silent_s'],
-                                       comm_radius=self._comm_radius(p['comm_radius_m']),
-                                       speed_bound=p['neighbour_speed_bound_mps'],
-                                       predict=p['neighbour_prediction'])
-        self._known = None
-        self._reference_timeout_ns = p['reference_timeout_s'] * 1e9
-        self._state_timeout_ns = p['state_timeout_s'] * 1e9
-        self._reference_received_ns = None
+        self.runtime = ControllerRuntime(law, memory, RuntimeConfig(
+            self.mode, self.period, self._at_robot,
+            # What the stopping torques need, whichever law runs (a baseline knows neither).
+            (self._gains.L_diag, p['wheel_radius_m'], p['half_axle_m']),
+            p['reference_timeout_s'], p['state_timeout_s']))
         # Realtime: the trial's start instant (and, until it is heard, its estimate from
-        # the reference's stamps), and the dynamics nodes' clocks, as seen here.
+        # the reference's stamps), and the dynamics node's clock, as seen here.
         self.follow_trial_start()
         self._reference_clock = ClockOffset()
         self._own_clock = ClockOffset()
-        self._state_received_ns = None
         self._stamps = StampWindow()
-        self._command_t = 0.0
         self._watchdog = None
-        self._own = {}
-        self._ref = {}
-        self._heard_states = {}
-        self._heard_broadcasts = {}
-        self._k = 0
-        self._local = None
         self._pub_broadcast = self.publisher(Float64MultiArray, names.BROADCAST.name, EXCHANGE_QOS)
         self._world_frame = p['world_frame']
         if self._at_robot:
@@ -270,7 +263,7 @@ class FormationControllerNode(ProjectNode):
             # Own states drive the law; this checks, on the steady clock, that they
             # still come.
             self._watchdog = self.create_timer(
-                self._state_timeout_ns * 0.5e-9, self._check_own_state,
+                self.runtime.state_timeout_s * 0.5, self._check_own_state,
                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def deactivate(self):
@@ -279,234 +272,148 @@ class FormationControllerNode(ProjectNode):
             self._watchdog = None
 
     def status_values(self):
-        known = self._known or []
-        values = [('theta_hat', ' '.join(f'{v:.4g}' for v in self._ctrl.theta_hat)),
-                  ('neighbours heard', ' '.join(str(kn.neighbour.id) for kn in known
+        rt = self.runtime
+        values = [('theta_hat', ' '.join(f'{v:.4g}' for v in rt.law.theta_hat)),
+                  ('neighbours heard', ' '.join(str(kn.neighbour.id) for kn in rt.known
                                                 if kn.source == 'heard') or 'none'),
-                  ('neighbours remembered', ' '.join(str(kn.neighbour.id) for kn in known
+                  ('neighbours remembered', ' '.join(str(kn.neighbour.id) for kn in rt.known
                                                      if kn.source != 'heard') or 'none'),
-                  ('stopped', self._stopped_reason or 'no')]
+                  ('stopped', rt.stopped_reason or 'no')]
         if self.mode == 'realtime':
-            values += [('reference timeout [s]', f'{self._reference_timeout_ns * 1e-9:g}'),
-                       ('state timeout [s]', f'{self._state_timeout_ns * 1e-9:g}')]
+            values += [('reference timeout [s]', f'{rt.reference_timeout_s:g}'),
+                       ('state timeout [s]', f'{rt.state_timeout_s:g}')]
         else:
-            values.append(('period', str(self._k)))
+            values.append(('period', str(rt.k)))
         return values
 
     def parameters_changed(self, values):
         if 'reference_timeout_s' in values:
-            self._reference_timeout_ns = values['reference_timeout_s'] * 1e9
+            self.runtime.reference_timeout_s = values['reference_timeout_s']
         if 'state_timeout_s' in values:
-            self._state_timeout_ns = values['state_timeout_s'] * 1e9
+            self.runtime.state_timeout_s = values['state_timeout_s']
 
-    # Callbacks only store what arrived, keyed by period in lockstep.
-
-    def _store(self, topic, store, t, value):
-        """Keep ``value`` of time ``t``; False (and refused) if it is out of order or,
-        in lockstep, a second, different value for its period (the first is kept:
-        which came from the trusted source cannot be told, and a later one must not
-        replace what the law may already have used)."""
-        if self.mode == 'lockstep':
-            # What is stamped for period k comes only once this robot has finished
-            # k - 1 (its command starts the exchange that leads to it).
-            refused = period_refusal(t, self._k, self.period)
-            if refused:
-                self.reject(topic, refused)
-                return False
-            if not self._first_of_period(topic, store, self._k, value):
-                return False
-            self._step_lockstep()
-        else:
-            refused = self._stamps.admit({topic: t}, self.get_clock().now().nanoseconds * 1e-9)
-            if refused:
-                self.reject(topic, refused)
-                return False
-            store['latest'] = (t, value)
-        return True
+    # Callbacks decode, check what only a node can (frames, clocks, realtime stamps)
+    # and hand the rest to the runtime.
 
     def _on_odom(self, msg):
         if msg.header.frame_id != self._world_frame:
             self.reject(names.ODOM.name, f'odometry in frame {msg.header.frame_id!r}, not in the '
                                          f'world frame {self._world_frame!r}')
             return
-        t, x, y, yaw, v, w = sim_conversions.planar_state(msg)
+        t, x, y, yaw, v, w = codecs.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
             self.reject(names.ODOM.name, f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
-        stored = self._store(names.ODOM.name, self._own, t, RobotState(x, y, yaw, v, w))
-        if stored and self.mode == 'realtime':
-            self._state_received_ns = time.monotonic_ns()
+        own = RobotState(x, y, yaw, v, w)
+        if self.mode == 'lockstep':
+            self._feed('own', (t, own))
+        elif self._admitted(names.ODOM.name, t):
             self._own_clock.hear(self.get_clock().now().nanoseconds, t)
-            self._step_realtime()
+            self._feed('own', (self._instant_of(t), t, own))
 
     def _on_reference(self, msg):
         try:
-            ref = reference_from_msg(msg)
+            ref = codecs.reference_from_msg(msg)
         except RecordError as err:
             self.reject(names.REFERENCE.name, str(err))
             return
-        if self._store(names.REFERENCE.name, self._ref, ref.t, ref):
-            now_ns = self.get_clock().now().nanoseconds
-            if (self._reference_received_ns is not None
-                    and now_ns - self._reference_received_ns > self._reference_timeout_ns):
+        if self.mode == 'realtime':
+            if not self._admitted(names.REFERENCE.name, ref.t):
+                return
+            age = self.runtime.reference_age(time.monotonic())
+            if age is not None and age > self.runtime.reference_timeout_s:
                 # The reference was stale (paused, or its generator restarted): the
                 # estimate of the start instant is learnt anew, the pause having shifted it.
                 self._reference_clock = ClockOffset()
-            self._reference_received_ns = now_ns
-            self._reference_clock.hear(now_ns, ref.t)
+            self._reference_clock.hear(self.get_clock().now().nanoseconds, ref.t)
+        self._feed('reference', (ref.t, ref))
 
     def _on_states(self, msg):
-        self._on_bundle(msg, conversions.states_from_msg, self._heard_states,
-                        names.NEIGHBOUR_STATES.name)
+        self._on_bundle(msg, codecs.states_from_msg, 'states', names.NEIGHBOUR_STATES.name,
+                        lambda record: record[1])
 
     def _on_broadcasts(self, msg):
-        self._on_bundle(msg, conversions.broadcasts_from_msg, self._heard_broadcasts,
-                        names.NEIGHBOUR_BROADCASTS.name)
+        self._on_bundle(msg, codecs.broadcasts_from_msg, 'broadcasts',
+                        names.NEIGHBOUR_BROADCASTS.name, lambda record: record[3].id)
 
-    def _on_bundle(self, msg, parse, store, topic):
+    def _on_bundle(self, msg, parse, what, topic, sender):
         try:
             records = parse(msg, self._max_records)
         except RecordError as err:
             self.reject(topic, str(err))
             return
-        # Held to the period (lockstep), or each sender's stamps to their last (realtime).
-        senders = [rec[1] if store is self._heard_states else rec[3].id for rec in records]
-        refused = (relayed_refusal([rec[0] for rec in records], self._k * self.period,
-                                   0.5 * self.period) if self.mode == 'lockstep' else
-                   self._stamps.admit({(topic, j): rec[0] for j, rec in zip(senders, records)},
-                                      self.get_clock().now().nanoseconds * 1e-9, in_order=False))
+        # Realtime: each sender's stamps to its last (in lockstep the runtime holds them
+        # to the period). A relayed state's t is the instant it held for on the trial's
+        # time (the relay reads each robot's stamps through where its clock stands, as
+        # a broadcast's t is its sender's instant).
+        if self.mode == 'realtime':
+            refused = self._stamps.admit({(topic, sender(rec)): rec[0] for rec in records},
+                                         self.get_clock().now().nanoseconds * 1e-9,
+                                         in_order=False)
+            if refused:
+                self.reject(topic, refused)
+                return
+        self._feed(what, records)
+
+    def _admitted(self, topic, t):
+        """Realtime: whether a stamp ``t`` of ``topic`` is in order and not ahead."""
+        refused = self._stamps.admit({topic: t}, self.get_clock().now().nanoseconds * 1e-9)
         if refused:
             self.reject(topic, refused)
-            return
-        # In lockstep the relay completes a round only once this robot's own part of
-        # it is in (its odometry for the states, its broadcast for the broadcasts),
-        # and that comes after this controller finished the previous period: a
-        # bundle always belongs to the current period, even when its records are
-        # older (a delayed link) or absent (an empty bundle: nobody heard).
-        if self.mode == 'lockstep':
-            if self._first_of_period(topic, store, self._k, records):
-                self._step_lockstep()
-        elif store is self._heard_states:
-            # A relayed state's t is the instant it held for on the trial's time (the
-            # relay reads each robot's stamps through where that robot's clock stands,
-            # as a broadcast's t is its sender's instant).
-            for t_j, j, state in records:
-                self._memory.hear_state(t_j, j, state)
-        else:
-            for sent, state, _, shared in records:
-                self._memory.hear_broadcast(sent, state, shared)
-
-    def _first_of_period(self, topic, store, k, value):
-        """Lockstep: keep ``value`` as period ``k``'s in ``store`` unless that period
-        has one already; a different one is refused (an identical one is a repeat)."""
-        kept = store.get(k)
-        if kept is None:
-            store[k] = value
-            return True
-        if kept != value:
-            self.reject(topic, f'a second, different message for t = {k * self.period:.3f} s '
-                               '(the first is kept)')
-        return False
-
-    # The law.
-
-    def _heard_now(self, records):
-        heard = {}
-        for sent, j, state in records:
-            if j in self._pairs:
-                # The relayed odometry's stamp went through nanoseconds: the period's
-                # instant k * period is what it stands for, as everywhere in lockstep.
-                heard[j] = (self.period_index(sent) * self.period, state)
-            else:
-                self.get_logger().warning(f'heard robot {j}, which has no pair constants: ignored',
-                                          throttle_duration_sec=5.0)
-        return heard
-
-    def _select(self, t, own, heard=None):
-        self._known, forgotten = self._memory.select(t, own, heard)
-        for j in forgotten:
-            self.get_logger().warning(
-                f't = {t:.3f} s: robot {j} not heard for {self._memory.hold_s:g} s while '
-                'within interaction distance: forgotten')
-        return [kn.neighbour for kn in self._known]
-
-    def _step_lockstep(self):
-        """Advance the current period as far as what has arrived allows."""
-        k = self._k
-        t = k * self.period
-        if not self._pub_cmd.is_activated:
-            return
-        own, ref = self._own.get(k), self._ref.get(k)
-        if own is None or ref is None:
-            return
-        if self._local is None:
-            if k not in self._heard_states:
-                return
-            neighbours = self._select(t, own, self._heard_now(self._heard_states[k]))
-            self._local = self._phase1(t, own, ref, neighbours)
-        if k not in self._heard_broadcasts:
-            return
-        bundle = self._heard_broadcasts[k]
-        now = {shared.id: (sent, shared) for sent, _, _, shared in bundle}
-        self._phase2(t, own, now)
-        for sent, state, _, shared in bundle:
-            self._memory.hear_broadcast(sent, state, shared)
-        for store in (self._own, self._ref, self._heard_states, self._heard_broadcasts):
-            store.pop(k, None)
-        self._k = k + 1
-        self._local = None
-        # The next period's own state may already be here.
-        self._step_lockstep()
-
-    def _step_realtime(self):
-        if 'latest' not in self._own or 'latest' not in self._ref:
-            return
-        own, ref = self._own['latest'][1], self._ref['latest'][1]
-        # Neighbours are taken to the instant the own state holds for (predicted, or
-        # state and terms from one broadcast, which hold for the same instant).
-        instant = self._instant_of(self._own['latest'][0])
-        age_ns = self.get_clock().now().nanoseconds - self._reference_received_ns
-        if age_ns > self._reference_timeout_ns:
-            self._stop(instant, own, 'stale reference',
-                       f'the reference is older than {self._reference_timeout_ns * 1e-9:g} s')
-            return
-        self._local = self._phase1(instant, own, ref, self._select(instant, own))
-        self._phase2(instant, own, {})
-        self._local = None
+        return not refused
 
     def _check_own_state(self):
-        if self._state_received_ns is None or not self._pub_cmd.is_activated:
+        if self._pub_cmd.is_activated:
+            self._feed('tick', None)
+
+    def _feed(self, what, value):
+        """Hand one event to the runtime and send what it returns."""
+        if not self._pub_cmd.is_activated:
             return
-        age_ns = time.monotonic_ns() - self._state_received_ns
-        if age_ns <= self._state_timeout_ns:
-            return
-        if self._stopped_reason != 'stale state':
-            self.get_logger().error(
-                f't = {self._trial_time_now():.3f} s: no state of its own for '
-                f'{age_ns * 1e-9:.3f} s (state_timeout_s = {self._state_timeout_ns * 1e-9:g}); '
-                'commanding zero torque')
-            self._stopped_reason = 'stale state'
-        # Stamped as the last command: a later stamp would make the dynamics node
-        # refuse, as out of order, the law's next command (stamped with its reference).
-        if self._at_robot:
-            self._command_loop(self._command_t, STAND_STILL)
+        for item in self.runtime.handle(time.monotonic(), what, value):
+            self._send(item)
+
+    def _send(self, item):
+        if isinstance(item, Broadcast):
+            self._pub_broadcast.publish(codecs.broadcast_msg(item.t, item.state, item.reference,
+                                                             item.shared))
+        elif isinstance(item, WheelCommand):
+            self._output.send(item.stamp, item.tau_right, item.tau_left, item.velocity)
+        elif isinstance(item, LoopCommand):
+            self._publish_loop_command(item.t, item.values)
+        elif isinstance(item, NoStateCommand):
+            if self._at_robot:
+                self._publish_loop_command(item.stamp, STAND_STILL)
+            else:
+                self._output.stop_without_state(item.stamp)
+        elif isinstance(item, Internals):
+            self._pub_internals.publish(codecs.internals_msg(
+                item.t, item.local, item.out, item.theta_hat_used, item.lyapunov_share,
+                item.neighbour_age, item.remembered))
+        elif isinstance(item, Refusal):
+            self.reject(TOPIC_OF[item.what], item.reason)
+        elif isinstance(item, Log):
+            self._log(item)
+
+    def _log(self, item):
+        t = item.t
+        if t is None and item.level == 'error' and self.mode == 'realtime':
+            t = self._trial_time_now()
+        text = item.text if t is None else f't = {t:.3f} s: {item.text}'
+        # One call per severity: rclpy refuses two severities from one call site.
+        logger = self.get_logger()
+        if item.level == 'info':
+            logger.info(text)
+        elif item.level == 'warning' and item.throttle:
+            logger.warning(text, throttle_duration_sec=5.0)
+        elif item.level == 'warning':
+            logger.warning(text)
         else:
-            self._output.stop_without_state(self._command_t)
+            logger.error(text)
 
-    def _command(self, t, tau_right, tau_left, velocity=(0.0, 0.0)):
-        self._command_t = t
-        self._output.send(t, tau_right, tau_left, velocity)
-
-    def _command_loop(self, t, values):
-        self._command_t = t
-        self._pub_cmd.publish(sim_conversions.loop_command_msg(
-            t, FormationTorqueLoop.COMMAND_FIELDS, values))
-
-    def _own_stamp(self, t):
-        """The header stamp of a command computed at trial time ``t``: realtime, the
-        stamp of the own state it was computed from (the robot's ROS clock, what a
-        driver times a command out by); lockstep, ``t`` itself."""
-        return self._own['latest'][0] if self.mode == 'realtime' else t
+    def _publish_loop_command(self, t, values):
+        self._pub_cmd.publish(codecs.loop_command_msg(t, FormationTorqueLoop.COMMAND_FIELDS,
+                                                      values))
 
     def _start_ns(self):
         """Realtime: the trial's start instant [ns, this node's ROS clock], as heard on
@@ -531,82 +438,6 @@ class FormationControllerNode(ProjectNode):
         """Realtime: the trial time [s] at which an own state stamped ``t_own`` (the
         dynamics node's clock) held."""
         return self._trial_time(self._own_clock.local(t_own))
-
-    def _phase1(self, t, own, ref, neighbours):
-        try:
-            local = self._ctrl.phase1(own, ref, neighbours)
-            self._violation = None
-        except ArithmeticError as err:
-            # The law cannot run; the robot stops (phase 2), but still broadcasts
-            # the terms it has without neighbours so the others' exchange goes on.
-            self._violation = f'safety violation: {err}'
-            local = self._ctrl.phase1(own, ref, [])
-        lx, ly = self._ctrl.offset
-        self._pub_broadcast.publish(
-            conversions.broadcast_msg(t, own, (ref.x + lx, ref.y + ly), local.shared))
-        return local
-
-    def _phase2(self, t, own, heard_terms):
-        """Phase 2 with ``heard_terms`` ``{j: (sent, SharedTerms)}`` of this instant for
-        the neighbours heard now, remembered terms for the others."""
-        local = self._local
-        if self._violation is not None:
-            self._stop(t, own, 'safety violation', self._violation)
-            return
-        try:
-            # Heard this instant: the round-2 terms, advanced like the state.
-            terms = [kn.terms if kn.terms is not None else advance_terms(
-                heard_terms[kn.neighbour.id][1], kn.ahead) for kn in self._known]
-            if self._at_robot:
-                command = self._ctrl.kinematic(local, terms)
-                used = (0.0,) * 6
-                out = ControlOutput(
-                    tau_right=0.0, tau_left=0.0, theta_hat_dot=used, alpha_w=command.alpha_w,
-                    alpha_w_dot=command.alpha_w_dot, kappa=command.kappa,
-                    varpi_e=(own.v - command.alpha_v, own.w - command.alpha_w))
-            else:
-                out, used = self._ctrl.phase2(local, terms, self.period)
-        except KeyError as err:
-            self._stop(t, own, 'missing terms', f'no terms from neighbour {err.args[0]} this period')
-            return
-        except LawError as err:
-            self._stop(t, own, 'law error', str(err))
-            return
-        sent = command_values(command) if self._at_robot else (
-            out.tau_right, out.tau_left, local.shared.alpha_v, out.alpha_w)
-        if not all(map(math.isfinite, (*sent, *self._ctrl.theta_hat))):
-            # Never to the robot (the law met an absurd state or terms, or diverged), and
-            # the estimate stays the one it had: the step is not taken.
-            if not self._at_robot:
-                self._ctrl.theta_hat = used
-            self._stop(t, own, 'law error', f'the law gave a non-finite command {sent} or '
-                                            'estimate')
-            return
-        if self._stopped_reason is not None:
-            self.get_logger().info('law running again')
-            self._stopped_reason = None
-        if self._at_robot:
-            self._command_loop(t, command_values(command))
-        else:
-            self._command(self._own_stamp(t), out.tau_right, out.tau_left,
-                          (local.shared.alpha_v, out.alpha_w))
-        age = max((kn.age for kn in self._known), default=0.0)
-        remembered = sum(kn.source != 'heard' for kn in self._known)
-        self._pub_internals.publish(conversions.internals_msg(
-            t, local, out, used, known_lyapunov_share(local), age, remembered))
-
-    def _stop(self, t, own, kind, detail):
-        """Command the stopping torques (or, to the loop at the robot, standing
-        still); log once per episode of one ``kind``."""
-        if kind != self._stopped_reason:
-            self.get_logger().error(f't = {t:.3f} s: {detail}; commanding v, w -> 0')
-            self._stopped_reason = kind
-        if self._at_robot:
-            self._command_loop(t, STAND_STILL)
-            return
-        tau_right, tau_left = stopping_torques(own.v, own.w, self._gains.L_diag,
-                                               *self._wheel_geometry)
-        self._command(self._own_stamp(t), tau_right, tau_left)
 
 
 def main(args=None):

@@ -1,9 +1,13 @@
 """Centralized simulation: every robot in one process, exact synchronous information.
 
-Each control period ``k`` (time ``k * control_period_s``, from the integer) runs
-the same per-robot code the distributed nodes run: phase 1 for every robot from
-the states it hears, phase 2 from its neighbours' phase-1 terms, then each robot's
-true wheel-level physics integrated over the period under the held torque. A robot
+Each control period ``k`` (time ``k * control_period_s``, from the integer) feeds
+every robot's :class:`~formation_controller.runtime.ControllerRuntime`, the object a
+controller node runs, the events a lockstep node gets (its state, the reference, the
+states it hears, then its neighbours' broadcasts), so that the phases, the neighbour
+memory and the stop rules are those of the nodes by construction; then each robot's
+true wheel-level physics is integrated over the period under the held torque. A
+robot its runtime stops (a neighbour within ``a_ij``, a non-finite command) ends the
+run there as diverged. A robot
 hears another through the range relay's link model
 (:class:`robot_sim_node.radio.RadioLinks`): while the true distance is within the
 receiver's communication radius, and, given a lossy or delayed radio, with the same
@@ -19,12 +23,13 @@ odometry. A robot with ``output: velocity`` is driven as its two nodes drive it
 the states and terms of a delayed link or of the memory are advanced to the instant
 of use (:mod:`formation_controller.prediction`).
 
-A command a robot refuses is handled as its dynamics node handles it in lockstep
-(:mod:`robot_sim_node.command_guard`): a wheel torque beyond the robot's
-``torque_sanity_bound`` and a kinematic command beyond its loop's bounds
-(:class:`~formation_controller.robot_loop.FormationTorqueLoop`) are not applied; the
-robot applies the last command it accepted while that is fresh, then zero torque
-(with the loop: the loop brakes). The trace keeps what the law commanded.
+What happens beside each robot's motors is a lockstep
+:class:`~robot_sim_node.robot_side.RobotSide`, the object its dynamics node runs: a
+wheel torque beyond the robot's ``torque_sanity_bound`` and a set point beyond its
+loop's bounds (:class:`~formation_controller.robot_loop.FormationTorqueLoop`, the
+wheel-speed loop) are not applied; the robot applies the last command it accepted
+while that is fresh, then zero torque (with a loop: the loop brakes). The trace keeps
+what the law commanded.
 
 Where the torque loop runs (``torque_loop.at``, :mod:`formation_controller.realization`):
 
@@ -42,19 +47,21 @@ import math
 
 import numpy as np
 
-from formation_controller.baselines import BaselineController, is_baseline
-from formation_controller.law import RobotController, RobotState, known_lyapunov_share
+from formation_controller.baselines import BASELINE_STOPPING_GAINS, BaselineController, is_baseline
+from formation_controller.law import RobotController, RobotState
 from formation_controller.neighbours import NeighbourMemory
-from formation_controller.prediction import advance_terms
 from formation_controller.realization import loop_config
-from formation_controller.robot_loop import FormationTorqueLoop, command_values
+from formation_controller.robot_loop import FormationTorqueLoop
+from formation_controller.runtime import (
+    Broadcast, ControllerRuntime, Internals, LoopCommand, Refusal, RuntimeConfig, Stopped,
+    WheelCommand)
 from formation_controller.trace import Trace
 from formation_controller.velocity_output import VelocityRobot
-from formation_common.robot_loop import RobotLoopError
-from robot_sim_node.command_guard import HeldCommand, torque_refusal
-from robot_sim_node.frames import measured_yaw
+from robot_sim_node.command_guard import COMMAND_TIMEOUT_PERIODS
+from formation_common.frames import measured_yaw
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 from robot_sim_node.radio import RadioLinks
+from robot_sim_node.robot_side import RobotSide
 
 
 class SimulationDiverged(Exception):
@@ -89,6 +96,30 @@ def make_memories(scenario):
                                    comm_radius=spec.comm_radius,
                                    speed_bound=scenario.neighbour_speed_bound_mps,
                                    predict=scenario.neighbour_prediction))
+    return out
+
+
+def make_runtimes(scenario):
+    """One lockstep :class:`~formation_controller.runtime.ControllerRuntime` per robot
+    of ``scenario`` (id order): the controller side a controller node runs."""
+    gains = getattr(scenario.controller, 'L_diag', BASELINE_STOPPING_GAINS)
+    return [ControllerRuntime(ctrl, memory, RuntimeConfig(
+        'lockstep', scenario.control_period_s, scenario.torque_loop.at_robot,
+        (gains, spec.physical.r, spec.physical.b)))
+        for spec, ctrl, memory in zip(scenario.robots, make_controllers(scenario),
+                                      make_memories(scenario))]
+
+
+def make_robot_sides(scenario, loops, velocity):
+    """One lockstep :class:`~robot_sim_node.robot_side.RobotSide` per robot of
+    ``scenario`` (id order), hosting its torque loop (``loops``), the wheel-speed
+    loop of its :class:`VelocityRobot` (``velocity``), or neither (wheel torques)."""
+    out = []
+    for n, spec in enumerate(scenario.robots):
+        loop = (loops[n] if loops is not None else
+                velocity[n].loop if velocity[n] is not None else None)
+        out.append(RobotSide('lockstep', scenario.control_period_s, spec.torque_sanity_bound,
+                             COMMAND_TIMEOUT_PERIODS, loop))
     return out
 
 
@@ -134,16 +165,15 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     n_rows = scenario.n_periods + 1
     dt = scenario.control_period_s
     substeps = scenario.substeps
-    controllers = make_controllers(scenario)
-    memories = make_memories(scenario)
+    runtimes = make_runtimes(scenario)
     loops = make_loops(scenario)
     radio = radio if radio is not None else make_radio(scenario)
     sent = {}
-    held = [HeldCommand() for _ in specs]
     plants = [RobotPhysics(spec.physical, *spec.initial_pose, torque_limit=spec.torque_limit)
               for spec in specs]
     drives = [VelocityRobot(spec.physical.r, spec.physical.b, dt, substeps)
               if spec.output == 'velocity' else None for spec in specs]
+    sides = make_robot_sides(scenario, loops, drives)
     mbar = [spec.physical.mbar() for spec in specs]
     theta_true = np.array([spec.physical.true_theta() for spec in specs])
     # phi_II (37) is the paper's law's; a baseline has none (NaN in the trace).
@@ -167,8 +197,8 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
     for k in range(n_rows):
         t = k * dt
         try:
-            lyap, row = _period(scenario, k, specs, controllers, memories, (loops, held),
-                                plants, radio, sent, mbar, theta_true, inv_gamma)
+            lyap, row = _period(scenario, k, specs, runtimes, (loops, sides), plants, radio, sent,
+                                mbar, theta_true, inv_gamma)
         except SimulationDiverged as stop:
             diverged = stop.report
             break
@@ -194,11 +224,11 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         if k == n_rows - 1:
             if loops is not None:
                 # The torque the loops would command at the trial's last instant.
-                torque[k] = [_loop_torques(loop, guard, k)(t, plant.loop_state())
-                             for loop, guard, plant in zip(loops, held, plants)]
+                torque[k] = [side.drive_of_period(k).loop(t, plant.loop_state())
+                             for side, plant in zip(sides, plants)]
             break
         try:
-            applied[k] = _advance(plants, outs, (loops, drives, locals_, held), specs, k, dt,
+            applied[k] = _advance(plants, outs, (drives, locals_, sides), specs, k, dt,
                                   substeps, limits)
         except SimulationDiverged as stop:
             diverged = stop.report
@@ -218,17 +248,19 @@ def simulate(scenario, progress=None, progress_every_s=10.0, radio=None):
         sample_every=scenario.sample_every, diverged=diverged, applied_torque=applied[:rows])
 
 
-def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio, sent, mbar,
-            theta_true, inv_gamma):
-    """Both phases for every robot in period ``k``; returns phi_II and the row.
+def _period(scenario, k, specs, runtimes, loops_sides, plants, radio, sent, mbar, theta_true,
+            inv_gamma):
+    """Period ``k`` of every robot's controller runtime, fed as a controller node is fed
+    in lockstep; returns phi_II and the row.
 
     ``sent`` keeps ``{period: {id: (RobotState, SharedTerms)}}`` of the periods a
-    delayed link may still deliver. ``loops_held`` is ``(loops, held)``: with
-    ``loops``, phase 2 hands each loop its kinematic command instead of computing
-    torques, and each robot's :class:`HeldCommand` in ``held`` notes the periods of
-    the commands its loop accepted.
+    delayed link may still deliver. ``loops_sides`` is ``(loops, sides)``: with
+    ``loops``, each robot's :class:`~robot_sim_node.robot_side.RobotSide` in ``sides``
+    takes its kinematic command for its loop, or refuses it as the dynamics node
+    does. A robot the runtime stops (a neighbour within ``a_ij``, a non-finite
+    command) ends the run as diverged there.
     """
-    loops, held = loops_held
+    loops, sides = loops_sides
     dt = scenario.control_period_s
     t = k * dt
     ref = scenario.reference.sample(t)
@@ -236,54 +268,33 @@ def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio
               for p in plants]
     radio.decide(k, {spec.id: (st.x, st.y) for spec, st in zip(specs, states)})
     sent[k] = {spec.id: [st, None] for spec, st in zip(specs, states)}
-    locals_ = []
-    known_by_robot = []
-    deliveries = []
-    for spec, ctrl, memory, me in zip(specs, controllers, memories, states):
-        delivered = radio.deliveries(spec.id, k)
-        deliveries.append(delivered)
-        heard = {j: (k_sent * dt, sent[k_sent][j][0]) for j, k_sent in delivered}
-        known, _ = memory.select(t, me, heard)
-        known_by_robot.append(known)
-        try:
-            locals_.append(ctrl.phase1(me, ref, [kn.neighbour for kn in known]))
-        except ArithmeticError as err:
-            raise SimulationDiverged(spec.id, t, f'safety violation: {err}') from None
-        sent[k][spec.id][1] = locals_[-1].shared
-    outs = []
-    used = []
+    deliveries = [radio.deliveries(spec.id, k) for spec in specs]
+    for spec, runtime, me, delivered in zip(specs, runtimes, states, deliveries):
+        _fed(runtime, spec, t, 'own', (t, me))
+        _fed(runtime, spec, t, 'reference', (t, ref))
+        heard = [(k_sent * dt, j, sent[k_sent][j][0]) for j, k_sent in delivered]
+        broadcast, = _fed(runtime, spec, t, 'states', heard, Broadcast)
+        sent[k][spec.id][1] = broadcast.shared
+    locals_, outs, used = [], [], []
     lyap = 0.0
-    for n, (ctrl, loc, known) in enumerate(zip(controllers, locals_, known_by_robot)):
-        period_of = dict(deliveries[n])
-        terms = [_heard_terms(sent[period_of[kn.neighbour.id]][kn.neighbour.id][1], kn)
-                 if kn.terms is None else kn.terms for kn in known]
-        if loops is None:
-            out, theta_used = ctrl.phase2(loc, terms, dt)
-            if not (math.isfinite(out.tau_right) and math.isfinite(out.tau_left)):
-                raise SimulationDiverged(specs[n].id, t, 'non-finite torque command')
-            varpi_e = out.varpi_e
-        else:
-            out = ctrl.kinematic(loc, terms)
-            values = command_values(out)
-            if not all(map(math.isfinite, values)):
-                raise SimulationDiverged(specs[n].id, t, 'non-finite kinematic command')
-            try:
-                loops[n].set_command(t, values)
-                held[n].accept(k, True)
-            except RobotLoopError:
-                # Refused (beyond the loop's bounds): the loop keeps the set point it had.
-                pass
+    for n, (spec, runtime, delivered) in enumerate(zip(specs, runtimes, deliveries)):
+        bundle = [(k_sent * dt, *_state_and_terms(sent[k_sent][j])) for j, k_sent in delivered]
+        done = _fed(runtime, spec, t, 'broadcasts', bundle, LoopCommand, WheelCommand, Internals)
+        internals = done[-1]
+        if loops is not None:
+            # Refused (beyond the loop's bounds), the loop keeps the set point it had.
+            sides[n].command(t, t, done[0].values)
             theta_used = loops[n].theta_hat
-            varpi_e = (loc.state.v - out.alpha_v, loc.state.w - out.alpha_w)
-        outs.append(out)
+        else:
+            theta_used = internals.theta_hat_used
+        locals_.append(internals.local)
+        outs.append(internals.out)
         used.append(theta_used)
         if inv_gamma is None:
             lyap = math.nan
         else:
-            lyap += robot_lyapunov(known_lyapunov_share(loc), varpi_e, theta_used, mbar[n],
-                                   theta_true[n], inv_gamma)
-        for j, k_sent in deliveries[n]:
-            memories[n].hear_broadcast(k_sent * dt, *sent[k_sent][j])
+            lyap += robot_lyapunov(internals.lyapunov_share, internals.out.varpi_e, theta_used,
+                                   mbar[n], theta_true[n], inv_gamma)
     keep_from = k - radio.max_delay_periods
     for old in [p for p in sent if p < keep_from]:
         del sent[old]
@@ -291,9 +302,26 @@ def _period(scenario, k, specs, controllers, memories, loops_held, plants, radio
     return lyap, (ref, states, locals_, outs, used)
 
 
-def _heard_terms(terms, known):
-    """The round-2 terms of a neighbour heard this instant, advanced like its state."""
-    return advance_terms(terms, known.ahead)
+def _state_and_terms(sent):
+    """A broadcast record's ``(RobotState, reference, SharedTerms)`` from what was sent
+    (the reference point is not the controller's to read)."""
+    state, terms = sent
+    return state, None, terms
+
+
+def _fed(runtime, spec, t, what, value, *kinds):
+    """What ``runtime`` returns to the event ``what``, of the ``kinds`` expected (logs
+    left out); a stop ends the run as diverged."""
+    out = []
+    for item in runtime.handle(t, what, value):
+        if isinstance(item, Stopped):
+            raise SimulationDiverged(spec.id, t, item.detail)
+        if isinstance(item, Refusal):
+            raise RuntimeError(f'robot {spec.id} refused its own {what} at t = {t:.3f} s: '
+                               f'{item.reason}')
+        if isinstance(item, kinds):
+            out.append(item)
+    return out
 
 
 def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma):
@@ -305,47 +333,38 @@ def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma)
 
 
 def _advance(plants, outs, drives, specs, k, dt, substeps, limits):
-    """Every robot's physics over period ``k``. ``drives`` is ``(loops, velocity,
-    locals_, held)``: with ``loops`` each robot's torque loop is consulted every
-    substep (or brakes, its command stale); otherwise a robot with a
-    :class:`VelocityRobot` in ``velocity`` takes the period's ``alpha_v`` (of its
-    phase-1 terms in ``locals_``) and ``alpha_w``, and the others hold the torques of
-    ``outs``, those within the sanity bound, else the last accepted (``held``).
-    Returns every robot's torques of the period's first substep (those held, for
-    the robots driven by torques), before any limit."""
-    loops, velocity, locals_, held = drives
+    """Every robot's physics over period ``k``. ``drives`` is ``(velocity, locals_,
+    sides)``: each robot's :class:`~robot_sim_node.robot_side.RobotSide` in ``sides``
+    takes its command (a robot with a :class:`VelocityRobot` in ``velocity``: the
+    period's limited ``alpha_v`` of its phase-1 terms in ``locals_`` and ``alpha_w``;
+    the others without a loop: the torques of ``outs``; with the torque loop at the
+    robot the command came in phase 2) and gives what the motors apply, as the
+    dynamics node applies it. Returns every robot's torques of the period's first
+    substep, before any limit."""
+    velocity, locals_, sides = drives
     t, t_next = k * dt, (k + 1) * dt
     first = []
-    for n, (spec, plant) in enumerate(zip(specs, plants)):
+    for n, (spec, plant, side) in enumerate(zip(specs, plants, sides)):
+        if velocity[n] is not None:
+            _, drive = side.command(t, t, velocity[n].limiter.limit(
+                t, locals_[n].shared.alpha_v, outs[n].alpha_w))
+        elif side.loop is None:
+            _, drive = side.command(t, t, (outs[n].tau_right, outs[n].tau_left))
+        else:
+            drive = side.drive_of_period(k)
         try:
-            if loops is not None:
-                first.append(plant.step_with_loop(_loop_torques(loops[n], held[n], k), t, dt,
-                                                  substeps))
-            elif velocity[n] is not None:
-                first.append(velocity[n].advance(plant, t, locals_[n].shared.alpha_v,
-                                                 outs[n].alpha_w, dt, substeps))
+            if drive.loop is None:
+                first.append(drive.torques)
+                plant.step(*drive.torques, dt, substeps)
             else:
-                tau = (outs[n].tau_right, outs[n].tau_left)
-                if torque_refusal(spec.torque_sanity_bound, *tau) is None:
-                    held[n].accept(k, tau)
-                first.append(held[n].at(k) or _ZERO_TORQUE)
-                plant.step(*first[-1], dt, substeps)
+                first.append(plant.step_with_loop(drive.loop, t, dt, substeps))
         except PhysicsError as err:
             raise SimulationDiverged(spec.id, t_next, str(err)) from None
+        side.advanced()
         reason = absurd_speed(plant.v, plant.w, limits)
         if reason:
             raise SimulationDiverged(spec.id, t_next, reason)
     return first
-
-
-#: What a robot whose command is stale applies: no torque (it coasts under its damping).
-_ZERO_TORQUE = (0.0, 0.0)
-
-
-def _loop_torques(loop, held, k):
-    """What the robot-side ``loop`` runs in period ``k``: its torques while its last
-    accepted command is fresh, else its brake."""
-    return loop.torques if held.at(k) else loop.brake
 
 
 def absurd_speed(v, w, limits):

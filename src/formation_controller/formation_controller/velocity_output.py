@@ -105,9 +105,10 @@ def _clamp(value, limit):
 
 class VelocityRobot:
     """A velocity-controlled robot as the centralized simulation runs it: the
-    controller node's limiter, then the dynamics node's velocity loop
-    (:data:`robot_sim_node.wheel_speed_loop.NAME`, default gains) on the plant, the
-    same arithmetic in the same order as the two nodes.
+    controller node's ``limiter``, and the dynamics node's velocity ``loop``
+    (:data:`robot_sim_node.wheel_speed_loop.NAME`, default gains), which the robot's
+    :class:`~robot_sim_node.robot_side.RobotSide` hosts on the plant: the same
+    arithmetic in the same order as the two nodes.
 
     Parameters
     ----------
@@ -124,9 +125,3 @@ class VelocityRobot:
         loop_class = load_robot_loop(VELOCITY_LOOP)
         self.loop = loop_class({name: default for name, (default, _) in
                                 loop_class.PARAMETERS.items()}, r, b, period / substeps)
-
-    def advance(self, plant, t, alpha_v, alpha_w, dt, substeps):
-        """Send ``(alpha_v, alpha_w)`` of time ``t`` [s] and step ``plant`` over ``dt``;
-        returns the loop's wheel torques of the first substep [N m]."""
-        self.loop.set_command(t, self.limiter.limit(t, alpha_v, alpha_w))
-        return plant.step_with_loop(self.loop.torques, t, dt, substeps)

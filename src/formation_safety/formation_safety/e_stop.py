@@ -35,7 +35,7 @@ from std_msgs.msg import Bool
 from formation_common import names
 from formation_common.executor import init_with_stop_flag
 from formation_common.qos import STOP_QOS
-from formation_safety.conversions import stop_msg
+from formation_common.codecs import stop_msg
 
 EXIT_OK, EXIT_UNDELIVERED, EXIT_INTERRUPTED = 0, 1, 130
 #: After the first subscriber has matched, the message goes out again each time more

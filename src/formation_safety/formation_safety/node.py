@@ -12,7 +12,7 @@ topic, and never sends False itself: a person releases a stop (``e_stop release 
 robot again. A monitor that is restarted thus never lifts a stop either.
 
 Why it stopped a robot is said three ways: an error line in its log, its status on
-``/diagnostics`` (:func:`formation_safety.conversions.stops_status`: ERROR, one value
+``/diagnostics`` (:func:`formation_common.codecs.stops_status`: ERROR, one value
 per stop in force with its reason; the trial runner reads it), and the stop topics
 themselves, which the trial's bag records. It also reports the e-stop (``/e_stop``),
 which the dynamics nodes heed on their own, without it.
@@ -33,7 +33,7 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import (
     NAMESPACE_FORMAT, Param, ParameterError, declare, robot_names)
 from formation_common.qos import E_STOP_LISTEN_QOS, STOP_QOS, input_qos
-from formation_safety import conversions
+from formation_common import codecs
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, StopMonitor
 
 
@@ -115,7 +115,7 @@ class CollisionMonitorNode(ProjectNode):
         if not self._active():
             return
         topic = self._robots.topic(rid, names.ODOM)
-        frame, stamp, x, y, v = conversions.position(msg)
+        frame, stamp, x, y, v = codecs.position(msg)
         if frame != names.WORLD_FRAME:
             self.reject(topic, f'frame {frame[:40]!r}, not {names.WORLD_FRAME!r}')
             return
@@ -132,7 +132,7 @@ class CollisionMonitorNode(ProjectNode):
 
     def _apply(self, stops):
         for stop in stops:
-            self._stops[stop.robot_id].publish(conversions.stop_msg(True))
+            self._stops[stop.robot_id].publish(codecs.stop_msg(True))
             self.get_logger().error(f'robot {stop.robot_id} STOPPED: {stop.reason}')
         if stops:
             self._publish_status()
@@ -159,8 +159,8 @@ class CollisionMonitorNode(ProjectNode):
         if not self._active():
             # Said on activation, with whatever happened before it.
             return
-        status = conversions.stops_status(self.get_fully_qualified_name(), self._monitor)
-        array = conversions.diagnostics(status)
+        status = codecs.stops_status(self.get_fully_qualified_name(), self._monitor)
+        array = codecs.diagnostics(status)
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
 

@@ -31,8 +31,9 @@ from rclpy.serialization import deserialize_message
 
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
     read_messages
-from formation_controller.conversions import INTERNAL_FIELDS, broadcasts_from_msg, \
-    internals_from_msg
+from formation_common.codecs import (
+    INTERNAL_FIELDS, broadcasts_from_msg, internals_from_msg, loop_internals_from_msg,
+    planar_state, reference_from_msg)
 from formation_trials.qos_matching import message_class
 from formation_common import names
 from formation_trials.periods import PeriodLog, build_trace, divergence
@@ -43,8 +44,6 @@ from formation_controller.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
 from formation_common.records import RecordError
 from formation_common.trial_time import TrialStart, nanoseconds
-from reference_generator.conversions import reference_from_msg
-from robot_sim_node.conversions import loop_internals_from_msg, planar_state
 
 ODOM_TYPE = names.ODOM.type
 RECORD_TYPE = names.RECORD_TYPE

@@ -34,13 +34,12 @@ from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.params import dump_params
 from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_common.records import RecordError
-from reference_generator.conversions import reference_from_msg
+from formation_common.codecs import WORLD_FRAME, planar_state, reference_from_msg
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import LATCHED_QOS, input_qos
-from robot_sim_node.conversions import WORLD_FRAME, planar_state
-from robot_sim_node.frames import yaw_to_quaternion
+from formation_common.frames import yaw_to_quaternion
 from robot_sim_node.radio import hears
 
 MARKER_TOPIC = names.TRIAL_MARKERS.name

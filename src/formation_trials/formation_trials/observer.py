@@ -41,11 +41,10 @@ from formation_common.records import RecordError
 from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
 from formation_common.trial_time import TrialStart, nanoseconds
-from formation_controller.conversions import internals_from_msg
+from formation_common.codecs import (
+    WORLD_FRAME, internals_from_msg, loop_internals_from_msg, planar_state, reference_from_msg)
 from formation_trials.periods import PeriodLog
 from formation_trials.trial_plan import expected_endpoints
-from reference_generator.conversions import reference_from_msg
-from robot_sim_node.conversions import WORLD_FRAME, loop_internals_from_msg, planar_state
 
 #: Realtime, how far past the trial's end the nodes' stamps may run (they publish
 #: until they are stopped, after the reference generator).

@@ -67,7 +67,7 @@ from formation_controller.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
 from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
 from formation_controller.simulation import progress_figures
-from formation_safety.conversions import stops_in
+from formation_common.codecs import stops_in
 from formation_safety.stops import MonitorSettings
 from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription

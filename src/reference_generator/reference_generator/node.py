@@ -1,6 +1,6 @@
 """``reference_generator``: broadcasts the common reference trajectory on ``/reference``.
 
-Each message is one record of :data:`reference_generator.conversions.REFERENCE_FIELDS`:
+Each message is one record of :data:`formation_common.codecs.REFERENCE_FIELDS`:
 q_od, its derivatives up to jerk, phi_od, u_od and their first two derivatives at
 trial time ``t``. Lockstep: one sample per ``/clock`` tick, at ``t = k * period``
 computed from the period index. Realtime: a timer samples at ``now - start``, trial
@@ -24,7 +24,7 @@ from rclpy.time import Time as RosTime
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from reference_generator.conversions import reference_to_msg
+from formation_common.codecs import reference_to_msg
 from formation_common import names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode

@@ -14,54 +14,13 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
+from formation_common.values import ReferenceSample
+
 Vector = tuple[float, float]
 
 
 class TrajectoryError(ValueError):
     """Invalid trajectory parameters, or a speed that can reach zero (Assumption 1, item 5)."""
-
-
-@dataclass(frozen=True)
-class ReferenceSample:
-    """The reference and its derivatives at one instant.
-
-    Attributes
-    ----------
-    t : float
-        Time [s].
-    x, y : float
-        Position ``q_od`` [m].
-    vx, vy : float
-        Velocity ``q_od_dot`` [m/s].
-    ax, ay : float
-        Acceleration ``q_od_ddot`` [m/s^2].
-    jx, jy : float
-        Jerk ``q_od_dddot`` [m/s^3].
-    phi : float
-        Heading ``phi_od = atan2(vy, vx)`` in (-pi, pi] [rad].
-    phi_dot, phi_ddot : float
-        First and second time derivatives of ``phi_od``.
-    u : float
-        Speed ``u_od = |q_od_dot| > 0`` [m/s].
-    u_dot, u_ddot : float
-        First and second time derivatives of ``u_od``.
-    """
-
-    t: float
-    x: float
-    y: float
-    vx: float
-    vy: float
-    ax: float
-    ay: float
-    jx: float
-    jy: float
-    phi: float
-    phi_dot: float
-    phi_ddot: float
-    u: float
-    u_dot: float
-    u_ddot: float
 
 
 class Trajectory(abc.ABC):

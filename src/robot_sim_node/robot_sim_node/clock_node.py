@@ -37,7 +37,7 @@ from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode, quiet_subscription
 from formation_common.parameters import NAMESPACE_FORMAT, Param, declare, robot_names
 from formation_common.qos import EXCHANGE_QOS
-from robot_sim_node import conversions
+from formation_common import codecs
 
 #: What a controller may command its robot with (one of them, per its output and
 #: where its torque loop runs): the robot's period is done once one is in.
@@ -108,12 +108,12 @@ class LockstepClockNode(ProjectNode):
             self._watchdog = None
 
     def _on_odom(self, rid, msg):
-        if msg.header.frame_id != conversions.WORLD_FRAME:
+        if msg.header.frame_id != codecs.WORLD_FRAME:
             self.reject(self._robots.topic(rid, names.ODOM),
                         f'odometry in frame {msg.header.frame_id[:40]!r}, not '
-                        f'{conversions.WORLD_FRAME!r}')
+                        f'{codecs.WORLD_FRAME!r}')
             return
-        t, *state = conversions.planar_state(msg)
+        t, *state = codecs.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, *state)):
             # Not a state of the trial (a stranger's, or broken): it must not count
             # towards completing a period.
@@ -143,7 +143,7 @@ class LockstepClockNode(ProjectNode):
 
     def _publish(self, k):
         msg = Clock()
-        msg.clock = conversions.stamp(k * self.period)
+        msg.clock = codecs.stamp(k * self.period)
         self._clock_pub.publish(msg)
         self._progress_ns = time.monotonic_ns()
 
@@ -216,7 +216,7 @@ class _Histories:
 
     @staticmethod
     def _header_time(msg):
-        return conversions.seconds(msg.header.stamp)
+        return codecs.seconds(msg.header.stamp)
 
     @staticmethod
     def _record_time(msg):

@@ -5,7 +5,7 @@ delivers both to robot i only while the TRUE distance (from the dynamics nodes'
 odometry, not from what the robots claim) is within i's communication radius:
 
 1. its state: the robot's odometry, bundled with the others i hears into one
-   ``radio/neighbour_states`` message (records :data:`robot_sim_node.conversions.
+   ``radio/neighbour_states`` message (records :data:`formation_common.codecs.
    STATE_FIELDS`, ascending id; ``t`` is the instant the odometry held for on the
    trial's time, :mod:`formation_common.trial_time`: in realtime each robot's stamps
    are read through where its clock stands against the relay's, and the relay relays
@@ -41,7 +41,7 @@ from formation_common.parameters import (
 from formation_common.qos import EXCHANGE_QOS, input_qos
 from formation_common.stamps import StampWindow
 from formation_common.trial_time import ClockOffset
-from robot_sim_node import conversions
+from formation_common import codecs
 from robot_sim_node.radio import RadioError, RadioLinks
 
 STATES, BROADCASTS = 0, 1
@@ -98,7 +98,7 @@ class RangeRelayNode(ProjectNode):
         # Lockstep: period -> {id: record}, per round. Realtime: the records heard,
         # newest last, per round and sender, for delayed delivery.
         self._records = [defaultdict(dict), defaultdict(dict)]
-        self._fields = [conversions.STATE_FIELDS, None]
+        self._fields = [codecs.STATE_FIELDS, None]
         self._next = [0, 0]
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
@@ -127,12 +127,12 @@ class RangeRelayNode(ProjectNode):
             self._timer = None
 
     def _on_odom(self, rid, msg):
-        if msg.header.frame_id != conversions.WORLD_FRAME:
+        if msg.header.frame_id != codecs.WORLD_FRAME:
             self.reject(self._robots.topic(rid, names.ODOM),
                         f'odometry in frame {msg.header.frame_id[:40]!r}, not '
-                        f'{conversions.WORLD_FRAME!r}')
+                        f'{codecs.WORLD_FRAME!r}')
             return
-        t, x, y, yaw, v, w = conversions.planar_state(msg)
+        t, x, y, yaw, v, w = codecs.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
             self.reject(self._robots.topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return

@@ -69,9 +69,11 @@ is noisy), and ``clock_offset_s``, added to the stamp of everything the node
 publishes (``odom`` and ``joint_states``): the robot's clock runs that far ahead of
 the other nodes'. Realtime only; lockstep time is one clock by construction.
 
-The module is over 500 lines because its three kinds of command (torques, velocity
-set points, a loop's set points), each checked in both time modes, feed one physics
-step; the physics itself is in :mod:`robot_sim_node.physics`.
+The rules between the commands and the wheels (order, bounds, freshness, the stop
+gate, the brake for good) are :class:`robot_sim_node.robot_side.RobotSide`'s, the
+object the centralized simulation runs too; the node decodes commands, hands them
+to it and applies the :class:`~robot_sim_node.robot_side.Drive` it gives to the
+physics (:mod:`robot_sim_node.physics`).
 """
 
 import sys
@@ -82,7 +84,7 @@ from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool, Float64MultiArray, String
 
-from formation_common import names
+from formation_common import codecs, names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
@@ -90,14 +92,13 @@ from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, i
 from formation_common.records import RecordError
 from formation_common.robot_loop import RobotLoopError, load_robot_loop
 from formation_common.sources import Source
-from formation_common.stamps import ahead_refusal
-from robot_sim_node import conversions, wheel_speed_loop
-from robot_sim_node.urdf import robot_urdf
+from robot_sim_node import wheel_speed_loop
 from robot_sim_node.command_guard import (
-    COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, HeldCommand, check_sanity_bound,
-    torque_refusal)
+    COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound)
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
+from robot_sim_node.robot_side import RobotSide
+from robot_sim_node.urdf import robot_urdf
 
 #: What the simulated robot takes (its ``input`` parameter).
 INPUTS = ('wheel_torque', 'velocity')
@@ -159,11 +160,8 @@ class RobotSimNode(ProjectNode):
 
     def configure(self):
         p = declare(self, self.parameters())
-        self._k = 0
-        self._command = None
         self._started = False
         self._start_ns = None
-        self._stopped_by = set()
         if p['input'] not in INPUTS:
             raise ValueError(f"input must be one of {INPUTS}, got {p['input']!r}")
         if self.mode == 'lockstep' and p['clock_offset_s'] != 0.0:
@@ -220,13 +218,8 @@ class RobotSimNode(ProjectNode):
         if self.mode == 'lockstep':
             self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS, sole=True)
         self._id = p['robot_id']
-        self._timeout_ns = p['command_timeout_periods'] * self.period * 1e9
-        # Lockstep: the last accepted command and its period (the torques, or True
-        # with a loop, which holds its set point itself).
-        self._held = HeldCommand(p['command_timeout_periods'])
-        self._received_ns = None
-        self._command_t = None
-        self._coasting = False
+        self.side = RobotSide(self.mode, self.period, self._bound, p['command_timeout_periods'],
+                              self._loop)
         for topic, qos in ((names.SAFETY_STOP.name, input_qos(self.mode, 'stop')),
                            (names.E_STOP.name, E_STOP_LISTEN_QOS)):
             # A stop is heeded in every state: it must hold when the node is activated.
@@ -255,7 +248,7 @@ class RobotSimNode(ProjectNode):
         if self.mode == 'realtime':
             # Activated again after a pause, the robot goes on from the period it
             # stopped at (its time does not count the pause).
-            self._start_ns = self.get_clock().now().nanoseconds - self._k * self._period_ns
+            self._start_ns = self.get_clock().now().nanoseconds - self.side.k * self._period_ns
             self._publish_state()
             self._timer = self.create_timer(self.period, self._tick)
 
@@ -265,18 +258,18 @@ class RobotSimNode(ProjectNode):
             self._timer = None
 
     def status_values(self):
-        values = [('period', str(self._k)),
-                  ('command timeout [s]', f'{self._timeout_ns * 1e-9:g}'),
-                  ('braking for a second publisher', str(self._braking())),
-                  ('stopped by', ', '.join(sorted(self._stopped_by)) or 'none')]
+        side = self.side
+        values = [('period', str(side.k)),
+                  ('command timeout [s]', f'{side.timeout_periods * self.period:g}'),
+                  ('braking for a second publisher', str(side.braking)),
+                  ('stopped by', ', '.join(sorted(side.stopped_by)) or 'none')]
         if self.mode == 'realtime':
-            values.append(('coasting (command stale)', str(self._coasting)))
+            values.append(('coasting (command stale)', str(side.coasting)))
         return values
 
     def parameters_changed(self, values):
         if 'command_timeout_periods' in values:
-            self._timeout_ns = values['command_timeout_periods'] * self.period * 1e9
-            self._held.timeout_periods = values['command_timeout_periods']
+            self.side.timeout_periods = values['command_timeout_periods']
 
     def _on_clock(self, msg):
         if not self._started and self._is_active():
@@ -285,29 +278,23 @@ class RobotSimNode(ProjectNode):
 
     def _on_command(self, msg):
         try:
-            t, tau_right, tau_left = conversions.torques(msg)
-        except conversions.CommandError as err:
+            t, tau_right, tau_left = codecs.torques(msg)
+        except codecs.CommandError as err:
             self.reject(self._command_topic, str(err))
             return
-        if not self._take(t):
-            return
-        refused = torque_refusal(self._bound, tau_right, tau_left)
-        if refused:
-            self._refuse_command(refused)
-            return
-        self._accept(t, (tau_right, tau_left))
+        self._take(t, (tau_right, tau_left))
 
     def _on_velocity(self, msg):
         try:
-            t, v, w = conversions.velocity_command(msg)
-        except conversions.CommandError as err:
+            t, v, w = codecs.velocity_command(msg)
+        except codecs.CommandError as err:
             self.reject(self._command_topic, str(err))
             return
-        self._take_loop_command(t, (v, w))
+        self._take(t, (v, w))
 
     def _on_loop_command(self, msg):
         try:
-            t, values = conversions.loop_command(msg, self._loop.COMMAND_FIELDS)
+            t, values = codecs.loop_command(msg, self._loop.COMMAND_FIELDS)
         except RecordError as err:
             self.reject(self._command_topic, str(err))
             return
@@ -316,137 +303,71 @@ class RobotSimNode(ProjectNode):
             self.reject(self._command_topic, f'no trial start instant heard on '
                                              f'{names.TRIAL_START.name} yet: the loop brakes')
             return
-        self._take_loop_command(t, values, at)
+        self._take(t, values, at)
 
     def _on_stop(self, topic, msg):
         """A stop (True) or its release (False) on ``topic``; each change said once."""
-        if msg.data == (topic in self._stopped_by):
-            return
-        if msg.data:
-            self._stopped_by.add(topic)
-            action = 'zero torque' if self._loop is None else 'the loop brakes v and w to zero'
-            self.get_logger().error(f'robot {self._id}: STOPPED by {topic}: {action}, whatever '
-                                    'is commanded, until it is released')
+        said = self.side.stop(topic, msg.data)
+        if said is not None:
+            self._say(*said)
+
+    def _say(self, level, text):
+        # One call per severity: rclpy refuses two severities from one call site.
+        text = f'robot {self._id}: {text}'
+        if level == 'info':
+            self.get_logger().info(text)
+        elif level == 'warning':
+            self.get_logger().warning(text)
         else:
-            self._stopped_by.discard(topic)
-            self.get_logger().warning(
-                f'robot {self._id}: {topic} released; ' + (
-                    f'still stopped by {", ".join(sorted(self._stopped_by))}' if self._stopped_by
-                    else 'commands are applied again'))
-
-    def _take_loop_command(self, t, values, at=None):
-        """A set point of stamp ``t``, given the loop at its physics time ``at`` (the
-        loop's own clock; None: ``t`` itself)."""
-        if not self._take(t):
-            return
-        try:
-            self._loop.set_command(t if at is None else at, values)
-        except RobotLoopError as err:
-            # The loop keeps the set point it had.
-            self._refuse_command(str(err))
-            return
-        self._accept(t, True)
-
-    def _braking(self):
-        """Whether a second publisher was ever seen on the command topic: from then on
-        the robot brakes, whatever it is commanded."""
-        return self._command_fqn in self.sources.state.crowded
+            self.get_logger().error(text)
 
     def second_publisher(self, found):
         if not found.source.motor:
             return super().second_publisher(found)
-        action = ('zero torque, coasting' if self._loop is None else
-                  'the loop brakes v and w to zero')
-        return f'robot {self._id} brakes ({action}) from now to the end of the trial'
+        # From now on the robot brakes, whatever it is commanded.
+        self.side.braking = True
+        return f'robot {self._id} brakes ({self.side.stale_action}) from now to the end of the trial'
 
-    def _take(self, t):
-        """Whether a command stamped ``t`` is in order (else refused, with the reason).
+    def _take(self, t, value, at=None):
+        """A command stamped ``t``, to the robot side (the loop at its physics time
+        ``at``); lockstep, the period goes on under what the robot side gives.
 
         Every command is first a look at the command topic's publishers (a count,
         cheap): a second publisher there is seen before its first command is applied.
         """
-        if not self._braking():
+        if not self.side.braking:
             self.sources.look(self._command_topic)
-        if self.mode == 'lockstep':
-            if self.period_index(t) != self._k:
-                self.reject(self._command_topic, f'command for t = {t:.3f} s, but the period '
-                                                 f'now is t = {self._k * self.period:.3f} s')
-                return False
-            return True
-        if self._command_t is not None and t < self._command_t:
-            self.reject(self._command_topic, f'stamp t = {t:.3f} s is older than the last, '
-                                             f'{self._command_t:.3f} s')
-            return False
-        ahead = self._command_t is not None and ahead_refusal(
-            t, self._command_t, (self.get_clock().now().nanoseconds - self._received_ns) * 1e-9)
-        if ahead:
-            self.reject(self._command_topic, ahead)
-            return False
-        return True
+        refused, drive = self.side.command(self._now(), t, value, at)
+        if refused:
+            self.reject(self._command_topic, refused)
+        if drive is not None and self._is_active():
+            self._advance(drive)
 
-    def _accept(self, t, command):
-        """Take ``command`` (the torques, or True: the loop took its set point) of
-        stamp ``t``: lockstep, the period goes on under it."""
-        self._command = command
-        if self.mode == 'lockstep':
-            self._held.accept(self._k, command)
-            self._step()
-        else:
-            self._command_t = t
-            self._received_ns = self.get_clock().now().nanoseconds
-
-    def _refuse_command(self, reason):
-        """Refuse a command in order but unusable; lockstep, the period goes on under
-        the last accepted command (or the stale-command action), as the centralized
-        simulation runs it. Realtime, the timer goes on applying the last accepted one
-        until it is stale."""
-        if self.mode != 'lockstep':
-            self.reject(self._command_topic, f'{reason}; the last accepted command holds '
-                                             'while fresh')
-            return
-        held = self._held.at(self._k)
-        action = ('the last accepted command holds' if held is not None else
-                  'no fresh command: zero torque' if self._loop is None else
-                  'no fresh command: the loop brakes')
-        self.reject(self._command_topic, f'{reason}; {action}')
-        self._command = held if held is not None else (
-            (0.0, 0.0) if self._loop is None else False)
-        self._step()
-
-    def _step(self):
-        """Lockstep: the current period under its command, once that has come (or
-        braking, see :meth:`_braking`)."""
-        if not self._is_active() or self._command is None:
-            return
-        command = self._command
-        self._command = None
-        if self._braking():
-            command = (0.0, 0.0) if self._loop is None else False
-        self._advance(command)
+    def _now(self):
+        """The node's clock [s], what the robot side times commands by."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def _tick(self):
         """Realtime: every period due by now, under the command the robot has."""
         if not self._is_active():
             return
         due = (self.get_clock().now().nanoseconds - self._start_ns) // self._period_ns
-        command = self._realtime_command()
-        while self._k < due and self._advance(command):
+        drive, said = self.side.drive(self._now())
+        if said is not None:
+            self._say(*said)
+        while self.side.k < due and self._advance(drive):
             pass
 
-    def _advance(self, command):
-        """One period of physics under ``command``; False if the physics stopped."""
-        t = self._k * self.period
-        if self._stopped_by:
-            # Here, so both modes and every kind of command give way to it alike.
-            command = (0.0, 0.0) if self._loop is None else False
+    def _advance(self, drive):
+        """One period of physics under ``drive``; False if the physics stopped."""
+        t = self.side.k * self.period
         try:
-            if self._loop is None:
-                tau_right, tau_left = command
+            if drive.loop is None:
+                tau_right, tau_left = drive.torques
                 self._plant.step(tau_right, tau_left, self.period, self._substeps)
             else:
                 internals = self._loop.internals()
-                torques = self._loop.torques if command else self._loop.brake
-                tau_right, tau_left = self._plant.step_with_loop(torques, t, self.period,
+                tau_right, tau_left = self._plant.step_with_loop(drive.loop, t, self.period,
                                                                  self._substeps)
         except (PhysicsError, RobotLoopError) as err:
             self.get_logger().error(f'robot {self._id}: physics stopped at '
@@ -454,36 +375,17 @@ class RobotSimNode(ProjectNode):
             return False
         if self._loop_internals is not None:
             self._publish_loop_internals(tau_right, tau_left, internals)
-        self._k += 1
+        self.side.advanced()
         self._publish_state(tau_right, tau_left)
         return True
-
-    def _realtime_command(self):
-        """The command to apply now: the latest if fresh, else zero torque (or, with a
-        loop, False: brake)."""
-        fresh = (self._received_ns is not None and
-                 self.get_clock().now().nanoseconds - self._received_ns <= self._timeout_ns)
-        if fresh == self._coasting and self._received_ns is not None:
-            if fresh:
-                self.get_logger().info(f'robot {self._id}: commands fresh again')
-            else:
-                action = ('zero torque, coasting' if self._loop is None else
-                          'the loop brakes v and w to zero')
-                self.get_logger().warning(
-                    f'robot {self._id}: no command for {self._timeout_ns * 1e-9:.3f} s: {action}')
-            self._coasting = not fresh
-        applied = fresh and not self._braking()
-        if self._loop is not None:
-            return applied
-        return self._command if applied else (0.0, 0.0)
 
     def _publish_loop_internals(self, tau_right, tau_left, internals):
         """The loop's record of the current period, on the trial's time (none before
         its start instant is heard)."""
-        t = self._trial_time(self._k)
+        t = self._trial_time(self.side.k)
         if t is not None:
             self._loop_internals.publish(
-                conversions.loop_internals_msg(t, tau_right, tau_left, internals))
+                codecs.loop_internals_msg(t, tau_right, tau_left, internals))
 
     def _physics_time(self, t):
         """The physics time [s] (``k * period`` at period k) of trial time ``t`` [s]:
@@ -505,8 +407,8 @@ class RobotSimNode(ProjectNode):
         """The header stamp of the current period's state: its instant on this node's
         ROS clock (realtime: plus ``clock_offset_s``; lockstep: ``k * period`` of /clock)."""
         if self.mode == 'lockstep':
-            return self._k * self.period
-        return conversions.time_of_ns(self._start_ns + self._k * self._period_ns
+            return self.side.k * self.period
+        return codecs.time_of_ns(self._start_ns + self.side.k * self._period_ns
                                       + self._clock_offset_ns)
 
     def _publish_state(self, tau_right=0.0, tau_left=0.0):
@@ -514,8 +416,8 @@ class RobotSimNode(ProjectNode):
         st = plant.state
         t = self._stamp()
         x, y, phi, v, w = self._noise.measure(st.x, st.y, st.phi, plant.v, plant.w)
-        self._odom.publish(conversions.odometry(t, self._ns, x, y, phi, v, w))
-        self._wheels.publish(conversions.wheel_states(t, plant.wheel_angles, st.omega_right,
+        self._odom.publish(codecs.odometry(t, self._ns, x, y, phi, v, w))
+        self._wheels.publish(codecs.wheel_states(t, plant.wheel_angles, st.omega_right,
                                                       st.omega_left, tau_right, tau_left))
 
     def _is_active(self):

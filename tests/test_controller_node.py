@@ -1,0 +1,93 @@
+"""The controller node in one process, driven by a deterministic harness: its
+callbacks are handed the messages a trial sends, its publishers record what it
+sends. The node only converts: what it publishes is what its runtime, fed the same
+events directly, returns; and a stop and a recovery (two log severities in a row)
+leave it running."""
+
+import dataclasses
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from formation_common import codecs
+from formation_controller.node import FormationControllerNode
+from formation_controller.runtime import Broadcast, Internals, WheelCommand
+from formation_controller.scenario import load_scenario
+from formation_trials.params import node_params
+from trial_checks import ROOT, runtimes, start_state
+
+CONTROLLER = '/robot_1/formation_controller'
+
+
+@pytest.fixture
+def swap4():
+    return load_scenario(ROOT / 'scenarios' / 'swap4.yaml')
+
+
+@pytest.fixture
+def node(swap4):
+    """Robot 1's controller, lockstep, configured and active, with every publish
+    recorded as ``(topic, msg)`` in ``node.sent``."""
+    context = Context()
+    rclpy.init(context=context, args=['--ros-args', '-r', '__ns:=/robot_1'])
+    overrides = [Parameter(name, value=value)
+                 for name, value in node_params(swap4, mode='lockstep')[CONTROLLER].items()
+                 if name != 'use_sim_time']
+    controller = FormationControllerNode(context=context, parameter_overrides=overrides)
+    controller.trigger_configure()
+    controller.trigger_activate()
+    assert controller.lifecycle_state == 'active'
+    controller.sent = []
+    for publisher in controller.publishers:
+        publisher.publish = (lambda msg, topic=publisher.topic_name:
+                             controller.sent.append((topic, msg)))
+    yield controller
+    controller.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def feed_period(node, swap4, k, heard):
+    """Period ``k`` of robot 1 as the relay and the others send it: its odometry, the
+    reference, the relayed states ``heard`` (``[(id, RobotState)]``), no broadcasts."""
+    t = k * 0.01
+    own = start_state(swap4.robots[0])
+    node._on_odom(codecs.odometry(t, '/robot_1', own.x, own.y, own.phi, own.v, own.w))
+    node._on_reference(codecs.reference_to_msg(swap4.reference.sample(t)))
+    node._on_states(codecs.pack_records(codecs.STATE_FIELDS, [
+        (t, j, s.x, s.y, s.phi, s.v, s.w) for j, s in heard]))
+    node._on_broadcasts(codecs.pack_records(codecs.BROADCAST_FIELDS, []))
+
+
+def test_the_node_publishes_what_its_runtime_returns(node, swap4):
+    feed_period(node, swap4, 0, [])
+    topics = [topic for topic, _ in node.sent]
+    assert topics == ['/robot_1/radio/broadcast', '/robot_1/cmd_wheel_torque',
+                      '/robot_1/internals']
+    runtime, _ = runtimes(swap4)
+    own = start_state(swap4.robots[0])
+    # The state the node decoded: its heading went through the odometry's quaternion.
+    own = dataclasses.replace(own, phi=codecs.planar_state(codecs.odometry(
+        0.0, '/robot_1', own.x, own.y, own.phi, own.v, own.w))[3])
+    runtime.handle(0.0, 'own', (0.0, own))
+    runtime.handle(0.0, 'reference', (0.0, swap4.reference.sample(0.0)))
+    broadcast, = runtime.handle(0.0, 'states', [])
+    command, internals = runtime.handle(0.0, 'broadcasts', [])
+    assert isinstance(broadcast, Broadcast) and isinstance(command, WheelCommand)
+    assert isinstance(internals, Internals)
+    _, sent_broadcast = node.sent[0]
+    assert list(sent_broadcast.data) == list(codecs.broadcast_msg(
+        0.0, own, broadcast.reference, broadcast.shared).data)
+    assert codecs.torques(node.sent[1][1])[1:] == (command.tau_right, command.tau_left)
+
+
+def test_a_stop_and_the_recovery_leave_the_node_running(node, swap4):
+    own = start_state(swap4.robots[0])
+    touching = dataclasses.replace(own, x=own.x + 0.5 * swap4.pair(1, 2).a)
+    feed_period(node, swap4, 0, [(2, touching)])   # error: a neighbour within a_ij
+    feed_period(node, swap4, 1, [])                # info: the law runs again
+    feed_period(node, swap4, 2, [(2, touching)])   # error again
+    commands = [msg for topic, msg in node.sent if topic == '/robot_1/cmd_wheel_torque']
+    assert len(commands) == 3 and node.runtime.k == 3
+    assert node.runtime.stopped_reason == 'safety violation'
