@@ -300,8 +300,8 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     centralized simulation run with the same control period, through the crossing and
     most of the way in (that the centralized run converges is tests/test_simulation.py's);
     no collision."""
-    # 20 ms halves the wall time of 10 ms; 60 s covers the crossing (within the first 40 s).
-    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=60.0)
+    # 20 ms halves the wall time of 10 ms; 40 s covers the crossing.
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=40.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)

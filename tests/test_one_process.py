@@ -54,17 +54,18 @@ def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_p
     assert largest_difference(out, simulate(load_scenario(path)), tmp_path) <= 1e-6
 
 
-def test_one_process_lockstep_8_robots_20s_equals_centralized_simulation(ros_processes, tmp_path):
-    """Every node of an 8-robot trial in one process, 20 s: every position at every
-    sample within 1e-6 m of the centralized simulation (measured: 0.0)."""
-    path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=20.0)
+def test_one_process_lockstep_8_robots_equals_centralized_simulation(ros_processes, tmp_path):
+    """Every node of an 8-robot trial in one process, 8 s (the layout is what is
+    tested; the law's equality over long runs is the per-node tests'): every position
+    at every sample within 1e-6 m of the centralized simulation (measured: 0.0)."""
+    path = scenario_file(tmp_path, 'wedge8_figure_eight', duration_s=8.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', '--no-bag', '--processes', 'one', timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '1 processes' in result.stderr
     worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
-    print(f'\none process, 8 robots, 20 s: largest position difference {worst:.3g} m')
+    print(f'\none process, 8 robots, 8 s: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     provenance = yaml.safe_load((out / 'provenance.json').read_text())
     assert provenance['process_layout'] == 'one' and provenance['processes'] == 1

@@ -22,6 +22,7 @@ from formation_common.codecs import (
     internals_from_msg, odometry, planar_state, reference_to_msg, seconds)
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
+from formation_trials.metrics import compute_metrics
 from formation_trials.lifecycle_client import TransitionFailed, change_states
 from test_distributed import start_robot_1
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, refusals,
@@ -40,24 +41,32 @@ def velocity_swap4(directory, duration_s, control_period_s):
     return path
 
 
+def test_velocity_controlled_robots_cross_swap4_without_collision_and_converge(tmp_path):
+    """Centralized, 60 s: the limited alpha_v, alpha_w into each robot's wheel-speed
+    loop carry the formation through the swap without collision to its slots."""
+    trace = simulate(load_scenario(velocity_swap4(tmp_path, 60.0, 0.02)))
+    metrics = compute_metrics(trace)
+    assert metrics['diverged'] is False
+    assert metrics['collisions'] == 0 and metrics['min_clearance_m'] > 1.4
+    assert metrics['final_position_error_m'] < 0.1
+
+
 @pytest.mark.slow
-def test_velocity_output_drives_velocity_controlled_robots_through_swap4(ros_processes, tmp_path):
-    """Lockstep, every node its own process: the controllers' TwistStamped set points
-    drive the dynamics nodes' wheel-speed loops through the swap without collision
-    to convergence, the same bits as the centralized simulation (whose odometry has
-    no noise and no offset: the nodes' defaults change nothing)."""
-    path = velocity_swap4(tmp_path, 60.0, 0.02)
+def test_velocity_output_drives_velocity_controlled_robots_as_the_centralized_run(
+        ros_processes, tmp_path):
+    """Lockstep, every node its own process, 15 s into the swap: the controllers'
+    TwistStamped set points drive the dynamics nodes' wheel-speed loops to the same bits
+    as the centralized simulation (whose odometry has no noise and no offset: the nodes'
+    defaults change nothing); both run the same controller runtime and robot side, so
+    what this shows is the velocity messages and their path."""
+    path = velocity_swap4(tmp_path, 15.0, 0.02)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
     assert result.returncode == 0, result.stderr[-3000:]
     worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
-    metrics = yaml.safe_load((out / 'metrics.json').read_text())
-    print(f'\nvelocity swap4 lockstep: min clearance {metrics["min_clearance_m"]:.3f} m, final '
-          f'error {metrics["final_position_error_m"]:.4f} m at 60 s; vs centralized {worst:.3g} m')
+    print(f'\nvelocity swap4 lockstep vs centralized: {worst:.3g} m')
     assert worst == 0.0
-    assert metrics['collisions'] == 0 and metrics['min_clearance_m'] > 1.4
-    assert metrics['final_position_error_m'] < 0.1
     params = yaml.safe_load((out / 'params.yaml').read_text())
     assert params['/robot_3/robot_sim']['ros__parameters']['input'] == 'velocity'
     assert params['/robot_3/formation_controller']['ros__parameters']['output'] == 'velocity'

@@ -85,14 +85,16 @@ def test_ctrl_c_keeps_every_finished_run_and_resume_completes_the_study(tmp_path
     """SIGINT to the whole process group, as a terminal's Ctrl-C: exit 130, the
     journal holds whole rows only, and --resume ends with the runs.csv of a study
     that was never interrupted."""
-    # 10 s runs: the 24 of 4 s each had all ended, under load, before the signal came.
     spec = write_study(tmp_path, seeds={'runs_per_cell': 12},
-                       scenario_overrides={'duration_s': 10.0, 'control_period_s': 0.02})
+                       scenario_overrides={'duration_s': 4.0, 'control_period_s': 0.02})
     out = tmp_path / 'out'
     command = [sys.executable, '-m', 'formation_studies.programs.study', str(spec), '--out',
                str(out), '--workers', '2', '--quiet']
+    # SIGINT as a terminal leaves it: a suite started in the background (`cmd &`) hands
+    # its children SIGINT ignored, and Python then never raises KeyboardInterrupt.
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     journal = out / JOURNAL
     deadline = time.monotonic() + 50
     while time.monotonic() < deadline and proc.poll() is None:
