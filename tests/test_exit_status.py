@@ -23,7 +23,8 @@ DIVERGED = {'robot': 1, 't_s': 2.0, 'reason': 'speed'}
     (TrialOutcome(stops={'robot_1': 'clearance 0.1 m'}), EXIT_UNSAFE),
     (TrialOutcome(unsafe='second publisher'), EXIT_UNSAFE),
     (TrialOutcome(died=('robot_2/robot_sim',), collisions=3), EXIT_FAILURE),
-    (TrialOutcome(unclean_stop=True, diverged=DIVERGED), EXIT_FAILURE),
+    (TrialOutcome(unclean_stop=True), EXIT_FAILURE),
+    (TrialOutcome(unclean_stop=True, diverged=DIVERGED), EXIT_UNSAFE),
     (TrialOutcome(failure='stalled at t = 1.0 s', collisions=1), EXIT_FAILURE),
     (TrialOutcome(interrupted=True, failure='stalled'), EXIT_INTERRUPTED),
 ])

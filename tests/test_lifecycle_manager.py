@@ -7,6 +7,7 @@ import math
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.srv import GetState
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
@@ -185,6 +186,12 @@ def test_a_missing_node_is_named_and_a_second_startup_does_the_rest(ros_processe
     assert not active and message.startswith('/robot_2/robot_sim could not say its state')
 
     start_container(ros_processes, params, [2], ())
+    # Once robot 2's nodes answer: under load their process took longer to come up
+    # than the manager's 3 s per transition, and the startup found no answer.
+    for fqn in (names.robot_node(2, names.SIM_NODE), names.robot_node(2, names.CONTROLLER_NODE)):
+        client = node.create_client(GetState, f'{fqn}/get_state')
+        assert client.wait_for_service(timeout_sec=60.0), fqn
+        node.destroy_client(client)
     assert call(node, executor, 'startup') == (
         True, 'startup: configure 11, activate 11; nodes active')
     assert spin_until(executor, watch.finished, 45.0), f'clock at {watch.clock}'

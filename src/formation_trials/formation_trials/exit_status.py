@@ -9,12 +9,15 @@ The statuses, strongest first (the first that applies is the status):
 
 - 130 (:data:`EXIT_INTERRUPTED`): told to stop (SIGINT, SIGTERM).
 - 3 (:data:`EXIT_FAILURE`): the trial could not run as planned: a node that could
-  not start or be configured, a stalled lockstep exchange, a process that died,
-  or one that ended badly when stopped. What it recorded is then not a result of
-  the scenario, whatever it shows.
+  not start or be configured, a stalled lockstep exchange, a process that died
+  while it ran. What it recorded is then not a result of the scenario, whatever it
+  shows.
 - 1 (:data:`EXIT_UNSAFE`): it ran, and the result is not a safe run of the law: a
   divergence, a collision in the metrics, a robot the collision monitor or the
   e-stop stopped, or a second publisher on a robot's command topic.
+- 3 again for a run that was otherwise clean but whose processes did not all end
+  cleanly when stopped (one killed after its grace period, or a non-zero exit):
+  the trial's record is whole, so an unsafe result still says 1.
 - 0 (:data:`EXIT_OK`): none of these.
 
 2 (:data:`EXIT_SCENARIO`) is the command line's, for a scenario, output directory
@@ -40,7 +43,7 @@ class TrialOutcome:
     died : tuple of str
         Realtime: processes that died while the trial went on.
     unclean_stop : bool
-        A process ended with a non-zero code when stopped.
+        A process ended with a non-zero code when stopped (or had to be killed).
     diverged : dict or None
         The first divergence (robot, time, reason).
     unsafe : str or None
@@ -65,11 +68,11 @@ def exit_status(outcome: TrialOutcome) -> int:
     """The exit status of a trial with ``outcome`` (the module docstring's order)."""
     if outcome.interrupted:
         return EXIT_INTERRUPTED
-    if outcome.failure is not None or outcome.died or outcome.unclean_stop:
+    if outcome.failure is not None or outcome.died:
         return EXIT_FAILURE
     if outcome.diverged or outcome.unsafe is not None or outcome.stops or outcome.collisions:
         return EXIT_UNSAFE
-    return EXIT_OK
+    return EXIT_FAILURE if outcome.unclean_stop else EXIT_OK
 
 
 def finished(status: int) -> bool:
