@@ -1,0 +1,83 @@
+"""The dynamics node in one process, driven by a deterministic harness: its callbacks
+are handed the messages a lockstep trial sends, its publishers record what it sends.
+Each wheel command steps its physics by one period under what its robot side gives
+(the same bits as the physics stepped directly), and an e-stop makes the next
+period's torque zero until it is released."""
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool
+
+from formation_common import codecs
+from formation_controller.scenario import load_scenario
+from formation_trials.params import node_params
+from robot_sim_node.physics import RobotPhysics
+from robot_sim_node.sim_node import RobotSimNode
+from trial_checks import ROOT
+
+SIM = '/robot_1/robot_sim'
+PERIOD = 0.01
+
+
+@pytest.fixture
+def swap4():
+    return load_scenario(ROOT / 'scenarios' / 'swap4.yaml')
+
+
+@pytest.fixture
+def node(swap4):
+    """Robot 1's dynamics node, lockstep, configured and active, every publish recorded
+    as ``(topic, msg)`` in ``node.sent``."""
+    context = Context()
+    rclpy.init(context=context, args=['--ros-args', '-r', '__ns:=/robot_1'])
+    overrides = [Parameter(name, value=value)
+                 for name, value in node_params(swap4, mode='lockstep')[SIM].items()
+                 if name != 'use_sim_time']
+    sim = RobotSimNode(context=context, parameter_overrides=overrides)
+    sim.trigger_configure()
+    sim.trigger_activate()
+    assert sim.lifecycle_state == 'active'
+    sim.sent = []
+    for publisher in sim.publishers:
+        publisher.publish = lambda msg, topic=publisher.topic_name: sim.sent.append((topic, msg))
+    sim._on_clock(Clock())
+    yield sim
+    sim.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def states(node):
+    return [codecs.planar_state(msg) for topic, msg in node.sent if topic == '/robot_1/odom']
+
+
+def efforts(node):
+    return [tuple(msg.effort) for topic, msg in node.sent if topic == '/robot_1/joint_states']
+
+
+def test_each_command_steps_the_physics_one_period_as_the_physics_alone(node, swap4):
+    spec = swap4.robot(1)
+    plant = RobotPhysics(spec.physical, *spec.initial_pose)
+    for k, torques in enumerate([(5.0, 3.0), (4.0, -2.0), (0.0, 1.0)]):
+        node._on_command(codecs.wheel_command(k * PERIOD, *torques))
+        plant.step(*torques, PERIOD, swap4.substeps)
+        _, x, y, _, v, w = states(node)[-1]
+        assert (x, y, v, w) == (plant.state.x, plant.state.y, plant.v, plant.w)
+    assert node.side.k == 3 and len(states(node)) == 4   # period 0's state, then three
+
+
+def test_an_e_stop_zeroes_the_next_periods_torque_until_it_is_released(node):
+    node._on_command(codecs.wheel_command(0.0, 5.0, 5.0))
+    node._on_stop('/e_stop', Bool(data=True))
+    node._on_command(codecs.wheel_command(PERIOD, 5.0, 5.0))
+    node._on_stop('/e_stop', Bool(data=False))
+    node._on_command(codecs.wheel_command(2 * PERIOD, 5.0, 5.0))
+    assert efforts(node)[1:] == [(5.0, 5.0), (0.0, 0.0), (5.0, 5.0)]
+
+
+def test_a_command_for_another_period_is_refused_and_does_not_step(node):
+    node._on_command(codecs.wheel_command(5 * PERIOD, 5.0, 5.0))
+    assert node.side.k == 0 and len(states(node)) == 1
+    assert node.rejected
