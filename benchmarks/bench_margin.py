@@ -21,7 +21,7 @@ from pathlib import Path
 
 import yaml
 
-from formation_trials.metrics import compute_metrics
+from formation_controller.metrics import compute_metrics
 from formation_controller.scenario import parse_scenario
 from formation_controller.simulation import make_radio, simulate
 

@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from formation_trials.metrics import compute_metrics
+from formation_controller.metrics import compute_metrics
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import make_radio, simulate
 

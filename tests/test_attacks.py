@@ -30,8 +30,9 @@ from formation_common.codecs import (
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
 from formation_trials.lifecycle_client import change_states
-from formation_trials.metrics import compute_metrics
-from formation_trials.outputs import read_samples_csv, write_metrics_json, write_samples_csv
+from formation_controller.metrics import compute_metrics
+from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_trials.outputs import write_metrics_json
 from formation_trials.recorder import STILL_PUBLISHING_KEY
 from test_distributed import start_robot_1
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, largest_difference, latest_status,

@@ -24,8 +24,8 @@ from std_msgs.msg import Float64MultiArray
 from formation_common.codecs import (
     BROADCAST_FIELDS, INTERNAL_FIELDS, STATE_FIELDS, WHEELS, odometry, reference_to_msg)
 from formation_trials.analyze import analyse_source
-from formation_trials.metrics import compute_metrics
-from formation_trials.outputs import read_samples_csv
+from formation_controller.metrics import compute_metrics
+from formation_controller.samples import read_samples_csv
 from formation_trials.params import write_params_file
 from formation_trials import lifecycle_client
 from formation_trials.lifecycle_client import TransitionFailed, change_states, get_states

@@ -1,10 +1,12 @@
 """The layout rules: every package built from the workspace, dependencies one way,
 every import declared in package.xml, topic names spelled only in
 formation_common.names, no module over 500 lines without a reason (src/ and
-benchmarks/ alike), and the core of the project free of ROS."""
+benchmarks/ alike), the core of the project free of ROS, and the studies loading
+neither ROS nor the runner's package."""
 
 import ast
 import importlib
+import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -164,11 +166,33 @@ def test_trials_declare_the_message_packages_of_every_topic():
     assert kinds <= declared, f'formation_trials/package.xml lacks {sorted(kinds - declared)}'
 
 
+#: Project packages a package runs as programs rather than imports: the studies'
+#: ``--distributed`` and ``--live`` trials are ``formation_trials.programs.run``
+#: processes (formation_studies.trials).
+RUN_ONLY = {'formation_studies': {'formation_trials'}}
+
+
 @pytest.mark.parametrize('package', PACKAGES)
 def test_package_xml_declares_no_project_package_it_does_not_import(package):
     declared, _ = package_xml(package)
-    unused = (declared & set(PACKAGES)) - set(needed_keys(package))
+    unused = (declared & set(PACKAGES)) - set(needed_keys(package)) - RUN_ONLY.get(package, set())
     assert not unused, f'{package}/package.xml declares project packages it does not import'
+
+
+def test_the_studies_import_neither_ros_nor_the_runner():
+    """Every module of formation_studies, imported in a fresh interpreter, loads no
+    rclpy, no message package and no module of the runner's package."""
+    modules = sorted(name for name, (owner, _) in MODULES.items()
+                     if owner == 'formation_studies')
+    code = ('import importlib, sys\n'
+            f'for name in {modules!r}:\n'
+            '    importlib.import_module(name)\n'
+            'print("\\n".join(sorted(sys.modules)))')
+    loaded = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            timeout=120, check=True).stdout.split()
+    wrong = [name for name in loaded
+             if is_ros(name.split('.')[0]) or name.split('.')[0] == 'formation_trials']
+    assert not wrong, 'formation_studies loads these'
 
 
 def topic_names():

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from formation_trials.container import robot_id_list
-from formation_trials.metrics import compute_metrics
+from formation_controller.metrics import compute_metrics
 from formation_trials.params import write_params_file
 from formation_trials.processes import trial_nodes
 from formation_controller.scenario import load_scenario

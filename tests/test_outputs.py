@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from formation_trials import outputs
-from formation_trials.metrics import compute_metrics, wrap_angle
-from formation_trials.outputs import (read_samples_csv, write_metrics_json, write_provenance,
-                                      write_samples_csv)
+from formation_controller.metrics import compute_metrics, wrap_angle
+from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_trials.outputs import write_metrics_json, write_provenance
 from trial_checks import PERIODS, make_trace
 
 

@@ -22,7 +22,7 @@ from formation_common.codecs import (
     internals_from_msg, odometry, planar_state, reference_to_msg, seconds)
 from formation_controller.scenario import load_scenario
 from formation_controller.simulation import simulate
-from formation_trials.metrics import compute_metrics
+from formation_controller.metrics import compute_metrics
 from formation_trials.lifecycle_client import TransitionFailed, change_states
 from test_distributed import start_robot_1
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, refusals,

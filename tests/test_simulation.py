@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from formation_trials.metrics import compute_metrics
+from formation_controller.metrics import compute_metrics
 from formation_controller.robot_loop import SET_POINT_BOUNDS
 from formation_controller.scenario import load_scenario, parse_scenario
 from formation_controller.simulation import make_radio, simulate

@@ -26,7 +26,7 @@ from formation_controller.scenario import ScenarioError, load_scenario, parse_sc
 from formation_controller.simulation import make_controllers, make_memories, simulate
 from formation_controller.trace import Trace
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings
-from formation_trials.outputs import read_samples_csv, write_samples_csv
+from formation_controller.samples import read_samples_csv, write_samples_csv
 from formation_trials.trial_figures import links
 
 ROOT = Path(__file__).resolve().parents[1]

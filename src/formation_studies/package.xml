@@ -9,6 +9,7 @@
 
   <exec_depend>formation_common</exec_depend>
   <exec_depend>formation_controller</exec_depend>
+  <!-- Run, not imported: the distributed and live trials of a study are its trial program. -->
   <exec_depend>formation_trials</exec_depend>
   <exec_depend>reference_generator</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

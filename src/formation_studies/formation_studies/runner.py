@@ -3,7 +3,7 @@ it finishes.
 
 A run parses its scenario, simulates it centrally
 (:func:`formation_controller.simulation.simulate`) with the cell's radio and the
-seed's loss draws, and turns :func:`formation_trials.metrics.compute_metrics` into
+seed's loss draws, and turns :func:`formation_controller.metrics.compute_metrics` into
 one flat row. The rows go, in the order runs finish, one JSON line each, into the
 study's journal (``runs.jsonl``), flushed and synced before the next is taken, so
 an interrupted study loses no finished run and ``--resume`` skips them.
@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from formation_controller.scenario import parse_scenario
 from formation_controller.simulation import make_radio, simulate
-from formation_trials.metrics import compute_metrics
+from formation_controller.metrics import compute_metrics
 
 #: The journal of finished runs in a study directory.
 JOURNAL = 'runs.jsonl'

@@ -22,8 +22,8 @@ import yaml
 
 from formation_controller.scenario import parse_scenario
 from formation_controller.simulation import make_radio, simulate
-from formation_trials.metrics import sample_rows
-from formation_trials.outputs import read_samples_csv
+from formation_controller.metrics import sample_rows
+from formation_controller.samples import read_samples_csv
 
 #: The journal of finished trials in a study directory.
 TRIALS_JOURNAL = 'trials.jsonl'

@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from formation_trials.outputs import read_samples_csv
+from formation_controller.samples import read_samples_csv
 from formation_controller.scenario import ScenarioError, load_scenario
 
 #: Rows of the table: (label, path into metrics.json).

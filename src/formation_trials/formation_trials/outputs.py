@@ -1,11 +1,8 @@
-"""Files a trial leaves behind: ``samples.csv``, ``metrics.json``, ``provenance.json``.
-
-``samples.csv`` is the common ground for comparing runs (centralized against
-distributed, one commit against another), so it is written to round-trip exactly.
-Nothing here imports rclpy or ROS message types.
+"""Files a trial leaves behind: ``samples.csv`` (:mod:`formation_controller.samples`),
+``metrics.json``, ``provenance.json`` and the plots. Nothing here imports rclpy or ROS
+message types.
 """
 
-import csv
 import datetime
 import importlib.metadata
 import json
@@ -17,10 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from formation_controller.trace import Trace
-from formation_trials.metrics import SAMPLE_COLUMNS, compute_metrics, sample_rows
+from formation_controller.metrics import compute_metrics
+from formation_controller.samples import write_samples_csv
 from formation_trials.plots import write_plots
 
 #: Where git is asked for the project commit: the checkout this module lives in.
@@ -31,67 +26,6 @@ _PROJECT_PACKAGES = ('formation_common', 'reference_generator', 'robot_sim_node'
 # rclpy is looked up by both names: the ros-jazzy-rclpy wheel is what the venv pins,
 # while the rclpy metadata it ships carries the upstream package.xml version.
 _DEPENDENCIES = ('numpy', 'matplotlib', 'PyYAML', 'rclpy', 'ros-jazzy-rclpy')
-
-
-def write_samples_csv(trace: Trace, path) -> None:
-    """Write ``samples.csv``: one row per robot per sampled period.
-
-    Columns are :data:`~.metrics.SAMPLE_COLUMNS` (``t,id,x,y,yaw,v,w,x_ref,y_ref``), SI
-    units, yaw wrapped to (-pi, pi]. Floats are written with ``repr``, the shortest
-    text that reads back as the same double, so the file round-trips exactly.
-
-    Parameters
-    ----------
-    trace : Trace
-        The trial; sampled as :func:`~.metrics.sample_indices` says.
-    path : str or Path
-        File to write (overwritten).
-
-    Raises
-    ------
-    ValueError
-        If a sampled value is not finite.
-    """
-    with open(path, 'w', newline='', encoding='utf-8') as stream:
-        writer = csv.writer(stream, lineterminator='\n')
-        writer.writerow(SAMPLE_COLUMNS)
-        for row in sample_rows(trace):
-            writer.writerow([repr(row[name]) for name in SAMPLE_COLUMNS])
-
-
-def read_samples_csv(path) -> dict[int, dict[str, np.ndarray]]:
-    """Read a ``samples.csv`` back, grouped by robot.
-
-    Parameters
-    ----------
-    path : str or Path
-        File written by :func:`write_samples_csv`.
-
-    Returns
-    -------
-    dict
-        ``{robot_id: {column: ndarray}}`` for every column but ``id``, rows in file
-        order (ascending time).
-
-    Raises
-    ------
-    ValueError
-        If the header is not exactly the expected one.
-    """
-    with open(path, newline='', encoding='utf-8') as stream:
-        reader = csv.reader(stream)
-        header = tuple(next(reader, ()))
-        if header != SAMPLE_COLUMNS:
-            raise ValueError(f'{path}: header {",".join(header)!r} is not '
-                             f'{",".join(SAMPLE_COLUMNS)!r}')
-        columns = {}
-        for line in reader:
-            values = dict(zip(header, line))
-            robot = columns.setdefault(int(values['id']), {name: [] for name in header if name != 'id'})
-            for name, column in robot.items():
-                column.append(float(values[name]))
-    return {robot_id: {name: np.array(column, dtype=float) for name, column in robot.items()}
-            for robot_id, robot in columns.items()}
 
 
 def write_metrics_json(metrics: dict, path) -> None:

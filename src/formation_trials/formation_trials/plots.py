@@ -14,8 +14,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
-from .metrics import (CONVERGENCE_THRESHOLD_M, convergence_time, heading_errors,
-                      pairwise_clearance, position_errors)
+from formation_controller.metrics import (
+    CONVERGENCE_THRESHOLD_M, convergence_time, heading_errors, pairwise_clearance,
+    position_errors)
 from formation_controller.trace import Trace
 
 #: Points per line above which time series are thinned for plotting.
