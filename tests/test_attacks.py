@@ -158,8 +158,9 @@ def test_a_torque_beyond_the_sanity_bound_never_reaches_a_running_robot(ros_proc
     node, executor, heard = robot_1_dynamics(ros_processes, ros_node, tmp_path, 'realtime')
     huge = [wheel_command(0.0, 2.19e16, 1.0), wheel_command(0.0, 5.0, -1e7)] * 10
     publisher = play(node, executor, JointState, '/robot_1/cmd_wheel_torque', huge, 0.05)
+    # The count comes with the 1 Hz status: 5 s was too short twice under load.
     assert spin_until(executor, lambda: refusals(heard['diagnostics'], '/robot_1/robot_sim',
-                                                 'cmd_wheel_torque') == 20, 5.0)
+                                                 'cmd_wheel_torque') == 20, 15.0)
     assert len(heard['odom']) > 10
     assert all(v == 0.0 and w == 0.0 for *_, v, w in heard['odom'])
     assert all(effort == (0.0, 0.0) for _, effort in heard['wheels'])

@@ -77,7 +77,11 @@ def run_nodes(make_nodes, args=None, start=None):
 
     The entry point of every executable: SIGINT or SIGTERM ends it with status 0
     (:func:`init_with_stop_flag`: the signals only raise a flag that the spin loop
-    checks; SIGUSR1 prints the Python stacks).
+    checks; SIGUSR1 prints the Python stacks). Once its nodes are destroyed and
+    rclpy is shut down, the process ends there (:func:`end_process`): the
+    interpreter's own finalization, whose garbage collection of what rclpy leaves
+    hung processes for good after SIGINT (three times in the suite runs of
+    2026-12-22, each then killed by the runner), is skipped.
     ``make_nodes`` runs after ``rclpy.init(args)``, so every node it creates takes
     its parameters from the same ``--ros-args`` (a params file keyed by fully
     qualified names serves nodes in different namespaces alike). ``start``, if
@@ -110,4 +114,13 @@ def run_nodes(make_nodes, args=None, start=None):
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-    return status
+    end_process(status)
+
+
+def end_process(status):
+    """End the process at once with ``status``, its output flushed (no atexit
+    handlers or finalizers run: everything the nodes hold was closed when they
+    were destroyed)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
