@@ -7,16 +7,12 @@ leave it running."""
 import dataclasses
 
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
 
 from formation_common import codecs
 from formation_controller.node import FormationControllerNode
 from formation_controller.runtime import Broadcast, Internals, WheelCommand
 from formation_controller.scenario import load_scenario
-from formation_trials.params import node_params
-from trial_checks import ROOT, runtimes, start_state
+from trial_checks import ROOT, harnessed_node, runtimes, start_state
 
 CONTROLLER = '/robot_1/formation_controller'
 
@@ -28,24 +24,9 @@ def swap4():
 
 @pytest.fixture
 def node(swap4):
-    """Robot 1's controller, lockstep, configured and active, with every publish
-    recorded as ``(topic, msg)`` in ``node.sent``."""
-    context = Context()
-    rclpy.init(context=context, args=['--ros-args', '-r', '__ns:=/robot_1'])
-    overrides = [Parameter(name, value=value)
-                 for name, value in node_params(swap4, mode='lockstep')[CONTROLLER].items()
-                 if name != 'use_sim_time']
-    controller = FormationControllerNode(context=context, parameter_overrides=overrides)
-    controller.trigger_configure()
-    controller.trigger_activate()
-    assert controller.lifecycle_state == 'active'
-    controller.sent = []
-    for publisher in controller.publishers:
-        publisher.publish = (lambda msg, topic=publisher.topic_name:
-                             controller.sent.append((topic, msg)))
-    yield controller
-    controller.destroy_node()
-    rclpy.shutdown(context=context)
+    """Robot 1's controller, lockstep, configured and active, its publishes recorded."""
+    with harnessed_node(FormationControllerNode, swap4, CONTROLLER) as controller:
+        yield controller
 
 
 def feed_period(node, swap4, k, heard):

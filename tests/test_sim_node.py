@@ -5,18 +5,14 @@ Each wheel command steps its physics by one period under what its robot side giv
 period's torque zero until it is released."""
 
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
 from formation_common import codecs
 from formation_controller.scenario import load_scenario
-from formation_trials.params import node_params
 from robot_sim_node.physics import RobotPhysics
 from robot_sim_node.sim_node import RobotSimNode
-from trial_checks import ROOT
+from trial_checks import ROOT, harnessed_node
 
 SIM = '/robot_1/robot_sim'
 PERIOD = 0.01
@@ -29,24 +25,11 @@ def swap4():
 
 @pytest.fixture
 def node(swap4):
-    """Robot 1's dynamics node, lockstep, configured and active, every publish recorded
-    as ``(topic, msg)`` in ``node.sent``."""
-    context = Context()
-    rclpy.init(context=context, args=['--ros-args', '-r', '__ns:=/robot_1'])
-    overrides = [Parameter(name, value=value)
-                 for name, value in node_params(swap4, mode='lockstep')[SIM].items()
-                 if name != 'use_sim_time']
-    sim = RobotSimNode(context=context, parameter_overrides=overrides)
-    sim.trigger_configure()
-    sim.trigger_activate()
-    assert sim.lifecycle_state == 'active'
-    sim.sent = []
-    for publisher in sim.publishers:
-        publisher.publish = lambda msg, topic=publisher.topic_name: sim.sent.append((topic, msg))
-    sim._on_clock(Clock())
-    yield sim
-    sim.destroy_node()
-    rclpy.shutdown(context=context)
+    """Robot 1's dynamics node, lockstep, configured and active, its publishes recorded,
+    its state of period 0 out (the first /clock tick)."""
+    with harnessed_node(RobotSimNode, swap4, SIM) as sim:
+        sim._on_clock(Clock())
+        yield sim
 
 
 def states(node):

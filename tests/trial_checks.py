@@ -2,6 +2,7 @@
 Trace, bags written from the centralized simulation and read back independently, and
 the comparison of a trial's samples with the centralized simulation."""
 
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -12,6 +13,9 @@ import yaml
 from builtin_interfaces.msg import Time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.time import Time as RosTime
 from rclpy.serialization import serialize_message
@@ -27,6 +31,7 @@ from formation_controller.simulation import make_controllers, make_memories, sim
 from formation_controller.trace import Trace
 from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings
 from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_trials.params import node_params
 from formation_trials.trial_figures import links
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -327,3 +332,30 @@ def runtimes(scenario, mode='lockstep', at_robot=False, **timeouts):
 def start_state(spec):
     x, y, phi = spec.initial_pose
     return RobotState(x, y, phi, 0.0, 0.0)
+
+
+@contextlib.contextmanager
+def harnessed_node(node_class, scenario, fqn):
+    """The node ``fqn`` of ``scenario``'s lockstep params, made from ``node_class`` in
+    a context of its own, configured and active, every publish recorded as
+    ``(topic, msg)`` in ``node.sent`` instead of sent (tests/test_controller_node.py,
+    tests/test_sim_node.py)."""
+    context = Context()
+    namespace = fqn.rpartition('/')[0]
+    rclpy.init(context=context, args=['--ros-args', '-r', f'__ns:={namespace}'])
+    overrides = [Parameter(name, value=value)
+                 for name, value in node_params(scenario, mode='lockstep')[fqn].items()
+                 if name != 'use_sim_time']
+    node = node_class(context=context, parameter_overrides=overrides)
+    try:
+        node.trigger_configure()
+        node.trigger_activate()
+        assert node.lifecycle_state == 'active'
+        node.sent = []
+        for publisher in node.publishers:
+            publisher.publish = (lambda msg, topic=publisher.topic_name:
+                                 node.sent.append((topic, msg)))
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)

@@ -363,8 +363,7 @@ class FormationControllerNode(ProjectNode):
         return not refused
 
     def _check_own_state(self):
-        if self._pub_cmd.is_activated:
-            self._feed('tick', None)
+        self._feed('tick', None)
 
     def _feed(self, what, value):
         """Hand one event to the runtime and send what it returns."""
