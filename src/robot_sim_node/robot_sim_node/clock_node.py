@@ -12,8 +12,8 @@ trial's result is the unpaused one's.
 A watchdog on the steady (wall) clock notices a period that has not completed for
 ``stall_timeout_s``: a process that stopped answering. It then asks every node of
 the trial for what it last published (the exchange topics are transient local, so a
-new subscription receives each live writer's recent history) and, after
-``_ASK_S``, ends the trial: ``/clock`` stops, and one error line and an ERROR status
+new subscription receives each live writer's recent history) and, once every node's
+history has come (at least ``_ASK_S``) or after ``_ASK_MAX_S``, ends the trial: ``/clock`` stops, and one error line and an ERROR status
 on ``/diagnostics`` name the silent node, that is, the one whose history did not
 come (a stopped or dead process serves none), or else the first node in the chain
 of period k that has not published its part.
@@ -43,8 +43,11 @@ from formation_common import codecs
 #: where its torque loop runs): the robot's period is done once one is in.
 COMMANDS = (names.CMD_WHEEL_TORQUE, names.LOOP_COMMAND, names.CMD_VEL)
 
-#: How long [s] the watchdog listens for the nodes' histories before it names one.
+#: How long [s] the watchdog listens for the nodes' histories at least, and at most:
+#: a stopped process never serves one, and on a busy machine the live ones' took more
+#: than 2 s to be discovered (a CI run named every dynamics node silent).
 _ASK_S = 2.0
+_ASK_MAX_S = 10.0
 
 
 class LockstepClockNode(ProjectNode):
@@ -156,8 +159,10 @@ class LockstepClockNode(ProjectNode):
         if self._asking is None:
             if now - self._progress_ns > self._stall_ns:
                 self._asking = (now, _Histories(self, sorted(self._ids), self._robots))
-        elif now - self._asking[0] > _ASK_S * 1e9:
-            self._end_stalled(self._asking[1])
+        else:
+            asked_s = (now - self._asking[0]) * 1e-9
+            if asked_s > _ASK_MAX_S or (asked_s > _ASK_S and not self._asking[1].silent()):
+                self._end_stalled(self._asking[1])
 
     def _end_stalled(self, histories):
         self._stalled = True
