@@ -16,8 +16,8 @@ import yaml
 from formation_controller.bump import Bump
 from formation_controller.law import (
     ControllerGains, NeighbourState, RobotController, RobotState, local_terms)
-from formation_controller.scenario import parse_scenario
-from formation_controller.simulation import simulate
+from formation_lab.scenario import parse_scenario
+from formation_lab.simulation import simulate
 from reference_generator.trajectories import Circle
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import yaml
 
-from formation_controller.metrics import compute_metrics
-from formation_controller.scenario import parse_scenario
-from formation_controller.simulation import make_radio, simulate
+from formation_lab.metrics import compute_metrics
+from formation_lab.scenario import parse_scenario
+from formation_lab.simulation import make_radio, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ('swap4', 'sparse5_circle')

@@ -9,8 +9,8 @@ period's commanded torque; with the loop at the robot, its torque at the period'
 start), when it came and the largest after the first second, the largest torque of
 any substep of the loop at the robot, and the largest |value| of each field of the
 kinematic command the loop was sent. The default sanity bound
-(``robot_sim_node.command_guard.TORQUE_SANITY_BOUND_NM``) and the default bounds of a
-command (``formation_controller.robot_loop.SET_POINT_BOUNDS``) are printed beside.
+(``formation_robot.command_guard.TORQUE_SANITY_BOUND_NM``) and the default bounds of a
+command (``formation_loops.torque_loop.SET_POINT_BOUNDS``) are printed beside.
 
     ./scripts/bench peaks [--scenarios swap4 sparse5_circle]   (about 4 minutes for all)
 """
@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from formation_common.bounded_yaml import read_yaml_file
-from formation_controller import simulation
-from formation_controller.robot_loop import SET_POINT_BOUNDS, FormationTorqueLoop
-from formation_controller.scenario import parse_scenario
-from robot_sim_node.command_guard import TORQUE_SANITY_BOUND_NM
+from formation_lab import simulation
+from formation_loops.torque_loop import SET_POINT_BOUNDS, FormationTorqueLoop
+from formation_lab.scenario import parse_scenario
+from formation_robot.command_guard import TORQUE_SANITY_BOUND_NM
 
 ROOT = Path(__file__).resolve().parents[1]
 AT_ROBOT = {'at': 'robot', 'period_s': 0.001}

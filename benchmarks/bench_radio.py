@@ -21,9 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from formation_controller.metrics import compute_metrics
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import make_radio, simulate
+from formation_lab.metrics import compute_metrics
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import make_radio, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 LOSSES = (0.0, 0.05, 0.1, 0.2)

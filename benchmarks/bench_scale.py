@@ -43,7 +43,7 @@ from sensor_msgs.msg import JointState
 
 from bench_core import bench_update
 from formation_common import names
-from robot_sim_node.radio import RadioLinks, hears
+from formation_network.radio import RadioLinks, hears
 from scale_report import RATE_SHARE, REALTIME_PERIOD_S, write_report
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
 from formation_trials import analyze
 from formation_trials.programs import analyze as analyze_program
-from formation_trials.bag import BagWriter
+from formation_tools.bag import BagWriter
 from formation_trials.trial_figures import link_status, links
 from trial_checks import EXCHANGE, short_scenario, write_bag_of_simulation
 

@@ -27,11 +27,11 @@ from formation_common.records import pack_records
 from formation_common.codecs import (
     BROADCAST_FIELDS, INTERNAL_FIELDS, odometry, planar_state, reference_from_msg,
     reference_to_msg, seconds, stamp, wheel_command)
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
-from formation_trials.lifecycle_client import change_states
-from formation_controller.metrics import compute_metrics
-from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
+from formation_tools.lifecycle_client import change_states
+from formation_lab.metrics import compute_metrics
+from formation_lab.samples import read_samples_csv, write_samples_csv
 from formation_trials.outputs import write_metrics_json
 from formation_trials.recorder import STILL_PUBLISHING_KEY
 from test_distributed import start_robot_1

@@ -3,7 +3,7 @@ mcap-ros2-support's decoder) and checked against its metadata.yaml."""
 
 import yaml
 
-from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC
+from formation_tools.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC
 from trial_checks import read_ros2_messages
 
 

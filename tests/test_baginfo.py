@@ -1,6 +1,6 @@
 """baginfo: what a bag holds, in a few lines."""
 
-from formation_trials.programs import baginfo
+from formation_tools.programs import baginfo
 
 
 def test_baginfo_lists_topics_counts_and_scenario(simulated_bag, capsys):

@@ -16,9 +16,9 @@ from formation_controller.baselines import (
     BarrierQPGains, BaselineController, PotentialFieldGains, barrier_filter, nominal,
     projection_point, repulsion, slot_target, unicycle)
 from formation_controller.law import NeighbourState, RobotState
-from formation_controller.scenario import load_scenario, parse_scenario
-from formation_controller.simulation import make_radio, simulate
-from formation_controller.metrics import compute_metrics, pairwise_clearance
+from formation_lab.scenario import load_scenario, parse_scenario
+from formation_lab.simulation import make_radio, simulate
+from formation_lab.metrics import compute_metrics, pairwise_clearance
 from reference_generator.trajectories import from_config
 from trial_checks import largest_difference, scenario_data, scenario_file
 

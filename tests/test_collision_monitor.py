@@ -19,12 +19,12 @@ from std_msgs.msg import Bool
 
 from formation_common import names
 from formation_common.qos import EXCHANGE_QOS, STOP_QOS
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
 from formation_common.codecs import diagnostics, seconds, stop_msg, stops_in, stops_status
 from formation_safety.stops import StopMonitor
-from formation_trials.lifecycle_client import TransitionFailed, change_states
-from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_tools.lifecycle_client import TransitionFailed, change_states
+from formation_lab.samples import read_samples_csv, write_samples_csv
 from formation_trials.params import node_params
 from formation_trials.processes import trial_nodes
 from formation_trials.recorder import trial_topics

@@ -1,11 +1,11 @@
 """The sanity bound on wheel torques and the rule of the last accepted command, without
-ROS (robot_sim_node.command_guard)."""
+ROS (formation_robot.command_guard)."""
 
 import math
 
 import pytest
 
-from robot_sim_node.command_guard import (
+from formation_robot.command_guard import (
     COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, HeldCommand, check_sanity_bound,
     torque_refusal)
 

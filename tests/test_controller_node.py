@@ -11,7 +11,7 @@ import pytest
 from formation_common import codecs
 from formation_controller.node import FormationControllerNode
 from formation_controller.runtime import Broadcast, Internals, WheelCommand
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from trial_checks import ROOT, harnessed_node, runtimes, start_state
 
 CONTROLLER = '/robot_1/formation_controller'

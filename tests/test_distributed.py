@@ -24,17 +24,17 @@ from std_msgs.msg import Float64MultiArray
 from formation_common.codecs import (
     BROADCAST_FIELDS, INTERNAL_FIELDS, STATE_FIELDS, WHEELS, odometry, reference_to_msg)
 from formation_trials.analyze import analyse_source
-from formation_controller.metrics import compute_metrics
-from formation_controller.samples import read_samples_csv
+from formation_lab.metrics import compute_metrics
+from formation_lab.samples import read_samples_csv
 from formation_trials.params import write_params_file
-from formation_trials import lifecycle_client
-from formation_trials.lifecycle_client import TransitionFailed, change_states, get_states
+from formation_tools import lifecycle_client
+from formation_tools.lifecycle_client import TransitionFailed, change_states, get_states
 from formation_trials.stalls import stall_report
 from formation_common import names
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import make_radio, simulate
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import make_radio, simulate
 from formation_common.records import pack_records, record_fields, unpack_records
-from formation_controller.robot_loop import FormationTorqueLoop
+from formation_loops.torque_loop import FormationTorqueLoop
 from formation_common.qos import EXCHANGE_QOS
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
                           publish_trial_start, refusals, scenario_file, spin_until,
@@ -56,7 +56,7 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
     radii = {1: 3.0, 2: 5.0, 3: 7.0}
     params = tmp_path / 'relay.yaml'
     relay_params(params, radii)
-    ros_processes.start('robot_sim_node', 'range_relay', '--params-file', str(params))
+    ros_processes.start('formation_network', 'range_relay', '--params-file', str(params))
     odom_pubs = {r: node.create_publisher(Odometry, f'/robot_{r}/odom', EXCHANGE_QOS) for r in radii}
     cast_pubs = {r: node.create_publisher(Float64MultiArray, f'/robot_{r}/radio/broadcast',
                                           EXCHANGE_QOS) for r in radii}

@@ -18,8 +18,9 @@ from formation_common import names
 ROOT = Path(__file__).resolve().parents[1]
 
 #: The project's packages, each importing only from itself and those to its left.
-PACKAGES = ('formation_common', 'formation_safety', 'reference_generator', 'robot_sim_node',
-            'formation_controller', 'formation_trials', 'formation_studies')
+PACKAGES = ('formation_loops', 'formation_common', 'formation_safety', 'reference_generator',
+            'formation_robot', 'formation_controller', 'robot_sim_node', 'formation_network',
+            'formation_lab', 'formation_tools', 'formation_trials', 'formation_studies')
 
 #: The modules that talk to ROS: node plumbing, nodes, message conversions and the tools
 #: on the ROS graph. Every other module of the project is core: it imports neither
@@ -29,19 +30,19 @@ ROS_MODULES = frozenset({
     'formation_common.source_guard',
     'formation_common.qos', 'formation_common.records', 'formation_common.codecs',
     'formation_safety.e_stop', 'formation_safety.node', 'reference_generator.node',
-    'robot_sim_node.clock_node', 'robot_sim_node.relay_node',
+    'formation_network.clock_node', 'formation_network.relay_node',
     'robot_sim_node.sim_node',
     'formation_controller.node',
     'formation_controller.command_output',
     'formation_trials.analyze', 'formation_trials.container', 'formation_trials.markers',
-    'formation_trials.qos_matching', 'formation_trials.recorder', 'formation_trials.replay',
-    'formation_trials.lifecycle_client', 'formation_trials.lifecycle_manager',
+    'formation_tools.qos_matching', 'formation_trials.recorder', 'formation_tools.replay',
+    'formation_tools.lifecycle_client', 'formation_trials.lifecycle_manager',
     'formation_trials.processes', 'formation_trials.trial',
     'formation_trials.observer', 'formation_trials.stalls',
-    'formation_trials.topics', 'formation_trials.programs.analyze',
-    'formation_trials.programs.replay', 'formation_trials.programs.run',
-    'formation_trials.programs.topics', 'formation_trials.param_client',
-    'formation_trials.programs.ros2',
+    'formation_tools.topics', 'formation_trials.programs.analyze',
+    'formation_tools.programs.replay', 'formation_trials.programs.run',
+    'formation_tools.programs.topics', 'formation_tools.param_client',
+    'formation_tools.programs.ros2',
 })
 
 #: rosdep keys of the third-party Python modules the packages import; any other
@@ -157,13 +158,14 @@ def test_package_xml_declares_every_import(package):
     assert not unnamed, f'{package}/package.xml: name these in a comment with a pip note'
 
 
-def test_trials_declare_the_message_packages_of_every_topic():
+@pytest.mark.parametrize('package', ('formation_tools', 'formation_trials'))
+def test_the_bag_tools_declare_the_message_packages_of_every_topic(package):
     """The recorder, the replay and the analysis load the message class of each topic by
     its type name (qos_matching.message_class), an import no parse of the code sees."""
-    declared, _ = package_xml('formation_trials')
+    declared, _ = package_xml(package)
     kinds = {value.type.split('/')[0] for value in vars(names).values()
              if isinstance(value, names.Topic)}
-    assert kinds <= declared, f'formation_trials/package.xml lacks {sorted(kinds - declared)}'
+    assert kinds <= declared, f'{package}/package.xml lacks {sorted(kinds - declared)}'
 
 
 #: Project packages a package runs as programs rather than imports: the studies'

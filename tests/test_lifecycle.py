@@ -25,9 +25,9 @@ from formation_common.lifecycle import ProjectNode, guard_change_state, offered_
 from formation_common.qos import EXCHANGE_QOS, LATCHED_QOS
 from formation_common.codecs import (
     internals_from_msg, odometry, reference_from_msg, reference_to_msg, seconds)
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
-from formation_trials.lifecycle_client import change_states, get_states
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
+from formation_tools.lifecycle_client import change_states, get_states
 from formation_trials.manager_plan import activation_groups
 from test_distributed import start_robot_1
 from test_lifecycle_manager import TrialWatch, lockstep_trial, start_container

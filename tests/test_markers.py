@@ -1,7 +1,7 @@
 """The live marker view (markers): safety circles, and links drawn only between robots
 in range."""
 
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from formation_trials.markers import marker_array
 from formation_common.codecs import stamp
 from trial_checks import short_scenario

@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from formation_controller.scenario import parse_scenario
-from formation_controller.simulation import make_radio, simulate
+from formation_lab.scenario import parse_scenario
+from formation_lab.simulation import make_radio, simulate
 
 RC = 5.0
 SPACING = 5.0

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from formation_controller.metrics import (compute_metrics, convergence_time, sample_indices,
+from formation_lab.metrics import (compute_metrics, convergence_time, sample_indices,
                                       wrap_angle)
 from trial_checks import LYAPUNOV, PERIODS, make_trace, single_robot
 

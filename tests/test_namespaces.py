@@ -12,10 +12,10 @@ import pytest
 import yaml
 
 from formation_common import names
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
 from formation_safety.e_stop import deliveries
-from formation_trials.bag import bag_contents
+from formation_tools.bag import bag_contents
 from formation_trials.params import node_params
 from trial_checks import largest_difference, short_scenario
 

@@ -8,11 +8,11 @@ import pytest
 import yaml
 
 from formation_trials.container import robot_id_list
-from formation_controller.metrics import compute_metrics
+from formation_lab.metrics import compute_metrics
 from formation_trials.params import write_params_file
 from formation_trials.processes import trial_nodes
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
 from trial_checks import ROOT, largest_difference, scenario_file
 
 

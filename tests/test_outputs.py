@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from formation_trials import outputs
-from formation_controller.metrics import compute_metrics, wrap_angle
-from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_lab.metrics import compute_metrics, wrap_angle
+from formation_lab.samples import read_samples_csv, write_samples_csv
 from formation_trials.outputs import write_metrics_json, write_provenance
 from trial_checks import PERIODS, make_trace
+from test_layout import PACKAGES
 
 
 def test_samples_csv_header_rows_and_exact_round_trip(tmp_path):
@@ -75,8 +76,8 @@ def test_provenance_has_its_keys(tmp_path):
         assert key in record, key
     assert record['command_line'] == "simulate 'my scenario.yaml' --out x"
     assert record['mode'] == 'centralized' and record['scenario'] == 'swap4'
-    assert set(record['packages']) == {'formation_common', 'reference_generator', 'robot_sim_node',
-                                       'formation_controller', 'formation_trials'}
+    # Every package a trial runs (the studies' is not one).
+    assert set(record['packages']) == set(PACKAGES) - {'formation_studies'}
     assert {'numpy', 'matplotlib', 'PyYAML', 'rclpy'} <= set(record['versions'])
     assert record['versions']['numpy'] == np.__version__
     assert set(record['machine']) == {'node', 'platform', 'cpu_count'}

@@ -1,11 +1,11 @@
-"""What ``ros2 param get`` and ``describe`` print (formation_trials.param_client), for
+"""What ``ros2 param get`` and ``describe`` print (formation_tools.param_client), for
 values and descriptors as a node's services return them; the services themselves
 are exercised against a running trial in test_ros2."""
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.parameter import get_parameter_value
 
-from formation_trials.param_client import description_lines, value_line
+from formation_tools.param_client import description_lines, value_line
 
 
 def test_values_print_as_ros2_param_get_prints_them():

@@ -2,7 +2,7 @@
 
 import math
 
-from formation_controller.scenario import parse_scenario
+from formation_lab.scenario import parse_scenario
 from formation_trials.periods import PeriodLog
 from reference_generator.trajectories import ReferenceSample
 from trial_checks import scenario_data

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix
 
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from formation_trials.processes import trial_nodes
 from trial_checks import ROOT
 

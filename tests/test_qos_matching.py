@@ -5,8 +5,8 @@ import pytest
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from formation_trials.bag import QosSettings
-from formation_trials.qos_matching import (SUBSCRIBER_DEPTH, UnknownType,
+from formation_tools.bag import QosSettings
+from formation_tools.qos_matching import (SUBSCRIBER_DEPTH, UnknownType,
                                            matching_subscription_qos, message_class,
                                            publisher_qos, qos_settings)
 

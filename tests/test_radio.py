@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from robot_sim_node.radio import RadioError, RadioLinks, hears, heard_sets
+from formation_network.radio import RadioError, RadioLinks, hears, heard_sets
 
 
 def brute_force(positions, radius):

@@ -19,10 +19,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from formation_trials import analyze
-from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
+from formation_tools.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
 from formation_trials.recorder import trial_topics
 from formation_trials.programs import analyze as analyze_program, recover
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from formation_trials.trial_figures import link_status, links
 from formation_common.codecs import reference_from_msg, seconds
 from formation_common.qos import EXCHANGE_QOS
@@ -190,7 +190,7 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
         (time.monotonic(), seconds(m.clock))), EXCHANGE_QOS)
     node.create_subscription(Float64MultiArray, '/reference', lambda m: references.append(m),
                              EXCHANGE_QOS)
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.replay', str(bag),
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_tools.programs.replay', str(bag),
                                '--rate', '2'], env=ros_processes.env, stderr=subprocess.PIPE,
                               text=True)
     try:
@@ -221,7 +221,7 @@ def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial,
     clocks = []
     node.create_subscription(Clock, '/clock', lambda m: clocks.append(seconds(m.clock)),
                              EXCHANGE_QOS)
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.replay',
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_tools.programs.replay',
                                str(recorded_trial['out'] / 'bag'), '--topics', '/clock',
                                '--rate', '2', '--loop'], env=ros_processes.env,
                               stderr=subprocess.PIPE, text=True)
@@ -253,7 +253,7 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
     """Also the live view: a marker node told nothing takes the scenario from the
     replayed /trial/scenario and draws the replayed robots."""
     bag = recorded_trial['out'] / 'bag'
-    replay = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.replay', str(bag),
+    replay = subprocess.Popen([sys.executable, '-m', 'formation_tools.programs.replay', str(bag),
                                '--rate', '0.5', '--start-delay-s', '0', '--loop'],
                               env=ros_processes.env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -261,16 +261,16 @@ def test_topics_lists_echoes_and_measures_a_replayed_trial(recorded_trial, ros_p
                                env=ros_processes.env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
     try:
-        picture = ros_processes.run_module('formation_trials.programs.topics', 'echo',
+        picture = ros_processes.run_module('formation_tools.programs.topics', 'echo',
                                            '/trial/markers', '--count', '20', timeout=60)
         # A participant whose first announcements a busy peer misses is announced
         # again every 3 s (Fast DDS's default period): 3 s of discovery once listed
         # the marker node's subscription without the replay's publisher.
-        listing = ros_processes.run_module('formation_trials.programs.topics', 'list',
+        listing = ros_processes.run_module('formation_tools.programs.topics', 'list',
                                            '--wait-s', '7', timeout=60)
-        echo = ros_processes.run_module('formation_trials.programs.topics', 'echo', '/robot_1/odom',
+        echo = ros_processes.run_module('formation_tools.programs.topics', 'echo', '/robot_1/odom',
                                         '--count', '2', timeout=60)
-        hz = ros_processes.run_module('formation_trials.programs.topics', 'hz', '/robot_1/odom',
+        hz = ros_processes.run_module('formation_tools.programs.topics', 'hz', '/robot_1/odom',
                                       '--duration-s', '2.5', timeout=60)
     finally:
         for proc in (replay, markers):

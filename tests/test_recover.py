@@ -7,13 +7,13 @@ import sys
 import textwrap
 
 from formation_trials.programs import analyze as analyze_program, recover
-from formation_trials.bag import bag_contents
+from formation_tools.bag import bag_contents
 from trial_checks import read_ros2_messages
 
 
 WRITER = textwrap.dedent('''
     import sys, time
-    from formation_trials.bag import BagWriter
+    from formation_tools.bag import BagWriter
     writer = BagWriter(sys.argv[1])
     writer.add_topic('/counter', 'std_msgs/msg/String')
     sent = 0

@@ -20,10 +20,10 @@ from std_msgs.msg import Float64MultiArray
 from formation_common.qos import EXCHANGE_QOS
 from formation_common.codecs import (
     internals_from_msg, odometry, planar_state, reference_to_msg, seconds)
-from formation_controller.scenario import load_scenario
-from formation_controller.simulation import simulate
-from formation_controller.metrics import compute_metrics
-from formation_trials.lifecycle_client import TransitionFailed, change_states
+from formation_lab.scenario import load_scenario
+from formation_lab.simulation import simulate
+from formation_lab.metrics import compute_metrics
+from formation_tools.lifecycle_client import TransitionFailed, change_states
 from test_distributed import start_robot_1
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, refusals,
                           spin_until, wait_for_subscribers)

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from formation_common.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
+from formation_loops.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
 from formation_controller.law import kinematic_command
-from formation_controller.robot_loop import SET_POINT_BOUNDS, FormationTorqueLoop, command_values
-from formation_controller.torque_law import KinematicCommand, torque_law
+from formation_loops.torque_loop import SET_POINT_BOUNDS, FormationTorqueLoop, command_values
+from formation_loops.torque_law import KinematicCommand, torque_law
 from robot_sim_node.physics import PhysicsError, RobotPhysics
 from test_law import GAINS, PHYS, THETA_HAT, group
 
@@ -220,7 +220,7 @@ def test_a_non_finite_loop_torque_leaves_the_state_as_it_was():
 
 def test_params_carry_the_loop_to_the_dynamics_and_the_realization_to_the_controllers():
     from formation_trials.params import node_params
-    from formation_controller.scenario import load_scenario
+    from formation_lab.scenario import load_scenario
     from trial_checks import ROOT
     live = node_params(load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml'), 'realtime')
     sim, ctrl = live['/robot_2/robot_sim'], live['/robot_2/formation_controller']

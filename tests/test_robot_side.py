@@ -1,4 +1,4 @@
-"""What happens beside the motors (robot_sim_node.robot_side), in-process, the way
+"""What happens beside the motors (formation_robot.robot_side), in-process, the way
 diff_drive_controller's tests call ``update(time, period)``: lockstep, a period's
 command gives its drive, a refused one the last accepted while fresh, then the stale
 action; realtime, order, freshness and its two log lines; the stop gate outranks
@@ -7,8 +7,8 @@ with a loop, its set points and its brake."""
 
 import pytest
 
-from formation_common.robot_loop import RobotLoop, RobotLoopError
-from robot_sim_node.robot_side import COAST, Drive, RobotSide
+from formation_loops.robot_loop import RobotLoop, RobotLoopError
+from formation_robot.robot_side import COAST, Drive, RobotSide
 
 PERIOD = 0.02
 BOUND = 100.0

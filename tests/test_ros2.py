@@ -1,4 +1,4 @@
-"""The project's ``ros2`` (scripts/ros2_shim, formation_trials.programs.ros2) as a
+"""The project's ``ros2`` (scripts/ros2_shim, formation_tools.programs.ros2) as a
 user types it: put on PATH by scripts/env.sh only without a real ros2, every
 supported verb against one running lockstep trial in real processes, and anything
 else refused with one line."""
@@ -110,13 +110,13 @@ def test_anything_else_is_refused_with_one_line_naming_what_is_supported(words):
 
 def test_run_execs_the_installed_executable_with_its_arguments(trial, simulated_bag):
     bag, _, _ = simulated_bag
-    ran = ros2(dict(os.environ), 'run', 'formation_trials', 'baginfo', str(bag))
+    ran = ros2(dict(os.environ), 'run', 'formation_tools', 'baginfo', str(bag))
     assert ran.returncode == 0, ran.stderr
     info = ros2(dict(os.environ), 'bag', 'info', str(bag))
     assert info.returncode == 0 and info.stdout == ran.stdout
     assert '/robot_1/odom' in ran.stdout
     # In the trial's domain, a program on its graph.
-    clock = ros2(trial['env'], 'run', 'formation_trials', 'topics', 'echo', '/clock',
+    clock = ros2(trial['env'], 'run', 'formation_tools', 'topics', 'echo', '/clock',
                  '--count', '1')
     assert clock.returncode == 0, clock.stderr
     assert [d for d in yaml.safe_load_all(clock.stdout) if d][0]['clock']['sec'] >= 0

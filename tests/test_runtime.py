@@ -13,8 +13,8 @@ import pytest
 from formation_controller.runtime import (
     STAND_STILL, Broadcast, ControllerRuntime, Internals, Log, LoopCommand, NoStateCommand,
     Refusal, RuntimeConfig, Stopped, WheelCommand)
-from formation_controller.scenario import load_scenario
-from formation_controller.torque_law import stopping_torques
+from formation_lab.scenario import load_scenario
+from formation_loops.torque_law import stopping_torques
 from trial_checks import PERIOD, ROOT, runtimes, start_state
 
 

@@ -14,7 +14,7 @@ import yaml
 
 from formation_controller.pairs import PairConstants
 from formation_controller.realization import TorqueLoop
-from formation_controller.scenario import (
+from formation_lab.scenario import (
     DivergenceLimits,
     ScenarioError,
     load_scenario,

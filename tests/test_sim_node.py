@@ -9,7 +9,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
 from formation_common import codecs
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from robot_sim_node.physics import RobotPhysics
 from robot_sim_node.sim_node import RobotSimNode
 from trial_checks import ROOT, harnessed_node

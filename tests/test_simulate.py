@@ -7,7 +7,7 @@ import sys
 
 import yaml
 
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from formation_trials.programs.simulate import main as simulate_main
 from trial_checks import ROOT, scenario_data
 

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from formation_controller.metrics import compute_metrics
-from formation_controller.robot_loop import SET_POINT_BOUNDS
-from formation_controller.scenario import load_scenario, parse_scenario
-from formation_controller.simulation import make_radio, simulate
+from formation_lab.metrics import compute_metrics
+from formation_loops.torque_loop import SET_POINT_BOUNDS
+from formation_lab.scenario import load_scenario, parse_scenario
+from formation_lab.simulation import make_radio, simulate
 from robot_sim_node.physics import RobotPhysics
 from trial_checks import ROOT, scenario_data
 
@@ -247,7 +247,7 @@ def test_swap4_at_20ms_with_80ms_old_neighbours_converges_with_the_robot_loop():
     assert metrics['final_position_error_m'] < 0.1
 
 
-# --- commands a robot refuses (robot_sim_node.command_guard) -------------------------
+# --- commands a robot refuses (formation_robot.command_guard) -------------------------
 
 def test_a_torque_beyond_the_sanity_bound_is_not_applied_the_last_accepted_one_is():
     """The dynamics node's lockstep rule, in the simulation: robot 3's bound of 400 N m

@@ -7,7 +7,7 @@ from itertools import combinations
 
 import pytest
 
-from formation_controller.scenario import parse_scenario
+from formation_lab.scenario import parse_scenario
 from formation_studies.study_spec import StudyError, load_study
 from formation_studies.tasks import build_tasks, cells
 from study_checks import write_study

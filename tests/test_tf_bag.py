@@ -1,4 +1,4 @@
-"""/tf in bags (formation_trials.tf_bag): the transform of each robot's odometry, as
+"""/tf in bags (formation_tools.tf_bag): the transform of each robot's odometry, as
 the recorder writes it, read back with rosbags and with mcap's own ROS 2 decoder;
 a bag holding it survives recover; the recorder in a real process writes one /tf
 per odometry message."""
@@ -15,8 +15,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from formation_common.qos import EXCHANGE_QOS
-from formation_trials.bag import BagWriter, recover
-from formation_trials.tf_bag import OdometryTf
+from formation_tools.bag import BagWriter, recover
+from formation_tools.tf_bag import OdometryTf
 from formation_common.codecs import odometry
 from trial_checks import read_ros2_messages, spin_until
 

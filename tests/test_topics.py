@@ -4,7 +4,7 @@ figures of a topic's arrival times."""
 import pytest
 import yaml
 
-from formation_trials.topics import message_to_plain, rate_figures
+from formation_tools.topics import message_to_plain, rate_figures
 from formation_common.codecs import odometry
 
 

@@ -19,8 +19,8 @@ from formation_common.qos import LATCHED_QOS
 from formation_common.trial_time import nanoseconds
 from formation_common.codecs import (
     internals_from_msg, loop_internals_from_msg, planar_state, reference_from_msg)
-from formation_controller.scenario import load_scenario
-from formation_trials.lifecycle_client import change_states
+from formation_lab.scenario import load_scenario
+from formation_tools.lifecycle_client import change_states
 from formation_trials.params import write_params_file
 from trial_checks import DIAGNOSTICS_LISTEN_QOS, ROOT, latest_status, spin_until
 
@@ -121,7 +121,7 @@ def test_relayed_states_stay_fresh_through_a_pause_of_the_trials_time(
     write_params_file(scenario, params, mode='realtime')
     ros_processes.start('reference_generator', 'reference_generator', '--params-file',
                         str(params))
-    ros_processes.start('robot_sim_node', 'range_relay', '--params-file', str(params))
+    ros_processes.start('formation_network', 'range_relay', '--params-file', str(params))
     fqns = ['/' + names.RELAY_NODE]
     for spec in scenario.robots:
         ros_processes.start('robot_sim_node', 'robot_sim', '-r', f'__ns:=/robot_{spec.id}',

@@ -3,7 +3,7 @@
 import dataclasses
 
 from formation_common import names
-from formation_controller.scenario import load_scenario
+from formation_lab.scenario import load_scenario
 from formation_trials.trial_plan import expected_endpoints, realization_warning
 from trial_checks import ROOT
 

@@ -7,9 +7,9 @@ import math
 import pytest
 import yaml
 
-from formation_common.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
-from formation_controller.scenario import ScenarioError, parse_scenario
-from formation_controller.simulation import simulate
+from formation_loops.robot_loop import LoopState, RobotLoop, RobotLoopError, load_robot_loop
+from formation_lab.scenario import ScenarioError, parse_scenario
+from formation_lab.simulation import simulate
 from formation_controller.velocity_output import (VelocityLimiter, VelocityLimitError,
                                                   VelocityLimits)
 from formation_trials.params import node_params

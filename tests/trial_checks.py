@@ -26,16 +26,16 @@ from formation_common.records import pack_records
 from formation_common.codecs import BROADCAST_FIELDS, INTERNAL_FIELDS, odometry, reference_to_msg
 from formation_controller.law import RobotState
 from formation_controller.runtime import ControllerRuntime, RuntimeConfig
-from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
-from formation_controller.simulation import make_controllers, make_memories, simulate
-from formation_controller.trace import Trace
-from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings
-from formation_controller.samples import read_samples_csv, write_samples_csv
+from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
+from formation_lab.simulation import make_controllers, make_memories, simulate
+from formation_lab.trace import Trace
+from formation_tools.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagWriter, QosSettings
+from formation_lab.samples import read_samples_csv, write_samples_csv
 from formation_trials.params import node_params
 from formation_trials.trial_figures import links
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / 'src' / 'formation_controller' / 'config' / 'scenarios'
+SCENARIOS = ROOT / 'src' / 'formation_lab' / 'config' / 'scenarios'
 
 
 # --- scenario variants ----------------------------------------------------------------

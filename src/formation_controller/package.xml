@@ -3,20 +3,18 @@
 <package format="3">
   <name>formation_controller</name>
   <version>0.1.0</version>
-  <description>The formation-tracking control law with bump-function collision potentials, its node, the scenario schema and the centralized simulation.</description>
+  <description>The formation-tracking control law with bump-function collision potentials, the baselines, the controller runtime and its node: what a robot runs to take part in the formation.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_loops</exec_depend>
   <exec_depend>formation_common</exec_depend>
-  <exec_depend>reference_generator</exec_depend>
-  <exec_depend>robot_sim_node</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <!-- quadprog (the QP of the barrier_qp baseline) has no rosdep key:
        pip install quadprog==0.1.14 (the version of requirements.txt). -->
 

@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'formation_controller'
@@ -11,8 +9,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
-        ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -23,11 +19,6 @@ setup(
     entry_points={
         'console_scripts': [
             'formation_controller = formation_controller.node:main',
-        ],
-        # The robot-side loops this package offers, loaded by name by the dynamics
-        # node (formation_common.robot_loop), which never imports this package.
-        'formation_common.robot_loops': [
-            'formation_torque = formation_controller.robot_loop:FormationTorqueLoop',
         ],
     },
 )

@@ -7,6 +7,7 @@
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_lab</exec_depend>
   <exec_depend>formation_common</exec_depend>
   <exec_depend>formation_controller</exec_depend>
   <!-- Run, not imported: the distributed and live trials of a study are its trial program. -->

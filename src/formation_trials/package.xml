@@ -3,10 +3,13 @@
 <package format="3">
   <name>formation_trials</name>
   <version>0.1.0</version>
-  <description>Runs, records, replays, analyses and compares formation-control trials: the trial runner and lifecycle client, the lifecycle manager node, the node container, the rosbag2 recorder and bag tools, metrics, plots and live markers.</description>
+  <description>Runs, records, analyses and compares formation-control trials: the trial runner, the lifecycle manager node, the node container, the trial recorder, plots and live markers.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_tools</exec_depend>
+  <exec_depend>formation_network</exec_depend>
+  <exec_depend>formation_lab</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>formation_common</exec_depend>
   <exec_depend>formation_safety</exec_depend>

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='Formation control project',
     maintainer_email='formation@example.org',
-    description='Runs, records, replays and analyses formation-control trials',
+    description='Runs, records and analyses formation-control trials',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -27,9 +27,6 @@ setup(
             'simulate = formation_trials.programs.simulate:main',
             'analyze = formation_trials.programs.analyze:main',
             'compare = formation_trials.programs.compare:main',
-            'replay = formation_trials.programs.replay:main',
-            'topics = formation_trials.programs.topics:main',
-            'baginfo = formation_trials.programs.baginfo:main',
             'recover = formation_trials.programs.recover:main',
         ],
     },

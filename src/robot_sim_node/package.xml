@@ -3,10 +3,12 @@
 <package format="3">
   <name>robot_sim_node</name>
   <version>0.1.0</version>
-  <description>Simulated wheel-level unicycle dynamics, the range-filtering radio relay and the lockstep clock.</description>
+  <description>The simulated robot: true wheel-level unicycle physics, the plant node (which hosts the robot-side runtime, as a real robot does beside its motors), the URDF, odometry noise and the simulated robot's wheel-speed loop.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_robot</exec_depend>
+  <exec_depend>formation_loops</exec_depend>
   <exec_depend>formation_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -15,7 +17,6 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

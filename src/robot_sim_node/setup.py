@@ -17,15 +17,14 @@ setup(
     zip_safe=True,
     maintainer='Formation control project',
     maintainer_email='formation@example.org',
-    description='Wheel-level unicycle dynamics',
+    description='The simulated robot: true wheel-level physics and the plant node',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'robot_sim = robot_sim_node.sim_node:main',
-            'range_relay = robot_sim_node.relay_node:main',
-            'lockstep_clock = robot_sim_node.clock_node:main',
         ],
-        'formation_common.robot_loops': [
+        # Loaded by name (formation_loops.robot_loop), the way a real robot's loop is.
+        'formation_loops.robot_loops': [
             'wheel_speed_pi = robot_sim_node.wheel_speed_loop:WheelSpeedPI',
         ],
     },

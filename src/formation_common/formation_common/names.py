@@ -6,7 +6,7 @@ names, resolved inside the robot's namespace (``/robot_<id>/odom``): a node star
 with ``-r __ns:=/robot_1`` publishes them there, and a node outside the namespace
 (relay, clock, runner, tools) reaches them through :func:`robot_topic`. Types are
 the ``pkg/msg/Name`` strings ROS tools print, so the ROS-free modules (bag files,
-analysis) can name them too; :func:`formation_trials.qos_matching.message_class`
+analysis) can name them too; :func:`formation_tools.qos_matching.message_class`
 turns one into its class.
 """
 
@@ -122,7 +122,7 @@ TRIAL_START = Topic('/trial/start_time', 'builtin_interfaces/msg/Time')
 TRIAL_PROVENANCE = Topic('/trial/provenance', 'std_msgs/msg/String')
 TRIAL_MARKERS = Topic('/trial/markers', 'visualization_msgs/msg/MarkerArray')
 #: The transform tree; in bags only: the recorder writes it from each robot's odometry
-#: (map -> <namespace>/base_link; :mod:`formation_trials.tf_bag`).
+#: (map -> <namespace>/base_link; :mod:`formation_tools.tf_bag`).
 TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 
 # Topics of one robot, relative to its namespace.
@@ -153,7 +153,7 @@ STALL_BEHIND_KEY = 'behind'
 
 #: The kinematic command the controller sends the loop beside the motors instead of
 #: wheel torques (torque_loop at: robot): one record ``t`` + the loop's command
-#: fields, ``t`` the instant it holds for (:mod:`formation_common.robot_loop`).
+#: fields, ``t`` the instant it holds for (:mod:`formation_loops.robot_loop`).
 LOOP_COMMAND = Topic('robot_loop/command', RECORD_TYPE)
 #: What that loop publishes of itself once per control period: one record ``t``,
 #: ``tau_right``, ``tau_left`` (its torque at ``t``) + its internals (Theta_hat).

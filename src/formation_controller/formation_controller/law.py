@@ -13,9 +13,9 @@ has two phases, in the centralized simulation and in the distributed nodes alike
    ``alpha_w``, its exact time derivative and ``kappa``, which with ``alpha_v``,
    ``alpha_v_dot`` and ``phi_e`` make the :class:`KinematicCommand`; then the wheel
    torques (38) and the adaptive update of Theta_hat
-   (:func:`formation_controller.torque_law.torque_law`), either here, once per period
+   (:func:`formation_loops.torque_law.torque_law`), either here, once per period
    (:func:`control`, the single-rate law), or beside the robot every integration
-   substep (:mod:`formation_controller.robot_loop`).
+   substep (:mod:`formation_loops.torque_loop`).
 
 All arithmetic is scalar ``math`` on floats, with neighbours summed in the order
 given (ascending id by convention): the same inputs give the same bits in any
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from formation_common.values import RobotState, SharedTerms
 from formation_controller.bump import Bump
 from formation_controller.heading import heading_terms, sinc_terms, wrap_angle
-from formation_controller.torque_law import KinematicCommand, torque_law
+from formation_loops.torque_law import KinematicCommand, torque_law
 
 
 class LawError(ValueError):

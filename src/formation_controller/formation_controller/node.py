@@ -22,7 +22,7 @@ Where the torque law runs is the parameter ``torque_loop.at``
 torques (38), sent on ``cmd_wheel_torque`` and held by the dynamics for the period.
 ``robot``: phase 2 ends in the kinematic command, sent instead on
 ``robot_loop/command``: one record ``t, alpha_v, alpha_w, alpha_v_dot, alpha_w_dot,
-kappa_x, kappa_y, phi_e`` (:data:`formation_controller.robot_loop.FormationTorqueLoop.
+kappa_x, kappa_y, phi_e`` (:data:`formation_loops.torque_loop.FormationTorqueLoop.
 COMMAND_FIELDS`), where ``t`` is the instant it holds for, the trial time of the
 odometry it was computed from (in lockstep that is the period's instant); the loop beside the
 motors computes (38) and Theta_hat from it (its ``tau`` and Theta_hat are then on
@@ -56,7 +56,7 @@ off, and a robot whose controller died (its dynamics still publish) is still avo
 
 If the law cannot run (a neighbour within a_ij, or in realtime a reference older
 than ``reference_timeout_s``), the controller commands the torques that bring v and
-w to zero (:func:`formation_controller.torque_law.stopping_torques`), says so once per
+w to zero (:func:`formation_loops.torque_law.stopping_torques`), says so once per
 episode, and runs the law again as soon as it can. In realtime, when its own state
 is older than ``state_timeout_s`` it has no state to brake with: it commands zero
 torque, so the robot coasts to rest under its damping, as its dynamics node does
@@ -105,7 +105,7 @@ from formation_controller.baselines import (
 from formation_controller.law import ControllerGains, LawError, RobotController, RobotState
 from formation_controller.neighbours import SPEED_BOUND_MPS, NeighbourMemory
 from formation_controller.realization import TORQUE_LOOP_SITES
-from formation_controller.robot_loop import FormationTorqueLoop
+from formation_loops.torque_loop import FormationTorqueLoop
 from formation_controller.runtime import (
     STAND_STILL, Broadcast, ControllerRuntime, Internals, Log, LoopCommand, NoStateCommand,
     Refusal, RuntimeConfig, WheelCommand)

@@ -8,7 +8,7 @@ The scenario keys::
 
 ``at: controller`` is the single-rate law: the controller computes the torques (38)
 once per control period from its state and the physics holds them. ``at: robot``:
-the controller sends the kinematic command (:mod:`formation_controller.robot_loop`)
+the controller sends the kinematic command (:mod:`formation_loops.torque_loop`)
 each period, and the loop beside the robot computes (38) and the update of
 Theta_hat every ``period_s`` on the robot's own state; ``control_period_s`` must be
 a whole number of ``period_s``, and the physics takes one RK4 substep of
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from formation_controller.config_fields import (
     ScenarioError, check_keys, describe, expect_mapping, expect_number)
-from formation_controller.robot_loop import SET_POINT_BOUNDS
+from formation_loops.torque_loop import SET_POINT_BOUNDS
 
 #: Where the torque law (38) and the update law run: in the controller once per
 #: control period (the single-rate law), or beside the robot every loop period.

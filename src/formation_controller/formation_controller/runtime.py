@@ -8,7 +8,7 @@ kinematic command for the torque loop beside the motors). It is fed events
 (:meth:`ControllerRuntime.handle`: ``(now, what, value)``) and returns what to send,
 as plain values: the node (:mod:`formation_controller.node`) only decodes
 messages, calls it and encodes what it returns, and the centralized simulation
-(:mod:`formation_controller.simulation`) drives one runtime per robot with the same
+(:mod:`formation_lab.simulation`) drives one runtime per robot with the same
 events, so a lockstep trial equals it by construction.
 
 Events (``what``, ``value``; ``now`` [s] is the receiver's clock where a rule needs
@@ -42,8 +42,8 @@ from dataclasses import dataclass
 from formation_common.stamps import period_refusal, relayed_refusal
 from formation_controller.law import ControlOutput, LawError, known_lyapunov_share
 from formation_controller.prediction import advance_terms
-from formation_controller.robot_loop import FormationTorqueLoop, command_values
-from formation_controller.torque_law import stopping_torques
+from formation_loops.torque_loop import FormationTorqueLoop, command_values
+from formation_loops.torque_law import stopping_torques
 
 #: The kinematic command of a robot told to stand still: every value 0.
 STAND_STILL = (0.0,) * len(FormationTorqueLoop.COMMAND_FIELDS)

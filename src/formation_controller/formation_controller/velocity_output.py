@@ -19,8 +19,6 @@ The module imports neither rclpy nor message types.
 import math
 from dataclasses import dataclass
 
-from formation_common.robot_loop import load_robot_loop
-from robot_sim_node.wheel_speed_loop import NAME as VELOCITY_LOOP
 
 
 class VelocityLimitError(ValueError):
@@ -101,27 +99,3 @@ def _toward(last, target, largest_change):
 
 def _clamp(value, limit):
     return value if limit == 0 else max(-limit, min(limit, value))
-
-
-class VelocityRobot:
-    """A velocity-controlled robot as the centralized simulation runs it: the
-    controller node's ``limiter``, and the dynamics node's velocity ``loop``
-    (:data:`robot_sim_node.wheel_speed_loop.NAME`, default gains), which the robot's
-    :class:`~robot_sim_node.robot_side.RobotSide` hosts on the plant: the same
-    arithmetic in the same order as the two nodes.
-
-    Parameters
-    ----------
-    r, b : float
-        Wheel radius and half axle [m] (the loop's own knowledge of its robot).
-    period : float
-        The control period [s].
-    substeps : int
-        Integration substeps per period, one loop step each.
-    """
-
-    def __init__(self, r, b, period, substeps):
-        self.limiter = VelocityLimiter(VelocityLimits(), period)
-        loop_class = load_robot_loop(VELOCITY_LOOP)
-        self.loop = loop_class({name: default for name, (default, _) in
-                                loop_class.PARAMETERS.items()}, r, b, period / substeps)

@@ -5,7 +5,7 @@ nothing else, in a fixed order: first the physical parameters, robot by robot, k
 by key in sorted order; then, attempt after attempt, every robot's position and
 then every robot's heading, until the poses meet the paper's initial clearance (7)
 for the pair constants ``a_ij``
-(:func:`formation_controller.assumptions.check_initial_clearance`). So a seed
+(:func:`formation_lab.assumptions.check_initial_clearance`). So a seed
 draws the same start in every cell whose robots are the same (same ids, slots,
 base poses and pair constants), whatever the controller, the radio or the period:
 the runs of two controllers on one seed are paired.
@@ -17,7 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from formation_controller.assumptions import check_initial_clearance
+from formation_lab.assumptions import check_initial_clearance
 from formation_controller.config_fields import ScenarioError
 
 

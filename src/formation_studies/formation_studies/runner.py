@@ -2,8 +2,8 @@
 it finishes.
 
 A run parses its scenario, simulates it centrally
-(:func:`formation_controller.simulation.simulate`) with the cell's radio and the
-seed's loss draws, and turns :func:`formation_controller.metrics.compute_metrics` into
+(:func:`formation_lab.simulation.simulate`) with the cell's radio and the
+seed's loss draws, and turns :func:`formation_lab.metrics.compute_metrics` into
 one flat row. The rows go, in the order runs finish, one JSON line each, into the
 study's journal (``runs.jsonl``), flushed and synced before the next is taken, so
 an interrupted study loses no finished run and ``--resume`` skips them.
@@ -22,9 +22,9 @@ import numpy as np
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
-from formation_controller.scenario import parse_scenario
-from formation_controller.simulation import make_radio, simulate
-from formation_controller.metrics import compute_metrics
+from formation_lab.scenario import parse_scenario
+from formation_lab.simulation import make_radio, simulate
+from formation_lab.metrics import compute_metrics
 
 #: The journal of finished runs in a study directory.
 JOURNAL = 'runs.jsonl'

@@ -9,7 +9,7 @@ import copy
 import itertools
 
 from formation_controller.config_fields import ScenarioError
-from formation_controller.scenario import parse_scenario
+from formation_lab.scenario import parse_scenario
 from reference_generator.trajectories import TrajectoryError, from_config
 
 from formation_studies.draws import DrawError, draw_start

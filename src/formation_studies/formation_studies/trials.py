@@ -20,10 +20,10 @@ import time
 import numpy as np
 import yaml
 
-from formation_controller.scenario import parse_scenario
-from formation_controller.simulation import make_radio, simulate
-from formation_controller.metrics import sample_rows
-from formation_controller.samples import read_samples_csv
+from formation_lab.scenario import parse_scenario
+from formation_lab.simulation import make_radio, simulate
+from formation_lab.metrics import sample_rows
+from formation_lab.samples import read_samples_csv
 
 #: The journal of finished trials in a study directory.
 TRIALS_JOURNAL = 'trials.jsonl'

@@ -1,1 +1,1 @@
-"""What runs, records and studies trials: the runner, the recorder and the bag tools, analysis and figures."""
+"""What runs, records and compares trials: the runner, the lifecycle manager, the trial recorder, analysis and figures."""

@@ -29,18 +29,18 @@ from pathlib import Path
 
 from rclpy.serialization import deserialize_message
 
-from formation_trials.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
+from formation_tools.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
     read_messages
 from formation_common.codecs import (
     INTERNAL_FIELDS, broadcasts_from_msg, internals_from_msg, loop_internals_from_msg,
     planar_state, reference_from_msg)
-from formation_trials.qos_matching import message_class
+from formation_tools.qos_matching import message_class
 from formation_common import names
 from formation_trials.periods import PeriodLog, build_trace, divergence
 from formation_common.bounded_yaml import YamlError, load_yaml_text
-from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
+from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_trials.outputs import trial_metrics, write_trial_outputs
-from formation_controller.simulation import simulate
+from formation_lab.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
 from formation_common.records import RecordError
 from formation_common.trial_time import TrialStart, nanoseconds

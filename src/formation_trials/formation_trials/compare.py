@@ -19,8 +19,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from formation_controller.samples import read_samples_csv
-from formation_controller.scenario import ScenarioError, load_scenario
+from formation_lab.samples import read_samples_csv
+from formation_lab.scenario import ScenarioError, load_scenario
 
 #: Rows of the table: (label, path into metrics.json).
 ROWS = (

@@ -26,8 +26,8 @@ from formation_controller.node import FormationControllerNode
 from formation_common import names
 from reference_generator.node import ReferenceGeneratorNode
 from formation_common.executor import run_nodes
-from robot_sim_node.clock_node import LockstepClockNode
-from robot_sim_node.relay_node import RangeRelayNode
+from formation_network.clock_node import LockstepClockNode
+from formation_network.relay_node import RangeRelayNode
 from robot_sim_node.sim_node import RobotSimNode
 
 #: The trial-wide nodes ``--with`` may add, by executable name.

@@ -25,7 +25,7 @@ what is left: a startup after one that failed (a node not started yet) configure
 and activates the rest. A call answers ``success: false`` with a message naming the
 node and the transition that failed, and never waits longer than
 ``transition_timeout_s`` per step: the transitions go through
-:mod:`formation_trials.lifecycle_client`, the trial runner's own client (the runner
+:mod:`formation_tools.lifecycle_client`, the trial runner's own client (the runner
 does not use this node). The calls run on a client node of its own
 (``<name>_client``) with an executor of its own, spun inside the service callback,
 so that the manager answers one request at a time, in order. Its state (the last
@@ -50,7 +50,7 @@ from formation_common.executor import make_executor, run_node
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import DIAGNOSTICS_QOS
 from formation_trials import manager_plan
-from formation_trials.lifecycle_client import TransitionFailed, change_states, get_states
+from formation_tools.lifecycle_client import TransitionFailed, change_states, get_states
 
 #: The lifecycle's primary states by id, as :mod:`formation_trials.manager_plan` names them.
 STATE_LABELS = {State.PRIMARY_STATE_UNCONFIGURED: manager_plan.UNCONFIGURED,

@@ -28,11 +28,11 @@ from rclpy.utilities import remove_ros_args
 from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from formation_trials.bag import SCENARIO_TOPIC
+from formation_tools.bag import SCENARIO_TOPIC
 from formation_common import names
 from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.params import dump_params
-from formation_controller.scenario import ScenarioError, load_scenario, parse_scenario
+from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_common.records import RecordError
 from formation_common.codecs import WORLD_FRAME, planar_state, reference_from_msg
 from formation_common.executor import run_node, start_at_once
@@ -40,7 +40,7 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import LATCHED_QOS, input_qos
 from formation_common.frames import yaw_to_quaternion
-from robot_sim_node.radio import hears
+from formation_network.radio import hears
 
 MARKER_TOPIC = names.TRIAL_MARKERS.name
 

@@ -1,4 +1,4 @@
-"""Files a trial leaves behind: ``samples.csv`` (:mod:`formation_controller.samples`),
+"""Files a trial leaves behind: ``samples.csv`` (:mod:`formation_lab.samples`),
 ``metrics.json``, ``provenance.json`` and the plots. Nothing here imports rclpy or ROS
 message types.
 """
@@ -14,15 +14,17 @@ import subprocess
 import sys
 from pathlib import Path
 
-from formation_controller.metrics import compute_metrics
-from formation_controller.samples import write_samples_csv
+from formation_lab.metrics import compute_metrics
+from formation_lab.samples import write_samples_csv
 from formation_trials.plots import write_plots
 
 #: Where git is asked for the project commit: the checkout this module lives in.
 _SOURCE_DIR = Path(__file__).resolve().parent
 
-_PROJECT_PACKAGES = ('formation_common', 'reference_generator', 'robot_sim_node',
-                     'formation_controller', 'formation_trials')
+_PROJECT_PACKAGES = ('formation_loops', 'formation_common', 'formation_safety',
+                     'reference_generator', 'formation_robot', 'formation_controller',
+                     'robot_sim_node', 'formation_network', 'formation_lab', 'formation_tools',
+                     'formation_trials')
 # rclpy is looked up by both names: the ros-jazzy-rclpy wheel is what the venv pins,
 # while the rclpy metadata it ships carries the upstream package.xml version.
 _DEPENDENCIES = ('numpy', 'matplotlib', 'PyYAML', 'rclpy', 'ros-jazzy-rclpy')

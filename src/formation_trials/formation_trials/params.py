@@ -19,7 +19,7 @@ import yaml
 from formation_common import names
 from formation_controller.baselines import baseline_parameters, baseline_type, is_baseline
 from formation_controller.realization import ROBOT_LOOP_NAME, loop_config
-from formation_controller.scenario import ScenarioError, load_scenario
+from formation_lab.scenario import ScenarioError, load_scenario
 from formation_safety.stops import MonitorSettings
 
 MODES = ('lockstep', 'realtime')
@@ -31,7 +31,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
 
     Parameters
     ----------
-    scenario : formation_controller.scenario.Scenario
+    scenario : formation_lab.scenario.Scenario
     mode : {'lockstep', 'realtime'}
         Lockstep runs every node on ``/clock`` (``use_sim_time``).
     relay : dict, optional

@@ -14,8 +14,8 @@ import numpy as np
 
 from formation_common import names
 from formation_controller.baselines import is_baseline
-from formation_controller.simulation import absurd_speed, robot_lyapunov
-from formation_controller.trace import Trace
+from formation_lab.simulation import absurd_speed, robot_lyapunov
+from formation_lab.trace import Trace
 
 
 class PeriodLog:
@@ -27,7 +27,7 @@ class PeriodLog:
 
     Parameters
     ----------
-    scenario : formation_controller.scenario.Scenario
+    scenario : formation_lab.scenario.Scenario
     first_valid : bool, optional
         Keep the first value of each period and refuse a later, different one (the
         lockstep rule: one trusted source per input, and a stranger publishing on

@@ -14,10 +14,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
-from formation_controller.metrics import (
+from formation_lab.metrics import (
     CONVERGENCE_THRESHOLD_M, convergence_time, heading_errors, pairwise_clearance,
     position_errors)
-from formation_controller.trace import Trace
+from formation_lab.trace import Trace
 
 #: Points per line above which time series are thinned for plotting.
 MAX_POINTS = 2000

@@ -138,7 +138,7 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
             trial_wide.append('lockstep_clock')
         return [container_process('trial_container', ids, trial_wide, robots), *safety]
     nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
-             NodeProcess('robot_sim_node', 'range_relay', 'range_relay')]
+             NodeProcess('formation_network', 'range_relay', 'range_relay')]
     if processes == 'per-node':
         for rid in ids:
             ns = robots.namespace(rid)
@@ -151,7 +151,7 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
             nodes.append(container_process(f'trial_container_{group[0]}-{group[-1]}', group,
                                            robots=robots))
     if mode == 'lockstep':
-        nodes.append(NodeProcess('robot_sim_node', 'lockstep_clock', 'lockstep_clock'))
+        nodes.append(NodeProcess('formation_network', 'lockstep_clock', 'lockstep_clock'))
     return nodes + safety
 
 

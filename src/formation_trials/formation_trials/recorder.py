@@ -15,7 +15,7 @@ pending chunk goes to disk, so a recorder killed outright loses at most that muc
 provenance are stored as the first messages of ``/trial/scenario`` and
 ``/trial/provenance`` (``std_msgs/String``, YAML and JSON), so the bag alone is
 enough to analyse the trial. Every recorded ``nav_msgs/Odometry`` also gives one
-``/tf`` message (``map -> robot_<id>/base_link``, :mod:`formation_trials.tf_bag`),
+``/tf`` message (``map -> robot_<id>/base_link``, :mod:`formation_tools.tf_bag`),
 so RViz and Foxglove place the robots on replay; not when the graph has a ``/tf``
 of its own to record, nor with ``tf_from_odometry: false`` (``--no-tf``).
 """
@@ -32,12 +32,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
-from formation_trials.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, BagWriter,
+from formation_tools.bag import (PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, BagWriter,
                                       QosSettings)
-from formation_trials.qos_matching import (UnknownType, endpoint_qos, matching_subscription_qos,
+from formation_tools.qos_matching import (UnknownType, endpoint_qos, matching_subscription_qos,
                                         message_class, qos_settings)
 from formation_trials.outputs import provenance_record
-from formation_trials.tf_bag import OdometryTf
+from formation_tools.tf_bag import OdometryTf
 from formation_common import names
 from formation_trials.params import dump_params
 from formation_common.executor import run_node, start_at_once

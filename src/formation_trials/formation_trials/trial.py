@@ -6,7 +6,7 @@ and in lockstep the clock owner), with the parameters generated from the scenari
 or several robots' nodes (or all nodes) per process in ``trial_container``
 processes (:mod:`formation_trials.container`); the layout and the processes are
 :mod:`formation_trials.processes`. It configures them (through
-:mod:`formation_trials.lifecycle_client`), waits until every topic has the
+:mod:`formation_tools.lifecycle_client`), waits until every topic has the
 publishers and subscribers it needs, activates them (the reference generator and
 the clock last, so the trial's time starts only when everything is active), follows
 what the nodes publish (:class:`formation_trials.observer.TrialObserver`), prints a
@@ -52,7 +52,7 @@ from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.container import hosted_nodes
 from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
-from formation_trials.lifecycle_client import TransitionFailed, change_states
+from formation_tools.lifecycle_client import TransitionFailed, change_states
 from formation_trials.params import write_params_file
 from formation_trials.run_dirs import MARKER
 from formation_trials.stalls import stall_report
@@ -63,10 +63,10 @@ from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import expected_endpoints, realization_warning
 from formation_trials.recorder import STILL_PUBLISHING_KEY, write_recorder_params
-from formation_controller.scenario import ScenarioError, load_scenario
+from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
 from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
-from formation_controller.simulation import progress_figures
+from formation_lab.simulation import progress_figures
 from formation_common.codecs import stops_in
 from formation_safety.stops import MonitorSettings
 from formation_common.executor import init_with_stop_flag, make_executor

@@ -2,7 +2,7 @@
 snapshots, the communication graph (who hears whom) at several instants, and an
 animation of the run.
 
-Who is within radio range is decided by :func:`robot_sim_node.radio.hears` on the
+Who is within radio range is decided by :func:`formation_network.radio.hears` on the
 true positions, the rule of the range relay and of the centralized simulation. When
 the deliveries are known (a bag holds each robot's ``radio/neighbour_broadcasts``),
 the links in range that the radio lost (loss, delay) are drawn apart from those that
@@ -22,9 +22,9 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from robot_sim_node.radio import hears
+from formation_network.radio import hears
 
-from formation_controller.trace import Trace
+from formation_lab.trace import Trace
 
 #: Instants shown by the snapshot and communication-graph figures.
 SNAPSHOTS = 6

@@ -13,7 +13,7 @@ and plain IEEE double arithmetic gives the same bits in every process that calls
 import math
 from dataclasses import dataclass
 
-from formation_common.robot_loop import LoopState
+from formation_loops.robot_loop import LoopState
 
 _POSITIVE_FIELDS = ('r', 'b', 'mc', 'mw')
 _NON_NEGATIVE_FIELDS = ('a', 'Ic', 'Iw', 'Im', 'd11', 'd22')
@@ -303,7 +303,7 @@ class RobotPhysics:
 
     def loop_state(self):
         """The current state as a loop beside the motors measures it
-        (:class:`formation_common.robot_loop.LoopState`)."""
+        (:class:`formation_loops.robot_loop.LoopState`)."""
         s = self.state
         return LoopState(s.x, s.y, s.phi, self.v, self.w, s.omega_right, s.omega_left)
 
@@ -373,8 +373,8 @@ class RobotPhysics:
         ----------
         torques : callable
             ``torques(t_s, state) -> (tau_right, tau_left)`` [N m], with ``state`` a
-            :class:`formation_common.robot_loop.LoopState`, for instance
-            :meth:`formation_common.robot_loop.RobotLoop.torques`. The torques are
+            :class:`formation_loops.robot_loop.LoopState`, for instance
+            :meth:`formation_loops.robot_loop.RobotLoop.torques`. The torques are
             clipped to ``+-torque_limit`` as in :meth:`step`, each clipped wheel of
             each substep adding one to :attr:`torque_limit_hits`.
         t : float

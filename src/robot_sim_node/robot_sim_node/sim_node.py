@@ -17,13 +17,13 @@ for a good one); so is, in realtime, one stamped further after the last accepted
 than the time since it came plus :data:`formation_common.stamps.AHEAD_LIMIT_S`.
 
 A wheel torque beyond ``torque_sanity_bound_nm`` (default
-:data:`robot_sim_node.command_guard.TORQUE_SANITY_BOUND_NM`, above the physical
+:data:`formation_robot.command_guard.TORQUE_SANITY_BOUND_NM`, above the physical
 ``torque_limit_nm``, which clips) is refused and reported too, and so is a set point
 its robot-side loop refuses (beyond the loop's own bounds): the robot applies the
 last command it accepted instead, and its stale-command action once that is older
 than ``command_timeout_periods``. In lockstep the refused command's period then goes
 on under that command, as the centralized simulation runs it
-(:mod:`robot_sim_node.command_guard`), so a law that commands something absurd does
+(:mod:`formation_robot.command_guard`), so a law that commands something absurd does
 not stall the trial.
 
 The command topic has one trusted publisher, the robot's controller: a second one
@@ -32,7 +32,7 @@ and :class:`formation_common.source_guard.SourceGuard` looks every second) makes
 robot brake from then to the end of the trial, zero torque or the loop's brake
 below, whatever it is commanded (ERROR on ``/diagnostics``).
 
-A loop beside the motors (:mod:`formation_common.robot_loop`, loaded by name from
+A loop beside the motors (:mod:`formation_loops.robot_loop`, loaded by name from
 its entry-point group: this package never imports the package that offers it, and
 its parameters are declared as ``robot_loop.<name>``) can take the place of held
 torques; it is consulted every physics substep on the robot's own current state and
@@ -70,9 +70,9 @@ publishes (``odom`` and ``joint_states``): the robot's clock runs that far ahead
 the other nodes'. Realtime only; lockstep time is one clock by construction.
 
 The rules between the commands and the wheels (order, bounds, freshness, the stop
-gate, the brake for good) are :class:`robot_sim_node.robot_side.RobotSide`'s, the
+gate, the brake for good) are :class:`formation_robot.robot_side.RobotSide`'s, the
 object the centralized simulation runs too; the node decodes commands, hands them
-to it and applies the :class:`~robot_sim_node.robot_side.Drive` it gives to the
+to it and applies the :class:`~formation_robot.robot_side.Drive` it gives to the
 physics (:mod:`robot_sim_node.physics`).
 """
 
@@ -90,14 +90,14 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
 from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, input_qos
 from formation_common.records import RecordError
-from formation_common.robot_loop import RobotLoopError, load_robot_loop
+from formation_loops.robot_loop import RobotLoopError, load_robot_loop
 from formation_common.sources import Source
 from robot_sim_node import wheel_speed_loop
-from robot_sim_node.command_guard import (
+from formation_robot.command_guard import (
     COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound)
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
-from robot_sim_node.robot_side import RobotSide
+from formation_robot.robot_side import RobotSide
 from robot_sim_node.urdf import robot_urdf
 
 #: What the simulated robot takes (its ``input`` parameter).

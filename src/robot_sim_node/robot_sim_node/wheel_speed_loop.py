@@ -35,10 +35,10 @@ The module imports neither rclpy nor message types.
 
 import math
 
-from formation_common.robot_loop import RobotLoop, RobotLoopError
+from formation_loops.robot_loop import RobotLoop, RobotLoopError
 
 #: The name this loop is registered under (entry-point group
-#: :data:`formation_common.robot_loop.ENTRY_POINT_GROUP`).
+#: :data:`formation_loops.robot_loop.ENTRY_POINT_GROUP`).
 NAME = 'wheel_speed_pi'
 
 

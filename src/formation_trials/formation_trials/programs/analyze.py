@@ -12,9 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation_controller.scenario import ScenarioError
+from formation_lab.scenario import ScenarioError
 from formation_trials.analyze import AnalysisError, analyse_source, write_analysis
-from formation_trials.bag import BagError
+from formation_tools.bag import BagError
 
 EXIT_OK, EXIT_UNSAFE, EXIT_INPUT = 0, 1, 2
 

@@ -3,7 +3,7 @@
 An MCAP writer puts the index, the summary and ``metadata.yaml`` only at close;
 a recorder killed mid-trial leaves chunks without them, which neither rosbags nor
 ``ros2 bag`` opens. This rewrites every complete chunk into a new, complete bag
-(default ``BAG.recovered`` beside it; :func:`formation_trials.bag.recover`). Exit
+(default ``BAG.recovered`` beside it; :func:`formation_tools.bag.recover`). Exit
 status 0, or 2 with one line naming the problem.
 """
 
@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation_trials.bag import BagError, recover
+from formation_tools.bag import BagError, recover
 
 
 def main(argv=None):

@@ -32,7 +32,7 @@ import math
 import sys
 from pathlib import Path
 
-from formation_controller.scenario import ScenarioError, load_scenario
+from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
 from formation_trials.processes import by_hand

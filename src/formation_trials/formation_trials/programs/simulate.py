@@ -19,9 +19,9 @@ from formation_trials.exit_status import TrialOutcome, exit_status
 from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
 from formation_trials.run_dirs import (MARKER, RunDirError, add_run_dir_arguments,
                                        prepare_run_dir)
-from formation_controller.scenario import ScenarioError, load_scenario
-from formation_controller.simulation import make_radio, simulate
-from robot_sim_node.radio import RadioError
+from formation_lab.scenario import ScenarioError, load_scenario
+from formation_lab.simulation import make_radio, simulate
+from formation_network.radio import RadioError
 
 
 def _seconds(value):

@@ -1,0 +1,192 @@
+"""The torque law (38) beside the robot: the fast half of the law split at (38).
+
+Section 7 of ``design/control_law.md``. Each control period the controller sends the
+:class:`~formation_loops.torque_law.KinematicCommand` of instant ``t_k``
+(``alpha_v, alpha_w, alpha_v_dot, alpha_w_dot, kappa, phi_e``); every loop step of
+``h`` (one physics substep) for ``t`` in ``[t_k, t_k+1)`` this loop computes, with
+the robot's own current ``v, w, phi``::
+
+    alpha_v(t) = alpha_v(t_k) + alpha_v_dot(t_k) (t - t_k)     (first-order hold)
+    alpha_w(t) = alpha_w(t_k) + alpha_w_dot(t_k) (t - t_k)
+    tau        = (38) with alpha_v(t), alpha_w(t), the held rates, kappa(t_k), phi_e(t_k)
+    Theta_hat += h Gamma Phi^T varpi_e
+
+so the velocity loop, the fast one (time constant ~15 ms with L = 20), is closed on
+a fresh state every ``h`` instead of once per network period. At ``t = t_k`` the
+torque is bit for bit that of the single-rate law with the same estimate.
+
+A command is a set point from a network-rate controller, and the loop bounds it
+before it takes it: ``|alpha_v|``, ``|alpha_w|``, their rates and ``|kappa|`` within
+``max_alpha_v`` and so on (defaults :data:`SET_POINT_BOUNDS`, each well above what the
+law commands in the shipped scenarios); beyond, the command is refused and the loop
+keeps the one it had (the dynamics node reports the refusal; in lockstep and in the
+centralized simulation the period goes on under it).
+
+A command that comes late (live, a controller starved of CPU) is extrapolated no
+further than ``hold_s`` past its instant: beyond, the alphas stay where the hold
+ended, so a rate that is only right near ``t_k`` is not carried on for the whole
+gap. In lockstep and in the centralized simulation the next command always comes
+within one control period, shorter than ``hold_s``.
+
+Registered in the entry-point group ``formation_loops.robot_loops`` as
+``formation_torque``; the dynamics node loads it by that name.
+"""
+
+import math
+
+from formation_loops.robot_loop import RobotLoop, RobotLoopError
+from formation_loops.torque_law import KinematicCommand, stopping_torques, torque_law
+
+_THETA_SIZE = 6
+
+#: ``{parameter: (default, what it bounds, unit)}`` of the bounds of a command
+#: (issue 13). What the law commands at most in the shipped scenarios, with the torque
+#: loop at the robot (swap4_realtime and every other one with ``torque_loop.at:
+#: robot``, centralized simulation, 2026-12-15): |alpha_v| 1.11 m/s, |alpha_w|
+#: 6.24 rad/s, |alpha_v_dot| 1.77 m/s^2, |alpha_w_dot| 41.1 rad/s^2, |kappa| 17.2 per
+#: component (docs/faults.md). The defaults are the divergence limits of a scenario
+#: for the alphas (a set point the simulation would call diverged) and 24 to 58 times
+#: the peaks for the rates and kappa (./scripts/bench peaks).
+SET_POINT_BOUNDS = {
+    'max_alpha_v': (20.0, 'alpha_v', 'm/s'),
+    'max_alpha_w': (60.0, 'alpha_w', 'rad/s'),
+    'max_alpha_v_dot': (100.0, 'alpha_v_dot', 'm/s^2'),
+    'max_alpha_w_dot': (1000.0, 'alpha_w_dot', 'rad/s^2'),
+    'max_kappa': (1000.0, 'kappa_x and kappa_y', ''),
+}
+
+
+class FormationTorqueLoop(RobotLoop):
+    """Torque law (38) and the update law of Theta_hat, one step per substep.
+
+    Parameters (``config``)
+    -----------------------
+    L_diag : list of float
+        Diagonal of ``L_i`` (2 entries > 0).
+    gamma_diag : list of float
+        Diagonal of ``Gamma_i`` (6 entries > 0).
+    theta_hat0 : list of float
+        Initial estimate Theta_hat (6 finite entries).
+    hold_s : float
+        Longest extrapolation of the first-order hold [s], > 0 (two control periods
+        in the params files the runner writes).
+    max_alpha_v, max_alpha_w, max_alpha_v_dot, max_alpha_w_dot, max_kappa : float
+        Bounds of a command (> 0; :data:`SET_POINT_BOUNDS`): one whose value is beyond
+        is refused.
+
+    Before its first command, and when the node finds its command stale, the loop
+    is asked to :meth:`brake`: ``B (-L varpi)`` on the robot's own ``v, w``
+    (:func:`formation_loops.torque_law.stopping_torques`), with Theta_hat
+    left as it is, since no law runs then.
+
+    A step whose torque or estimate overflows (the adaptive law has no bound on
+    Theta_hat: live, a kinematic command computed from inconsistent information once
+    spun a robot up until ``w^2`` drove it to infinity within one period) brakes
+    instead, restarts Theta_hat from ``theta_hat0`` and counts it
+    (``estimate_restarts`` in :meth:`internals`), rather than handing the physics a
+    torque it cannot integrate.
+    """
+
+    COMMAND_FIELDS = ('alpha_v', 'alpha_w', 'alpha_v_dot', 'alpha_w_dot', 'kappa_x', 'kappa_y',
+                      'phi_e')
+    PARAMETERS = {
+        'L_diag': ([20.0, 20.0], 'diagonal of L_i'),
+        'gamma_diag': ([2.0] * _THETA_SIZE, 'diagonal of Gamma_i'),
+        'theta_hat0': ([0.0] * _THETA_SIZE, 'initial estimate of Theta'),
+        'hold_s': (0.04, 'longest extrapolation of the first-order hold of a command [s]'),
+        **{name: (default, f'a command with |{what}| beyond this is refused [{unit}]'
+                  if unit else f'a command with |{what}| beyond this is refused')
+           for name, (default, what, unit) in SET_POINT_BOUNDS.items()},
+    }
+
+    def __init__(self, config, r, b, period_s):
+        super().__init__(config, r, b, period_s)
+        self._l_diag = _numbers(self.config['L_diag'], 'L_diag', 2, positive=True)
+        self._gamma = _numbers(self.config['gamma_diag'], 'gamma_diag', _THETA_SIZE,
+                               positive=True)
+        self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
+        (self._hold,) = _numbers((self.config['hold_s'],), 'hold_s', 1, positive=True)
+        self._bounds = _numbers([self.config[name] for name in SET_POINT_BOUNDS],
+                                ', '.join(SET_POINT_BOUNDS), len(SET_POINT_BOUNDS),
+                                positive=True)
+        self._t_k = None
+        self._command = None
+        self.estimate_restarts = 0
+
+    def set_command(self, t, values):
+        """Hold the kinematic command ``values`` (:attr:`COMMAND_FIELDS`) of instant ``t``.
+
+        Raises
+        ------
+        RobotLoopError
+            For a wrong number of values, a non-finite one or one beyond its bound;
+            the loop then keeps the command it had.
+        """
+        values = tuple(values)
+        if len(values) != len(self.COMMAND_FIELDS):
+            raise RobotLoopError(f'a command has {len(self.COMMAND_FIELDS)} values '
+                                 f'({", ".join(self.COMMAND_FIELDS)}), got {len(values)}')
+        if not all(math.isfinite(value) for value in (t, *values)):
+            raise RobotLoopError(f'non-finite command at t = {t}: {values}')
+        av, aw, avd, awd, k_x, k_y, phi_e = values
+        bounded = (av, aw, avd, awd, max(abs(k_x), abs(k_y)))
+        for value, bound, (name, (_, what, unit)) in zip(bounded, self._bounds,
+                                                         SET_POINT_BOUNDS.items()):
+            if abs(value) > bound:
+                raise RobotLoopError(f'command at t = {t:.3f} s: |{what}| = {abs(value):.6g}'
+                                     f'{" " + unit if unit else ""} is beyond {name} = {bound:g}')
+        self._t_k = t
+        self._command = (av, aw, avd, awd, (k_x, k_y), phi_e)
+
+    def torques(self, t, state):
+        """(38) at ``t`` on ``state`` with the alphas held to first order; then
+        Theta_hat advances by one step.
+
+        Raises
+        ------
+        RobotLoopError
+            Before the first command.
+        """
+        if self._command is None:
+            raise RobotLoopError('no command yet: brake instead')
+        av, aw, avd, awd, kappa, phi_e = self._command
+        since = min(t - self._t_k, self._hold)
+        command = KinematicCommand(alpha_v=av + avd * since, alpha_w=aw + awd * since,
+                                   alpha_v_dot=avd, alpha_w_dot=awd, kappa=kappa, phi_e=phi_e)
+        out = torque_law(state.v, state.w, state.phi, command, self._l_diag, self._gamma,
+                         self.r, self.b, self.theta_hat)
+        h = self.period_s
+        theta_hat = tuple(th + h * d for th, d in zip(self.theta_hat, out.theta_hat_dot))
+        if not all(map(math.isfinite, (out.tau_right, out.tau_left, *theta_hat))):
+            self.estimate_restarts += 1
+            self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
+            return self.brake(t, state)
+        self.theta_hat = theta_hat
+        return out.tau_right, out.tau_left
+
+    def brake(self, t, state):
+        """``B (-L varpi)``: v and w to zero, Theta_hat frozen."""
+        return stopping_torques(state.v, state.w, self._l_diag, self.r, self.b)
+
+    def internals(self):
+        """The estimate Theta_hat (``theta_hat_0`` ... ``theta_hat_5``) and how often
+        it was restarted (``estimate_restarts``)."""
+        return {**{f'theta_hat_{n}': value for n, value in enumerate(self.theta_hat)},
+                'estimate_restarts': float(self.estimate_restarts)}
+
+
+def command_values(command):
+    """A :class:`~formation_loops.torque_law.KinematicCommand` as the values of
+    :attr:`FormationTorqueLoop.COMMAND_FIELDS`, in their order."""
+    return (command.alpha_v, command.alpha_w, command.alpha_v_dot, command.alpha_w_dot,
+            *command.kappa, command.phi_e)
+
+
+def _numbers(value, name, size, positive=False):
+    values = tuple(value)
+    if len(values) != size or not all(
+            isinstance(v, (int, float)) and math.isfinite(v) and (v > 0 or not positive)
+            for v in values):
+        what = 'finite numbers > 0' if positive else 'finite numbers'
+        raise RobotLoopError(f'{name} must be {size} {what}, got {value!r}')
+    return tuple(float(v) for v in values)
