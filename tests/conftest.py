@@ -15,6 +15,19 @@ import yaml
 from trial_checks import SCENARIOS, short_scenario, write_bag_of_simulation
 
 
+#: The ROS_DOMAIN_IDs each xdist worker draws its tests' domains from.
+_WORKER_DOMAINS = {'gw0': (101, 151), 'gw1': (151, 201)}
+
+
+def pytest_collection_modifyitems(items):
+    """The live tests share one xdist group, so they run one at a time on one worker
+    (with ``--dist loadgroup``) while the other runs the rest: a live test has the
+    busy core beside it that it must pass with, never two."""
+    for item in items:
+        if item.get_closest_marker('live'):
+            item.add_marker(pytest.mark.xdist_group('live'))
+
+
 class RosProcesses:
     """Starts executables the way ``ros2 run`` does and ends every one of them."""
 
@@ -65,9 +78,13 @@ class RosProcesses:
 
 
 @pytest.fixture
-def ros_domain(monkeypatch):
-    """A ROS_DOMAIN_ID for this test alone, and localhost-only discovery."""
-    domain = random.Random(os.getpid() * 7919 + id(monkeypatch)).randrange(1, 101)
+def ros_domain(monkeypatch, worker_id):
+    """A ROS_DOMAIN_ID for this test alone, and localhost-only discovery: drawn from
+    domains of this xdist worker's own (101-150 for gw0, 151-200 for gw1, 101-200
+    without xdist), clear of 1-100, where the runner draws the domains of the trials
+    that are given none (a study's trials)."""
+    low, high = _WORKER_DOMAINS.get(worker_id, (101, 201))
+    domain = random.Random(os.getpid() * 7919 + id(monkeypatch)).randrange(low, high)
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)

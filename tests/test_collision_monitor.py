@@ -118,6 +118,7 @@ def test_the_monitor_refuses_parameters_it_cannot_use(ros_processes, ros_node, t
     assert said in log.read_text()
 
 
+@pytest.mark.live
 def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, tmp_path):
     """swap4 with a stop zone of 2.5 m between safety circles: robots 1 and 2 enter it
     first (at about 0.6 s): the monitor stops them, their dynamics nodes brake them to
@@ -154,6 +155,7 @@ def test_a_pair_below_the_threshold_is_stopped_and_why_is_recorded(ros_domain, t
     assert reasons['robot_1'] == stops['robot_1']
 
 
+@pytest.mark.live
 def test_the_e_stop_stops_every_robot_of_a_running_trial_until_released(ros_node, tmp_path):
     """Lockstep with the monitor: True on /e_stop once the trial has run 1 s, False a
     trial second after it took hold. Every robot's dynamics node brakes it to rest,

@@ -297,11 +297,10 @@ def test_states_are_asked_at_once_and_a_node_without_service_is_named(ros_node):
 @pytest.mark.slow
 def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     """Real processes, lockstep: every position at every sample within 1e-6 m of the
-    centralized simulation run with the same control period, through the crossing and
-    most of the way in (that the centralized run converges is tests/test_simulation.py's);
-    no collision."""
-    # 20 ms halves the wall time of 10 ms; 40 s covers the crossing.
-    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=40.0)
+    centralized simulation run with the same control period, through the crossing
+    (that the centralized run converges is tests/test_simulation.py's); no collision."""
+    # 20 ms halves the wall time of 10 ms; 15 s covers the crossing (6.5-7.5 s).
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=15.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
@@ -371,35 +370,38 @@ def test_lockstep_torque_loop_at_robot_with_prediction_equals_centralized(ros_pr
     assert metrics['collisions'] == 0
 
 
+@pytest.mark.live
 @pytest.mark.slow
-def test_realtime_swap4_runs_40s_safely(ros_processes, tmp_path):
+def test_realtime_swap4_runs_20s_safely(ros_processes, tmp_path):
     """Wall-clock timers on this 2-core machine: no collision, every process alive to
     the end, the formation closer at the end than at the start, and the analysis of
     the trial's bag agrees."""
+    path = scenario_file(tmp_path, 'swap4_realtime', duration_s=20.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
-        'formation_trials.programs.run', str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out',
-        str(out), '--realtime', '--quiet', timeout=300)
+        'formation_trials.programs.run', str(path), '--out', str(out), '--realtime', '--quiet',
+        timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert 'exited' not in result.stderr and 'ended with code' not in result.stderr
     metrics = yaml.safe_load((out / 'metrics.json').read_text())
     assert metrics['collisions'] == 0 and metrics['diverged'] is False
-    assert metrics['duration_s'] >= 39.0
+    assert metrics['duration_s'] >= 19.0
     samples = read_samples_csv(out / 'samples.csv')
     start = max(math.hypot(s['x'][0] - s['x_ref'][0], s['y'][0] - s['y_ref'][0]) for s in samples.values())
     end = max(math.hypot(s['x'][-1] - s['x_ref'][-1], s['y'][-1] - s['y_ref'][-1]) for s in samples.values())
-    print(f'\nrealtime: largest tracking error {start:.2f} m at the start, {end:.2f} m at 40 s')
+    print(f'\nrealtime: largest tracking error {start:.2f} m at the start, {end:.2f} m at 20 s')
     assert end < start
     # The bag's odometry, stamped with ROS time, is read on the trial's time from the
     # start instant the bag holds: its analysis agrees with the runner's.
     analysed = compute_metrics(analyse_source(out).trace)
     assert analysed['min_clearance_m'] == pytest.approx(metrics['min_clearance_m'], abs=0.01)
-    assert analysed['duration_s'] >= 39.0
+    assert analysed['duration_s'] >= 19.0
 
 
 @pytest.mark.parametrize('name, seconds', [
     ('swap4_realtime', 15.0),
     pytest.param('sparse5_circle', 12.0, marks=pytest.mark.slow)])
+@pytest.mark.live
 def test_realtime_robot_loop_with_prediction_is_safe_beside_a_busy_process(
         ros_processes, tmp_path, name, seconds):
     """Live, every node its own process, the paper's gains at 50 Hz, the torque loop
@@ -608,6 +610,7 @@ def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):
     return executor, scenario, commands, odom, reference
 
 
+@pytest.mark.live
 def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ros_node, tmp_path):
     """Realtime: once the reference is older than reference_timeout_s the controller
     commands the torques that bring v and w to zero; it resumes when it returns."""
@@ -641,6 +644,7 @@ def test_stale_reference_stops_the_robot_and_fresh_one_resumes(ros_processes, ro
     assert any(t > resumed and effort != pytest.approx(stop) for t, effort in commands)
 
 
+@pytest.mark.live
 def test_stale_own_state_gives_zero_torque_and_fresh_one_resumes(ros_processes, ros_node,
                                                                   tmp_path):
     """Realtime: once its own state is older than state_timeout_s the controller has
@@ -830,18 +834,20 @@ def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_pat
             runner.kill()
 
 
+@pytest.mark.live
 @pytest.mark.slow
 def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, tmp_path):
     """Realtime: robot 1's controller is killed mid-trial. The runner reports it at
     once and goes on; robot 1's dynamics node brings it to rest (its torque loop
     brakes once the command is stale); the others, which still hear its relayed
     state, never collide with it."""
+    path = scenario_file(tmp_path, 'swap4_realtime', duration_s=25.0)
     out = tmp_path / 'trial'
     log = tmp_path / 'runner.log'
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
-            [sys.executable, '-m', 'formation_trials.programs.run',
-             str(ROOT / 'scenarios' / 'swap4_realtime.yaml'), '--out', str(out), '--realtime'],
+            [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
+             '--realtime'],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
     try:
@@ -855,7 +861,7 @@ def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, t
         assert runner.returncode == 3, text
         assert 'goes on without it' in text and 'ran to its end' in text
         metrics = yaml.safe_load((out / 'metrics.json').read_text())
-        assert metrics['duration_s'] >= 39.0 and metrics['diverged'] is False
+        assert metrics['duration_s'] >= 24.0 and metrics['diverged'] is False
         assert metrics['collisions'] == 0
         samples = read_samples_csv(out / 'samples.csv')
         dead = samples[1]

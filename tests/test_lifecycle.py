@@ -291,6 +291,7 @@ def test_a_lockstep_trial_paused_at_its_clock_equals_the_unpaused_run(ros_proces
     assert largest_difference(out, simulate(load_scenario(path)), tmp_path) == 0.0
 
 
+@pytest.mark.live
 @pytest.mark.slow
 def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
         ros_processes, ros_node, tmp_path):

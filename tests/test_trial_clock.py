@@ -6,6 +6,7 @@ fresh when a pause moves the start."""
 
 import math
 
+import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
@@ -37,6 +38,7 @@ def listen(node, heard, topic, msg_type, read, qos=QoSProfile(depth=100)):
         (info['received_timestamp'], read(msg))), qos)
 
 
+@pytest.mark.live
 def test_a_controller_started_late_joins_the_running_trial_on_its_time(
         ros_processes, ros_node, tmp_path):
     """The reference generator and robot 1's dynamics (the torque loop beside the
@@ -109,6 +111,7 @@ def test_a_controller_started_late_joins_the_running_trial_on_its_time(
     assert error(-1) < 0.75 * error(first)
 
 
+@pytest.mark.live
 def test_relayed_states_stay_fresh_through_a_pause_of_the_trials_time(
         ros_processes, ros_node, tmp_path):
     """Robot 1's controller alone among four robots' dynamics: what it knows of the

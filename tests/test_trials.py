@@ -15,6 +15,7 @@ def test_the_first_seeds_of_every_cell_are_taken():
     assert trial_tasks(tasks, 0) == []
 
 
+@pytest.mark.live
 @pytest.mark.slow
 def test_a_lockstep_and_a_realtime_trial_of_a_tiny_study(ros_processes, tmp_path):
     spec = write_study(tmp_path, grid={'radio_loss': [0.2]}, seeds={'runs_per_cell': 1})
