@@ -335,17 +335,19 @@ def lossy_lockstep_and_centralized(ros_processes, tmp_path, path, delay_s):
 @pytest.mark.slow
 def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_processes,
                                                                             tmp_path):
-    """10 % seeded loss and 5 periods of delay through the real relay: the same
+    """10 % seeded loss and 2 periods (40 ms) of delay through the real relay: the same
     trajectories as the centralized simulation with the same link model, over the
-    crossing (the closest approach is within the first 20 s), and no collision."""
-    path = scenario_file(tmp_path, 'swap4', duration_s=20.0)
-    out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.05)
+    crossing (the closest approach is within the first 15 s), and no collision."""
+    # 20 ms halves the wall time of 10 ms; the single-rate law at 20 ms diverges with
+    # 100 ms old neighbours (the centralized run: robot 3 at 2.06 s).
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=15.0)
+    out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.04)
     print(f'\nlossy lockstep vs centralized: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     metrics = yaml.safe_load((out / 'metrics.json').read_text())
     assert metrics['collisions'] == 0 and metrics['min_clearance_m'] > 1.0
     provenance = yaml.safe_load((out / 'provenance.json').read_text())
-    assert provenance['relay'] == {'delay_s': 0.05, 'loss_probability': 0.1, 'seed': 1}
+    assert provenance['relay'] == {'delay_s': 0.04, 'loss_probability': 0.1, 'seed': 1}
 
 
 @pytest.mark.slow

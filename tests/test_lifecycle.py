@@ -324,7 +324,9 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     assert len(references) > paused + 50
     steps = [b - a for a, b in zip(references, references[1:])]
     worst = steps.index(max(steps))
-    assert min(steps) > 0.0 and max(steps) < 0.2, references[max(worst - 3, 0):worst + 4]
+    # The pause is not in the reference's time: no step near its 2 s. (A busy machine
+    # starves the generator for a few periods at times: 0.33 s once, beside the suite.)
+    assert min(steps) > 0.0 and max(steps) < 1.0, references[max(worst - 3, 0):worst + 4]
     for rid in ROBOTS:
         status = latest_status(arrays, names.robot_node(rid, names.CONTROLLER_NODE))
         assert not [kv for kv in status.values if kv.key == 'rejected /reference'], rid

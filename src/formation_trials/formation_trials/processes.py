@@ -39,10 +39,12 @@ class NodeProcess:
 
     ``hosted`` lists the ``(executable, fully qualified name)`` of the lifecycle
     nodes it runs (default: the one node ``namespace/name`` of ``executable``);
-    ``label`` names the process in logs and messages.
+    ``label`` names the process in logs and messages; ``stop_s`` is how much longer
+    than a node it may take to stop on purpose (the recorder drains what is in flight).
     """
 
-    def __init__(self, package, executable, name, namespace='', arguments=(), hosted=None):
+    def __init__(self, package, executable, name, namespace='', arguments=(), hosted=None,
+                 stop_s=0.0):
         self.package = package
         self.executable = executable
         self.fqn = f'{namespace}/{name}'
@@ -53,6 +55,7 @@ class NodeProcess:
         self.popen = None
         self.log_path = None
         self.reported = False
+        self.stop_s = stop_s
 
     def ros_arguments(self, params_file, enclave_prefix=None):
         """What follows the executable: its own arguments, then ``--ros-args`` with the
@@ -88,8 +91,8 @@ class ToolProcess(NodeProcess):
     """The bag recorder or the marker publisher: a lifecycle node like the others,
     with a params file of its own."""
 
-    def __init__(self, executable, params_file):
-        super().__init__('formation_trials', executable, executable)
+    def __init__(self, executable, params_file, stop_s=0.0):
+        super().__init__('formation_trials', executable, executable, stop_s=stop_s)
         self.params_file = params_file
 
     def ros_arguments(self, params_file, enclave_prefix=None):
@@ -227,13 +230,14 @@ def stop_processes(procs, say):
         proc.popen.send_signal(signal.SIGINT)
         # A frozen (stopped) process takes its SIGINT once continued.
         proc.popen.send_signal(signal.SIGCONT)
-    deadline = time.monotonic() + timeout
+    sent = time.monotonic()
     failed = False
     for proc in started:
         try:
-            proc.popen.wait(max(0.0, deadline - time.monotonic()))
+            proc.popen.wait(max(0.0, sent + timeout + proc.stop_s - time.monotonic()))
         except subprocess.TimeoutExpired:
-            dump_stacks([proc], f'not stopped {timeout:g} s after SIGINT, killed', say)
+            dump_stacks([proc], f'not stopped {timeout + proc.stop_s:g} s after SIGINT, killed',
+                        say)
             proc.popen.kill()
             proc.popen.wait()
         if proc in alive and proc.popen.returncode != 0 and not proc.reported:

@@ -53,6 +53,11 @@ DISCOVERY_PERIOD_S = 0.5
 #: publisher then (a stranger on a recorded topic) does not hold the bag open.
 QUIET_S = 0.2
 DRAIN_LIMIT_S = 6.0
+#: How long a trial's recorder waits for the trial's publishers to go when told to stop.
+TRIAL_LINGER_S = 3.0
+#: How much longer than a node a trial's recorder may take to stop: its linger, then
+#: its drain (a runner that stopped it sooner under load lost the bag's end).
+STOP_S = TRIAL_LINGER_S + DRAIN_LIMIT_S
 #: The ``custom_data`` key of ``metadata.yaml`` that lists the topics still publishing
 #: when the bag was closed (comma-separated; absent when none were).
 STILL_PUBLISHING_KEY = 'still_publishing_at_close'
@@ -94,7 +99,7 @@ def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_f
     topics = trial_topics(scenario, mode, monitor)
     Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
-        'types': [kind for _, kind in topics], 'linger_s': 3.0,
+        'types': [kind for _, kind in topics], 'linger_s': TRIAL_LINGER_S,
         'scenario_file': str(scenario_path), 'params_file': str(params_file),
         'command_line': command_line, 'trial_mode': mode,
         'provenance_extra': json.dumps(provenance_extra, sort_keys=True)}}}))

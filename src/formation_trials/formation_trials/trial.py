@@ -62,7 +62,7 @@ from formation_trials.processes import ToolProcess, activation_groups, dump_stac
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import expected_endpoints, realization_warning
-from formation_trials.recorder import STILL_PUBLISHING_KEY, write_recorder_params
+from formation_trials.recorder import STILL_PUBLISHING_KEY, STOP_S, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
 from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
@@ -154,7 +154,8 @@ class TrialRunner:
                                  self.monitor is not None)
         self.record = record
         if record:
-            self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml'))
+            self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml',
+                                             stop_s=STOP_S))
         self.markers = markers
         if markers:
             self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
