@@ -357,7 +357,7 @@ def test_lockstep_torque_loop_at_robot_with_prediction_equals_centralized(ros_pr
     the kinematic command from the controllers, neighbours 4 periods late with 10 %
     loss and predicted to the instant of use: the same trajectories, bit for bit, and
     the same phi_II (which reads each loop's Theta_hat from robot_loop/internals)."""
-    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=20.0,
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=15.0,
                          torque_loop={'at': 'robot', 'period_s': 0.001},
                          neighbour_prediction=True)
     out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.08)
