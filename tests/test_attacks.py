@@ -150,6 +150,7 @@ def robot_1_dynamics(ros_processes, ros_node, tmp_path, mode, *overrides):
     return node, executor, heard
 
 
+@pytest.mark.live
 def test_a_torque_beyond_the_sanity_bound_never_reaches_a_running_robot(ros_processes, ros_node,
                                                                         tmp_path):
     """Realtime: torques of 2.19e16 N m (the divergence of issue 13's attack 2) and
