@@ -1,6 +1,7 @@
 """The executor and signal handling of every process of the project: one
 single-threaded executor, SIGINT and SIGTERM as a flag, SIGUSR1 for stacks."""
 
+import ctypes
 import faulthandler
 import os
 import signal
@@ -111,10 +112,63 @@ def run_nodes(make_nodes, args=None, start=None):
     finally:
         if executor is not None:
             executor.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        exit_after(TEARDOWN_S + TEARDOWN_PER_NODE_S * len(nodes), status)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     end_process(status)
+
+
+#: How long destroying a process's nodes may take before the process ends anyway
+#: [s]: a fixed part and one per node (destroying a node takes up to ~0.2 s on a
+#: loaded machine). Destroying an endpoint can deadlock in rclpy under load, the GIL
+#: against a middleware lock (ros2/rclpy#1722): on the suite's two workers three
+#: dynamics nodes hung so in one run, in destroy_subscription and destroy_service,
+#: until the runner killed them. The bound stays below the runner's grace (10 s +
+#: 0.3 s per node).
+TEARDOWN_S = 5.0
+TEARDOWN_PER_NODE_S = 0.2
+
+
+def exit_after(seconds, status):
+    """End the process with ``status`` after ``seconds``, whatever the interpreter is
+    doing then: a POSIX timer whose thread, the C library's own, calls ``_exit``, so
+    it needs no GIL (a Python timer thread could not run while the main thread holds
+    the GIL in a deadlock). Returns False where there is no such timer (not Linux)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        timer_create, timer_settime = libc.timer_create, libc.timer_settime
+    except (OSError, AttributeError):
+        return False
+    event = _SigEvent(sigev_value=status, sigev_notify=_SIGEV_THREAD,
+                      function=ctypes.cast(libc._exit, ctypes.c_void_p))
+    timer = ctypes.c_void_p()
+    if timer_create(_CLOCK_MONOTONIC, ctypes.byref(event), ctypes.byref(timer)) != 0:
+        return False
+    whole = int(seconds)
+    when = _ITimerSpec(it_value=_TimeSpec(whole, int((seconds - whole) * 1e9)))
+    return timer_settime(timer, 0, ctypes.byref(when), None) == 0
+
+
+_CLOCK_MONOTONIC = 1
+_SIGEV_THREAD = 2
+
+
+class _SigEvent(ctypes.Structure):
+    """``struct sigevent`` of Linux (64 bytes), its SIGEV_THREAD member."""
+    _fields_ = [('sigev_value', ctypes.c_long), ('sigev_signo', ctypes.c_int),
+                ('sigev_notify', ctypes.c_int), ('function', ctypes.c_void_p),
+                ('attributes', ctypes.c_void_p), ('pad', ctypes.c_int * 8)]
+
+
+class _TimeSpec(ctypes.Structure):
+    _fields_ = [('tv_sec', ctypes.c_long), ('tv_nsec', ctypes.c_long)]
+
+
+class _ITimerSpec(ctypes.Structure):
+    _fields_ = [('it_interval', _TimeSpec), ('it_value', _TimeSpec)]
 
 
 def end_process(status):
