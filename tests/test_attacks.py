@@ -207,6 +207,7 @@ def until_after_exit(process, seconds, msg):
         yield msg
 
 
+@pytest.mark.live
 def test_a_stranger_still_publishing_after_the_trial_does_not_hold_the_bag_open(
         ros_node, tmp_path):
     """A foreign publisher on a recorded topic (/robot_1/internals, every 50 ms, from the
