@@ -13,10 +13,11 @@ A watchdog on the steady (wall) clock notices a period that has not completed fo
 ``stall_timeout_s``: a process that stopped answering. It then asks every node of
 the trial for what it last published (the exchange topics are transient local, so a
 new subscription receives each live writer's recent history) and, once every node's
-history has come (at least ``_ASK_S``) or after ``_ASK_MAX_S``, ends the trial: ``/clock`` stops, and one error line and an ERROR status
-on ``/diagnostics`` name the silent node, that is, the one whose history did not
-come (a stopped or dead process serves none), or else the first node in the chain
-of period k that has not published its part.
+history has come (at least ``_ASK_S``) or after ``_ASK_MAX_S``, ends the trial:
+``/clock`` stops, and one error line and an ERROR status on ``/diagnostics`` name the
+silent node, that is, the one whose history did not come (a stopped or dead process
+serves none), or else the first node in the chain of period k that has not published
+its part.
 """
 
 import math
