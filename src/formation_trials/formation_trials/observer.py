@@ -12,9 +12,11 @@ It also looks at who publishes each topic the trial needs one publisher on
 naming the topic and the stranger, and kept for ``provenance.json``; one on a robot's
 command topic makes the trial unsafe (:attr:`TrialObserver.unsafe`): that robot's
 dynamics node brakes, and the runner ends the trial. The dynamics node looks before
-every command it applies, so it can see a stranger that comes and goes between two
-of the runner's looks; what it reports on ``/diagnostics`` makes the trial unsafe
-too (:meth:`TrialObserver.take_reports`).
+every command it applies, and every node that takes a topic looks at its publishers too,
+so they can see a stranger that comes and goes between two of the runner's looks:
+what they report on ``/diagnostics`` is taken as if the runner had seen it
+(:meth:`TrialObserver.take_reports`), and one on a command topic makes the trial
+unsafe.
 
 A stamp far ahead of the trial is refused too: the runner keeps :attr:`now_s` at the
 first period it has not completed (lockstep) or at the time since it began to
@@ -107,13 +109,13 @@ class TrialObserver(PeriodLog):
         self._sources.check(final=True)
 
     def take_reports(self, msg):
-        """Take the second publishers on motor-command topics that the nodes report in
-        the DiagnosticArray ``msg``, as if the runner had seen them itself."""
+        """Take the second publishers that the nodes report in the DiagnosticArray
+        ``msg``, as if the runner had seen them itself (a stranger that publishes for
+        less than a second of wall time may come and go between two of its looks)."""
         for status in msg.status:
             for value in status.values:
                 found = reported(value.key, value.value)
-                if (found is not None and found.source.motor
-                        and found.topic not in self.second_publishers):
+                if found is not None and found.topic not in self.second_publishers:
                     self._second_publisher(found)
 
     def _second_publisher(self, found):
