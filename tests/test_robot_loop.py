@@ -88,6 +88,16 @@ def test_a_late_command_is_extrapolated_no_further_than_the_hold():
     assert late.torques(0.03, state) != held.torques(0.04, state)
 
 
+def test_the_velocity_set_point_is_the_held_alphas_of_a_velocity_controlled_robot():
+    loop = loop_for(2)
+    with pytest.raises(RobotLoopError, match='no command'):
+        loop.velocities(0.0)
+    loop.set_command(1.0, (0.5, -0.2, 2.0, 1.0, 0.0, 0.0, 0.0))
+    assert loop.velocities(1.01) == pytest.approx((0.52, -0.19))
+    # Extrapolated no further than hold_s (0.04 s here).
+    assert loop.velocities(3.0) == pytest.approx((0.58, -0.16))
+
+
 def test_an_estimate_that_overflows_brakes_and_restarts_instead_of_reaching_the_physics():
     loop = loop_for(4)
     loop.set_command(0.0, (0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0))

@@ -76,7 +76,7 @@ def test_a_second_publisher_brakes_for_good():
     side = lockstep(loop)
     assert step(side, (0.5,))[1] == Drive(loop=loop.torques)
     side.braking = True
-    assert step(side, (0.5,))[1] == Drive(loop=loop.brake)
+    assert step(side, (0.5,))[1] == Drive(loop=loop.brake, stopping=True)
 
 
 def test_with_a_loop_a_refused_set_point_leaves_it_the_one_it_had_and_then_it_brakes():
@@ -87,7 +87,7 @@ def test_with_a_loop_a_refused_set_point_leaves_it_the_one_it_had_and_then_it_br
     assert 'beyond 1' in refused and drive == Drive(loop=loop.torques)
     assert loop.taken == (0.0, (0.5,))
     refused, drive = step(side, (5.0,))
-    assert drive == Drive(loop=loop.brake) and refused.endswith('the loop brakes')
+    assert drive == Drive(loop=loop.brake, stopping=True) and refused.endswith('the loop brakes')
 
 
 def test_realtime_order_and_freshness_with_one_line_each_way():

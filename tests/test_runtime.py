@@ -8,6 +8,7 @@ action once per episode; the torque loop at the robot gets the kinematic command
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from formation_controller.runtime import (
@@ -129,6 +130,29 @@ def test_realtime_runs_both_phases_on_each_own_state_and_stops_on_a_stale_refere
     stale = runtime.handle(10.7, 'own', (0.7, 3.7, s1))
     assert kinds(stale) == ['Log', 'Stopped', 'WheelCommand']
     assert stale[1].kind == 'stale reference' and stale[2].stamp == 3.7
+
+
+def test_realtime_runs_the_law_once_per_control_period_whatever_the_odometry_rate(swap4):
+    """A driver's odometry at 200 Hz (and one at a rate that does not divide the
+    period) runs the law at the control rate, on the first state due."""
+    period = swap4.control_period_s
+    s1 = start_state(swap4.robots[0])
+    for odom_period in (period / 4, period / 1.2, period):
+        runtime = realtime_runtime(swap4)
+        runs = []
+        for n in range(round(2.0 / odom_period)):
+            t = n * odom_period
+            runtime.handle(t, 'reference', (t, swap4.reference.sample(t)))
+            if any(isinstance(item, Internals) for item in
+                   runtime.handle(t, 'own', (t, t, s1))):
+                runs.append(t)
+        gaps = np.diff(runs)
+        assert abs(len(runs) - 2.0 / period) <= 1, odom_period
+        assert gaps.max() <= period + odom_period + 1e-9 and gaps.min() >= period / 2 - 1e-9
+    # A gap longer than a period: the grid starts again from the state that ends it.
+    runtime = realtime_runtime(swap4)
+    assert runtime.due(0.0) and not runtime.due(0.004) and runtime.due(3.0)
+    assert not runtime.due(3.0 + 0.4 * period) and runtime.due(3.0 + period)
 
 
 def test_realtime_without_own_states_commands_the_no_state_action_stamped_as_the_last(swap4):

@@ -10,7 +10,6 @@ STRANGER = Endpoint('/stranger', 'cc')
 
 
 def test_each_input_has_the_node_of_the_trial_that_publishes_it():
-    assert expected_publisher('/robot_1/odom') == Source('/robot_1/robot_sim')
     assert expected_publisher('/robot_1/robot_loop/internals') == Source('/robot_1/robot_sim')
     assert expected_publisher('/robot_1/radio/broadcast') == Source(
         '/robot_1/formation_controller')
@@ -21,11 +20,37 @@ def test_each_input_has_the_node_of_the_trial_that_publishes_it():
 
 
 def test_a_robot_command_is_a_motor_topic_whatever_the_namespace_format():
-    for relative in ('cmd_wheel_torque', 'robot_loop/command', 'cmd_vel',
-                     'effort_controller/commands'):
+    for relative in ('cmd_wheel_torque', 'robot_loop/command', 'cmd_vel'):
         assert expected_publisher(f'/fleet/robot_7/{relative}') == Source(
             '/fleet/robot_7/formation_controller', motor=True)
+    assert expected_publisher('/fleet/robot_7/effort_controller/commands') == Source(
+        '/fleet/robot_7/robot_side', motor=True, also=('/fleet/robot_7/formation_controller',))
+    assert expected_publisher('/fleet/robot_7/velocity_controller/commands') == Source(
+        '/fleet/robot_7/robot_side', motor=True)
     assert not expected_publisher('/robot_1/odom').motor
+
+
+def test_odometry_has_one_publisher_of_any_name():
+    """A real robot's driver publishes it under a name the project does not know."""
+    assert expected_publisher('/robot_1/odom') == Source(None)
+    watch = watched('/robot_2/odom')
+    driver = Endpoint('/robot_2/diff_drive_controller', 'dd')
+    assert watch.judge('/robot_2/odom', [driver]) is None
+    found = watch.judge('/robot_2/odom', [driver, STRANGER])
+    assert set(found.strangers) == {'/robot_2/diff_drive_controller', '/stranger'}
+    assert found.text().endswith('(expected one publisher)')
+
+
+def test_either_the_robot_side_or_the_controller_may_publish_efforts_but_not_both():
+    topic = '/robot_2/effort_controller/commands'
+    side = Endpoint('/robot_2/robot_side', 'ee')
+    watch = watched(topic)
+    found = watch.judge(topic, [side, STRANGER])
+    assert found.strangers == ('/stranger',)
+    assert found.text().endswith('(expected only /robot_2/robot_side or '
+                                 '/robot_2/formation_controller)')
+    both = watched(topic).judge(topic, [side, CONTROLLER])
+    assert set(both.strangers) == {'/robot_2/robot_side', '/robot_2/formation_controller'}
 
 
 def test_topics_with_many_publishers_or_not_of_the_project_have_no_source():

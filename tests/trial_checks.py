@@ -335,16 +335,16 @@ def start_state(spec):
 
 
 @contextlib.contextmanager
-def harnessed_node(node_class, scenario, fqn):
-    """The node ``fqn`` of ``scenario``'s lockstep params, made from ``node_class`` in
-    a context of its own, configured and active, every publish recorded as
-    ``(topic, msg)`` in ``node.sent`` instead of sent (tests/test_controller_node.py,
-    tests/test_sim_node.py)."""
+def harnessed_node(node_class, scenario, fqn, mode='lockstep', plants='sim', **values):
+    """The node ``fqn`` of ``scenario``'s params (lockstep unless ``mode``; ``values``
+    override them), made from ``node_class`` in a context of its own, configured and
+    active, every publish recorded as ``(topic, msg)`` in ``node.sent`` instead of sent
+    (tests/test_controller_node.py, tests/test_sim_node.py, tests/test_robot_side_node.py)."""
     context = Context()
     namespace = fqn.rpartition('/')[0]
     rclpy.init(context=context, args=['--ros-args', '-r', f'__ns:={namespace}'])
-    overrides = [Parameter(name, value=value)
-                 for name, value in node_params(scenario, mode='lockstep')[fqn].items()
+    params = {**node_params(scenario, mode=mode, plants=plants)[fqn], **values}
+    overrides = [Parameter(name, value=value) for name, value in params.items()
                  if name != 'use_sim_time']
     node = node_class(context=context, parameter_overrides=overrides)
     try:

@@ -3,10 +3,13 @@
 <package format="3">
   <name>formation_robot</name>
   <version>0.1.0</version>
-  <description>What runs beside a robot's motors: the robot-side runtime (command freshness and holding, braking, the stop gate, the sanity bounds, the hosted RobotLoop).</description>
+  <description>What runs beside a robot's motors: the robot-side runtime (command freshness and holding, braking, the stop gate, the sanity bounds, the hosted RobotLoop) and the robot_side node that writes it to a ros2_control forward command controller.</description>
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>formation_common</exec_depend>
   <exec_depend>formation_loops</exec_depend>
 

@@ -12,8 +12,9 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
+    entry_points={'console_scripts': ['robot_side = formation_robot.node:main']},
     maintainer='Formation control project',
     maintainer_email='formation@example.org',
-    description="The robot-side runtime: what runs beside a robot's motors",
+    description="What runs beside a robot's motors: the robot-side runtime and its node",
     license='Apache-2.0',
 )

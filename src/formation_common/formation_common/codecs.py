@@ -14,7 +14,7 @@ indexed: ``right_wheel_joint`` is wheel 1, whose speed is ``(v + b w) / r``;
 A robot and its dynamics: ``odom`` (``nav_msgs/Odometry``: :func:`odometry`,
 :func:`planar_state`), ``joint_states`` (:func:`wheel_states`) and the commands:
 wheel torques (``sensor_msgs/JointState`` effort: :func:`wheel_command`,
-:func:`torques`), a ros2_control effort group (:func:`effort_msg`), a body velocity
+:func:`torques`), a ros2_control joint group's command (:func:`joint_group_msg`), a body velocity
 (``geometry_msgs/TwistStamped``: :func:`velocity_msg`, :func:`velocity_command`), or
 a robot-side loop's set point and internals (records: :func:`loop_command_msg`,
 :func:`loop_command`, :func:`loop_internals_msg`, :func:`loop_internals_from_msg`).
@@ -295,12 +295,22 @@ def internals_from_msg(msg):
     return dict(zip(INTERNAL_FIELDS, rows[0]))
 
 
-def effort_msg(joints, wheel_joints, tau_right, tau_left):
-    """The torques [N m] as a ros2_control JointGroupEffortController takes them: one
-    entry per name of ``joints`` (the controller's order), each the torque of the
-    wheel ``wheel_joints`` (``[right, left]``) names; no layout, no stamp."""
-    torque_of = dict(zip(wheel_joints, (tau_right, tau_left)))
-    return Float64MultiArray(data=[torque_of[name] for name in joints])
+def joint_group_msg(joints, wheel_joints, right, left):
+    """The wheels' values as a ros2_control forward command controller takes them
+    (JointGroupEffortController: torques [N m]; JointGroupVelocityController: speeds
+    [rad/s]): one entry per name of ``joints`` (the controller's order), each the value
+    of the wheel ``wheel_joints`` (``[right, left]``) names; no layout, no stamp."""
+    value_of = dict(zip(wheel_joints, (right, left)))
+    return Float64MultiArray(data=[float(value_of[name]) for name in joints])
+
+
+def loop_state(msg, r, b):
+    """The :class:`formation_loops.robot_loop.LoopState` fields ``(x, y, phi, v, w,
+    omega_right, omega_left)`` of an Odometry message, the wheel speeds [rad/s] from
+    the body twist of a robot of wheel radius ``r`` and half axle ``b`` [m] (rolling
+    without slip: ``omega = (v +- b w) / r``)."""
+    _, x, y, yaw, v, w = planar_state(msg)
+    return x, y, yaw, v, w, (v + b * w) / r, (v - b * w) / r
 
 
 def velocity_msg(t, frame_id, v, w):

@@ -17,6 +17,11 @@ from dataclasses import dataclass
 #: node has done its part of a period) and ``realtime`` (wall-clock timers).
 MODES = ('lockstep', 'realtime')
 
+#: Who moves a trial's robots: the project's dynamics nodes (``sim``), or plants that
+#: are not the project's, each driven by a ``robot_side`` node (``external``: a real
+#: robot's ros2_control, or another simulator serving the same interface).
+PLANTS = ('sim', 'external')
+
 #: What a controller sends its robot (its ``output`` parameter): wheel torques on
 #: ``cmd_wheel_torque`` (the project's simulated robot), the same torques in the joint
 #: order of a ros2_control JointGroupEffortController, or a body velocity set point
@@ -102,6 +107,9 @@ RECORDER_NODE = 'trial_recorder'
 MARKERS_NODE = 'trial_markers'
 RUNNER_NODE = 'trial_runner'
 COLLISION_MONITOR_NODE = 'collision_monitor'
+#: The node beside a real robot's motors (formation_robot.node): the loop and the
+#: stop gate, writing to the robot's ros2_control forward command controller.
+ROBOT_SIDE_NODE = 'robot_side'
 LIFECYCLE_MANAGER_NODE = 'lifecycle_manager'
 
 #: The robot's wheel joints, named in every interface, never indexed: the right wheel
@@ -134,6 +142,8 @@ ROBOT_DESCRIPTION = Topic('robot_description', 'std_msgs/msg/String')
 CMD_WHEEL_TORQUE = Topic('cmd_wheel_torque', 'sensor_msgs/msg/JointState')
 CMD_VEL = Topic('cmd_vel', 'geometry_msgs/msg/TwistStamped')
 EFFORT_COMMANDS = Topic('effort_controller/commands', 'std_msgs/msg/Float64MultiArray')
+#: Wheel speeds [rad/s] in the joint order of a ros2_control JointGroupVelocityController.
+VELOCITY_COMMANDS = Topic('velocity_controller/commands', 'std_msgs/msg/Float64MultiArray')
 BROADCAST = Topic('radio/broadcast', RECORD_TYPE)
 NEIGHBOUR_STATES = Topic('radio/neighbour_states', RECORD_TYPE)
 NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', RECORD_TYPE)

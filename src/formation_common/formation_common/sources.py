@@ -1,9 +1,11 @@
 """One trusted source per input: which node is meant to publish each topic that must
 have exactly one publisher, and what a node makes of the publishers it sees there.
 
-A trial's inputs each have one publisher: a robot's odometry its dynamics node, its
+A trial's inputs each have one publisher: a robot's odometry one node of any name
+(its dynamics node, or a real robot's driver, which the project does not know), its
 command (``cmd_wheel_torque``, ``robot_loop/command``, ``cmd_vel``) and broadcast its
-controller, ``/reference`` the reference generator, ``/clock`` the clock owner, the
+controller, its wheel efforts (``effort_controller/commands``) its ``robot_side`` node
+or its controller, ``/reference`` the reference generator, ``/clock`` the clock owner, the
 relayed bundles the range relay (:func:`expected_publisher`). Without DDS security
 any process on the machine can add a publisher to one of them, and a message does
 not say which publisher sent it (rclpy's message info carries no publisher id); the
@@ -29,13 +31,17 @@ UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 DIAGNOSTIC_PREFIX = 'second publisher '
 
 #: A robot's topics, relative to its namespace, with the node of the robot that
-#: publishes each, or None for the range relay (which is not in the namespace).
+#: publishes each (a tuple: any one of them), '' for one publisher of any name, or
+#: None for the range relay (which is not in the namespace).
 _ROBOT_SOURCES = {
-    names.ODOM.name: names.SIM_NODE,
+    # A real robot's driver publishes it, under a name of its own.
+    names.ODOM.name: '',
     names.JOINT_STATES.name: names.SIM_NODE,
     names.LOOP_INTERNALS.name: names.SIM_NODE,
     names.CMD_WHEEL_TORQUE.name: names.CONTROLLER_NODE,
-    names.EFFORT_COMMANDS.name: names.CONTROLLER_NODE,
+    # The loop beside the motors, or a controller with output effort.
+    names.EFFORT_COMMANDS.name: (names.ROBOT_SIDE_NODE, names.CONTROLLER_NODE),
+    names.VELOCITY_COMMANDS.name: (names.ROBOT_SIDE_NODE,),
     names.CMD_VEL.name: names.CONTROLLER_NODE,
     names.LOOP_COMMAND.name: names.CONTROLLER_NODE,
     names.BROADCAST.name: names.CONTROLLER_NODE,
@@ -46,7 +52,8 @@ _ROBOT_SOURCES = {
 
 #: The robot topics that reach a motor: a second publisher there stops the robot.
 MOTOR_TOPICS = frozenset({names.CMD_WHEEL_TORQUE.name, names.EFFORT_COMMANDS.name,
-                          names.CMD_VEL.name, names.LOOP_COMMAND.name})
+                          names.VELOCITY_COMMANDS.name, names.CMD_VEL.name,
+                          names.LOOP_COMMAND.name})
 
 _GLOBAL_SOURCES = {
     names.CLOCK.name: '/' + names.CLOCK_NODE,
@@ -66,10 +73,17 @@ class Source:
         it (the topic has one publisher, whoever that is).
     motor : bool
         Whether the topic reaches a motor (a robot's command).
+    also : tuple of str
+        Other fully qualified names that may be the one publisher instead.
     """
 
     node: object = None
     motor: bool = False
+    also: tuple = ()
+
+    def names(self):
+        """The fully qualified names that may publish it (none: any name)."""
+        return (self.node, *self.also) if self.node else ()
 
 
 @dataclass(frozen=True)
@@ -113,8 +127,14 @@ def expected_publisher(topic):
     for relative, node in _ROBOT_SOURCES.items():
         if topic.endswith('/' + relative) and len(topic) > len(relative) + 1:
             namespace = topic[:-len(relative) - 1]
-            fqn = '/' + names.RELAY_NODE if node is None else f'{namespace}/{node}'
-            return Source(fqn, relative in MOTOR_TOPICS)
+            motor = relative in MOTOR_TOPICS
+            if node is None:
+                return Source('/' + names.RELAY_NODE, motor)
+            if not node:
+                return Source(None, motor)
+            first, *rest = node if isinstance(node, tuple) else (node,)
+            return Source(f'{namespace}/{first}', motor,
+                          tuple(f'{namespace}/{other}' for other in rest))
     return None
 
 
@@ -138,7 +158,7 @@ class SecondPublisher:
 
     def text(self):
         """One line naming the topic, the strangers and who was expected."""
-        expected = (f'expected only {self.source.node}' if self.source.node
+        expected = (f'expected only {" or ".join(self.source.names())}' if self.source.node
                     else 'expected one publisher')
         return (f'{self.topic} has a second publisher: {", ".join(self.strangers)} '
                 f'({expected})')
@@ -198,7 +218,7 @@ class SourceWatch:
             return None
         self.crowded.add(topic)
         source = self.sources[topic]
-        strangers = [e for e in endpoints if e.node != source.node] or list(endpoints)
+        strangers = [e for e in endpoints if e.node not in source.names()] or list(endpoints)
         told = self._told[topic]
         new = [e for e in strangers if e.gid not in told]
         if not new:

@@ -139,7 +139,7 @@ class CommandOutput:
         if self.output == 'wheel_torque':
             self.publisher.publish(codecs.wheel_command(t, tau_right, tau_left))
         elif self.output == 'effort':
-            self.publisher.publish(codecs.effort_msg(self._joints, self._wheel_joints,
+            self.publisher.publish(codecs.joint_group_msg(self._joints, self._wheel_joints,
                                                           tau_right, tau_left))
         else:
             v, w = self._limiter.limit(t, *velocity)

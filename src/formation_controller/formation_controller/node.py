@@ -36,9 +36,11 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   neighbours' states of period k; phase 2 once their broadcasts of period k have
   arrived. Nothing stale is ever used, and the result is that of the centralized
   simulation bit for bit.
-- realtime: the dynamics node's timer is the robot's clock; the controller runs
-  both phases each time a new state of its own arrives, with the latest reference
-  and neighbour broadcasts (each neighbour's state and terms come from the same
+- realtime: the robot's odometry is its clock; the controller runs both phases
+  once per control period, on the first state of its own due
+  (:meth:`formation_controller.runtime.ControllerRuntime.due`: a driver publishing
+  at 200 Hz does not run the law at 200 Hz), with the latest reference and
+  neighbour broadcasts (each neighbour's state and terms come from the same
   broadcast, so they hold for the same instant, up to a period or two old).
   Triggering on the state rather than on a timer of its own keeps the loop delay
   to the transport time: with a second free-running timer, the odometry used was up

@@ -2,7 +2,8 @@
 
 Everything the controller node decides is here: in lockstep the first valid value of
 each input per period and when each phase of the law runs; in realtime a run of both
-phases on each own state; the neighbour memory (:mod:`formation_controller.neighbours`)
+phases once per control period, on the first own state due (:meth:`ControllerRuntime.
+due`); the neighbour memory (:mod:`formation_controller.neighbours`)
 and prediction; the stop rules; and which command goes out (wheel torques, or the
 kinematic command for the torque loop beside the motors). It is fed events
 (:meth:`ControllerRuntime.handle`: ``(now, what, value)``) and returns what to send,
@@ -175,6 +176,7 @@ class ControllerRuntime:
         self._reference_received = None
         self._state_received = None
         self._latest_own = None
+        self._next_due = None
         self._command_stamp = 0.0
         self._out = []
 
@@ -273,14 +275,37 @@ class ControllerRuntime:
                                                 'constants: ignored', throttle=True))
         return heard
 
-    # Realtime: both phases on each own state, with the latest of the rest.
+    # Realtime: both phases once per period, on the first own state due, with the
+    # latest of the rest.
+
+    def due(self, instant):
+        """Realtime: whether the law runs on an own state that holds for ``instant``
+        [s, trial time]; if so, the next run is due a control period later.
+
+        The runs keep to a grid one period apart, started by the first state: a state
+        is due from half a period before its grid instant (each arrives with its
+        jitter; the grid, not the last run, sets the next one, so the law runs once per
+        period on average whatever the odometry's rate). A driver's odometry at 200 Hz
+        thus runs the law at the control rate, on the state nearest each instant of
+        the grid from above; the project's dynamics node, which publishes once per
+        period, runs it on every state. After a gap longer than a period the grid
+        starts again from the state that ends it.
+        """
+        period = self.config.period
+        if self._next_due is not None and instant < self._next_due - 0.5 * period:
+            return False
+        if self._next_due is None or instant >= self._next_due + period:
+            self._next_due = instant + period
+        else:
+            self._next_due += period
+        return True
 
     def _realtime(self, now, what, value):
         if what == 'own':
             instant, stamp, own = value
             self._state_received = now
             self._latest_own = (instant, stamp, own)
-            if instant is not None:
+            if instant is not None and self.due(instant):
                 self._step_realtime(now, instant, stamp, own)
         elif what == 'reference':
             self._reference_received = now

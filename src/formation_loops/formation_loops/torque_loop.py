@@ -138,6 +138,22 @@ class FormationTorqueLoop(RobotLoop):
         self._t_k = t
         self._command = (av, aw, avd, awd, (k_x, k_y), phi_e)
 
+    def velocities(self, t):
+        """``(alpha_v, alpha_w)`` at ``t`` [m/s, rad/s], held to first order from the
+        latest command (no further than ``hold_s``): the set point a velocity-
+        controlled robot tracks with its own loop.
+
+        Raises
+        ------
+        RobotLoopError
+            Before the first command.
+        """
+        if self._command is None:
+            raise RobotLoopError('no command yet: brake instead')
+        av, aw, avd, awd, _, _ = self._command
+        since = min(t - self._t_k, self._hold)
+        return av + avd * since, aw + awd * since
+
     def torques(self, t, state):
         """(38) at ``t`` on ``state`` with the alphas held to first order; then
         Theta_hat advances by one step.
@@ -147,11 +163,9 @@ class FormationTorqueLoop(RobotLoop):
         RobotLoopError
             Before the first command.
         """
-        if self._command is None:
-            raise RobotLoopError('no command yet: brake instead')
-        av, aw, avd, awd, kappa, phi_e = self._command
-        since = min(t - self._t_k, self._hold)
-        command = KinematicCommand(alpha_v=av + avd * since, alpha_w=aw + awd * since,
+        alpha_v, alpha_w = self.velocities(t)
+        _, _, avd, awd, kappa, phi_e = self._command
+        command = KinematicCommand(alpha_v=alpha_v, alpha_w=alpha_w,
                                    alpha_v_dot=avd, alpha_w_dot=awd, kappa=kappa, phi_e=phi_e)
         out = torque_law(state.v, state.w, state.phi, command, self._l_diag, self._gamma,
                          self.r, self.b, self.theta_hat)

@@ -15,8 +15,8 @@ What it gives is a :class:`Drive` for each period: constant wheel torques, or th
 hosted :class:`~formation_loops.robot_loop.RobotLoop`'s torques (or its brake),
 consulted every substep on the robot's own state. The dynamics node
 (:mod:`robot_sim_node.sim_node`) applies it to its physics, and the centralized
-simulation does the same with the same object in lockstep; a robot's driver would
-apply it to its motors.
+simulation does the same with the same object in lockstep; the ``robot_side`` node
+(:mod:`formation_robot.node`) writes it to a real robot's ros2_control controller.
 
 Lockstep: :meth:`RobotSide.command` returns the drive of the period now once its
 command (accepted or refused) has come, and :meth:`RobotSide.advanced` moves to the
@@ -37,13 +37,16 @@ MODES = ('lockstep', 'realtime')
 @dataclass(frozen=True)
 class Drive:
     """What the motors get over one period: constant ``torques`` ``(right, left)``
-    [N m], or ``loop``, called as ``loop(t, LoopState)`` every substep."""
+    [N m], or ``loop``, called as ``loop(t, LoopState)`` every substep; ``stopping``:
+    it is the stop action (no fresh command, a stop, the brake for good), not a
+    command."""
     torques: tuple = None
     loop: Callable = None
+    stopping: bool = False
 
 
 #: No torque: the robot coasts down under its damping.
-COAST = Drive(torques=(0.0, 0.0))
+COAST = Drive(torques=(0.0, 0.0), stopping=True)
 
 
 class RobotSide:
@@ -191,11 +194,15 @@ class RobotSide:
             self.coasting = not fresh
         return self._gated(self._latest if fresh else None), said
 
+    def stop_drive(self):
+        """The drive of the stop action: zero torque, or the loop's brake."""
+        return self._gated(None)
+
     def _gated(self, command):
         """The drive of ``command`` (the torques, True: the loop's set point, None:
         none fresh) through the stop gate and the brake for good."""
         if command is None or self.braking or self.stopped_by:
-            return COAST if self.loop is None else Drive(loop=self.loop.brake)
+            return COAST if self.loop is None else Drive(loop=self.loop.brake, stopping=True)
         return Drive(torques=command) if self.loop is None else Drive(loop=self.loop.torques)
 
     # The stop gate.

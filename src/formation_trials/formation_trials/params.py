@@ -7,7 +7,7 @@ fully qualified (``/robot_1/formation_controller``): a bare node name is ignored
 node in a namespace.
 
     python -m formation_trials.params SCENARIO [--mode lockstep|realtime] [--out FILE]
-        [--[no-]collision-monitor]
+        [--[no-]collision-monitor] [--plants sim|external]
 """
 
 import argparse
@@ -26,7 +26,7 @@ MODES = ('lockstep', 'realtime')
 
 
 def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, monitor=None,
-                with_monitor=None):
+                with_monitor=None, plants='sim'):
     """``{fully qualified node name: {parameter: value}}`` for one trial.
 
     Parameters
@@ -44,14 +44,21 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     with_monitor : bool, optional
         Whether the trial runs the collision monitor, so that the lifecycle manager
         (:func:`managed_nodes`) manages it (default: in realtime, as the runner).
+    plants : {'sim', 'external'}
+        Who moves the robots (:data:`formation_common.names.PLANTS`): each robot's
+        dynamics node, or a plant that is not the project's, driven by each robot's
+        ``robot_side`` node (:func:`plants_refusal`).
 
     Raises
     ------
     ValueError
-        For an unknown mode.
+        For an unknown mode, or plants the scenario cannot be run with.
     """
     if mode not in MODES:
         raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
+    refused = plants_refusal(scenario, mode, plants)
+    if refused:
+        raise ValueError(refused)
     common = {'mode': mode, 'use_sim_time': mode == 'lockstep',
               'control_period_s': scenario.control_period_s}
     ids = [spec.id for spec in scenario.robots]
@@ -92,18 +99,13 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
             f'robot_loop.{key}': value
             for key, value in loop_config(spec, gains, scenario.control_period_s).items()}
         } if loop.at_robot else {}
-        out[robots.node(spec.id, names.SIM_NODE)] = {
-            **common, 'robot_id': spec.id,
-            'integration_step_s': loop.period_s if loop.at_robot else scenario.integration_step_s,
-            'initial_pose': list(spec.initial_pose),
-            'torque_limit_nm': spec.torque_limit or 0.0,
-            'torque_sanity_bound_nm': spec.torque_sanity_bound,
-            # The velocity output drives a velocity-controlled robot.
-            'input': 'velocity' if spec.output == 'velocity' else 'wheel_torque',
-            **{f'physical.{name}': getattr(phys, name)
-               for name in ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')},
-            **robot_loop,
-        }
+        if plants == 'external':
+            out[robots.node(spec.id, names.ROBOT_SIDE_NODE)] = {
+                **common, 'robot_id': spec.id, 'wheel_radius_m': phys.r,
+                'half_axle_m': phys.b, **robot_loop}
+        else:
+            out[robots.node(spec.id, names.SIM_NODE)] = sim_params(
+                scenario, spec, common, robot_loop)
         others = [o for o in scenario.robots if o.id != spec.id]
         # An empty list has no parameter type: a robot alone keeps the default [-1].
         pairs = {'pairs.ids': [o.id for o in others],
@@ -123,19 +125,53 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     if with_monitor is None:
         with_monitor = mode == 'realtime'
     out['/' + names.LIFECYCLE_MANAGER_NODE] = {
-        names.MANAGER_NODE_NAMES_PARAM: managed_nodes(scenario, mode, with_monitor),
+        names.MANAGER_NODE_NAMES_PARAM: managed_nodes(scenario, mode, with_monitor, plants),
         names.MANAGER_AUTOSTART_PARAM: False}
     return out
 
 
-def managed_nodes(scenario, mode, with_monitor):
+def sim_params(scenario, spec, common, robot_loop):
+    """The parameters of robot ``spec``'s dynamics node (``common``: every node's;
+    ``robot_loop``: the loop beside its motors, if any)."""
+    phys = spec.physical
+    loop = scenario.torque_loop
+    return {
+        **common, 'robot_id': spec.id,
+        'integration_step_s': loop.period_s if loop.at_robot else scenario.integration_step_s,
+        'initial_pose': list(spec.initial_pose),
+        'torque_limit_nm': spec.torque_limit or 0.0,
+        'torque_sanity_bound_nm': spec.torque_sanity_bound,
+        # The velocity output drives a velocity-controlled robot.
+        'input': 'velocity' if spec.output == 'velocity' else 'wheel_torque',
+        **{f'physical.{name}': getattr(phys, name)
+           for name in ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')},
+        **robot_loop,
+    }
+
+
+def plants_refusal(scenario, mode, plants):
+    """Why ``scenario`` cannot run in ``mode`` on ``plants``, or None. External plants
+    run in real time, with the torque loop beside the motors (``robot_side`` hosts
+    it; the single-rate law, unsafe live, has no place there)."""
+    if plants not in names.PLANTS:
+        return f'plants must be one of {names.PLANTS}, got {plants!r}'
+    if plants == 'external' and mode != 'realtime':
+        return 'external plants run in real time: use --realtime'
+    if plants == 'external' and not scenario.torque_loop.at_robot:
+        return ("external plants need the torque loop at the robot (torque_loop {at: robot}): "
+                "their robot_side node hosts it")
+    return None
+
+
+def managed_nodes(scenario, mode, with_monitor, plants='sim'):
     """The fully qualified names of every lifecycle node of a trial, as the runner
     starts them (:func:`formation_trials.processes.trial_nodes`): the lifecycle
     manager's ``node_names``. The recorder and the marker node have params files of
     their own and are left out."""
     out = ['/' + names.REFERENCE_GENERATOR_NODE, '/' + names.RELAY_NODE]
+    motors = names.ROBOT_SIDE_NODE if plants == 'external' else names.SIM_NODE
     for spec in scenario.robots:
-        out += [scenario.robot_names.node(spec.id, names.SIM_NODE),
+        out += [scenario.robot_names.node(spec.id, motors),
                 scenario.robot_names.node(spec.id, names.CONTROLLER_NODE)]
     if mode == 'lockstep':
         out.append('/' + names.CLOCK_NODE)
@@ -145,10 +181,11 @@ def managed_nodes(scenario, mode, with_monitor):
 
 
 def params_file_content(scenario, mode='lockstep', relay=None, stall_timeout_s=None,
-                        monitor=None, with_monitor=None):
+                        monitor=None, with_monitor=None, plants='sim'):
     """The params file of :func:`node_params`, in the ``ros__parameters`` form."""
     return {name: {'ros__parameters': values} for name, values in
-            node_params(scenario, mode, relay, stall_timeout_s, monitor, with_monitor).items()}
+            node_params(scenario, mode, relay, stall_timeout_s, monitor, with_monitor,
+                        plants).items()}
 
 
 class _NoAliasDumper(yaml.SafeDumper):
@@ -163,10 +200,10 @@ def dump_params(content, stream=None):
 
 
 def write_params_file(scenario, path, mode='lockstep', relay=None, stall_timeout_s=None,
-                      monitor=None, with_monitor=None):
+                      monitor=None, with_monitor=None, plants='sim'):
     """Write the params file for ``scenario`` to ``path``."""
     Path(path).write_text(dump_params(params_file_content(scenario, mode, relay, stall_timeout_s,
-                                                          monitor, with_monitor)))
+                                                          monitor, with_monitor, plants)))
 
 
 def _plain(value):
@@ -182,17 +219,21 @@ def main(argv=None):
     parser.add_argument('--collision-monitor', action=argparse.BooleanOptionalAction,
                         default=None, help='whether the lifecycle manager manages the '
                         'collision monitor too (default: in realtime)')
+    parser.add_argument('--plants', choices=names.PLANTS, default='sim',
+                        help="who moves the robots: the project's dynamics nodes (sim) or "
+                             'plants that are not its own, driven by robot_side nodes')
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
-    except ScenarioError as err:
+        content = params_file_content(scenario, args.mode, with_monitor=args.collision_monitor,
+                                      plants=args.plants)
+    except (ScenarioError, ValueError) as err:
         print(f'params: {err}', file=sys.stderr)
         return 2
     if args.out:
-        write_params_file(scenario, args.out, args.mode, with_monitor=args.collision_monitor)
+        Path(args.out).write_text(dump_params(content))
     else:
-        dump_params(params_file_content(scenario, args.mode, with_monitor=args.collision_monitor),
-                    sys.stdout)
+        dump_params(content, sys.stdout)
     return 0
 
 

@@ -1,0 +1,345 @@
+"""``robot_side``: the node beside a real robot's motors.
+
+One per robot, in the robot's namespace (``ros2 run formation_robot robot_side
+--ros-args -r __ns:=/robot_1 --params-file params.yaml``), a lifecycle node like
+every other of the project, realtime only. It hosts what the project's dynamics
+node hosts for a simulated robot, for a plant that is not the project's (a real
+robot's ros2_control, or another simulator serving the same interface):
+
+- the loop beside the motors (``robot_loop.type``, default ``formation_torque``:
+  the torque law (38) and the update of Theta_hat, section 7 of
+  ``design/control_law.md``), stepped on its own timer every ``motor_period_s`` on
+  the robot's newest odometry and the controller's newest set point;
+- the rules between the controller and the wheels
+  (:class:`formation_robot.robot_side.RobotSide`): set points in order and within
+  the loop's bounds, fresh for ``command_timeout_periods`` control periods, the stop
+  gate (``safety_stop``, ``/e_stop``) and the brake for good once a second publisher
+  is seen on its set-point topic or on its own motor topic.
+
+Inputs: ``odom`` (nav_msgs/Odometry in ``world_frame``, from the robot's driver,
+taken best effort with a queue of one so that any publisher matches and only the
+newest state is used), ``robot_loop/command`` (the controller's set points),
+``safety_stop``, ``/e_stop`` and ``/trial/start_time``. Output, per ``output``
+(:mod:`formation_robot.wheel_output`): wheel torques to a ros2_control
+JointGroupEffortController on ``effort_topic`` (``effort_controller/commands``),
+or wheel speeds to a JointGroupVelocityController on ``velocity_topic``
+(``velocity_controller/commands``), std_msgs/Float64MultiArray in the order of
+``joints``, published reliable, volatile, depth 1 (the newest command is the one
+that counts, as in ros2_control's realtime buffer); and once per control period
+``robot_loop/internals`` (the loop's torque and Theta_hat, on the trial's time).
+
+Safe actions: no fresh set point, a stop, or a stranger on either topic: the
+loop's brake (stopping torques from the robot's own state) or zero wheel speed. No
+odometry for ``state_timeout_s``, or odometry that is not usable (another frame, a
+non-finite value: refused and counted): zero torque (the robot coasts under its
+damping) or zero wheel speed, said once. Deactivated, or told to stop (SIGINT),
+the node brakes until the robot is at rest (at most ``settle_s``), then writes
+that state-free action last, since a forward command controller holds the last
+command it got.
+"""
+
+import math
+import sys
+import time
+
+from nav_msgs.msg import Odometry
+from rclpy.event_handler import PublisherEventCallbacks
+from std_msgs.msg import Bool, Float64MultiArray
+
+from formation_common import codecs, names
+from formation_common.executor import run_node
+from formation_common.lifecycle import ProjectNode
+from formation_common.parameters import Param, ParameterError, declare
+from formation_common.qos import (
+    E_STOP_LISTEN_QOS, EXCHANGE_QOS, NEWEST_QOS, SENSOR_LATEST_QOS, input_qos)
+from formation_common.records import RecordError
+from formation_common.sources import Source
+from formation_loops.robot_loop import LoopState, RobotLoopError, load_robot_loop
+from formation_robot.command_guard import COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
+from formation_robot.robot_side import RobotSide
+from formation_robot.wheel_output import OUTPUTS, WheelOutput, at_rest
+
+#: The loop the node hosts unless told otherwise.
+DEFAULT_LOOP = 'formation_torque'
+
+
+class RobotSideNode(ProjectNode):
+    """Lifecycle node around :class:`formation_robot.robot_side.RobotSide`; see the
+    module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__(names.ROBOT_SIDE_NODE, **kwargs)
+        self._timer = None
+        self._settle_until = None
+
+    def parameters(self):
+        return [
+            Param('robot_id', 0, 'robot id', low=0),
+            Param('motor_period_s', 0.005, 'period of the loop beside the motors [s]',
+                  low=0.0, positive=True),
+            Param('output', 'effort', f'what the robot takes: one of {", ".join(OUTPUTS)} '
+                                      '(a ros2_control JointGroupEffortController or '
+                                      'JointGroupVelocityController)'),
+            Param('effort_topic', names.EFFORT_COMMANDS.name, 'output effort: the command topic'),
+            Param('velocity_topic', names.VELOCITY_COMMANDS.name,
+                  'output velocity: the command topic'),
+            Param('joints', list(codecs.WHEELS),
+                  "the forward command controller's joints, in its order"),
+            Param('wheel_joints', list(codecs.WHEELS),
+                  'the names of the right and of the left wheel joint'),
+            Param('wheel_radius_m', 0.15, 'wheel radius r [m]', low=0.0, positive=True),
+            Param('half_axle_m', 0.75, 'half the wheel separation b [m]', low=0.0,
+                  positive=True),
+            Param('world_frame', codecs.WORLD_FRAME,
+                  'frame_id odometry must carry; other odometry is refused'),
+            Param('command_timeout_periods', COMMAND_TIMEOUT_PERIODS,
+                  'a set point older than this many control periods makes the loop brake',
+                  low=1, read_only=False),
+            Param('state_timeout_s', 0.1, 'odometry older than this gives zero torque '
+                                          '(output velocity: zero wheel speed) [s]',
+                  low=0.0, positive=True, read_only=False),
+            Param('settle_s', 2.0, 'deactivated or stopped: the longest it brakes the robot '
+                                   'to rest before the last, state-free command [s]',
+                  low=0.0),
+            Param('robot_loop.type', DEFAULT_LOOP,
+                  'the loop beside the motors, by its entry-point name'),
+        ]
+
+    def configure(self):
+        p = declare(self, self.parameters())
+        if self.mode != 'realtime':
+            raise ParameterError("robot_side drives a plant in real time: mode must be "
+                                 "'realtime' (a lockstep trial's robots are its dynamics nodes)")
+        if len(p['wheel_joints']) != 2 or sorted(p['joints']) != sorted(p['wheel_joints']):
+            raise ParameterError(f"joints {list(p['joints'])} must name each of wheel_joints "
+                                 f"{list(p['wheel_joints'])} (right, left) once")
+        self._id = p['robot_id']
+        self._r, self._b = p['wheel_radius_m'], p['half_axle_m']
+        self._world_frame = p['world_frame']
+        self._joints, self._wheel_joints = list(p['joints']), list(p['wheel_joints'])
+        self._motor_period = p['motor_period_s']
+        self._state_timeout_s = p['state_timeout_s']
+        self._settle_s = p['settle_s']
+        loop = self._make_loop(p['robot_loop.type'])
+        self._output = WheelOutput(p['output'], loop)
+        self.side = RobotSide(self.mode, self.period, TORQUE_SANITY_BOUND_NM,
+                              p['command_timeout_periods'], loop)
+        self._state = None
+        self._state_received = None
+        self._state_stale = False
+        self._next_internals = None
+        self.follow_trial_start()
+        self._motor_topic = p['effort_topic'] if p['output'] == 'effort' else p['velocity_topic']
+        # Not a lifecycle publisher: deactivated, the node still brakes the robot to rest.
+        self._motor = self.create_publisher(
+            Float64MultiArray, self._motor_topic, NEWEST_QOS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self._internals = self.publisher(Float64MultiArray, names.LOOP_INTERNALS.name,
+                                         EXCHANGE_QOS)
+        own = f'{self.get_namespace().rstrip("/")}/{names.ROBOT_SIDE_NODE}'
+        self.sources.add(self._motor_topic, Source(own, motor=True))
+        self._command_topic = names.LOOP_COMMAND.name
+        self.subscribe(Float64MultiArray, self._command_topic, self._on_command,
+                       input_qos(self.mode, 'newest'))
+        self.sources.add(self._command_topic, Source(
+            f'{self.get_namespace().rstrip("/")}/{names.CONTROLLER_NODE}', motor=True))
+        self.subscribe(Odometry, names.ODOM.name, self._on_odom, SENSOR_LATEST_QOS,
+                       sole=True, inactive=True)
+        for topic, qos in ((names.SAFETY_STOP.name, input_qos(self.mode, 'stop')),
+                           (names.E_STOP.name, E_STOP_LISTEN_QOS)):
+            # A stop is heeded in every state: it must hold when the node is activated.
+            self.subscribe(Bool, topic, lambda msg, name=self.resolve_topic_name(topic):
+                           self._on_stop(name, msg), qos, inactive=True)
+        self.get_logger().info(
+            f'robot {self._id}: {p["robot_loop.type"]!r} every {self._motor_period * 1e3:g} ms '
+            f'to {self.resolve_topic_name(self._motor_topic)} ({p["output"]}, joints '
+            f'{self._joints})')
+
+    def _make_loop(self, name):
+        """The loop ``name`` with its parameters declared (``robot_loop.<name>``)."""
+        try:
+            cls = load_robot_loop(name)
+        except RobotLoopError as err:
+            raise ParameterError(str(err)) from None
+        if not hasattr(cls, 'velocities'):
+            raise ParameterError(f'robot loop {name!r} gives no velocity set point '
+                                 '(velocities), which output velocity needs')
+        config = declare(self, [Param(f'robot_loop.{key}', default, text)
+                                for key, (default, text) in cls.PARAMETERS.items()])
+        try:
+            return cls({key.split('.', 1)[1]: value for key, value in config.items()},
+                       self._r, self._b, self._motor_period)
+        except RobotLoopError as err:
+            raise ParameterError(str(err)) from None
+
+    def activate(self):
+        self._settle_until = None
+        if self._timer is None:
+            self._timer = self.create_timer(self._motor_period, self._tick)
+
+    def deactivate(self):
+        self._start_settling()
+
+    def before_stop(self, executor):
+        """Told to stop: brake the robot to rest (spinning ``executor``), then write the
+        state-free action last."""
+        if self._owned is None or self._timer is None:
+            return
+        self._start_settling()
+        deadline = time.monotonic() + self._settle_s + 1.0
+        while self._timer is not None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=self._motor_period)
+
+    def cleanup(self):
+        if self._timer is not None:
+            self._write(self._output.idle())
+            self._timer = None
+
+    def status_values(self):
+        side = self.side
+        age = (None if self._state_received is None
+               else time.monotonic() - self._state_received)
+        return [('output', f'{self._output.output} on {self._motor_topic}'),
+                ('motor period [s]', f'{self._motor_period:g}'),
+                ('command timeout [s]', f'{side.timeout_periods * self.period:g}'),
+                ('odometry age [s]', 'none yet' if age is None else f'{age:.3f}'),
+                ('braking for a second publisher', str(side.braking)),
+                ('stopped by', ', '.join(sorted(side.stopped_by)) or 'none'),
+                ('set point stale', str(side.coasting)),
+                ('settling', str(self._settle_until is not None))]
+
+    def parameters_changed(self, values):
+        if 'command_timeout_periods' in values:
+            self.side.timeout_periods = values['command_timeout_periods']
+        if 'state_timeout_s' in values:
+            self._state_timeout_s = values['state_timeout_s']
+
+    # Inputs.
+
+    def _on_odom(self, msg):
+        if msg.header.frame_id != self._world_frame:
+            self.reject(names.ODOM.name, f'odometry in frame {msg.header.frame_id!r}, not in '
+                                         f'the world frame {self._world_frame!r}')
+            return
+        values = codecs.loop_state(msg, self._r, self._b)
+        if not all(map(math.isfinite, values)):
+            self.reject(names.ODOM.name, f'non-finite state {values}')
+            return
+        self._state = LoopState(*values)
+        self._state_received = time.monotonic()
+
+    def _on_command(self, msg):
+        try:
+            t, values = codecs.loop_command(msg, self.side.loop.COMMAND_FIELDS)
+        except RecordError as err:
+            self.reject(self._command_topic, str(err))
+            return
+        if not self.trial_start.known:
+            self.reject(self._command_topic, f'no trial start instant heard on '
+                                             f'{names.TRIAL_START.name} yet: the loop brakes')
+            return
+        if not self.side.braking:
+            self.sources.look(self._command_topic)
+        refused, _ = self.side.command(self._now(), t, values)
+        if refused:
+            self.reject(self._command_topic, refused)
+
+    def _on_stop(self, topic, msg):
+        said = self.side.stop(topic, msg.data)
+        if said is not None:
+            self._say(*said)
+
+    def second_publisher(self, found):
+        if not found.source.motor:
+            return super().second_publisher(found)
+        self.side.braking = True
+        return f'robot {self._id} brakes from now to the end of the trial'
+
+    # The motor period.
+
+    def _tick(self):
+        now_ns = self.get_clock().now().nanoseconds
+        state = self._fresh_state()
+        if self._settle_until is not None:
+            self._settle(state)
+            return
+        drive, said = self.side.drive(now_ns * 1e-9)
+        if said is not None:
+            self._say(*said)
+        if state is None:
+            self._write(self._output.idle())
+            return
+        t = self.trial_start.trial_time(now_ns) if self.trial_start.known else 0.0
+        internals = self.side.loop.internals()
+        try:
+            right, left = self._output.values(drive, t, state)
+        except RobotLoopError as err:
+            self.get_logger().error(f'robot {self._id}: the loop failed at t = {t:.3f} s: '
+                                    f'{err}; it brakes', throttle_duration_sec=1.0)
+            right, left = self.side.loop.brake(t, state)
+        self._write((right, left))
+        self._publish_internals(t, right, left, internals)
+
+    def _fresh_state(self):
+        """The newest odometry, or None (said once) when it is older than
+        ``state_timeout_s`` or none came yet."""
+        fresh = (self._state_received is not None and
+                 time.monotonic() - self._state_received <= self._state_timeout_s)
+        if fresh == self._state_stale:
+            self._state_stale = not fresh
+            if fresh:
+                self.get_logger().info(f'robot {self._id}: odometry fresh again')
+            else:
+                self.get_logger().warning(
+                    f'robot {self._id}: no odometry for {self._state_timeout_s:g} s: '
+                    f'{self._output.idle_action}')
+        return self._state if fresh else None
+
+    def _publish_internals(self, t, right, left, internals):
+        """The loop's record once per control period (on the trial's time; the
+        output velocity's are its wheel speeds)."""
+        if not self.trial_start.known or not self._internals.is_activated:
+            return
+        if self._next_internals is not None and t < self._next_internals - 0.5 * self.period:
+            return
+        self._next_internals = round(t / self.period) * self.period + self.period
+        self._internals.publish(codecs.loop_internals_msg(t, right, left, internals))
+
+    def _start_settling(self):
+        if self._timer is not None and self._settle_until is None:
+            self._settle_until = time.monotonic() + self._settle_s
+
+    def _settle(self, state):
+        """Brake to rest, then write the state-free action once and stop ticking."""
+        if state is not None and not at_rest(state) and time.monotonic() < self._settle_until:
+            self._write(self._output.values(self.side.stop_drive(), 0.0, state))
+            return
+        self._write(self._output.idle())
+        self.destroy_timer(self._timer)
+        self._timer = None
+        self._say('info', f'stopped: {self._output.idle_action}')
+
+    def _write(self, values):
+        self._motor.publish(codecs.joint_group_msg(self._joints, self._wheel_joints, *values))
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _say(self, level, text):
+        # One call per severity: rclpy refuses two severities from one call site.
+        text = f'robot {self._id}: {text}'
+        if level == 'info':
+            self.get_logger().info(text)
+        elif level == 'warning':
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().error(text)
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_robot robot_side``."""
+    return run_node(RobotSideNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

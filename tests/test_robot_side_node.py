@@ -1,0 +1,152 @@
+"""The robot_side node in one process, driven by a deterministic harness: its callbacks
+are handed odometry, set points and stops, its motor period is called by hand, and
+what it writes to the robot's forward command controller is recorded. What it writes
+is the loop's torque on the robot's own state, the loop's brake when the set point is
+stale or a stop holds, and zero torque without odometry; deactivated, it brakes to
+rest and writes zero last."""
+
+import pytest
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from std_msgs.msg import Bool
+
+from formation_common import codecs
+from formation_controller.realization import loop_config
+from formation_lab.scenario import load_scenario
+from formation_loops.robot_loop import LoopState
+from formation_loops.torque_law import stopping_torques
+from formation_loops.torque_loop import FormationTorqueLoop
+from formation_robot.node import RobotSideNode
+from trial_checks import ROOT, harnessed_node
+
+SIDE = '/robot_1/robot_side'
+EFFORT = '/robot_1/effort_controller/commands'
+SET_POINT = (0.4, 0.1, 0.2, -0.1, 0.3, -0.2, 0.05)
+
+
+@pytest.fixture
+def swap4():
+    return load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+
+
+@pytest.fixture
+def node(swap4):
+    with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external') as side:
+        yield side
+
+
+def written(node, topic=EFFORT):
+    return [tuple(msg.data) for name, msg in node.sent if name == topic]
+
+
+def odom(x=1.0, y=2.0, yaw=0.3, v=0.5, w=0.2, frame='map'):
+    msg = codecs.odometry(0.0, '/robot_1', x, y, yaw, v, w)
+    msg.header.frame_id = frame
+    return msg
+
+
+def start_trial_now(node):
+    now = node.get_clock().now().nanoseconds
+    node._on_trial_start(Time(sec=now // 10**9, nanosec=now % 10**9))
+    return now
+
+
+def send_set_point(node, t=0.0, values=SET_POINT):
+    node._on_command(codecs.loop_command_msg(t, FormationTorqueLoop.COMMAND_FIELDS, values))
+
+
+def reference_loop(swap4):
+    spec = swap4.robot(1)
+    return FormationTorqueLoop(loop_config(spec, swap4.controller, swap4.control_period_s),
+                               spec.physical.r, spec.physical.b, 0.005)
+
+
+def test_without_odometry_it_writes_zero_torque(node):
+    node._tick()
+    assert written(node) == [(0.0, 0.0)]
+
+
+def test_before_a_set_point_the_loop_brakes_on_the_robots_own_state(node, swap4):
+    node._on_odom(odom())
+    node._tick()
+    phys = swap4.robot(1).physical
+    assert written(node) == [pytest.approx(stopping_torques(0.5, 0.2, (20.0, 20.0), phys.r, phys.b))]
+
+
+def test_a_set_point_gives_the_loops_torque_until_a_stop_brakes_it(node, swap4):
+    start_trial_now(node)
+    node._on_odom(odom())
+    send_set_point(node)
+    assert not node.rejected
+    node._tick()
+    ref = reference_loop(swap4)
+    ref.set_command(0.0, SET_POINT)
+    r, b = ref.r, ref.b
+    state = LoopState(1.0, 2.0, 0.3, 0.5, 0.2, (0.5 + b * 0.2) / r, (0.5 - b * 0.2) / r)
+    t = node.trial_start.trial_time(node.get_clock().now().nanoseconds)
+    # The torque of the loop at the tick's instant (t moved on by microseconds since).
+    assert written(node)[-1] == pytest.approx(ref.torques(t, state), rel=1e-3)
+    node._on_stop('/e_stop', Bool(data=True))
+    node._tick()
+    assert written(node)[-1] == pytest.approx(ref.brake(t, state))
+    assert node.side.stopped_by == {'/e_stop'}
+
+
+def test_stale_odometry_gives_zero_torque_and_bad_odometry_is_refused(node):
+    node._on_odom(odom(frame='odom'))
+    node._on_odom(odom(v=float('nan')))
+    assert node.rejected['odom'] == 2 and node._state is None
+    node._on_odom(odom())
+    node._state_received -= 1.0
+    node._tick()
+    assert written(node) == [(0.0, 0.0)]
+
+
+def test_a_set_point_before_the_trial_start_is_refused(node):
+    send_set_point(node)
+    assert node.rejected['robot_loop/command'] == 1
+
+
+def test_deactivated_it_brakes_to_rest_then_writes_zero_and_stops(node):
+    node._on_odom(odom(v=0.5, w=0.0))
+    node.trigger_deactivate()
+    node._tick()
+    assert written(node)[-1][0] < 0.0 and node._timer is not None
+    node._on_odom(odom(v=0.0, w=0.0))
+    node._tick()
+    assert written(node)[-1] == (0.0, 0.0) and node._timer is None
+
+
+def test_in_lockstep_it_refuses_to_configure():
+    context = Context()
+    rclpy.init(context=context)
+    node = RobotSideNode(context=context, parameter_overrides=[Parameter('mode', value='lockstep')])
+    try:
+        node.trigger_configure()
+        assert node.lifecycle_state == 'unconfigured'
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_the_velocity_output_writes_the_held_alphas_as_wheel_speeds(swap4):
+    with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
+                        output='velocity') as node:
+        start_trial_now(node)
+        node._on_odom(odom())
+        send_set_point(node, values=(0.4, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0))
+        node._tick()
+        r, b = swap4.robot(1).physical.r, swap4.robot(1).physical.b
+        assert written(node, '/robot_1/velocity_controller/commands') == [
+            pytest.approx(((0.4 + b * 0.1) / r, (0.4 - b * 0.1) / r))]
+
+
+def test_joints_in_the_controllers_order(swap4):
+    with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
+                        joints=['left_wheel_joint', 'right_wheel_joint']) as node:
+        node._on_odom(odom(v=0.5, w=0.2))
+        node._tick()
+        right, left = stopping_torques(0.5, 0.2, (20.0, 20.0), 0.15, 0.75)
+        assert written(node) == [pytest.approx((left, right))]
