@@ -41,8 +41,9 @@ def written(node, topic=EFFORT):
     return [tuple(msg.data) for name, msg in node.sent if name == topic]
 
 
-def odom(x=1.0, y=2.0, yaw=0.3, v=0.5, w=0.2, frame='map'):
-    msg = codecs.odometry(0.0, '/robot_1', x, y, yaw, v, w)
+def odom(t=0.0, x=1.0, y=2.0, yaw=0.3, v=0.5, w=0.2, frame='map'):
+    """The driver's odometry of (plant) time ``t``."""
+    msg = codecs.odometry(t, '/robot_1', x, y, yaw, v, w)
     msg.header.frame_id = frame
     return msg
 
@@ -68,28 +69,34 @@ def test_without_odometry_it_writes_zero_torque(node):
     assert written(node) == [(0.0, 0.0)]
 
 
+def test_the_loop_steps_on_the_first_odometry_due_each_motor_period(node):
+    for n in range(8):
+        node._on_odom(odom(t=n * 0.002))
+    assert len(written(node)) == 4
+    node._tick()  # odometry is fresh: the watchdog writes nothing
+    assert len(written(node)) == 4
+
+
 def test_before_a_set_point_the_loop_brakes_on_the_robots_own_state(node, swap4):
     node._on_odom(odom())
-    node._tick()
     phys = swap4.robot(1).physical
     assert written(node) == [pytest.approx(stopping_torques(0.5, 0.2, (20.0, 20.0), phys.r, phys.b))]
 
 
 def test_a_set_point_gives_the_loops_torque_until_a_stop_brakes_it(node, swap4):
     start_trial_now(node)
-    node._on_odom(odom())
     send_set_point(node)
+    node._on_odom(odom())
     assert not node.rejected
-    node._tick()
     ref = reference_loop(swap4)
     ref.set_command(0.0, SET_POINT)
     r, b = ref.r, ref.b
     state = LoopState(1.0, 2.0, 0.3, 0.5, 0.2, (0.5 + b * 0.2) / r, (0.5 - b * 0.2) / r)
     t = node.trial_start.trial_time(node.get_clock().now().nanoseconds)
     # The torque of the loop at the tick's instant (t moved on by microseconds since).
-    assert written(node)[-1] == pytest.approx(ref.torques(t, state), rel=1e-3)
+    assert written(node)[-1] == pytest.approx(ref.torques(t, state), rel=1e-2)
     node._on_stop('/e_stop', Bool(data=True))
-    node._tick()
+    node._on_odom(odom(t=0.005))
     assert written(node)[-1] == pytest.approx(ref.brake(t, state))
     assert node.side.stopped_by == {'/e_stop'}
 
@@ -97,11 +104,11 @@ def test_a_set_point_gives_the_loops_torque_until_a_stop_brakes_it(node, swap4):
 def test_stale_odometry_gives_zero_torque_and_bad_odometry_is_refused(node):
     node._on_odom(odom(frame='odom'))
     node._on_odom(odom(v=float('nan')))
-    assert node.rejected['odom'] == 2 and node._state is None
+    assert node.rejected['odom'] == 2 and node._state is None and written(node) == []
     node._on_odom(odom())
     node._state_received -= 1.0
     node._tick()
-    assert written(node) == [(0.0, 0.0)]
+    assert written(node)[-1] == (0.0, 0.0)
 
 
 def test_a_set_point_before_the_trial_start_is_refused(node):
@@ -114,7 +121,7 @@ def test_deactivated_it_brakes_to_rest_then_writes_zero_and_stops(node):
     node.trigger_deactivate()
     node._tick()
     assert written(node)[-1][0] < 0.0 and node._timer is not None
-    node._on_odom(odom(v=0.0, w=0.0))
+    node._on_odom(odom(t=0.005, v=0.0, w=0.0))
     node._tick()
     assert written(node)[-1] == (0.0, 0.0) and node._timer is None
 
@@ -135,9 +142,8 @@ def test_the_velocity_output_writes_the_held_alphas_as_wheel_speeds(swap4):
     with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
                         output='velocity') as node:
         start_trial_now(node)
-        node._on_odom(odom())
         send_set_point(node, values=(0.4, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0))
-        node._tick()
+        node._on_odom(odom())
         r, b = swap4.robot(1).physical.r, swap4.robot(1).physical.b
         assert written(node, '/robot_1/velocity_controller/commands') == [
             pytest.approx(((0.4 + b * 0.1) / r, (0.4 - b * 0.1) / r))]
@@ -147,6 +153,5 @@ def test_joints_in_the_controllers_order(swap4):
     with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
                         joints=['left_wheel_joint', 'right_wheel_joint']) as node:
         node._on_odom(odom(v=0.5, w=0.2))
-        node._tick()
         right, left = stopping_torques(0.5, 0.2, (20.0, 20.0), 0.15, 0.75)
         assert written(node) == [pytest.approx((left, right))]

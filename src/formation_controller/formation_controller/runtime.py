@@ -40,6 +40,7 @@ loop at the robot: stand still), said once per episode of one kind. No own state
 import math
 from dataclasses import dataclass
 
+from formation_common.period_grid import PeriodGrid
 from formation_common.stamps import period_refusal, relayed_refusal
 from formation_controller.law import ControlOutput, LawError, known_lyapunov_share
 from formation_controller.prediction import advance_terms
@@ -176,7 +177,7 @@ class ControllerRuntime:
         self._reference_received = None
         self._state_received = None
         self._latest_own = None
-        self._next_due = None
+        self._grid = PeriodGrid(config.period)
         self._command_stamp = 0.0
         self._out = []
 
@@ -280,25 +281,11 @@ class ControllerRuntime:
 
     def due(self, instant):
         """Realtime: whether the law runs on an own state that holds for ``instant``
-        [s, trial time]; if so, the next run is due a control period later.
-
-        The runs keep to a grid one period apart, started by the first state: a state
-        is due from half a period before its grid instant (each arrives with its
-        jitter; the grid, not the last run, sets the next one, so the law runs once per
-        period on average whatever the odometry's rate). A driver's odometry at 200 Hz
-        thus runs the law at the control rate, on the state nearest each instant of
-        the grid from above; the project's dynamics node, which publishes once per
-        period, runs it on every state. After a gap longer than a period the grid
-        starts again from the state that ends it.
-        """
-        period = self.config.period
-        if self._next_due is not None and instant < self._next_due - 0.5 * period:
-            return False
-        if self._next_due is None or instant >= self._next_due + period:
-            self._next_due = instant + period
-        else:
-            self._next_due += period
-        return True
+        [s, trial time]: once per control period, on the first state due
+        (:class:`formation_common.period_grid.PeriodGrid`), so a driver's odometry at
+        200 Hz runs the law at the control rate, and the project's dynamics node,
+        which publishes once per period, on every state."""
+        return self._grid.due(instant)
 
     def _realtime(self, now, what, value):
         if what == 'own':

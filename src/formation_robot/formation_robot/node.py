@@ -8,8 +8,16 @@ robot's ros2_control, or another simulator serving the same interface):
 
 - the loop beside the motors (``robot_loop.type``, default ``formation_torque``:
   the torque law (38) and the update of Theta_hat, section 7 of
-  ``design/control_law.md``), stepped on its own timer every ``motor_period_s`` on
-  the robot's newest odometry and the controller's newest set point;
+  ``design/control_law.md``), stepped once per ``motor_period_s`` on the robot's
+  newest odometry and the controller's newest set point, at once when the first
+  odometry due in that period arrives (:class:`formation_common.period_grid.
+  PeriodGrid`), and written at once. A timer of its own would step on a state up to
+  a period old: at the paper's gains the velocity loop's delay margin in swap4's
+  turns (|w| up to 6 rad/s) is about one 5 ms period (docs/real_robot.md), and a
+  free-running 5 ms timer beside a 200 Hz plant diverged swap4 at t = 2 s. So
+  ``motor_period_s`` is the plant's odometry period (default 0.005 s, 200 Hz);
+  a timer at that period is the watchdog of the odometry and brakes the robot to
+  rest when the node is told to stop;
 - the rules between the controller and the wheels
   (:class:`formation_robot.robot_side.RobotSide`): set points in order and within
   the loop's bounds, fresh for ``command_timeout_periods`` control periods, the stop
@@ -50,6 +58,7 @@ from formation_common import codecs, names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
+from formation_common.period_grid import PeriodGrid
 from formation_common.qos import (
     E_STOP_LISTEN_QOS, EXCHANGE_QOS, NEWEST_QOS, SENSOR_LATEST_QOS, input_qos)
 from formation_common.records import RecordError
@@ -128,6 +137,7 @@ class RobotSideNode(ProjectNode):
         self._state_received = None
         self._state_stale = False
         self._next_internals = None
+        self._grid = PeriodGrid(self._motor_period)
         self.follow_trial_start()
         self._motor_topic = p['effort_topic'] if p['output'] == 'effort' else p['velocity_topic']
         # Not a lifecycle publisher: deactivated, the node still brakes the robot to rest.
@@ -227,6 +237,11 @@ class RobotSideNode(ProjectNode):
             return
         self._state = LoopState(*values)
         self._state_received = time.monotonic()
+        # The loop steps at once on the first state due each motor period: a timer of
+        # its own would use a state up to a period old (see the module docstring).
+        if (self.active and self._settle_until is None
+                and self._grid.due(codecs.seconds(msg.header.stamp))):
+            self._step()
 
     def _on_command(self, msg):
         try:
@@ -258,25 +273,27 @@ class RobotSideNode(ProjectNode):
     # The motor period.
 
     def _tick(self):
-        now_ns = self.get_clock().now().nanoseconds
+        """Every motor period: the settling brake, or the stale-state action."""
         state = self._fresh_state()
         if self._settle_until is not None:
             self._settle(state)
-            return
+        elif state is None:
+            self._write(self._output.idle())
+
+    def _step(self):
+        """One loop step on the newest state, written at once."""
+        now_ns = self.get_clock().now().nanoseconds
         drive, said = self.side.drive(now_ns * 1e-9)
         if said is not None:
             self._say(*said)
-        if state is None:
-            self._write(self._output.idle())
-            return
         t = self.trial_start.trial_time(now_ns) if self.trial_start.known else 0.0
         internals = self.side.loop.internals()
         try:
-            right, left = self._output.values(drive, t, state)
+            right, left = self._output.values(drive, t, self._state)
         except RobotLoopError as err:
             self.get_logger().error(f'robot {self._id}: the loop failed at t = {t:.3f} s: '
                                     f'{err}; it brakes', throttle_duration_sec=1.0)
-            right, left = self.side.loop.brake(t, state)
+            right, left = self.side.loop.brake(t, self._state)
         self._write((right, left))
         self._publish_internals(t, right, left, internals)
 

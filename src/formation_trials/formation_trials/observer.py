@@ -38,7 +38,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common import names
 from formation_common.lifecycle import quiet_subscription
 from formation_common.source_guard import SourceGuard
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS, SENSOR_QOS
 from formation_common.records import RecordError
 from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
@@ -73,7 +73,7 @@ class TrialObserver(PeriodLog):
         The first second publisher seen on a robot's command topic.
     """
 
-    def __init__(self, node, scenario, say, mode='lockstep'):
+    def __init__(self, node, scenario, say, mode='lockstep', plants='sim'):
         super().__init__(scenario, first_valid=mode == 'lockstep',
                          overrun_s=REALTIME_OVERRUN_S if mode == 'realtime' else 0.0)
         #: Messages handled so far, of every topic it follows.
@@ -85,12 +85,14 @@ class TrialObserver(PeriodLog):
         self._node = node
         self._start = TrialStart(0 if mode == 'lockstep' else None)
         self._sources = SourceGuard(node, self._second_publisher)
-        for topic, _, _ in expected_endpoints(scenario, mode):
+        for topic, _, _ in expected_endpoints(scenario, mode, plants=plants):
             self._sources.add(topic)
+        # An external plant's odometry may be best effort and is volatile.
+        odom_qos = SENSOR_QOS if plants == 'external' else EXCHANGE_QOS
         self.ahead_s = AHEAD_PERIODS * self.period if mode == 'lockstep' else AHEAD_LIMIT_S
         for rid in self.ids:
             quiet_subscription(node, Odometry, self.scenario.robot_names.topic(rid, names.ODOM),
-                               lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
+                               lambda msg, rid=rid: self._on_odom(rid, msg), odom_qos)
             quiet_subscription(node, Float64MultiArray, self.scenario.robot_names.topic(rid, names.INTERNALS),
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
             if self.at_robot:

@@ -114,7 +114,8 @@ def container_process(name, robot_ids, trial_nodes=(), robots=RobotNames()):
                        hosted=hosted_nodes(robot_ids, trial_nodes, robots))
 
 
-def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=False):
+def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=False,
+                plants='sim'):
     """The processes of a trial, in start order.
 
     ``processes``: ``'per-node'`` (every node its own process), ``'one'`` (every node
@@ -123,14 +124,18 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
     robots of ``remote_robots`` get no process: theirs run elsewhere. ``monitor``: the
     collision monitor too, always in a process of its own, so that nothing the
     other nodes do to their process (a callback that hangs, a crash) takes it along.
+    ``plants`` ``'external'``: each robot's ``robot_side`` node instead of its
+    dynamics node (one process per node).
 
     Raises
     ------
     ValueError
-        For any other ``processes``.
+        For any other ``processes``, or external plants not one process per node.
     """
     if processes not in ('per-node', 'one') and not (isinstance(processes, int) and processes >= 1):
         raise ValueError(f"processes must be 'per-node', 'one' or an int >= 1, got {processes!r}")
+    if plants == 'external' and processes != 'per-node':
+        raise ValueError('external plants run with one process per node')
     ids = [spec.id for spec in scenario.robots if spec.id not in remote_robots]
     robots = scenario.robot_names
     safety = [NodeProcess('formation_safety', 'collision_monitor',
@@ -143,9 +148,13 @@ def trial_nodes(scenario, mode, processes='per-node', remote_robots=(), monitor=
     nodes = [NodeProcess('reference_generator', 'reference_generator', 'reference_generator'),
              NodeProcess('formation_network', 'range_relay', 'range_relay')]
     if processes == 'per-node':
-        for rid in ids:
+        motors = (NodeProcess('formation_robot', 'robot_side', 'robot_side', ns)
+                  if plants == 'external' else
+                  NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns)
+                  for ns in map(robots.namespace, ids))
+        for rid, motor in zip(ids, motors):
             ns = robots.namespace(rid)
-            nodes += [NodeProcess('robot_sim_node', 'robot_sim', 'robot_sim', ns),
+            nodes += [motor,
                       NodeProcess('formation_controller', 'formation_controller',
                                   'formation_controller', ns)]
     else:

@@ -43,7 +43,7 @@ from formation_trials.params import dump_params
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, SENSOR_QOS
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
@@ -73,16 +73,21 @@ ROBOT_TOPICS_LOOP_AT_ROBOT = (names.ODOM, names.JOINT_STATES, names.LOOP_COMMAND
                               names.NEIGHBOUR_BROADCASTS, names.INTERNALS)
 
 
-def trial_topics(scenario, mode, monitor=False):
+def trial_topics(scenario, mode, monitor=False, plants='sim'):
     """``[(topic, type)]`` of everything a trial publishes, in a stable order: the
     e-stop too (a person's, heeded by every dynamics node; it has no message unless one
-    was sent), and with the collision monitor (``monitor``) every robot's stop."""
+    was sent), and with the collision monitor (``monitor``) every robot's stop. With
+    external plants (``plants``), each robot's odometry comes from its plant, which
+    publishes no joint states, and its robot side's efforts are recorded."""
     trial_wide = [names.REFERENCE, names.TRIAL_START, names.DIAGNOSTICS] + (
         [names.CLOCK] if mode == 'lockstep' else [])
     trial_wide.append(names.E_STOP)
     out = [(topic.name, topic.type) for topic in trial_wide]
     robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot
                     else ROBOT_TOPICS)
+    if plants == 'external':
+        robot_topics = tuple(topic for topic in robot_topics if topic != names.JOINT_STATES) + (
+            names.EFFORT_COMMANDS,)
     for spec in scenario.robots:
         out += [(scenario.robot_names.topic(spec.id, topic), topic.type) for topic in robot_topics]
         if spec.output == 'velocity':
@@ -93,13 +98,17 @@ def trial_topics(scenario, mode, monitor=False):
 
 
 def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
-                          command_line, provenance_extra, monitor=False):
+                          command_line, provenance_extra, monitor=False, plants='sim'):
     """The recorder's params file: every topic of the trial (``monitor``: with the
-    collision monitor's), the scenario and provenance."""
-    topics = trial_topics(scenario, mode, monitor)
+    collision monitor's), the scenario and provenance; with external plants, their
+    odometry and the robot sides' efforts subscribed as sensor data."""
+    topics = trial_topics(scenario, mode, monitor, plants)
+    sensor = [scenario.robot_names.topic(spec.id, topic) for spec in scenario.robots
+              for topic in (names.ODOM, names.EFFORT_COMMANDS)] if plants == 'external' else []
     Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
-        'types': [kind for _, kind in topics], 'linger_s': TRIAL_LINGER_S,
+        'types': [kind for _, kind in topics], 'sensor_topics': sensor or [''],
+        'linger_s': TRIAL_LINGER_S,
         'scenario_file': str(scenario_path), 'params_file': str(params_file),
         'command_line': command_line, 'trial_mode': mode,
         'provenance_extra': json.dumps(provenance_extra, sort_keys=True)}}}))
@@ -123,6 +132,9 @@ class TrialRecorderNode(ProjectNode):
             Param('topics', [''], 'topics to record'),
             Param('types', [''], 'their types (package/msg/Type), in the order of topics; '
                                  'empty: taken from the graph when the topic appears'),
+            Param('sensor_topics', [''], 'of topics, those subscribed best effort and volatile, '
+                                         'which every publisher matches (a robot driver\'s '
+                                         'odometry); the others with the exchange QoS'),
             Param('all_topics', False, 'record every topic that appears in the graph'),
             Param('flush_period_s', 1.0, 'wall seconds between chunks written to disk: at most '
                                          'what a recorder killed outright loses',
@@ -171,11 +183,14 @@ class TrialRecorderNode(ProjectNode):
         try:
             self._bag = BagWriter(p['bag_path'])
             self._store_trial(p, extra)
-            # Topics given with their types are the trial's own, all published with
-            # the exchange QoS; they are subscribed at once, before any publisher exists.
+            # Topics given with their types are the trial's own, published with the
+            # exchange QoS but for the sensor topics; they are subscribed at once,
+            # before any publisher exists.
+            sensor = set(p['sensor_topics'])
             for topic, type_name in zip(topics, types):
                 self._subscribe(topic, type_name, [qos_settings(
-                    DIAGNOSTICS_QOS if topic == names.DIAGNOSTICS.name else EXCHANGE_QOS)])
+                    DIAGNOSTICS_QOS if topic == names.DIAGNOSTICS.name else
+                    SENSOR_QOS if topic in sensor else EXCHANGE_QOS)])
         except (BagError, UnknownType, OSError) as err:
             raise ParameterError(str(err)) from None
         self._pending = {t for t in topics if t not in self._recorded}

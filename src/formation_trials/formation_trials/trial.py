@@ -53,7 +53,7 @@ from formation_trials.container import hosted_nodes
 from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
 from formation_tools.lifecycle_client import TransitionFailed, change_states
-from formation_trials.params import write_params_file
+from formation_trials.params import plants_refusal, write_params_file
 from formation_trials.run_dirs import MARKER
 from formation_trials.stalls import stall_report
 from formation_trials.periods import build_trace, divergence
@@ -79,6 +79,10 @@ from formation_common.qos import DIAGNOSTICS_QOS
 LOCALHOST_PARTICIPANTS = 36
 #: The most messages the runner takes in one pass of its loop (then it checks again).
 BATCH = 500
+#: How long the runner waits for every endpoint the trial needs [s]; with external
+#: plants, which are started by somebody else (a robot's bringup), longer.
+DISCOVERY_WAIT_S = 30.0
+PLANT_WAIT_S = 120.0
 
 
 class TrialFailure(Exception):
@@ -121,14 +125,27 @@ class TrialRunner:
     collision_monitor : bool or formation_safety.stops.MonitorSettings, optional
         Start the collision monitor (True: with its default thresholds); default: in
         realtime only (lockstep equals the centralized simulation bit for bit).
+    plants : {'sim', 'external'}
+        Who moves the robots: the project's dynamics nodes, or plants started
+        elsewhere (a real robot's ros2_control, another simulator), each driven by a
+        ``robot_side`` node the runner starts (:mod:`formation_robot.node`); the
+        runner then waits up to :data:`PLANT_WAIT_S` for each robot's ``odom`` and for
+        its effort controller's subscription. Realtime, torque loop at the robot,
+        one process per node.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
                  network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
                  remote_robots=(), enclave_prefix=None, record=True, markers=False,
-                 collision_monitor=None):
+                 collision_monitor=None, plants='sim'):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
+        refused = plants_refusal(self.scenario, mode, plants)
+        if refused is None and plants == 'external' and (processes != 'per-node' or remote_robots):
+            refused = 'external plants run with one process per node and no remote robots'
+        if refused:
+            raise ScenarioError(refused)
+        self.plants = plants
         self.out_dir = Path(out_dir)
         self.mode = mode
         self.relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **(relay or {})}
@@ -151,7 +168,7 @@ class TrialRunner:
         self.monitor = (MonitorSettings() if collision_monitor is True
                         else collision_monitor or None)
         self.nodes = trial_nodes(self.scenario, mode, processes, self.remote_robots,
-                                 self.monitor is not None)
+                                 self.monitor is not None, plants)
         self.record = record
         if record:
             self.nodes.insert(0, ToolProcess('trial_recorder', self.out_dir / 'recorder.yaml',
@@ -212,7 +229,7 @@ class TrialRunner:
         params_file = self.out_dir / 'params.yaml'
         write_params_file(self.scenario, params_file, self.mode, self.relay,
                           self.stall_timeout_s if self.mode == 'lockstep' else None, self.monitor,
-                          with_monitor=self.monitor is not None)
+                          with_monitor=self.monitor is not None, plants=self.plants)
         if self.record:
             # Like the other outputs, the bag of an earlier run into DIR is replaced.
             shutil.rmtree(self.out_dir / 'bag', ignore_errors=True)
@@ -220,7 +237,8 @@ class TrialRunner:
                 self.out_dir / 'recorder.yaml', self.out_dir / 'bag', self.scenario, self.mode,
                 self.scenario_path.resolve(), params_file.resolve(),
                 ' '.join(command_line or ['trial']),
-                {'ros_domain_id': self.domain_id, 'relay': self.relay}, self.monitor is not None)
+                {'ros_domain_id': self.domain_id, 'relay': self.relay, 'plants': self.plants},
+                self.monitor is not None, self.plants)
         if self.markers:
             write_markers_params(self.out_dir / 'markers.yaml', self.scenario_path.resolve())
         return params_file
@@ -239,6 +257,8 @@ class TrialRunner:
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
                   + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else '')
+                  + ('; external plants: waiting for each robot\'s odom' if
+                     self.plants == 'external' else '')
                   + (f'; collision monitor: clearance {self.monitor.clearance_m:g} m, odometry '
                      f'timeout {self.monitor.odom_timeout_s:g} s' if self.monitor else ''))
         warning = realization_warning(self.scenario, self.mode)
@@ -268,14 +288,15 @@ class TrialRunner:
         try:
             for proc in self.nodes:
                 proc.start(params_file, env, log_dir, self.enclave_prefix)
-            observer = TrialObserver(node, self.scenario, self._say, self.mode)
+            observer = TrialObserver(node, self.scenario, self._say, self.mode, self.plants)
             quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
                                DIAGNOSTICS_QOS)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
             hosted += [(None, exe, fqn) for exe, fqn in
                        hosted_nodes(self.remote_robots, robots=self.scenario.robot_names)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
-            self._wait_for_discovery(node)
+            self._wait_for_discovery(
+                node, PLANT_WAIT_S if self.plants == 'external' else DISCOVERY_WAIT_S)
             # Realtime: no node's trial time, which starts at its activation, runs ahead.
             self._activating = time.monotonic()
             for group in activation_groups(hosted):
@@ -320,6 +341,7 @@ class TrialRunner:
             extra={'wall_time_s': wall, 'ros_domain_id': self.domain_id, 'relay': self.relay,
                    'finished': finished(status), 'exit_status': status,
                    'processes': len(self.nodes), 'process_layout': self.processes,
+                   'plants': self.plants,
                    'remote_robots': self.remote_robots, 'died': self.died,
                    'runner_refused': dict(sorted(observer.refused.items())),
                    'second_publishers': observer.second_publishers,
@@ -368,10 +390,10 @@ class TrialRunner:
             raise TrialFailure(f'{err.fqn} could not {label}: {err.reason} '
                                f'(log: {proc.log_path}):\n' + tail(proc.log_path)) from None
 
-    def _wait_for_discovery(self, node, timeout=30.0):
+    def _wait_for_discovery(self, node, timeout):
         deadline = time.monotonic() + timeout
         needed = expected_endpoints(self.scenario, self.mode, self.record,
-                                    self.monitor is not None)
+                                    self.monitor is not None, self.plants)
         while True:
             short = [(topic, pubs, subs) for topic, pubs, subs in needed
                      if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]

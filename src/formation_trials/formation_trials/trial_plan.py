@@ -5,12 +5,15 @@
 from formation_common import names
 
 
-def expected_endpoints(scenario, mode, recorded=False, monitor=False):
+def expected_endpoints(scenario, mode, recorded=False, monitor=False, plants='sim'):
     """``(topic, publishers, subscribers)`` every trial needs before it may start;
     ``recorded``: the recorder subscribes to each of them too; ``monitor``: the
     collision monitor watches every odometry and publishes every robot's stop, to
-    which the robot's dynamics node and the monitor itself (it hears releases there)
-    subscribe."""
+    which the robot's dynamics node (or robot side) and the monitor itself (it hears
+    releases there) subscribe. ``plants`` ``'external'``: each robot's plant
+    publishes its odometry (which its robot side takes too) and subscribes to the
+    efforts its robot side publishes."""
+    external = plants == 'external'
     lockstep = mode == 'lockstep'
     out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
     if lockstep:
@@ -21,8 +24,10 @@ def expected_endpoints(scenario, mode, recorded=False, monitor=False):
         out.append((names.TRIAL_START.name, 1, n * (1 + scenario.torque_loop.at_robot) + 2))
     safety = ((names.SAFETY_STOP, 2),) if monitor else ()
     for spec in scenario.robots:
+        plant = ((names.EFFORT_COMMANDS, 1),) if external else ()
         out += [(scenario.robot_names.topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
-            (names.ODOM, 3 + lockstep + monitor), *_command_endpoints(scenario, spec),
+            (names.ODOM, 3 + lockstep + monitor + external), *_command_endpoints(scenario, spec),
+            *plant,
             (names.BROADCAST, 1), (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1),
             (names.INTERNALS, 1), *safety)]
     return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]

@@ -6,6 +6,10 @@ the centralized simulation written to DIR from what the nodes published, and eve
 topic recorded to ``DIR/bag``. The trial is :class:`formation_trials.trial.TrialRunner`;
 this is only its command line.
 
+``--plants external`` drives plants that are not the project's (a real robot's
+ros2_control, another simulator): a ``robot_side`` node per robot instead of its
+dynamics node; the runner waits for each robot's ``odom`` (docs/real_robot.md).
+
 ``--print-commands`` writes the params files into DIR as a run would and prints
 the ``ros2 run`` and ``ros2 lifecycle set`` lines that start the same trial by hand
 (:func:`formation_trials.processes.by_hand`), starting nothing.
@@ -32,6 +36,7 @@ import math
 import sys
 from pathlib import Path
 
+from formation_common import names
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
@@ -105,6 +110,12 @@ def main(argv=None):
                         help='comma-separated robots whose nodes run elsewhere (another '
                              'machine): waited for, driven and recorded, never started or '
                              'stopped')
+    parser.add_argument('--plants', choices=names.PLANTS, default='sim',
+                        help="who moves the robots: sim (the project's dynamics nodes) or "
+                             "external (plants started elsewhere, a real robot's ros2_control "
+                             'or another simulator: the runner starts a robot_side node per '
+                             "robot and waits for each robot's odom; realtime, torque loop at "
+                             'the robot; docs/real_robot.md)')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the trial to DIR/bag')
@@ -137,7 +148,7 @@ def main(argv=None):
                              stall_timeout_s=args.stall_timeout_s, progress=not args.quiet,
                              processes=args.processes, remote_robots=args.remote_robots,
                              enclave_prefix=args.enclave_prefix, record=not args.no_bag,
-                             markers=args.markers,
+                             markers=args.markers, plants=args.plants,
                              collision_monitor=monitor and MonitorSettings(
                                  args.monitor_clearance_m, args.monitor_timeout_s))
     except (ScenarioError, RunDirError, DomainError) as err:
