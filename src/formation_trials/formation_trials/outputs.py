@@ -147,3 +147,4 @@ def write_trial_outputs(trace, metrics, scenario_path, out_dir, *, command_line,
     write_provenance(out_dir / 'provenance.json', command_line=command_line, mode=mode,
                      extra=extra)
     write_plots(trace, out_dir)
+

@@ -43,6 +43,7 @@ from formation_trials.params import dump_params
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
+from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, SENSOR_QOS
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
@@ -112,6 +113,28 @@ def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_f
         'scenario_file': str(scenario_path), 'params_file': str(params_file),
         'command_line': command_line, 'trial_mode': mode,
         'provenance_extra': json.dumps(provenance_extra, sort_keys=True)}}}))
+
+
+def report_bag(bag, say):
+    """``say`` whether the trial's bag at ``bag`` was closed, and which topics still
+    published then."""
+    metadata = bag / 'metadata.yaml'
+    if not metadata.exists():
+        say(f'the bag in {bag} was not closed (its recorder was stopped): '
+            f'./scripts/recover {bag} completes it')
+        return
+    try:
+        info = load_yaml_text(metadata.read_text(), str(metadata)) or {}
+    except YamlError as err:
+        say(f'the bag in {bag} has a metadata.yaml that cannot be read: {err}')
+        return
+    custom = info.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
+    busy = custom.get(STILL_PUBLISHING_KEY)
+    if busy:
+        say(f'recorded in {bag}; still publishing when it closed (the rest of what '
+            f'they sent is not in it): {busy.replace(",", ", ")}')
+    else:
+        say(f'every topic recorded in {bag} (./scripts/analyze, ./scripts/replay)')
 
 
 class TrialRecorderNode(ProjectNode):

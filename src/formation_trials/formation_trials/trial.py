@@ -48,7 +48,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from rclpy.node import Node
 
-from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.container import hosted_nodes
 from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
@@ -62,7 +61,7 @@ from formation_trials.processes import ToolProcess, activation_groups, dump_stac
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import expected_endpoints, realization_warning
-from formation_trials.recorder import STILL_PUBLISHING_KEY, STOP_S, write_recorder_params
+from formation_trials.recorder import STOP_S, report_bag, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
 from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
@@ -352,30 +351,9 @@ class TrialRunner:
                   f'{_fmt(metrics["convergence_time_s"], "s")}')
         self._say(f'metrics, samples and plots in {self.out_dir}')
         if self.record:
-            self._report_bag()
+            report_bag(self.out_dir / 'bag', self._say)
         if metrics['collisions']:
             self._say(f'{metrics["collisions"]} COLLISION samples')
-
-    def _report_bag(self):
-        """Say whether the bag was closed, and which topics still published then."""
-        bag = self.out_dir / 'bag'
-        metadata = bag / 'metadata.yaml'
-        if not metadata.exists():
-            self._say(f'the bag in {bag} was not closed (its recorder was stopped): '
-                      f'./scripts/recover {bag} completes it')
-            return
-        try:
-            info = load_yaml_text(metadata.read_text(), str(metadata)) or {}
-        except YamlError as err:
-            self._say(f'the bag in {bag} has a metadata.yaml that cannot be read: {err}')
-            return
-        custom = info.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
-        busy = custom.get(STILL_PUBLISHING_KEY)
-        if busy:
-            self._say(f'recorded in {bag}; still publishing when it closed (the rest of what '
-                      f'they sent is not in it): {busy.replace(",", ", ")}')
-        else:
-            self._say(f'every topic recorded in {bag} (./scripts/analyze, ./scripts/replay)')
 
     def _transition_all(self, node, transition, label, hosted, timeout=30.0):
         """``hosted``: the ``(process, executable, fully qualified name)`` to change."""
