@@ -153,6 +153,8 @@ def test_realtime_runs_the_law_once_per_control_period_whatever_the_odometry_rat
     runtime = realtime_runtime(swap4)
     assert runtime.due(0.0) and not runtime.due(0.004) and runtime.due(3.0)
     assert not runtime.due(3.0 + 0.4 * period) and runtime.due(3.0 + period)
+    # Time gone back (a paused trial's origin moved): the grid starts again.
+    assert runtime.due(1.0) and not runtime.due(1.0 + 0.4 * period)
 
 
 def test_realtime_without_own_states_commands_the_no_state_action_stamped_as_the_last(swap4):

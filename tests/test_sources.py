@@ -39,6 +39,12 @@ def test_odometry_has_one_publisher_of_any_name():
     found = watch.judge('/robot_2/odom', [driver, STRANGER])
     assert set(found.strangers) == {'/robot_2/diff_drive_controller', '/stranger'}
     assert found.text().endswith('(expected one publisher)')
+    # Seen alone first, the driver is the trusted one and the newcomer the stranger.
+    watch = watched('/robot_2/odom')
+    assert watch.needs_incumbent('/robot_2/odom')
+    watch.seen_alone('/robot_2/odom', driver)
+    assert not watch.needs_incumbent('/robot_2/odom')
+    assert watch.judge('/robot_2/odom', [STRANGER, driver]).strangers == ('/stranger',)
 
 
 def test_either_the_robot_side_or_the_controller_may_publish_efforts_but_not_both():

@@ -15,7 +15,9 @@ class PeriodGrid:
     grid, not the last run, sets the next one, so the step runs once per period on
     average whatever the events' rate, on the event nearest each grid instant from
     above). Events that come once per period run every time. After a gap longer
-    than a period the grid starts again from the event that ends it.
+    than a period, and after time went back by more than one (a realtime trial's
+    time origin moves when its reference is paused and resumed), the grid starts
+    again from the event that ends it.
     """
 
     def __init__(self, period):
@@ -26,10 +28,11 @@ class PeriodGrid:
         """Whether the step runs on an event of time ``t``; if so, the next is due a
         period later."""
         period = self.period
-        if self._next is not None and t < self._next - 0.5 * period:
-            return False
-        if self._next is None or t >= self._next + period:
+        if (self._next is None or t >= self._next + period
+                or t < self._next - 1.5 * period):
             self._next = t + period
-        else:
-            self._next += period
+            return True
+        if t < self._next - 0.5 * period:
+            return False
+        self._next += period
         return True

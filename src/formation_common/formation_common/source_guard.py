@@ -58,7 +58,13 @@ class SourceGuard:
         # A count costs a tenth of the endpoints' details (measured: about 5 us of CPU
         # against 50-60 us for a topic of two publishers), which only a crowded topic
         # needs.
-        if self._node.count_publishers(topic) <= 1:
+        count = self._node.count_publishers(topic)
+        if count == 1 and self.state.needs_incumbent(topic):
+            # A publisher of any name (a driver's odometry): the first seen alone.
+            for info in self._node.get_publishers_info_by_topic(topic):
+                self.state.seen_alone(topic, endpoint(info.node_name, info.node_namespace,
+                                                      info.endpoint_gid))
+        if count <= 1:
             return False
         self.state.crowded.add(topic)
         found = self.state.judge(topic, [

@@ -199,12 +199,25 @@ class SourceWatch:
         self.crowded = set()
         self._told = {}
         self._waited = {}
+        # Topics of a publisher of any name: the gid of the one seen alone first.
+        self._incumbent = {}
 
     def watch(self, topic, source=None):
         """Take ``topic`` (absolute) from one publisher; ``source`` defaults to
         :func:`expected_publisher`."""
         self.sources[topic] = source or expected_publisher(topic) or Source()
         self._told.setdefault(topic, set())
+
+    def needs_incumbent(self, topic):
+        """Whether ``topic`` takes one publisher of any name and has not been seen
+        with one alone yet (:meth:`seen_alone`)."""
+        return not self.sources[topic].names() and topic not in self._incumbent
+
+    def seen_alone(self, topic, found):
+        """``topic``'s one publisher, the :class:`Endpoint` ``found``: on a topic of a
+        publisher of any name, the first one seen alone is the trusted one, and a
+        later second publisher the stranger."""
+        self._incumbent.setdefault(topic, found.gid)
 
     def judge(self, topic, endpoints, final=False):
         """What the publishers ``endpoints`` of ``topic`` (a list of :class:`Endpoint`)
@@ -218,7 +231,12 @@ class SourceWatch:
             return None
         self.crowded.add(topic)
         source = self.sources[topic]
-        strangers = [e for e in endpoints if e.node not in source.names()] or list(endpoints)
+        incumbent = self._incumbent.get(topic)
+        if source.names():
+            strangers = [e for e in endpoints if e.node not in source.names()]
+        else:
+            strangers = [e for e in endpoints if e.gid != incumbent]
+        strangers = strangers or list(endpoints)
         told = self._told[topic]
         new = [e for e in strangers if e.gid not in told]
         if not new:
