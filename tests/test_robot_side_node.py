@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Bool
 
 from formation_common import codecs
+from formation_common.sources import SecondPublisher, Source
 from formation_controller.realization import loop_config
 from formation_lab.scenario import load_scenario
 from formation_loops.robot_loop import LoopState
@@ -99,6 +100,17 @@ def test_a_set_point_gives_the_loops_torque_until_a_stop_brakes_it(node, swap4):
     node._on_odom(odom(t=0.005))
     assert written(node)[-1] == pytest.approx(ref.brake(t, state))
     assert node.side.stopped_by == {'/e_stop'}
+
+
+def test_a_stranger_on_its_motor_topic_brakes_it_for_good(node, swap4):
+    start_trial_now(node)
+    send_set_point(node)
+    found = SecondPublisher(EFFORT, Source('/robot_1/robot_side', motor=True), ('/stranger',))
+    node._second_publisher(found)
+    node._on_odom(odom())
+    phys = swap4.robot(1).physical
+    assert node.side.braking
+    assert written(node) == [pytest.approx(stopping_torques(0.5, 0.2, (20.0, 20.0), phys.r, phys.b))]
 
 
 def test_stale_odometry_gives_zero_torque_and_bad_odometry_is_refused(node):

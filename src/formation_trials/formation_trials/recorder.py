@@ -102,13 +102,17 @@ def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_f
                           command_line, provenance_extra, monitor=False, plants='sim'):
     """The recorder's params file: every topic of the trial (``monitor``: with the
     collision monitor's), the scenario and provenance; with external plants, their
-    odometry and the robot sides' efforts subscribed as sensor data."""
+    odometry and the robot sides' efforts subscribed as sensor data, and no /tf
+    written from the odometry."""
     topics = trial_topics(scenario, mode, monitor, plants)
     sensor = [scenario.robot_names.topic(spec.id, topic) for spec in scenario.robots
               for topic in (names.ODOM, names.EFFORT_COMMANDS)] if plants == 'external' else []
     Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
         'types': [kind for _, kind in topics], 'sensor_topics': sensor or [''],
+        # An external plant's stack publishes its own /tf; its 200 Hz odometry turned
+        # into /tf cost the recorder a tenth of a core.
+        'tf_from_odometry': plants != 'external',
         'linger_s': TRIAL_LINGER_S,
         'scenario_file': str(scenario_path), 'params_file': str(params_file),
         'command_line': command_line, 'trial_mode': mode,
