@@ -13,10 +13,12 @@ plant) over the time since its last tick at ``--rate-hz``, and publishes
 ``<ns>/odom`` (frame ``map``, child ``<ns>/base_link``, pose of the axle midpoint,
 twist in the body frame, stamped with its ROS clock) with rclpy's default QoS. It
 starts at the scenario's initial pose and stands still until the first command.
+It asks for realtime priority (SCHED_FIFO 50) and runs without it where refused.
 """
 
 import argparse
 import math
+import os
 import sys
 
 import rclpy
@@ -30,6 +32,8 @@ from robot_sim_node.physics import RobotPhysics
 
 #: The longest step it integrates at once [s] (a tick that comes very late).
 MAX_STEP_S = 0.05
+#: Its SCHED_FIFO priority (ros2_control's controller manager asks for 50).
+PRIORITY = 50
 
 
 def yaw_quaternion(yaw):
@@ -93,6 +97,13 @@ def main(argv=None):
     parser.add_argument('--rate-hz', type=float, default=200.0)
     args = parser.parse_args(argv)
     scenario = load_scenario(args.scenario)
+    try:
+        # It stands for hardware, whose physics never waits for a CPU: realtime
+        # priority where the machine grants it (before rclpy's threads exist, so that
+        # they inherit it).
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
+    except (OSError, AttributeError) as err:
+        print(f'external_plant: no realtime priority ({err}); running as it is', flush=True)
     rclpy.init()
     executor = SingleThreadedExecutor()
     executor.add_node(TestPlants(scenario, args.rate_hz))

@@ -15,7 +15,9 @@ robot's ros2_control, or another simulator serving the same interface):
   a period old: at the paper's gains the velocity loop's delay margin in swap4's
   turns (|w| up to 6 rad/s) is about one 5 ms period (docs/real_robot.md), and a
   free-running 5 ms timer beside a 200 Hz plant diverged swap4 at t = 2 s. So
-  ``motor_period_s`` is the plant's odometry period (default 0.005 s, 200 Hz);
+  ``motor_period_s`` is the plant's odometry period (default 0.005 s, 200 Hz),
+  and the state a step uses is the odometry carried forward by its age plus half a
+  motor period (``state_prediction``, :mod:`formation_robot.state_prediction`);
   a timer at that period is the watchdog of the odometry and brakes the robot to
   rest when the node is told to stop;
 - the rules between the controller and the wheels
@@ -66,6 +68,7 @@ from formation_common.sources import Source
 from formation_loops.robot_loop import LoopState, RobotLoopError, load_robot_loop
 from formation_robot.command_guard import COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
 from formation_robot.robot_side import RobotSide
+from formation_robot.state_prediction import StatePredictor
 from formation_robot.wheel_output import OUTPUTS, WheelOutput, at_rest
 
 #: The loop the node hosts unless told otherwise.
@@ -112,6 +115,9 @@ class RobotSideNode(ProjectNode):
                   low=0.0),
             Param('robot_loop.type', DEFAULT_LOOP,
                   'the loop beside the motors, by its entry-point name'),
+            Param('state_prediction', True,
+                  'carry the odometry forward by its age plus half a motor period '
+                  '(formation_robot.state_prediction); off for a noisy odometry'),
         ]
 
     def configure(self):
@@ -138,6 +144,7 @@ class RobotSideNode(ProjectNode):
         self._state_stale = False
         self._next_internals = None
         self._grid = PeriodGrid(self._motor_period)
+        self._predictor = StatePredictor(self._r, self._b) if p['state_prediction'] else None
         self.follow_trial_start()
         self._motor_topic = p['effort_topic'] if p['output'] == 'effort' else p['velocity_topic']
         # Not a lifecycle publisher: deactivated, the node still brakes the robot to rest.
@@ -237,10 +244,13 @@ class RobotSideNode(ProjectNode):
             return
         self._state = LoopState(*values)
         self._state_received = time.monotonic()
+        stamp = codecs.seconds(msg.header.stamp)
+        if self._predictor is not None:
+            self._predictor.take(stamp, self._state)
         # The loop steps at once on the first state due each motor period: a timer of
         # its own would use a state up to a period old (see the module docstring).
         if (self.active and self._settle_until is None
-                and self._grid.due(codecs.seconds(msg.header.stamp))):
+                and self._grid.due(stamp)):
             self._step()
 
     def _on_command(self, msg):
@@ -288,12 +298,14 @@ class RobotSideNode(ProjectNode):
             self._say(*said)
         t = self.trial_start.trial_time(now_ns) if self.trial_start.known else 0.0
         internals = self.side.loop.internals()
+        state = self._state if self._predictor is None else self._predictor.at(
+            now_ns * 1e-9, self._motor_period)
         try:
-            right, left = self._output.values(drive, t, self._state)
+            right, left = self._output.values(drive, t, state)
         except RobotLoopError as err:
             self.get_logger().error(f'robot {self._id}: the loop failed at t = {t:.3f} s: '
                                     f'{err}; it brakes', throttle_duration_sec=1.0)
-            right, left = self.side.loop.brake(t, self._state)
+            right, left = self.side.loop.brake(t, state)
         self._write((right, left))
         self._publish_internals(t, right, left, internals)
 
