@@ -341,15 +341,18 @@ def test_odometry_of_a_second_publisher_in_another_frame_is_refused_everywhere(r
     'garbage', on /robot_1/odom, each right after the dynamics node's own."""
     node, executor = ros_node
     diagnostics = listen_to_diagnostics(node)
-    path = short_scenario(tmp_path, duration_s=2.0)
+    # The stranger stays for 4.8 s of trial time, longer than a second of wall time
+    # even at full lockstep speed: each node looks at its inputs' publishers once a
+    # second (a 1.5 s stranger once came and went between two looks).
+    path = short_scenario(tmp_path, duration_s=5.0)
     out, log = tmp_path / 'trial', tmp_path / 'runner.log'
     runner = start_runner(path, out, log)
 
-    heard = Heard(runner, 2.0)
+    heard = Heard(runner, 5.0)
 
     def forged(msg):
         heard.t = seconds(msg.header.stamp)
-        if heard.t < 0.5:
+        if heard.t < 0.2:
             return None
         msg.header.frame_id = 'garbage'
         msg.pose.pose.position.x += 3.0

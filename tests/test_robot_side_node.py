@@ -34,7 +34,8 @@ def swap4():
 
 @pytest.fixture
 def node(swap4):
-    with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external') as side:
+    with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
+                        thread_priority=0) as side:
         yield side
 
 
@@ -141,7 +142,8 @@ def test_deactivated_it_brakes_to_rest_then_writes_zero_and_stops(node):
 def test_in_lockstep_it_refuses_to_configure():
     context = Context()
     rclpy.init(context=context)
-    node = RobotSideNode(context=context, parameter_overrides=[Parameter('mode', value='lockstep')])
+    node = RobotSideNode(context=context, parameter_overrides=[
+        Parameter('mode', value='lockstep'), Parameter('thread_priority', value=0)])
     try:
         node.trigger_configure()
         assert node.lifecycle_state == 'unconfigured'
@@ -152,7 +154,7 @@ def test_in_lockstep_it_refuses_to_configure():
 
 def test_the_velocity_output_writes_the_held_alphas_as_wheel_speeds(swap4):
     with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
-                        output='velocity') as node:
+                        output='velocity', thread_priority=0) as node:
         start_trial_now(node)
         send_set_point(node, values=(0.4, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0))
         node._on_odom(odom())
@@ -163,7 +165,7 @@ def test_the_velocity_output_writes_the_held_alphas_as_wheel_speeds(swap4):
 
 def test_joints_in_the_controllers_order(swap4):
     with harnessed_node(RobotSideNode, swap4, SIDE, mode='realtime', plants='external',
-                        joints=['left_wheel_joint', 'right_wheel_joint']) as node:
+                        joints=['left_wheel_joint', 'right_wheel_joint'], thread_priority=0) as node:
         node._on_odom(odom(v=0.5, w=0.2))
         right, left = stopping_torques(0.5, 0.2, (20.0, 20.0), 0.15, 0.75)
         assert written(node) == [pytest.approx((left, right))]

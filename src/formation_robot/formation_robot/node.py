@@ -49,6 +49,7 @@ command it got.
 """
 
 import math
+import os
 import sys
 import time
 
@@ -115,6 +116,11 @@ class RobotSideNode(ProjectNode):
                   low=0.0),
             Param('robot_loop.type', DEFAULT_LOOP,
                   'the loop beside the motors, by its entry-point name'),
+            Param('thread_priority', 50,
+                  'SCHED_FIFO priority of every thread of the process at configure, as '
+                  "ros2_control's controller manager asks for its loop (0: the normal "
+                  'scheduler; refused by the system: a warning, and it runs as it is)',
+                  low=0, high=99),
             Param('state_prediction', True,
                   'carry the odometry forward by its age plus half a motor period '
                   '(formation_robot.state_prediction); off for a noisy odometry'),
@@ -143,6 +149,8 @@ class RobotSideNode(ProjectNode):
         self._state_received = None
         self._state_stale = False
         self._next_internals = None
+        if p['thread_priority']:
+            self._ask_realtime(p['thread_priority'])
         self._grid = PeriodGrid(self._motor_period)
         self._predictor = StatePredictor(self._r, self._b) if p['state_prediction'] else None
         self.follow_trial_start()
@@ -171,6 +179,19 @@ class RobotSideNode(ProjectNode):
             f'robot {self._id}: {p["robot_loop.type"]!r} every {self._motor_period * 1e3:g} ms '
             f'to {self.resolve_topic_name(self._motor_topic)} ({p["output"]}, joints '
             f'{self._joints})')
+
+    def _ask_realtime(self, priority):
+        """SCHED_FIFO ``priority`` for every thread of the process (the middleware's
+        too, which exist by now): on a busy machine the loop's state and commands must
+        not wait for a CPU (docs/real_robot.md)."""
+        try:
+            for task in os.listdir('/proc/self/task'):
+                os.sched_setscheduler(int(task), os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError) as err:
+            self.get_logger().warning(f'robot {self._id}: no realtime priority ({err}): the '
+                                      'loop runs under the normal scheduler')
+            return
+        self.get_logger().info(f'robot {self._id}: SCHED_FIFO priority {priority}')
 
     def _make_loop(self, name):
         """The loop ``name`` with its parameters declared (``robot_loop.<name>``)."""
