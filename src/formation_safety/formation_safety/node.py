@@ -13,7 +13,10 @@ robot again. A monitor that is restarted thus never lifts a stop either.
 
 Why it stopped a robot is said three ways: an error line in its log, its status on
 ``/diagnostics`` (:func:`formation_common.codecs.stops_status`: ERROR, one value
-per stop in force with its reason; the trial runner reads it), and the stop topics
+per stop in force with its reason; the trial runner reads it; said on activation,
+on every change and once a second while active, as diagnostic_updater does: a
+status said only once is lost to a reader whose match comes a moment later), and
+the stop topics
 themselves, which the trial's bag records. It also reports the e-stop (``/e_stop``),
 which the dynamics nodes heed on their own, without it.
 
@@ -25,11 +28,12 @@ odometry that puts two robots close stops them: a false stop, on the safe side.
 import sys
 
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Bool
 
 from formation_common import names
 from formation_common.executor import run_node
-from formation_common.lifecycle import ProjectNode
+from formation_common.lifecycle import STATUS_PERIOD_S, ProjectNode
 from formation_common.parameters import (
     NAMESPACE_FORMAT, Param, ParameterError, declare, robot_names)
 from formation_common.qos import E_STOP_LISTEN_QOS, STOP_QOS, input_qos
@@ -44,6 +48,7 @@ class CollisionMonitorNode(ProjectNode):
         super().__init__(names.COLLISION_MONITOR_NODE, **kwargs)
         self._monitor = None
         self._timer = None
+        self._status_timer = None
         self._origin_s = 0.0
 
     def parameters(self):
@@ -93,11 +98,15 @@ class CollisionMonitorNode(ProjectNode):
         self._set_origin()
         # On the node clock: sim time in lockstep, where it advances with /clock.
         self._timer = self.create_timer(self._monitor.odom_timeout_s / 4, self._check_silence)
+        # On the steady clock: a stalled /clock must not silence the status.
+        self._status_timer = self.create_timer(STATUS_PERIOD_S, self._publish_status,
+                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def deactivate(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        for timer in (self._timer, self._status_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._timer = self._status_timer = None
 
     def on_activate(self, state):
         result = super().on_activate(state)
