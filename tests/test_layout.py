@@ -32,7 +32,7 @@ ROS_MODULES = frozenset({
     'formation_safety.e_stop', 'formation_safety.node', 'reference_generator.node',
     'formation_network.clock_node', 'formation_network.relay_node',
     'robot_sim_node.sim_node',
-    'formation_robot.node',
+    'formation_robot.node', 'formation_robot.loop_parameters',
     'formation_controller.node',
     'formation_controller.command_output',
     'formation_trials.analyze', 'formation_trials.container', 'formation_trials.markers',

@@ -333,6 +333,17 @@ class ProjectNode(LifecycleNode):
             self.get_logger().info(f'parameters set: {values}')
             self.parameters_changed(values)
 
+    def say(self, level, text):
+        """Log ``text`` at ``level`` (``'info'``, ``'warning'`` or else error)."""
+        # One call per severity: rclpy refuses two severities from one call site.
+        logger = self.get_logger()
+        if level == 'info':
+            logger.info(text)
+        elif level == 'warning':
+            logger.warning(text)
+        else:
+            logger.error(text)
+
     # Refusals, second publishers and the status.
 
     def reject(self, topic, reason):

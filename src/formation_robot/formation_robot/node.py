@@ -66,8 +66,9 @@ from formation_common.qos import (
     E_STOP_LISTEN_QOS, EXCHANGE_QOS, NEWEST_QOS, SENSOR_LATEST_QOS, input_qos)
 from formation_common.records import RecordError
 from formation_common.sources import Source
-from formation_loops.robot_loop import LoopState, RobotLoopError, load_robot_loop
+from formation_loops.robot_loop import LoopState, RobotLoopError
 from formation_robot.command_guard import COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
+from formation_robot.loop_parameters import declare_robot_loop
 from formation_robot.robot_side import RobotSide
 from formation_robot.state_prediction import StatePredictor
 from formation_robot.wheel_output import OUTPUTS, WheelOutput, at_rest
@@ -148,7 +149,7 @@ class RobotSideNode(ProjectNode):
         self._state = None
         self._state_received = None
         self._state_stale = False
-        self._next_internals = None
+        self._internals_grid = PeriodGrid(self.period)
         if p['thread_priority']:
             self._ask_realtime(p['thread_priority'])
         self._grid = PeriodGrid(self._motor_period)
@@ -195,20 +196,11 @@ class RobotSideNode(ProjectNode):
 
     def _make_loop(self, name):
         """The loop ``name`` with its parameters declared (``robot_loop.<name>``)."""
-        try:
-            cls = load_robot_loop(name)
-        except RobotLoopError as err:
-            raise ParameterError(str(err)) from None
-        if not hasattr(cls, 'velocities'):
-            raise ParameterError(f'robot loop {name!r} gives no velocity set point '
-                                 '(velocities), which output velocity needs')
-        config = declare(self, [Param(f'robot_loop.{key}', default, text)
-                                for key, (default, text) in cls.PARAMETERS.items()])
-        try:
-            return cls({key.split('.', 1)[1]: value for key, value in config.items()},
-                       self._r, self._b, self._motor_period)
-        except RobotLoopError as err:
-            raise ParameterError(str(err)) from None
+        return declare_robot_loop(
+            self, name, self._r, self._b, self._motor_period,
+            check=lambda cls: None if hasattr(cls, 'velocities') else (
+                f'robot loop {name!r} gives no velocity set point (velocities), which '
+                'output velocity needs'))
 
     def activate(self):
         self._settle_until = None
@@ -348,11 +340,9 @@ class RobotSideNode(ProjectNode):
     def _publish_internals(self, t, right, left, internals):
         """The loop's record once per control period (on the trial's time; the
         output velocity's are its wheel speeds)."""
-        if not self.trial_start.known or not self._internals.is_activated:
+        if (not self.trial_start.known or not self._internals.is_activated
+                or not self._internals_grid.due(t)):
             return
-        if self._next_internals is not None and t < self._next_internals - 0.5 * self.period:
-            return
-        self._next_internals = round(t / self.period) * self.period + self.period
         self._internals.publish(codecs.loop_internals_msg(t, right, left, internals))
 
     def _start_settling(self):
@@ -376,15 +366,7 @@ class RobotSideNode(ProjectNode):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _say(self, level, text):
-        # One call per severity: rclpy refuses two severities from one call site.
-        text = f'robot {self._id}: {text}'
-        if level == 'info':
-            self.get_logger().info(text)
-        elif level == 'warning':
-            self.get_logger().warning(text)
-        else:
-            self.get_logger().error(text)
-
+        self.say(level, f'robot {self._id}: {text}')
 
 def main(args=None):
     """Entry point of ``ros2 run formation_robot robot_side``."""

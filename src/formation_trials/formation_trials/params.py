@@ -149,10 +149,12 @@ def sim_params(scenario, spec, common, robot_loop):
     }
 
 
-def plants_refusal(scenario, mode, plants):
-    """Why ``scenario`` cannot run in ``mode`` on ``plants``, or None. External plants
-    run in real time, with the torque loop beside the motors (``robot_side`` hosts
-    it; the single-rate law, unsafe live, has no place there)."""
+def plants_refusal(scenario, mode, plants, processes='per-node', remote_robots=()):
+    """Why ``scenario`` cannot run in ``mode`` on ``plants`` with the process layout
+    ``processes`` and ``remote_robots``, or None. External plants run in real time,
+    with the torque loop beside the motors (``robot_side`` hosts it; the single-rate
+    law, unsafe live, has no place there), one process per node and every robot's
+    nodes here."""
     if plants not in names.PLANTS:
         return f'plants must be one of {names.PLANTS}, got {plants!r}'
     if plants == 'external' and mode != 'realtime':
@@ -160,6 +162,8 @@ def plants_refusal(scenario, mode, plants):
     if plants == 'external' and not scenario.torque_loop.at_robot:
         return ("external plants need the torque loop at the robot (torque_loop {at: robot}): "
                 "their robot_side node hosts it")
+    if plants == 'external' and (processes != 'per-node' or remote_robots):
+        return 'external plants run with one process per node and no remote robots'
     return None
 
 

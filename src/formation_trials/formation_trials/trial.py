@@ -139,9 +139,7 @@ class TrialRunner:
                  collision_monitor=None, plants='sim'):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
-        refused = plants_refusal(self.scenario, mode, plants)
-        if refused is None and plants == 'external' and (processes != 'per-node' or remote_robots):
-            refused = 'external plants run with one process per node and no remote robots'
+        refused = plants_refusal(self.scenario, mode, plants, processes, remote_robots)
         if refused:
             raise ScenarioError(refused)
         self.plants = plants

@@ -90,13 +90,14 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
 from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, input_qos
 from formation_common.records import RecordError
-from formation_loops.robot_loop import RobotLoopError, load_robot_loop
+from formation_loops.robot_loop import RobotLoopError
 from formation_common.sources import Source
 from robot_sim_node import wheel_speed_loop
 from formation_robot.command_guard import (
     COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound)
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
+from formation_robot.loop_parameters import declare_robot_loop
 from formation_robot.robot_side import RobotSide
 from robot_sim_node.urdf import robot_urdf
 
@@ -227,19 +228,10 @@ class RobotSimNode(ProjectNode):
                            self._on_stop(name, msg), qos, inactive=True)
 
     def _make_loop(self, name, params):
-        """The robot-side loop ``name`` with its parameters declared."""
-        try:
-            cls = load_robot_loop(name)
-        except RobotLoopError as err:
-            raise ValueError(str(err)) from None
-        config = declare(self, [Param(f'robot_loop.{key}', default, text)
-                                for key, (default, text) in cls.PARAMETERS.items()])
-        try:
-            loop = cls({key.split('.', 1)[1]: value for key, value in config.items()},
-                       params.r, params.b, self.period / self._substeps)
-        except RobotLoopError as err:
-            raise ValueError(str(err)) from None
-        self.get_logger().info(f'robot loop {name!r} ({cls.__name__}) every '
+        """The robot-side loop ``name`` with its parameters declared, one step per
+        physics substep."""
+        loop = declare_robot_loop(self, name, params.r, params.b, self.period / self._substeps)
+        self.get_logger().info(f'robot loop {name!r} ({type(loop).__name__}) every '
                                f'{loop.period_s * 1e3:g} ms')
         return loop
 
@@ -312,14 +304,7 @@ class RobotSimNode(ProjectNode):
             self._say(*said)
 
     def _say(self, level, text):
-        # One call per severity: rclpy refuses two severities from one call site.
-        text = f'robot {self._id}: {text}'
-        if level == 'info':
-            self.get_logger().info(text)
-        elif level == 'warning':
-            self.get_logger().warning(text)
-        else:
-            self.get_logger().error(text)
+        self.say(level, f'robot {self._id}: {text}')
 
     def second_publisher(self, found):
         if not found.source.motor:
