@@ -3,16 +3,14 @@
 Starts every node of the trial as its own process, the way ``ros2 run`` starts it
 (the reference generator, the range relay, each robot's dynamics node and controller,
 and in lockstep the clock owner), with the parameters generated from the scenario;
-or several robots' nodes (or all nodes) per process in ``trial_container``
-processes (:mod:`formation_trials.container`); the layout and the processes are
-:mod:`formation_trials.processes`. It configures them (through
-:mod:`formation_tools.lifecycle_client`), waits until every topic has the
-publishers and subscribers it needs, activates them (the reference generator and
-the clock last, so the trial's time starts only when everything is active), follows
-what the nodes publish (:class:`formation_trials.observer.TrialObserver`), prints a
-progress line, stops every
-process, and writes the same outputs as the centralized simulation, computed from
-what the nodes published. The command line is :mod:`formation_trials.programs.run`.
+or several robots' nodes (or all nodes) per process in ``trial_container`` processes
+(:mod:`formation_trials.container`; the layout: :mod:`formation_trials.processes`).
+It configures them (:mod:`formation_tools.lifecycle_client`), waits until every topic
+has the publishers and subscribers it needs, activates them (the reference generator
+and the clock last, so the trial's time starts only when everything is active),
+follows what the nodes publish (:class:`formation_trials.observer.TrialObserver`),
+prints a progress line, stops every process, and writes the same outputs as the
+centralized simulation, computed from what the nodes published. The command line is :mod:`formation_trials.programs.run`.
 
 A realtime trial of the single-rate law (``torque_loop`` at the controller), or
 without ``neighbour_prediction``, starts with a warning line
@@ -78,8 +76,8 @@ from formation_common.qos import DIAGNOSTICS_QOS
 LOCALHOST_PARTICIPANTS = 36
 #: The most messages the runner takes in one pass of its loop (then it checks again).
 BATCH = 500
-#: How long the runner waits for every endpoint the trial needs [s]; with external
-#: plants, which are started by somebody else (a robot's bringup), longer.
+#: How long the runner waits for every endpoint the trial needs [s]; longer for
+#: external plants, which somebody else starts.
 DISCOVERY_WAIT_S = 30.0
 PLANT_WAIT_S = 120.0
 
@@ -125,12 +123,9 @@ class TrialRunner:
         Start the collision monitor (True: with its default thresholds); default: in
         realtime only (lockstep equals the centralized simulation bit for bit).
     plants : {'sim', 'external'}
-        Who moves the robots: the project's dynamics nodes, or plants started
-        elsewhere (a real robot's ros2_control, another simulator), each driven by a
-        ``robot_side`` node the runner starts (:mod:`formation_robot.node`); the
-        runner then waits up to :data:`PLANT_WAIT_S` for each robot's ``odom`` and for
-        its effort controller's subscription. Realtime, torque loop at the robot,
-        one process per node.
+        The project's dynamics nodes, or plants started elsewhere, each driven by a
+        ``robot_side`` node it starts (:mod:`formation_robot.node`), waiting up to
+        :data:`PLANT_WAIT_S` for each robot's ``odom`` and effort subscriber.
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
@@ -174,6 +169,7 @@ class TrialRunner:
         if markers:
             self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
         self.died = []
+        self._node = None
         self._stall = None
         self._activating = None
         self.stops = {}
@@ -312,9 +308,7 @@ class TrialRunner:
         finally:
             wall = time.monotonic() - start_wall
             unclean_stop = stop_processes(self.nodes, self._say)
-            self._executor.shutdown()
-            node.destroy_node()
-            rclpy.try_shutdown()
+            self._node = node
         # Whatever ended the trial, what was recorded up to there is written.
         trace = metrics = None
         if self._rows > 0:
@@ -330,6 +324,15 @@ class TrialRunner:
         if metrics is not None:
             self._write_outputs(trace, metrics, command_line, wall, status, observer)
         return status
+
+    def close(self):
+        """Destroy the runner's node, after :meth:`run` wrote every output: that can
+        deadlock in rclpy (ros2/rclpy#1722), so the command line bounds it."""
+        if self._node is not None:
+            self._executor.shutdown()
+            self._node.destroy_node()
+            self._node = None
+        rclpy.try_shutdown()
 
     def _write_outputs(self, trace, metrics, command_line, wall, status, observer):
         write_trial_outputs(

@@ -37,6 +37,7 @@ import sys
 from pathlib import Path
 
 from formation_common import names
+from formation_common.executor import TEARDOWN_S, end_process, exit_after
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
@@ -164,7 +165,13 @@ def main(argv=None):
                                  args.remote_robots, args.network, domain_id,
                                  runner.scenario.robot_names)))
         return EXIT_OK
-    return runner.run(command_line=command_line)
+    status = runner.run(command_line=command_line)
+    # Every output is written; the ROS teardown may deadlock (TrialRunner.close), and
+    # the interpreter's finalization of what rclpy leaves hung processes: both are
+    # bounded, and the process ends with the trial's status either way.
+    exit_after(TEARDOWN_S, status)
+    runner.close()
+    end_process(status)
 
 
 if __name__ == '__main__':
