@@ -7,9 +7,11 @@ else of the project.
 One plain rclpy node (``/test_plant``) for every robot of SCENARIO: for each, it
 takes ``<ns>/effort_controller/commands`` (std_msgs/Float64MultiArray,
 ``[right, left]`` wheel torques [N m], rclpy's default QoS, as a forward command
-controller subscribes), holds the newest, integrates the robot's wheel physics
-(:class:`robot_sim_node.physics.RobotPhysics`, the same equations as the project's
-plant) over the time since its last tick at ``--rate-hz``, and publishes
+controller subscribes), and at each tick of ``--rate-hz`` integrates the robot's
+wheel physics (:class:`robot_sim_node.physics.RobotPhysics`, the same equations as
+the project's plant) over the time since the last tick under the torques it applied
+then, takes the newest command for the next (as ros2_control's read, update, write
+cycle does), and publishes
 ``<ns>/odom`` (frame ``map``, child ``<ns>/base_link``, pose of the axle midpoint,
 twist in the body frame, stamped with its ROS clock) with rclpy's default QoS. It
 starts at the scenario's initial pose and stands still until the first command.
@@ -46,6 +48,7 @@ class RobotPlant:
     def __init__(self, node, spec, namespace):
         self.physics = RobotPhysics(spec.physical, *spec.initial_pose)
         self.torques = (0.0, 0.0)
+        self.newest = self.torques
         self.child = namespace.strip('/') + '/base_link'
         self.odom = node.create_publisher(Odometry, f'{namespace}/odom', 10)
         node.create_subscription(Float64MultiArray, f'{namespace}/effort_controller/commands',
@@ -53,11 +56,13 @@ class RobotPlant:
 
     def _on_effort(self, msg):
         if len(msg.data) == 2 and all(map(math.isfinite, msg.data)):
-            self.torques = (msg.data[0], msg.data[1])
+            self.newest = (msg.data[0], msg.data[1])
 
     def step(self, dt, now):
         if dt > 0.0:
             self.physics.step(*self.torques, dt, max(1, math.ceil(dt / 0.001)))
+        # A command that came during the tick drives the next one, not the past.
+        self.torques = self.newest
         st = self.physics.state
         msg = Odometry()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)

@@ -7,6 +7,9 @@ leave it running."""
 import dataclasses
 
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
 
 from formation_common import codecs
 from formation_controller.node import FormationControllerNode
@@ -72,3 +75,28 @@ def test_a_stop_and_the_recovery_leave_the_node_running(node, swap4):
     commands = [msg for topic, msg in node.sent if topic == '/robot_1/cmd_wheel_torque']
     assert len(commands) == 3 and node.runtime.k == 3
     assert node.runtime.stopped_reason == 'safety violation'
+
+
+def test_with_an_external_plant_it_reads_its_robot_sides_odometry():
+    """odometry_topic: the subscription, and what is refused, are on formation/odom."""
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    with harnessed_node(FormationControllerNode, scenario, CONTROLLER, mode='realtime',
+                        plants='external') as controller:
+        assert '/robot_1/formation/odom' in [s.topic_name for s in controller.subscriptions]
+        assert '/robot_1/odom' not in [s.topic_name for s in controller.subscriptions]
+        controller._on_odom(codecs.odometry(0.0, '/robot_1', float('nan'), 0.0, 0.0, 0.0, 0.0))
+        assert controller.rejected['formation/odom'] == 1
+
+
+@pytest.mark.parametrize('topic', ['/robot_1/odom', '~/odom', 'odom/', ''])
+def test_an_odometry_topic_not_relative_to_the_robot_is_refused(topic):
+    context = Context()
+    rclpy.init(context=context)
+    node = FormationControllerNode(context=context, parameter_overrides=[
+        Parameter('odometry_topic', value=topic)])
+    try:
+        node.trigger_configure()
+        assert node.lifecycle_state == 'unconfigured'
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)

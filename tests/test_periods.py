@@ -65,3 +65,13 @@ def test_a_stamp_too_far_ahead_of_the_trial_time_is_refused_while_the_trial_runs
     # A stranger cannot fill a future period before the trial's own node does.
     assert 31 not in log.odom and log.add_reference(reference(0.5, 15.0)) is not None
     assert 50 not in log.reference
+
+
+def test_the_control_rate_counts_law_instants_even_two_in_one_period():
+    """An external plant's law instants jitter about the grid (0.029 s and 0.031 s
+    both file as period 3 of 10 ms): each counts once, a re-delivery does not."""
+    log = PeriodLog(SCENARIO)
+    for t in (0.0, 0.011, 0.029, 0.031, 0.031):
+        assert log.add_internals(1, {'t': t, 'neighbours_heard': 0.0}) is None
+    assert log.control_steps[1] == 4
+    assert log.timing(1.0)['control_rate_hz']['1'] == 4.0

@@ -30,6 +30,16 @@ class Loop(RobotLoop):
         return (-1.0, -1.0)
 
 
+#: What a drive of :class:`Loop` applies: its torques, or its brake.
+TORQUES = ((1.0, 1.0), False)
+BRAKE = ((-1.0, -1.0), True)
+
+
+def applied(drive):
+    """What ``drive`` of :class:`Loop` gives the motors, and whether it is the stop."""
+    return drive.loop(0.0, None), drive.stopping
+
+
 def lockstep(loop=None, timeout_periods=2):
     return RobotSide('lockstep', PERIOD, BOUND, timeout_periods, loop)
 
@@ -74,20 +84,42 @@ def test_the_stop_gate_outranks_every_command_until_every_stop_is_released():
 def test_a_second_publisher_brakes_for_good():
     loop = Loop({}, 0.15, 0.75, 0.001)
     side = lockstep(loop)
-    assert step(side, (0.5,))[1] == Drive(loop=loop.torques)
+    assert applied(step(side, (0.5,))[1]) == TORQUES
     side.braking = True
-    assert step(side, (0.5,))[1] == Drive(loop=loop.brake, stopping=True)
+    assert applied(step(side, (0.5,))[1]) == BRAKE
+
+
+class Diverging(Loop):
+    """A loop whose torques went beyond every bound, and whose brake did too."""
+
+    def torques(self, t, state):
+        return (1e12, float('nan'))
+
+    def brake(self, t, state):
+        return (-1e9, float('inf'))
+
+
+def test_a_loop_beyond_the_sanity_bound_brakes_for_good_held_to_the_bound_said_once():
+    side = lockstep(Diverging({}, 0.15, 0.75, 0.001))
+    _, drive = step(side, (0.5,))
+    assert side.divergence_news() is None
+    assert drive.loop(0.1, None) == (-BOUND, 0.0)
+    assert side.braking and 'beyond the sanity bound' in side.diverged
+    level, line = side.divergence_news()
+    assert level == 'error' and line.startswith('the loop diverged at t = 0.100 s')
+    assert side.divergence_news() is None
+    assert applied(step(side, (0.5,))[1]) == ((-BOUND, 0.0), True)
 
 
 def test_with_a_loop_a_refused_set_point_leaves_it_the_one_it_had_and_then_it_brakes():
     loop = Loop({}, 0.15, 0.75, 0.001)
     side = lockstep(loop, timeout_periods=1)
-    assert step(side, (0.5,))[1] == Drive(loop=loop.torques)
+    assert applied(step(side, (0.5,))[1]) == TORQUES
     refused, drive = step(side, (5.0,))
-    assert 'beyond 1' in refused and drive == Drive(loop=loop.torques)
+    assert 'beyond 1' in refused and applied(drive) == TORQUES
     assert loop.taken == (0.0, (0.5,))
     refused, drive = step(side, (5.0,))
-    assert drive == Drive(loop=loop.brake, stopping=True) and refused.endswith('the loop brakes')
+    assert applied(drive) == BRAKE and refused.endswith('the loop brakes')
 
 
 def test_realtime_order_and_freshness_with_one_line_each_way():

@@ -169,3 +169,14 @@ def test_joints_in_the_controllers_order(swap4):
         node._on_odom(odom(v=0.5, w=0.2))
         right, left = stopping_torques(0.5, 0.2, (20.0, 20.0), 0.15, 0.75)
         assert written(node) == [pytest.approx((left, right))]
+
+
+def test_it_republishes_one_odometry_each_control_period(node):
+    """The driver's 200 Hz reach the formation's nodes at the control rate (50 Hz), as
+    the driver sent them."""
+    sent = [odom(t=n * 0.005, x=float(n)) for n in range(40)]
+    for msg in sent:
+        node._on_odom(msg)
+    republished = [msg for topic, msg in node.sent if topic == '/robot_1/formation/odom']
+    # 0.2 s: 10 periods, and one more as each is due from half a period early.
+    assert len(republished) == 11 and all(msg in sent for msg in republished)

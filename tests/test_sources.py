@@ -28,6 +28,8 @@ def test_a_robot_command_is_a_motor_topic_whatever_the_namespace_format():
     assert expected_publisher('/fleet/robot_7/velocity_controller/commands') == Source(
         '/fleet/robot_7/robot_side', motor=True)
     assert not expected_publisher('/robot_1/odom').motor
+    assert expected_publisher('/fleet/robot_7/formation/odom') == Source(
+        '/fleet/robot_7/robot_side')
 
 
 def test_odometry_has_one_publisher_of_any_name():

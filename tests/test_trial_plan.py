@@ -1,9 +1,13 @@
 """What a trial needs of the graph, and the runner's warning about the realization."""
 
 import dataclasses
+from pathlib import Path
 
 from formation_common import names
 from formation_lab.scenario import load_scenario
+from formation_tools.bag import BagContents
+from formation_trials.analyze import bag_odometry_topic
+from formation_trials.recorder import trial_topics
 from formation_trials.trial_plan import expected_endpoints, realization_warning
 from trial_checks import ROOT
 
@@ -34,3 +38,34 @@ def test_the_commands_a_trial_waits_for_follow_where_the_torque_loop_runs():
     assert at_robot[names.robot_topic(1, names.LOOP_INTERNALS)] == (1, 2)
     assert names.robot_topic(1, names.CMD_WHEEL_TORQUE) not in at_robot
     assert names.CLOCK.name not in at_robot
+
+
+def test_with_external_plants_the_formation_reads_the_robot_sides_odometry():
+    """The plant's odometry reaches its robot side and the monitor; the controller,
+    the relay, the runner and the recorder read formation/odom."""
+    swap4 = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    endpoints = dict((topic, (pubs, subs)) for topic, pubs, subs in expected_endpoints(
+        swap4, 'realtime', recorded=True, monitor=True, plants='external'))
+    assert endpoints[names.robot_topic(1, names.ODOM)] == (1, 2)
+    assert endpoints[names.robot_topic(1, names.FORMATION_ODOM)] == (1, 4)
+    assert endpoints[names.robot_topic(1, names.EFFORT_COMMANDS)] == (1, 1)
+    own = dict((topic, (pubs, subs)) for topic, pubs, subs in expected_endpoints(
+        swap4, 'realtime', recorded=True, monitor=True))
+    assert own[names.robot_topic(1, names.ODOM)] == (1, 5)
+    assert names.robot_topic(1, names.FORMATION_ODOM) not in own
+
+
+def test_with_external_plants_the_bag_holds_the_formations_odometry_and_is_analysed_so():
+    """formation/odom, one state per control period, in place of the plant's 200 Hz
+    odom and efforts; the analysis takes a robot's odometry from whichever it holds."""
+    swap4 = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    recorded = dict(trial_topics(swap4, 'realtime', monitor=True, plants='external'))
+    assert recorded[names.robot_topic(1, names.FORMATION_ODOM)] == names.ODOM.type
+    assert names.robot_topic(1, names.ODOM) not in recorded
+    assert names.robot_topic(1, names.EFFORT_COMMANDS) not in recorded
+    assert names.robot_topic(1, names.JOINT_STATES) not in recorded
+    external = BagContents(Path('bag'), {'/robot_1/formation/odom': (names.ODOM.type, 400)},
+                           0, 1, {})
+    own = BagContents(Path('bag'), {'/robot_1/odom': (names.ODOM.type, 400)}, 0, 1, {})
+    assert bag_odometry_topic(external, swap4, 1) == '/robot_1/formation/odom'
+    assert bag_odometry_topic(own, swap4, 1) == '/robot_1/odom'

@@ -135,6 +135,23 @@ TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 
 # Topics of one robot, relative to its namespace.
 ODOM = Topic('odom', 'nav_msgs/msg/Odometry')
+#: With external plants: the robot's odometry for the nodes that run the formation
+#: (its controller, the range relay, the runner), the newest of the driver's ``odom``
+#: once per control period, republished by its ``robot_side`` node. A driver publishes
+#: 200 Hz or more, which the robot side needs and they do not.
+FORMATION_ODOM = Topic('formation/odom', 'nav_msgs/msg/Odometry')
+#: The parameter of the controller and of the relay that names the odometry they
+#: read, relative to each robot's namespace (``odom`` or :data:`FORMATION_ODOM`).
+ODOMETRY_TOPIC_PARAM = 'odometry_topic'
+
+
+def formation_odometry(plants):
+    """The odometry topic the nodes that run the formation read on ``plants``: the
+    dynamics node's ``odom`` (published at the control rate), or an external plant's
+    through its robot side (:data:`FORMATION_ODOM`)."""
+    return FORMATION_ODOM if plants == 'external' else ODOM
+
+
 JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState')
 #: The URDF of the simulated robot (robot_sim_node.urdf), latched, for
 #: robot_state_publisher and RViz.

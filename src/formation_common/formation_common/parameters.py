@@ -2,6 +2,7 @@
 with one clear reason when refused."""
 
 import math
+import re
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -39,6 +40,31 @@ class Param:
 #: the clock, the collision monitor, the markers).
 NAMESPACE_FORMAT = Param(names.ROBOT_NAMESPACE_PARAM, names.ROBOT_NAMESPACE_FORMAT,
                          "each robot's namespace, {id} its id")
+
+#: The odometry a node that runs the formation reads (the controller, the relay),
+#: relative to each robot's namespace: ``odom``, or with an external plant the robot
+#: side's ``formation/odom`` at the control rate (:func:`odometry_topic`).
+ODOMETRY_TOPIC = Param(names.ODOMETRY_TOPIC_PARAM, names.ODOM.name,
+                       "the robot's odometry, relative to its namespace: 'odom', or "
+                       f"'{names.FORMATION_ODOM.name}' (its robot side's, at the control rate)")
+_RELATIVE_TOPIC = re.compile(r'[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*')
+
+
+def odometry_topic(values):
+    """The declared ``values``' ``odometry_topic``, checked: a topic name relative to
+    the robot's namespace.
+
+    Raises
+    ------
+    ParameterError
+        For an absolute, private or malformed name.
+    """
+    topic = values[ODOMETRY_TOPIC.name]
+    if not _RELATIVE_TOPIC.fullmatch(topic):
+        raise ParameterError(f'{ODOMETRY_TOPIC.name} must be a topic name relative to the '
+                             f"robot's namespace (as 'odom' or '{names.FORMATION_ODOM.name}'), "
+                             f'got {topic!r}')
+    return topic
 
 
 def robot_names(values):

@@ -34,6 +34,8 @@ DIAGNOSTIC_PREFIX = 'second publisher '
 #: publishes each (a tuple: any one of them), '' for one publisher of any name, or
 #: None for the range relay (which is not in the namespace).
 _ROBOT_SOURCES = {
+    # Before odom, which it ends with.
+    names.FORMATION_ODOM.name: names.ROBOT_SIDE_NODE,
     # A real robot's driver publishes it, under a name of its own.
     names.ODOM.name: '',
     names.JOINT_STATES.name: names.SIM_NODE,

@@ -1,7 +1,9 @@
 """``formation_controller``: one robot's controller node.
 
 Inputs (in the robot's namespace unless absolute): ``odom`` (its own state, in
-``world_frame``: odometry in another frame is refused), ``/reference`` (the common
+``world_frame``: odometry in another frame is refused; ``odometry_topic`` names
+another, as an external plant's ``formation/odom`` from its robot side, the newest
+of a fast driver's odometry once per control period), ``/reference`` (the common
 reference), ``radio/neighbour_states`` and ``radio/neighbour_broadcasts`` (what the
 range relay lets it hear). Outputs: ``radio/broadcast`` (its state, reference and
 phase-1 terms), its command to the robot (``cmd_wheel_torque`` by default; the
@@ -96,7 +98,8 @@ from rclpy.clock import Clock, ClockType
 from formation_common import codecs, names
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
-from formation_common.parameters import Param, ParameterError, declare
+from formation_common.parameters import (
+    ODOMETRY_TOPIC, Param, ParameterError, declare, odometry_topic)
 from formation_common.qos import EXCHANGE_QOS, input_qos
 from formation_common.records import RecordError
 from formation_common.stamps import StampWindow
@@ -113,9 +116,10 @@ from formation_controller.runtime import (
     Refusal, RuntimeConfig, WheelCommand)
 
 
-#: The topic of each input the runtime refuses.
-TOPIC_OF = {'own': names.ODOM.name, 'reference': names.REFERENCE.name,
-            'states': names.NEIGHBOUR_STATES.name, 'broadcasts': names.NEIGHBOUR_BROADCASTS.name}
+#: The topic of each input the runtime refuses but the own odometry
+#: (``odometry_topic``).
+TOPIC_OF = {'reference': names.REFERENCE.name, 'states': names.NEIGHBOUR_STATES.name,
+            'broadcasts': names.NEIGHBOUR_BROADCASTS.name}
 
 
 class FormationControllerNode(ProjectNode):
@@ -169,6 +173,7 @@ class FormationControllerNode(ProjectNode):
                   "or 'robot' (the kinematic command on robot_loop/command)"),
             Param('neighbour_prediction', False,
                   'advance neighbours from their stamp to the instant of use'),
+            ODOMETRY_TOPIC,
         ]
 
     def _comm_radius(self, value):
@@ -186,6 +191,8 @@ class FormationControllerNode(ProjectNode):
 
     def configure(self):
         p = declare(self, self.parameters())
+        self._odometry = odometry_topic(p)
+        self._topic_of = {**TOPIC_OF, 'own': self._odometry}
         if p['torque_loop.at'] not in TORQUE_LOOP_SITES:
             raise ParameterError(f"torque_loop.at must be one of {TORQUE_LOOP_SITES}, "
                                  f"got {p['torque_loop.at']!r}")
@@ -237,7 +244,7 @@ class FormationControllerNode(ProjectNode):
             self._output = command_output.CommandOutput(self, p)
             self._pub_cmd = self._output.publisher
         self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
-        self.subscribe(Odometry, names.ODOM.name, self._on_odom,
+        self.subscribe(Odometry, self._odometry, self._on_odom,
                        command_output.odom_qos(p, self.mode), sole=True)
         self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference,
                        input_qos(self.mode, 'newest'), sole=True)
@@ -299,17 +306,17 @@ class FormationControllerNode(ProjectNode):
 
     def _on_odom(self, msg):
         if msg.header.frame_id != self._world_frame:
-            self.reject(names.ODOM.name, f'odometry in frame {msg.header.frame_id!r}, not in the '
+            self.reject(self._odometry, f'odometry in frame {msg.header.frame_id!r}, not in the '
                                          f'world frame {self._world_frame!r}')
             return
         t, x, y, yaw, v, w = codecs.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
-            self.reject(names.ODOM.name, f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            self.reject(self._odometry, f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
         own = RobotState(x, y, yaw, v, w)
         if self.mode == 'lockstep':
             self._feed('own', (t, own))
-        elif self._admitted(names.ODOM.name, t):
+        elif self._admitted(self._odometry, t):
             self._own_clock.hear(self.get_clock().now().nanoseconds, t)
             self._feed('own', (self._instant_of(t), t, own))
 
@@ -392,7 +399,7 @@ class FormationControllerNode(ProjectNode):
                 item.t, item.local, item.out, item.theta_hat_used, item.lyapunov_share,
                 item.neighbour_age, item.remembered))
         elif isinstance(item, Refusal):
-            self.reject(TOPIC_OF[item.what], item.reason)
+            self.reject(self._topic_of[item.what], item.reason)
         elif isinstance(item, Log):
             self._log(item)
 

@@ -2,7 +2,9 @@
 
 A robot's broadcast travels in two rounds each control period, and the relay
 delivers both to robot i only while the TRUE distance (from the dynamics nodes'
-odometry, not from what the robots claim) is within i's communication radius:
+odometry, not from what the robots claim; ``odometry_topic`` names another, as an
+external plant's ``formation/odom`` from its robot side) is within i's
+communication radius:
 
 1. its state: the robot's odometry, bundled with the others i hears into one
    ``radio/neighbour_states`` message (records :data:`formation_common.codecs.
@@ -37,7 +39,7 @@ from formation_common.records import RecordError, pack_records, record_fields, u
 from formation_common.executor import run_node
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import (
-    NAMESPACE_FORMAT, Param, ParameterError, declare, robot_names)
+    NAMESPACE_FORMAT, ODOMETRY_TOPIC, Param, ParameterError, declare, odometry_topic, robot_names)
 from formation_common.qos import EXCHANGE_QOS, input_qos
 from formation_common.stamps import StampWindow
 from formation_common.trial_time import ClockOffset
@@ -61,6 +63,7 @@ class RangeRelayNode(ProjectNode):
     def parameters(self):
         return [
             NAMESPACE_FORMAT,
+            ODOMETRY_TOPIC,
             Param('robot_ids', [0], 'ids of every robot of the trial'),
             Param('comm_radii_m', [1.0], 'communication radius Rc of each robot [m]', low=0.0,
                   positive=True),
@@ -79,6 +82,7 @@ class RangeRelayNode(ProjectNode):
     def configure(self):
         p = declare(self, self.parameters())
         self._robots = robot_names(p)
+        self._odometry = odometry_topic(p)
         ids = [int(i) for i in p['robot_ids']]
         if len(set(ids)) != len(ids) or len(ids) != len(p['comm_radii_m']):
             raise ParameterError('robot_ids must be distinct, one per entry of comm_radii_m')
@@ -106,7 +110,7 @@ class RangeRelayNode(ProjectNode):
         self._clocks = {}
         self._stamps = StampWindow()
         for rid in self._ids:
-            self.subscribe(Odometry, self._robots.topic(rid, names.ODOM),
+            self.subscribe(Odometry, self._robots.topic(rid, self._odometry),
                            lambda msg, rid=rid: self._on_odom(rid, msg),
                            input_qos(self.mode, 'sensor'), sole=True)
             self.subscribe(Float64MultiArray, self._robots.topic(rid, names.BROADCAST),
@@ -128,19 +132,19 @@ class RangeRelayNode(ProjectNode):
 
     def _on_odom(self, rid, msg):
         if msg.header.frame_id != codecs.WORLD_FRAME:
-            self.reject(self._robots.topic(rid, names.ODOM),
+            self.reject(self._robots.topic(rid, self._odometry),
                         f'odometry in frame {msg.header.frame_id[:40]!r}, not '
                         f'{codecs.WORLD_FRAME!r}')
             return
         t, x, y, yaw, v, w = codecs.planar_state(msg)
         if not all(math.isfinite(value) for value in (t, x, y, yaw, v, w)):
-            self.reject(self._robots.topic(rid, names.ODOM), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
+            self.reject(self._robots.topic(rid, self._odometry), f'non-finite state ({x}, {y}, {yaw}, {v}, {w})')
             return
         if self.mode == 'realtime':
             t = self._trial_time(rid, t)
             if t is None:
                 return
-        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), self._robots.topic(rid, names.ODOM))
+        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), self._robots.topic(rid, self._odometry))
 
     def _trial_time(self, rid, stamp):
         """Realtime: the trial time of robot ``rid``'s odometry stamped ``stamp`` [s, its
@@ -151,7 +155,7 @@ class RangeRelayNode(ProjectNode):
         # Held to its source's last first: a stamp far off would set the clock off.
         refused = self._stamps.admit({rid: stamp}, now_ns * 1e-9, in_order=False)
         if refused:
-            self.reject(self._robots.topic(rid, names.ODOM), refused)
+            self.reject(self._robots.topic(rid, self._odometry), refused)
             return None
         clock = self._clocks.setdefault(rid, ClockOffset())
         clock.hear(now_ns, stamp)

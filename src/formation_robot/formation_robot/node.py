@@ -29,7 +29,11 @@ robot's ros2_control, or another simulator serving the same interface):
 Inputs: ``odom`` (nav_msgs/Odometry in ``world_frame``, from the robot's driver,
 taken best effort with a queue of one so that any publisher matches and only the
 newest state is used), ``robot_loop/command`` (the controller's set points),
-``safety_stop``, ``/e_stop`` and ``/trial/start_time``. Output, per ``output``
+``safety_stop``, ``/e_stop`` and ``/trial/start_time``. It republishes the first
+odometry due each control period on ``formation/odom`` (reliable, as a dynamics
+node's ``odom``) for the nodes that run the formation (the controller, the range
+relay, the runner): a driver's 200 Hz, taken by each of them, would cost the
+formation about a core more here (docs/real_robot.md). Output, per ``output``
 (:mod:`formation_robot.wheel_output`): wheel torques to a ros2_control
 JointGroupEffortController on ``effort_topic`` (``effort_controller/commands``),
 or wheel speeds to a JointGroupVelocityController on ``velocity_topic``
@@ -162,6 +166,10 @@ class RobotSideNode(ProjectNode):
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         self._internals = self.publisher(Float64MultiArray, names.LOOP_INTERNALS.name,
                                          EXCHANGE_QOS)
+        # The formation's nodes take the robot's state at the control rate, as from a
+        # dynamics node: at the driver's rate they would take 4 times the CPU for it.
+        self._formation_odom = self.publisher(Odometry, names.FORMATION_ODOM.name, EXCHANGE_QOS)
+        self._formation_grid = PeriodGrid(self.period)
         own = f'{self.get_namespace().rstrip("/")}/{names.ROBOT_SIDE_NODE}'
         self.sources.add(self._motor_topic, Source(own, motor=True))
         self._command_topic = names.LOOP_COMMAND.name
@@ -233,7 +241,8 @@ class RobotSideNode(ProjectNode):
                 ('motor period [s]', f'{self._motor_period:g}'),
                 ('command timeout [s]', f'{side.timeout_periods * self.period:g}'),
                 ('odometry age [s]', 'none yet' if age is None else f'{age:.3f}'),
-                ('braking for a second publisher', str(side.braking)),
+                ('braking for a second publisher', str(side.braking and not side.diverged)),
+                ('loop diverged', side.diverged or 'no'),
                 ('stopped by', ', '.join(sorted(side.stopped_by)) or 'none'),
                 ('set point stale', str(side.coasting)),
                 ('settling', str(self._settle_until is not None))]
@@ -265,6 +274,8 @@ class RobotSideNode(ProjectNode):
         if (self.active and self._settle_until is None
                 and self._grid.due(stamp)):
             self._step()
+        if self._formation_odom.is_activated and self._formation_grid.due(stamp):
+            self._formation_odom.publish(msg)
 
     def _on_command(self, msg):
         try:
@@ -318,7 +329,10 @@ class RobotSideNode(ProjectNode):
         except RobotLoopError as err:
             self.get_logger().error(f'robot {self._id}: the loop failed at t = {t:.3f} s: '
                                     f'{err}; it brakes', throttle_duration_sec=1.0)
-            right, left = self.side.loop.brake(t, state)
+            right, left = self._output.values(self.side.stop_drive(), t, state)
+        said = self.side.divergence_news()
+        if said is not None:
+            self._say(*said)
         self._write((right, left))
         self._publish_internals(t, right, left, internals)
 

@@ -9,7 +9,9 @@ sanity bound on wheel torques and a robot-side loop's own bounds on its set poin
 fresh), command freshness (realtime: ``timeout_periods`` periods, then the stale
 action: zero torque, or the loop brakes v and w to zero), the stop gate (a stop on
 ``safety_stop`` or ``/e_stop`` outranks every command until every one is released)
-and the brake for good once a second publisher was seen on the command topic.
+and the brake for good once a second publisher was seen on the command topic, or
+once the hosted loop's own torques went beyond the sanity bound (the loop diverged:
+its brake, held to the bound, never its torques, reaches the motors from then on).
 
 What it gives is a :class:`Drive` for each period: constant wheel torques, or the
 hosted :class:`~formation_loops.robot_loop.RobotLoop`'s torques (or its brake),
@@ -24,6 +26,7 @@ next period. Realtime: commands are kept as they come and :meth:`RobotSide.drive
 says at each period what to apply now.
 """
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -73,7 +76,10 @@ class RobotSide:
     stopped_by : set of str
         The stop topics holding the robot stopped.
     braking : bool
-        A second publisher was seen on the command topic: the robot brakes for good.
+        A second publisher was seen on the command topic, or the loop diverged: the
+        robot brakes for good.
+    diverged : str or None
+        Why the loop's torques were refused (they went beyond the sanity bound).
     coasting : bool
         Realtime: the command is stale (or none came yet) and the stale action applies.
     """
@@ -89,6 +95,8 @@ class RobotSide:
         self.k = 0
         self.stopped_by = set()
         self.braking = False
+        self.diverged = None
+        self._diverged_told = False
         self.coasting = False
         self._held = HeldCommand(timeout_periods)
         self._latest = None
@@ -202,8 +210,33 @@ class RobotSide:
         """The drive of ``command`` (the torques, True: the loop's set point, None:
         none fresh) through the stop gate and the brake for good."""
         if command is None or self.braking or self.stopped_by:
-            return COAST if self.loop is None else Drive(loop=self.loop.brake, stopping=True)
-        return Drive(torques=command) if self.loop is None else Drive(loop=self.loop.torques)
+            return COAST if self.loop is None else Drive(loop=self._brake, stopping=True)
+        return Drive(torques=command) if self.loop is None else Drive(loop=self._torques)
+
+    def _torques(self, t, state):
+        """The loop's torques at ``t`` on ``state``; beyond the sanity bound (the loop
+        diverged: a delay beyond its margin, a state that jumped), its brake, and the
+        brake for good from then on (:attr:`diverged` says why)."""
+        torques = self.loop.torques(t, state)
+        refused = torque_refusal(self.sanity_bound, *torques)
+        if refused is None:
+            return torques
+        self.braking = True
+        self.diverged = f'the loop diverged at t = {t:.3f} s ({refused}): it brakes for good'
+        return self._brake(t, state)
+
+    def divergence_news(self):
+        """``('error', line)`` the first time after the loop diverged, else None."""
+        if self.diverged is None or self._diverged_told:
+            return None
+        self._diverged_told = True
+        return 'error', self.diverged
+
+    def _brake(self, t, state):
+        """The loop's brake, held to the sanity bound."""
+        bound = self.sanity_bound
+        return tuple(max(-bound, min(bound, tau)) if math.isfinite(tau) else 0.0
+                     for tau in self.loop.brake(t, state))
 
     # The stop gate.
 

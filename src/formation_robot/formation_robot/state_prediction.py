@@ -2,11 +2,13 @@
 that is already a few milliseconds old: :class:`StatePredictor`.
 
 Over DDS the loop beside the motors steps on a state that left the robot's driver
-one transport ago, and its command is held until the plant's next tick. At the
-paper's gains that delay is the loop's whole margin in a fast turn (at
-``w = 6 rad/s`` a 5 ms loop diverges with 5 ms of delay; docs/real_robot.md), so the
-state is carried forward by its age plus half a motor period (the middle of the
-hold) along the rates of the last two odometry messages:
+one transport ago, and its command takes effect at the plant's next update (a
+ros2_control cycle reads the state, updates its controllers with the newest command
+and writes it), to be held for one motor period. At the paper's gains that delay is
+the loop's whole margin in a fast turn (at ``w = 6 rad/s`` a 5 ms loop diverges with
+5 ms of delay; docs/real_robot.md), so the state is carried forward to the middle of
+that hold, the first update after now plus half a period from the state's stamp,
+along the rates of the last two odometry messages:
 
     phi' = phi + w * lead,  v' = v + dv/dt * lead,  w' = w + dw/dt * lead
 
@@ -18,6 +20,7 @@ noisy odometry's v and w: a robot whose odometry is noisy turns it off
 The module imports neither rclpy nor message types.
 """
 
+import math
 from dataclasses import replace
 
 #: The furthest a state is carried forward [s], and the longest gap between two
@@ -49,13 +52,16 @@ class StatePredictor:
             self._rates = (0.0, 0.0)
         self._last = (stamp, state)
 
-    def at(self, now, hold_s):
-        """The newest state carried to ``now`` [s, the same clock] plus half of
-        ``hold_s``, the time its command is held; None before any state."""
+    def at(self, now, period):
+        """The newest state carried to the middle of the plant's first update period
+        after ``now`` [s, the same clock], its updates ``period`` [s] apart from the
+        state's stamp; None before any state."""
         if self._last is None:
             return None
         stamp, state = self._last
-        lead = min(max(now - stamp + 0.5 * hold_s, 0.0), MAX_LEAD_S)
+        # A ratio that rounding made 3.0000000000000004 is 3 updates, not 4.
+        updates = max(1, math.ceil((now - stamp) / period - 1e-9))
+        lead = min((updates + 0.5) * period, MAX_LEAD_S)
         dv, dw = self._rates
         v, w = state.v + dv * lead, state.w + dw * lead
         return replace(state, phi=state.phi + state.w * lead, v=v, w=w,

@@ -169,8 +169,8 @@ def analyse_bag(path, scenario_path=None):
 
     if not present(names.REFERENCE.name, RECORD_TYPE):
         raise AnalysisError(f'{path}: nothing to analyse: ' + '; '.join(notes))
-    robots = [spec for spec in scenario.robots
-              if present(scenario.robot_names.topic(spec.id, names.ODOM), ODOM_TYPE)]
+    odometry = {spec.id: bag_odometry_topic(contents, scenario, spec.id) for spec in scenario.robots}
+    robots = [spec for spec in scenario.robots if present(odometry[spec.id], ODOM_TYPE)]
     if not robots:
         raise AnalysisError(f'{path}: nothing to analyse: no robot odometry ({"; ".join(notes)})')
     if len(robots) < len(scenario.robots):
@@ -191,8 +191,9 @@ def analyse_bag(path, scenario_path=None):
     # A realtime bag's odometry is stamped with ROS time, on the trial's time from the
     # start instant it recorded (a bag without one stamped trial times).
     timed = mode == 'realtime' and contents.topics.get(names.TRIAL_START.name, (None, 0))[1]
-    log, span, filed, heard = _fill_log(path, scenario, mode, without_internals, without_loop,
-                                        relayed, notes, TrialStart(None if timed else 0))
+    log, span, filed, heard = _fill_log(path, scenario, mode, odometry, without_internals,
+                                        without_loop, relayed, notes,
+                                        TrialStart(None if timed else 0))
     rows, diverged = _complete_rows(log, scenario, filed)
     if rows == 0:
         raise AnalysisError(f'{path}: no complete control period in the bag'
@@ -222,8 +223,19 @@ def _nan_loop(t):
     return record
 
 
-def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, notes, start):
-    """A :class:`PeriodLog` of the bag's messages, the wall span they cover [s],
+def bag_odometry_topic(contents, scenario, rid):
+    """Robot ``rid``'s odometry in the bag: its ``odom``, or with an external plant its
+    robot side's ``formation/odom`` (what the recorder records of such a trial)."""
+    formation = scenario.robot_names.topic(rid, names.FORMATION_ODOM)
+    if contents.topics.get(formation, (None, 0))[1]:
+        return formation
+    return scenario.robot_names.topic(rid, names.ODOM)
+
+
+def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, relayed, notes,
+              start):
+    """A :class:`PeriodLog` of the bag's messages (``odometry``: each robot's odometry
+    topic), the wall span they cover [s],
     (realtime) the number of rows filed, and who heard whom
     (``{period: {receiver: ids}}``) for the robots in ``relayed``; odometry stamps
     are read on the trial's time from ``start`` (a :class:`TrialStart`, filled from the
@@ -237,7 +249,7 @@ def _fill_log(path, scenario, mode, without_internals, without_loop, relayed, no
     by_topic = {names.REFERENCE.name: ('reference', None),
                 names.TRIAL_START.name: ('start', None)}
     for spec in scenario.robots:
-        by_topic[scenario.robot_names.topic(spec.id, names.ODOM)] = ('odom', spec.id)
+        by_topic[odometry[spec.id]] = ('odom', spec.id)
         if spec.id not in without_internals:
             by_topic[scenario.robot_names.topic(spec.id, names.INTERNALS)] = ('internals', spec.id)
         else:

@@ -38,7 +38,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common import names
 from formation_common.lifecycle import quiet_subscription
 from formation_common.source_guard import SourceGuard
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS, SENSOR_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS
 from formation_common.records import RecordError
 from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
@@ -87,12 +87,12 @@ class TrialObserver(PeriodLog):
         self._sources = SourceGuard(node, self._second_publisher)
         for topic, _, _ in expected_endpoints(scenario, mode, plants=plants):
             self._sources.add(topic)
-        # An external plant's odometry may be best effort and is volatile.
-        odom_qos = SENSOR_QOS if plants == 'external' else EXCHANGE_QOS
+        # An external plant's through its robot side, at the control rate.
+        self._odometry = names.formation_odometry(plants)
         self.ahead_s = AHEAD_PERIODS * self.period if mode == 'lockstep' else AHEAD_LIMIT_S
         for rid in self.ids:
-            quiet_subscription(node, Odometry, self.scenario.robot_names.topic(rid, names.ODOM),
-                               lambda msg, rid=rid: self._on_odom(rid, msg), odom_qos)
+            quiet_subscription(node, Odometry, self.scenario.robot_names.topic(rid, self._odometry),
+                               lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
             quiet_subscription(node, Float64MultiArray, self.scenario.robot_names.topic(rid, names.INTERNALS),
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
             if self.at_robot:
@@ -138,7 +138,7 @@ class TrialObserver(PeriodLog):
 
     def _on_odom(self, rid, msg):
         self.heard += 1
-        topic = self.scenario.robot_names.topic(rid, names.ODOM)
+        topic = self.scenario.robot_names.topic(rid, self._odometry)
         if msg.header.frame_id != WORLD_FRAME:
             self._refuse(topic, f'frame {msg.header.frame_id[:40]!r}, not {WORLD_FRAME!r}')
             return

@@ -65,11 +65,13 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     robots = scenario.robot_names
     # The nodes outside the robots' namespaces reach into them.
     outside = {**common, names.ROBOT_NAMESPACE_PARAM: scenario.robot_namespace}
+    # An external plant's odometry at the control rate, through its robot side.
+    odometry = {names.ODOMETRY_TOPIC_PARAM: names.formation_odometry(plants).name}
     trajectory = {f'trajectory.{key}': _plain(value)
                   for key, value in scenario.reference_config.items()}
     out = {
         '/' + names.REFERENCE_GENERATOR_NODE: {**common, **trajectory},
-        '/' + names.RELAY_NODE: {**outside, 'robot_ids': ids,
+        '/' + names.RELAY_NODE: {**outside, **odometry, 'robot_ids': ids,
                          'comm_radii_m': [spec.comm_radius for spec in scenario.robots],
                          **(relay or {})},
     }
@@ -100,9 +102,11 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
             for key, value in loop_config(spec, gains, scenario.control_period_s).items()}
         } if loop.at_robot else {}
         if plants == 'external':
+            # A trial's robot sides share the machine with every other node: at
+            # SCHED_FIFO they took the CPU the relay and the controllers needed.
             out[robots.node(spec.id, names.ROBOT_SIDE_NODE)] = {
                 **common, 'robot_id': spec.id, 'wheel_radius_m': phys.r,
-                'half_axle_m': phys.b, **robot_loop}
+                'half_axle_m': phys.b, 'thread_priority': 0, **robot_loop}
         else:
             out[robots.node(spec.id, names.SIM_NODE)] = sim_params(
                 scenario, spec, common, robot_loop)
@@ -112,7 +116,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
                  'pairs.a_m': [scenario.pair(spec.id, o.id).a for o in others],
                  'pairs.b_m': [scenario.pair(spec.id, o.id).b for o in others]} if others else {}
         out[robots.node(spec.id, names.CONTROLLER_NODE)] = {
-            **common, 'robot_id': spec.id, 'offset_m': list(spec.offset),
+            **common, **odometry, 'robot_id': spec.id, 'offset_m': list(spec.offset),
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
             **law,
             'theta_hat0': list(spec.theta_hat0), 'neighbour_hold_s': scenario.neighbour_hold_s,

@@ -61,6 +61,7 @@ class PeriodLog:
         self.at_robot = scenario.torque_loop.at_robot
         self.latest = {'odom': {}, 'internals': {}, 'loop': {}, 'reference': None}
         self.control_steps = defaultdict(int)
+        self._law_t = {}
         self.neighbour_ages = []
         self.now_s = None
         self.ahead_s = None
@@ -115,7 +116,10 @@ class PeriodLog:
             if refused is None:
                 self.latest['internals'][rid] = record
                 self.internals[k][rid] = record
-                if previous is None:
+                # Each law instant counts, not each period filed: an external plant's
+                # law instants jitter about the period grid, and two may fall in one.
+                if self._law_t.get(rid) != record['t']:
+                    self._law_t[rid] = record['t']
                     self.control_steps[rid] += 1
                     if record['neighbours_heard']:
                         self.neighbour_ages.append(record['neighbour_age_s'])

@@ -78,8 +78,11 @@ def trial_topics(scenario, mode, monitor=False, plants='sim'):
     """``[(topic, type)]`` of everything a trial publishes, in a stable order: the
     e-stop too (a person's, heeded by every dynamics node; it has no message unless one
     was sent), and with the collision monitor (``monitor``) every robot's stop. With
-    external plants (``plants``), each robot's odometry comes from its plant, which
-    publishes no joint states, and its robot side's efforts are recorded."""
+    external plants (``plants``), each robot's odometry is its robot side's
+    ``formation/odom`` (the plant's, one per control period, as the formation used
+    it: the plant's 200 Hz and the efforts, four times the messages, cost the
+    recorder more than it could keep up with beside the trial; the torques are in
+    ``robot_loop/internals``), and there are no joint states."""
     trial_wide = [names.REFERENCE, names.TRIAL_START, names.DIAGNOSTICS] + (
         [names.CLOCK] if mode == 'lockstep' else [])
     trial_wide.append(names.E_STOP)
@@ -87,8 +90,8 @@ def trial_topics(scenario, mode, monitor=False, plants='sim'):
     robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot
                     else ROBOT_TOPICS)
     if plants == 'external':
-        robot_topics = tuple(topic for topic in robot_topics if topic != names.JOINT_STATES) + (
-            names.EFFORT_COMMANDS,)
+        robot_topics = tuple(names.FORMATION_ODOM if topic == names.ODOM else topic
+                             for topic in robot_topics if topic != names.JOINT_STATES)
     for spec in scenario.robots:
         out += [(scenario.robot_names.topic(spec.id, topic), topic.type) for topic in robot_topics]
         if spec.output == 'velocity':
@@ -101,17 +104,12 @@ def trial_topics(scenario, mode, monitor=False, plants='sim'):
 def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
                           command_line, provenance_extra, monitor=False, plants='sim'):
     """The recorder's params file: every topic of the trial (``monitor``: with the
-    collision monitor's), the scenario and provenance; with external plants, their
-    odometry and the robot sides' efforts subscribed as sensor data, and no /tf
-    written from the odometry."""
+    collision monitor's), the scenario and provenance; with external plants no /tf
+    written from the odometry (the plant's stack publishes its own)."""
     topics = trial_topics(scenario, mode, monitor, plants)
-    sensor = [scenario.robot_names.topic(spec.id, topic) for spec in scenario.robots
-              for topic in (names.ODOM, names.EFFORT_COMMANDS)] if plants == 'external' else []
     Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
-        'types': [kind for _, kind in topics], 'sensor_topics': sensor or [''],
-        # An external plant's stack publishes its own /tf; its 200 Hz odometry turned
-        # into /tf cost the recorder a tenth of a core.
+        'types': [kind for _, kind in topics],
         'tf_from_odometry': plants != 'external',
         'linger_s': TRIAL_LINGER_S,
         'scenario_file': str(scenario_path), 'params_file': str(params_file),

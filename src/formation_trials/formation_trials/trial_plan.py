@@ -11,8 +11,9 @@ def expected_endpoints(scenario, mode, recorded=False, monitor=False, plants='si
     collision monitor watches every odometry and publishes every robot's stop, to
     which the robot's dynamics node (or robot side) and the monitor itself (it hears
     releases there) subscribe. ``plants`` ``'external'``: each robot's plant
-    publishes its odometry (which its robot side takes too) and subscribes to the
-    efforts its robot side publishes."""
+    publishes its odometry, which its robot side (and the monitor) takes and
+    republishes on ``formation/odom`` for the rest (and the recorder), and subscribes
+    to the efforts its robot side publishes."""
     external = plants == 'external'
     lockstep = mode == 'lockstep'
     out = [(names.REFERENCE.name, 1, len(scenario.robots) + 1)]
@@ -23,14 +24,19 @@ def expected_endpoints(scenario, mode, recorded=False, monitor=False, plants='si
         n = len(scenario.robots)
         out.append((names.TRIAL_START.name, 1, n * (1 + scenario.torque_loop.at_robot) + 2))
     safety = ((names.SAFETY_STOP, 2),) if monitor else ()
+    unrecorded = []
     for spec in scenario.robots:
-        plant = ((names.EFFORT_COMMANDS, 1),) if external else ()
         out += [(scenario.robot_names.topic(spec.id, topic), 1, subscribers) for topic, subscribers in (
-            (names.ODOM, 3 + lockstep + monitor + external), *_command_endpoints(scenario, spec),
-            *plant,
+            (names.formation_odometry(plants), 3 + lockstep + monitor * (not external)),
+            *_command_endpoints(scenario, spec),
             (names.BROADCAST, 1), (names.NEIGHBOUR_STATES, 1), (names.NEIGHBOUR_BROADCASTS, 1),
             (names.INTERNALS, 1), *safety)]
-    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out]
+        if external:
+            # The plant's: its robot side and the monitor (the bag holds formation/odom).
+            unrecorded += [(scenario.robot_names.topic(spec.id, topic), 1, subscribers)
+                           for topic, subscribers in ((names.ODOM, 1 + monitor),
+                                                      (names.EFFORT_COMMANDS, 1))]
+    return [(topic, pubs, subs + recorded) for topic, pubs, subs in out] + unrecorded
 
 
 def _command_endpoints(scenario, spec):

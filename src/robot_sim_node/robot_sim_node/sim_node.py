@@ -253,7 +253,8 @@ class RobotSimNode(ProjectNode):
         side = self.side
         values = [('period', str(side.k)),
                   ('command timeout [s]', f'{side.timeout_periods * self.period:g}'),
-                  ('braking for a second publisher', str(side.braking)),
+                  ('braking for a second publisher', str(side.braking and not side.diverged)),
+                  ('loop diverged', side.diverged or 'no'),
                   ('stopped by', ', '.join(sorted(side.stopped_by)) or 'none')]
         if self.mode == 'realtime':
             values.append(('coasting (command stale)', str(side.coasting)))
@@ -358,6 +359,9 @@ class RobotSimNode(ProjectNode):
             self.get_logger().error(f'robot {self._id}: physics stopped at '
                                     f't = {t:.3f} s: {err}')
             return False
+        said = self.side.divergence_news()
+        if said is not None:
+            self._say(*said)
         if self._loop_internals is not None:
             self._publish_loop_internals(tau_right, tau_left, internals)
         self.side.advanced()
