@@ -18,7 +18,11 @@ def test_the_first_seeds_of_every_cell_are_taken():
 @pytest.mark.live
 @pytest.mark.slow
 def test_a_lockstep_and_a_realtime_trial_of_a_tiny_study(ros_processes, tmp_path):
-    spec = write_study(tmp_path, grid={'radio_loss': [0.2]}, seeds={'runs_per_cell': 1})
+    # The realtime-safe realization: the single-rate law diverged live in a suite run.
+    spec = write_study(tmp_path, grid={'radio_loss': [0.2]}, seeds={'runs_per_cell': 1},
+                       scenario_overrides={'duration_s': 1.0, 'control_period_s': 0.02,
+                                           'torque_loop': {'at': 'robot', 'period_s': 0.001},
+                                           'neighbour_prediction': True})
     out = tmp_path / 'study'
     result = ros_processes.run_module(
         'formation_studies.programs.study', str(spec), '--out', str(out), '--workers', '1',

@@ -16,7 +16,9 @@ The supported set (:data:`SUPPORTED`), each on the project's own tools:
   (:mod:`formation_tools.lifecycle_client`);
 - ``ros2 param list|get|set|describe NODE [NAME] [VALUE]``
   (:mod:`formation_tools.param_client`);
-- ``ros2 node list``.
+- ``ros2 node list``;
+- ``ros2 interface show TYPE`` (:mod:`formation_tools.interfaces`: the project's
+  messages and services, and every installed one).
 
 Anything else is refused with one line naming this set, exit status 1. The lines
 printed are those of the real verbs, so what the docs show holds on a full install.
@@ -33,12 +35,13 @@ import rclpy
 from rclpy.node import Node
 
 from formation_common.executor import init_with_stop_flag, make_executor
-from formation_tools import lifecycle_client, param_client, topics
+from formation_tools import interfaces, lifecycle_client, param_client, topics
 
 #: The verbs, by command, that this ``ros2`` supports.
 SUPPORTED = {'run': (), 'topic': ('list', 'echo', 'hz', 'info'),
              'bag': ('info', 'play', 'record'), 'lifecycle': ('get', 'set'),
-             'param': ('list', 'get', 'set', 'describe'), 'node': ('list',)}
+             'param': ('list', 'get', 'set', 'describe'), 'node': ('list',),
+             'interface': ('show',)}
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 #: Discovery time without a daemon: Fast DDS announces a participant again every 3 s,
 #: so one that missed a busy peer's first announcements has heard it by then.
@@ -118,6 +121,8 @@ def _parser():
         each.add_argument('--spin-time', type=float, default=SPIN_TIME_S,
                           help='seconds to discover the graph or await a service (default '
                                f'{SPIN_TIME_S:g})')
+    interface = commands.add_parser('interface').add_subparsers(dest='verb', required=True)
+    interface.add_parser('show').add_argument('type', help='pkg/msg/Name or pkg/srv/Name')
     bag = commands.add_parser('bag').add_subparsers(dest='verb', required=True)
     bag_info = bag.add_parser('info')
     bag_info.add_argument('bag_path')
@@ -134,6 +139,15 @@ def _parser():
     record.add_argument('-s', '--storage', default='mcap', choices=['mcap'],
                         help='only mcap: the bags of this project')
     return parser
+
+
+def _interface(args):
+    try:
+        print(interfaces.show(args.type))
+    except interfaces.InterfaceError as err:
+        print(f'ros2 interface show: {err}', file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def _bag(args):
@@ -301,6 +315,8 @@ def main(argv=None):
     args = _parser().parse_args(argv)
     if args.command == 'bag':
         return _bag(args)
+    if args.command == 'interface':
+        return _interface(args)
     stop = init_with_stop_flag()
     node = Node(f'_ros2cli_{os.getpid()}', start_parameter_services=False)
     try:
