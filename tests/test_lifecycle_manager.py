@@ -10,7 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.srv import GetState
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
+from formation_interfaces.srv import ManageTrial
 
 from formation_common import names
 from formation_common.qos import EXCHANGE_QOS
@@ -90,14 +90,17 @@ def start_manager(ros_processes, params, *parameters):
                                str(params), *extra)
 
 
-def call(node, executor, service, timeout=90.0):
-    """``(success, message)`` of the manager's Trigger ``service`` (e.g. 'startup')."""
-    client = node.create_client(Trigger, f'{MANAGER}/{service}')
+def call(node, executor, command, timeout=90.0):
+    """``(success, message)`` of the manager's ``manage_trial`` for ``command``
+    (``'startup'``, ..., ``'is_active'``: a constant of ManageTrial, by its name)."""
+    client = node.create_client(ManageTrial, f'{MANAGER}/manage_trial')
     try:
-        assert client.wait_for_service(timeout_sec=20.0), f'no {MANAGER}/{service}'
-        future = client.call_async(Trigger.Request())
+        assert client.wait_for_service(timeout_sec=20.0), f'no {MANAGER}/manage_trial'
+        code = command if isinstance(command, int) else getattr(
+            ManageTrial.Request, command.upper())
+        future = client.call_async(ManageTrial.Request(command=code))
         executor.spin_until_future_complete(future, timeout_sec=timeout)
-        assert future.done(), f'{service}: no answer within {timeout} s'
+        assert future.done(), f'{command}: no answer within {timeout} s'
         return future.result().success, future.result().message
     finally:
         node.destroy_client(client)
@@ -135,6 +138,8 @@ def test_startup_runs_a_lockstep_trial_to_its_end_and_shutdown_ends_every_node(
     watch = TrialWatch(node, scenario)
     active, message = call(node, executor, 'is_active')
     assert not active and '/lockstep_clock (unconfigured)' in message
+    success, message = call(node, executor, 9)
+    assert not success and message.startswith('unknown command 9: one of 0 (startup)')
     assert call(node, executor, 'startup') == (
         True, 'startup: configure 11, activate 11; nodes active')
     assert call(node, executor, 'is_active') == (True, 'every node active (11)')

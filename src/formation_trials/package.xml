@@ -24,7 +24,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>formation_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <!-- /tf in bags (tf_bag): replayed and recorded live where tf2_msgs is installed;

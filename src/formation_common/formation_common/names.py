@@ -210,21 +210,10 @@ class Service:
     type: str
 
 
-# The lifecycle manager (formation_trials.lifecycle_manager): its services, each a
-# std_srvs/Trigger answering success and a message, and its parameters.
-TRIGGER_TYPE = 'std_srvs/srv/Trigger'
-#: Configure every managed node, then activate them, the time starters last.
-MANAGER_STARTUP = Service('~/startup', TRIGGER_TYPE)
-#: Deactivate every active managed node, the time starters first.
-MANAGER_PAUSE = Service('~/pause', TRIGGER_TYPE)
-#: Activate every inactive managed node again, the time starters last.
-MANAGER_RESUME = Service('~/resume', TRIGGER_TYPE)
-#: Deactivate and clean up every managed node, for a following startup.
-MANAGER_RESET = Service('~/reset', TRIGGER_TYPE)
-#: Deactivate and shut down every managed node.
-MANAGER_SHUTDOWN = Service('~/shutdown', TRIGGER_TYPE)
-#: Whether every managed node is active (asked of them).
-MANAGER_IS_ACTIVE = Service('~/is_active', TRIGGER_TYPE)
+# The lifecycle manager (formation_trials.lifecycle_manager): its one service, as
+# Nav2's ManageLifecycleNodes, whose ``command`` is one of ManageTrial's constants
+# (STARTUP, PAUSE, RESUME, RESET, SHUTDOWN, IS_ACTIVE), and its parameters.
+MANAGER_SERVICE = Service('~/manage_trial', 'formation_interfaces/srv/ManageTrial')
 #: The fully qualified names of the nodes it manages (string array, read-only).
 MANAGER_NODE_NAMES_PARAM = 'node_names'
 #: Whether it starts them up by itself once it runs (bool, read-only).

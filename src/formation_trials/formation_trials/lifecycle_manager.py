@@ -6,24 +6,25 @@ and shut down by service calls, as nav2_lifecycle_manager does for Nav2.
 For a user who starts a trial's nodes by hand (``ros2 run`` per node) rather than
 with the trial runner: the params file that ``params SCENARIO`` (and the runner)
 writes names the trial's nodes in its ``/lifecycle_manager`` section
-(``node_names``, :func:`formation_trials.params.managed_nodes`). Its services, each a
-``std_srvs/srv/Trigger``:
+(``node_names``, :func:`formation_trials.params.managed_nodes`). Its one service,
+``~/manage_trial`` (``formation_interfaces/srv/ManageTrial``, as Nav2's
+``ManageLifecycleNodes``), takes a ``command``:
 
-- ``~/startup``: configure every node, then activate them, the reference generator
+- ``STARTUP``: configure every node, then activate them, the reference generator
   and the clock last, so that the trial's time starts when everything else is
   active (:mod:`formation_trials.manager_plan` decides the order);
-- ``~/pause``: deactivate the node that owns the trial's time (the clock in
+- ``PAUSE``: deactivate the node that owns the trial's time (the clock in
   lockstep, the reference generator in realtime), so the trial waits where it is;
-  ``~/resume``: activate every inactive node again;
-- ``~/reset``: deactivate and clean up every node, so that a following startup
+  ``RESUME``: activate every inactive node again;
+- ``RESET``: deactivate and clean up every node, so that a following startup
   configures them for another trial;
-- ``~/shutdown``: deactivate and shut down every node;
-- ``~/is_active``: whether every managed node is active (asked of them).
+- ``SHUTDOWN``: deactivate and shut down every node;
+- ``IS_ACTIVE``: whether every managed node is active (asked of them).
 
 Each request starts from where the nodes are (asked with ``get_state``) and does
 what is left: a startup after one that failed (a node not started yet) configures
 and activates the rest. A call answers ``success: false`` with a message naming the
-node and the transition that failed, and never waits longer than
+node and the transition that failed (or the command it does not know), and never waits longer than
 ``transition_timeout_s`` per step: the transitions go through
 :mod:`formation_tools.lifecycle_client`, the trial runner's own client (the runner
 does not use this node). The calls run on a client node of its own
@@ -43,7 +44,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import ParameterDescriptor
-from std_srvs.srv import Trigger
+from formation_interfaces.srv import ManageTrial
 
 from formation_common import names
 from formation_common.executor import make_executor, run_node
@@ -68,10 +69,10 @@ TRANSITIONS = {
     'inactive_shutdown': (Transition.TRANSITION_INACTIVE_SHUTDOWN, 'shut down'),
 }
 
-#: The services, each with the request it carries out (None: the state question).
-SERVICES = ((names.MANAGER_STARTUP, 'startup'), (names.MANAGER_PAUSE, 'pause'),
-            (names.MANAGER_RESUME, 'resume'), (names.MANAGER_RESET, 'reset'),
-            (names.MANAGER_SHUTDOWN, 'shutdown'), (names.MANAGER_IS_ACTIVE, None))
+#: The request each command carries out (None: the state question).
+COMMANDS = {ManageTrial.Request.STARTUP: 'startup', ManageTrial.Request.PAUSE: 'pause',
+            ManageTrial.Request.RESUME: 'resume', ManageTrial.Request.RESET: 'reset',
+            ManageTrial.Request.SHUTDOWN: 'shutdown', ManageTrial.Request.IS_ACTIVE: None}
 
 #: Seconds between two reports on /diagnostics.
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -118,8 +119,7 @@ class LifecycleManagerNode(Node):
         # matches volatile and transient-local subscribers alike.
         self._diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS.name,
                                                   DIAGNOSTICS_QOS)
-        for service, request in SERVICES:
-            self.create_service(Trigger, service.name, self._handler(request))
+        self.create_service(ManageTrial, names.MANAGER_SERVICE.name, self._handle)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
         self._autostart = (self.create_timer(0.0, self._start_by_itself, clock=steady)
@@ -138,14 +138,17 @@ class LifecycleManagerNode(Node):
         except (ParameterException, ValueError) as err:
             raise ParameterError(f'{names.MANAGER_NODE_NAMES_PARAM}: {err}') from None
 
-    def _handler(self, request):
-        def handle(_, response):
-            if request is None:
-                response.success, response.message = self.is_active()
-            else:
-                response.success, response.message = self.carry_out(request)
-            return response
-        return handle
+    def _handle(self, call, response):
+        if call.command not in COMMANDS:
+            response.success = False
+            response.message = (f'unknown command {call.command}: one of '
+                                + ', '.join(f'{code} ({request or "is_active"})'
+                                            for code, request in COMMANDS.items()))
+        elif COMMANDS[call.command] is None:
+            response.success, response.message = self.is_active()
+        else:
+            response.success, response.message = self.carry_out(COMMANDS[call.command])
+        return response
 
     def _start_by_itself(self):
         self._autostart.cancel()
