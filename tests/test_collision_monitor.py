@@ -12,7 +12,6 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
@@ -21,7 +20,8 @@ from formation_common import names
 from formation_common.qos import EXCHANGE_QOS, STOP_QOS
 from formation_lab.scenario import load_scenario
 from formation_lab.simulation import simulate
-from formation_common.codecs import diagnostics, seconds, stop_msg, stops_in, stops_status
+from formation_common.codecs import (
+    monitor_state_msg, seconds, stop_msg, stops_of_state, stops_status)
 from formation_safety.stops import StopMonitor
 from formation_tools.lifecycle_client import TransitionFailed, change_states
 from formation_lab.samples import read_samples_csv, write_samples_csv
@@ -56,19 +56,22 @@ def monitor_statuses(out):
             if status.name == '/' + names.COLLISION_MONITOR_NODE + names.STOPS_STATUS_SUFFIX]
 
 
-def test_the_stops_status_carries_each_stop_and_its_reason_to_the_runner():
+def test_the_monitor_state_carries_each_stop_its_reason_and_since_when_to_the_runner():
     monitor = StopMonitor({1: 1.0, 2: 1.0, 3: 1.0}, 0.5, 1.0)
-    assert stops_in(diagnostics(stops_status('/collision_monitor', monitor))) == {}
+    assert stops_of_state(monitor_state_msg(monitor, {}, 10**9)) == {}
     monitor.odometry(1, 0.0, 0.0, 0.0, 0.0, 0.0)
     monitor.odometry(2, 0.5, 0.5, 2.2, 0.0, 0.0)
     monitor.e_stop(True, 0.7)
+    state = monitor_state_msg(monitor, {1: 5 * 10**9, 'e_stop': 7 * 10**9}, 8 * 10**9)
+    assert [(stop.id, seconds(stop.since)) for stop in state.stops] == [(1, 5.0), (2, 8.0)]
+    assert state.e_stop and seconds(state.e_stop_since) == 7.0 and seconds(state.header.stamp) == 8.0
+    found = stops_of_state(state)
+    assert set(found) == {'robot_1', 'robot_2', 'e_stop'}
+    assert 'clearance 0.200 m to robot 2' in found['robot_1']
+    assert found['e_stop'] == 'engaged at t = 0.700 s: every robot is stopped'
+    # The same stops on /diagnostics, for diagnostic tools.
     status = stops_status('/collision_monitor', monitor)
     assert status.level == status.ERROR and 'robot_1, robot_2, e_stop' in status.message
-    found = stops_in(diagnostics(status))
-    assert set(found) == {'robot_1', 'robot_2', 'e_stop'}
-    assert 'clearance 0.200 m to robot 2' in found['robot_1'] and '0.700' in found['e_stop']
-    # Another node's status, or a monitor of another name, is not read as this one's.
-    assert stops_in(DiagnosticArray(status=[stops_status('/other', monitor)])) == {}
 
 
 def test_the_runner_plans_the_monitor_only_when_asked():

@@ -27,6 +27,7 @@
   <!-- /tf in bags (tf_bag): replayed and recorded live where tf2_msgs is installed;
        the venv has no tf2_msgs wheel, and rosbags supplies its definition there. -->
   <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>formation_interfaces</exec_depend>
   <!-- rosbags (bag writing and reading) and mcap (recovering a killed bag) have no rosdep
        key: pip install rosbags==0.11.9 mcap==1.6.0 (the versions of requirements.txt). -->
 

@@ -34,15 +34,17 @@ The record topics (``std_msgs/Float64MultiArray`` laid out by
   records start with :data:`LOOP_INTERNAL_FIELDS`).
 
 The safety path: the position the collision monitor takes from an Odometry
-(:func:`position`), the stop states (``std_msgs/Bool``: :func:`stop_msg`) and the
-monitor's status on ``/diagnostics`` (:func:`stops_status`), which the trial runner
-reads back (:func:`stops_in`).
+(:func:`position`), the stop states (``std_msgs/Bool``: :func:`stop_msg`), the
+monitor's state (``formation_interfaces/MonitorState``: :func:`monitor_state_msg`),
+which the trial runner reads back (:func:`stops_of_state`), and its status on
+``/diagnostics`` for diagnostic tools (:func:`stops_status`).
 """
 
 import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from formation_interfaces.msg import MonitorState, RobotStop
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -385,8 +387,7 @@ def stops_status(fqn, monitor):
               for rid, reason in sorted(monitor.stopped.items())]
     if monitor.e_stop_since is not None:
         values.append(KeyValue(key=names.E_STOP_KEY,
-                               value=f'engaged at t = {monitor.e_stop_since:.3f} s: every '
-                                     'robot is stopped'))
+                               value=E_STOP_REASON.format(t=monitor.e_stop_since)))
     held = [value.key for value in values]
     return DiagnosticStatus(
         level=DiagnosticStatus.ERROR if held else DiagnosticStatus.OK, name=status_name(fqn),
@@ -395,18 +396,35 @@ def stops_status(fqn, monitor):
                          KeyValue(key='odom_timeout_s', value=f'{monitor.odom_timeout_s:g}')])
 
 
+#: The reason of the e-stop, at the monitor's trial time ``t`` [s].
+E_STOP_REASON = 'engaged at t = {t:.3f} s: every robot is stopped'
+
+
+def monitor_state_msg(monitor, since, stamp_ns):
+    """The ``formation_interfaces/MonitorState`` of a :class:`formation_safety.stops.
+    StopMonitor`: each stop in force with its reason and ``since[robot id]`` [ns, ROS
+    time], and the e-stop's (``since['e_stop']``), stamped ``stamp_ns``."""
+    msg = MonitorState(stops=[RobotStop(id=rid, reason=reason, clearance_m=math.nan,
+                                        since=time_of_ns(since.get(rid, stamp_ns)))
+                              for rid, reason in sorted(monitor.stopped.items())],
+                       e_stop=monitor.e_stop_since is not None)
+    if msg.e_stop:
+        msg.e_stop_since = time_of_ns(since.get(names.E_STOP_KEY, stamp_ns))
+        msg.e_stop_reason = E_STOP_REASON.format(t=monitor.e_stop_since)
+    msg.header.stamp = time_of_ns(stamp_ns)
+    msg.header.frame_id = WORLD_FRAME
+    return msg
+
+
+def stops_of_state(msg):
+    """``{key: reason}`` of the stops a MonitorState ``msg`` holds in force
+    (``robot_<id>``, ``e_stop``)."""
+    found = {names.STOP_KEY_FORMAT.format(id=stop.id): stop.reason for stop in msg.stops}
+    if msg.e_stop:
+        found[names.E_STOP_KEY] = msg.e_stop_reason
+    return found
+
+
 def diagnostics(status):
     """A ``DiagnosticArray`` of the one ``status`` (its stamp left to the caller)."""
     return DiagnosticArray(status=[status])
-
-
-def stops_in(msg, fqn='/' + names.COLLISION_MONITOR_NODE):
-    """``{key: reason}`` of the stops in force that the status of monitor ``fqn`` in
-    the DiagnosticArray ``msg`` reports (``robot_<id>``, ``e_stop``); empty if none."""
-    found = {}
-    for status in msg.status:
-        if status.name == status_name(fqn):
-            found = {value.key: value.value for value in status.values
-                     if value.key == names.E_STOP_KEY
-                     or value.key.startswith(names.STOP_KEY_FORMAT.split('{')[0])}
-    return found

@@ -194,6 +194,10 @@ LOOP_INTERNALS = Topic('robot_loop/internals', RECORD_TYPE)
 SAFETY_STOP = Topic('safety_stop', 'std_msgs/msg/Bool')
 #: The emergency stop of every robot: True stops them all; only a False releases it.
 E_STOP = Topic('/e_stop', 'std_msgs/msg/Bool')
+#: The collision monitor's state, latched (formation_common.qos.STOP_QOS), sent with
+#: every change and once a second while active: every stop in force, why and since
+#: when, and the e-stop's (what the runner reads of it).
+MONITOR_STATE = Topic('/collision_monitor/state', 'formation_interfaces/msg/MonitorState')
 #: The collision monitor's status on /diagnostics is named ``<its fully qualified
 #: name>`` + this (diagnostic_updater's ``node: task`` form); its values name each stop
 #: in force, ``robot_<id>`` (:data:`STOP_KEY_FORMAT`) or :data:`E_STOP_KEY`, with its reason.

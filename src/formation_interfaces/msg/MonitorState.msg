@@ -3,6 +3,8 @@
 
 std_msgs/Header header
 RobotStop[] stops
-# Whether /e_stop holds every robot stopped, and since when.
+# Whether /e_stop holds every robot stopped, since when, and that in words (with the
+# monitor's trial time).
 bool e_stop
 builtin_interfaces/Time e_stop_since
+string e_stop_reason

@@ -11,13 +11,15 @@ topic, and never sends False itself: a person releases a stop (``e_stop release 
 :mod:`formation_safety.e_stop`), and the monitor, which hears that False, watches the
 robot again. A monitor that is restarted thus never lifts a stop either.
 
-Why it stopped a robot is said three ways: an error line in its log, its status on
-``/diagnostics`` (:func:`formation_common.codecs.stops_status`: ERROR, one value
-per stop in force with its reason; the trial runner reads it; said on activation,
-on every change and once a second while active, as diagnostic_updater does: a
-status said only once is lost to a reader whose match comes a moment later), and
-the stop topics
-themselves, which the trial's bag records. It also reports the e-stop (``/e_stop``),
+Why it stopped a robot is said four ways: an error line in its log, its state on
+``/collision_monitor/state`` (``formation_interfaces/MonitorState``, latched: each
+stop in force with its reason and since when, and the e-stop's; the trial runner
+reads it), its status on ``/diagnostics`` (:func:`formation_common.codecs.
+stops_status`: ERROR, one value per stop in force with its reason, for diagnostic
+tools), both said on activation, on every change and once a second while active, as
+diagnostic_updater does (a status said only once is lost to a reader whose match
+comes a moment later), and the stop topics themselves, which the trial's bag
+records. It also reports the e-stop (``/e_stop``),
 which the dynamics nodes heed on their own, without it.
 
 An odometry in another frame than the world frame, or with a value that is not
@@ -29,6 +31,7 @@ import sys
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from formation_interfaces.msg import MonitorState
 from std_msgs.msg import Bool
 
 from formation_common import names
@@ -75,6 +78,9 @@ class CollisionMonitorNode(ProjectNode):
         self._monitor = StopMonitor(dict(zip(ids, p['safety_radii_m'])), p['clearance_m'],
                                     p['odom_timeout_s'])
         self._stops = {}
+        #: When each stop in force (and the e-stop) began [ns, ROS time].
+        self._since = {}
+        self._state = self.publisher(MonitorState, names.MONITOR_STATE.name, STOP_QOS)
         for rid in ids:
             topic = self._robots.topic(rid, names.SAFETY_STOP)
             self._stops[rid] = self.publisher(Bool, topic, STOP_QOS)
@@ -141,6 +147,7 @@ class CollisionMonitorNode(ProjectNode):
 
     def _apply(self, stops):
         for stop in stops:
+            self._since[stop.robot_id] = self.get_clock().now().nanoseconds
             self._stops[stop.robot_id].publish(codecs.stop_msg(True))
             self.get_logger().error(f'robot {stop.robot_id} STOPPED: {stop.reason}')
         if stops:
@@ -152,12 +159,14 @@ class CollisionMonitorNode(ProjectNode):
             return
         reason = self._monitor.release(rid)
         if reason is not None:
+            self._since.pop(rid, None)
             self.get_logger().warning(f'robot {rid}: stop released (it was: {reason}); '
                                       'watched again')
             self._publish_status()
 
     def _on_e_stop(self, msg):
         if self._monitor.e_stop(msg.data, self._now()):
+            self._since[names.E_STOP_KEY] = self.get_clock().now().nanoseconds
             if msg.data:
                 self.get_logger().error('E-STOP engaged: every robot is stopped')
             else:
@@ -168,10 +177,12 @@ class CollisionMonitorNode(ProjectNode):
         if not self._active():
             # Said on activation, with whatever happened before it.
             return
+        now_ns = self.get_clock().now().nanoseconds
         status = codecs.stops_status(self.get_fully_qualified_name(), self._monitor)
         array = codecs.diagnostics(status)
-        array.header.stamp = self.get_clock().now().to_msg()
+        array.header.stamp = codecs.time_of_ns(now_ns)
         self._diagnostics.publish(array)
+        self._state.publish(codecs.monitor_state_msg(self._monitor, self._since, now_ns))
 
 
 def main(args=None):

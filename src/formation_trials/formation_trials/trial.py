@@ -1,33 +1,29 @@
 """One distributed trial, end to end: :class:`TrialRunner`.
 
-Starts every node of the trial as its own process, the way ``ros2 run`` starts it
-(the reference generator, the range relay, each robot's dynamics node and controller,
-and in lockstep the clock owner), with the parameters generated from the scenario;
-or several robots' nodes (or all nodes) per process in ``trial_container`` processes
-(:mod:`formation_trials.container`; the layout: :mod:`formation_trials.processes`).
-It configures them (:mod:`formation_tools.lifecycle_client`), waits until every topic
-has the publishers and subscribers it needs, activates them (the reference generator
-and the clock last, so the trial's time starts only when everything is active),
-follows what the nodes publish (:class:`formation_trials.observer.TrialObserver`),
-prints a progress line, stops every process, and writes the same outputs as the
-centralized simulation, computed from what the nodes published. The command line is :mod:`formation_trials.programs.run`.
+Starts every node of the trial as its own process, as ``ros2 run`` does (the reference
+generator, the range relay, each robot's dynamics node and controller, in lockstep the
+clock owner), with parameters from the scenario, or several nodes per process in
+``trial_container`` processes (:mod:`formation_trials.processes`). It
+configures them (:mod:`formation_tools.lifecycle_client`), waits until every topic has
+the publishers and subscribers it needs, activates them (the reference generator and the
+clock last, so the trial's time starts only when everything is active), follows what the
+nodes publish (:class:`formation_trials.observer.TrialObserver`), prints a progress
+line, stops every process, and writes the outputs the centralized simulation writes (the
+command line: :mod:`formation_trials.programs.run`). A realtime trial of the single-rate
+law, or without ``neighbour_prediction``, starts with a warning line
+(:func:`formation_trials.trial_plan.realization_warning`): live, only the torque loop at
+the robot with prediction is safe with the paper's gains.
 
-A realtime trial of the single-rate law (``torque_loop`` at the controller), or
-without ``neighbour_prediction``, starts with a warning line
-(:func:`formation_trials.trial_plan.realization_warning`): live, only the torque loop beside the robot with
-prediction is safe with the paper's gains.
-
-A process that dies is reported at once, with its name and exit code. In lockstep
-the trial ends there (time cannot advance without it); in realtime it goes on to
-its end, so that what the others did about it is recorded, and the outputs are
-written either way. A lockstep period that does not complete is caught by the clock
-owner's watchdog (``stall_timeout_s``), whose report
-(:func:`formation_trials.stalls.stall_report`) names the silent node; the runner
-ends the trial on it.
+A process that dies is reported at once, with its name and exit code. In lockstep the
+trial ends there (time cannot advance without it); in realtime it goes on to its end, so
+that what the others did about it is recorded; the outputs are written either way. A
+lockstep period that does not complete is caught by the clock owner's watchdog
+(``stall_timeout_s``), whose report (:func:`formation_trials.stalls.stall_report`) names
+the silent node; the runner ends the trial on it.
 
 With the collision monitor (default in realtime, :mod:`formation_safety.node`), the
-runner follows its status on ``/diagnostics``: it says each stop once (the e-stop's
-too) and lists them in ``provenance.json`` (``safety_stops``).
+runner follows its state (``/collision_monitor/state``): it says each stop once (the
+e-stop's too) and lists them in ``provenance.json`` (``safety_stops``).
 
 Exit status (:meth:`TrialRunner.run`): decided once, after the processes stopped and
 before any output is written (:func:`formation_trials.exit_status.exit_status`), so
@@ -43,6 +39,7 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from formation_interfaces.msg import MonitorState
 from lifecycle_msgs.msg import Transition
 from rclpy.node import Node
 
@@ -64,11 +61,11 @@ from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
 from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
 from formation_lab.simulation import progress_figures
-from formation_common.codecs import stops_in
 from formation_safety.stops import MonitorSettings
+from formation_common.codecs import stops_of_state
 from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription
-from formation_common.qos import DIAGNOSTICS_QOS
+from formation_common.qos import DIAGNOSTICS_QOS, STOP_QOS
 
 #: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
 #: lockstep trial of 36 participants started, one of 37 stalled at t = 0 (some
@@ -284,6 +281,8 @@ class TrialRunner:
             observer = TrialObserver(node, self.scenario, self._say, self.mode, self.plants)
             quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
                                DIAGNOSTICS_QOS)
+            quiet_subscription(node, MonitorState, names.MONITOR_STATE.name, self._on_stops,
+                               STOP_QOS)
             hosted = [(proc, exe, fqn) for proc in self.nodes for exe, fqn in proc.hosted]
             hosted += [(None, exe, fqn) for exe, fqn in
                        hosted_nodes(self.remote_robots, robots=self.scenario.robot_names)]
@@ -416,7 +415,9 @@ class TrialRunner:
         report = stall_report(msg)
         if report is not None:
             self._stall = report
-        for key, reason in stops_in(msg).items():
+
+    def _on_stops(self, msg):
+        for key, reason in stops_of_state(msg).items():
             if key not in self.stops:
                 self.stops[key] = reason
                 self._say(f'STOP {key}: {reason} (collision monitor)')
