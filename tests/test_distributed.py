@@ -395,10 +395,11 @@ def test_realtime_swap4_runs_20s_safely(ros_processes, tmp_path):
     assert end < start
     # The bag's odometry, stamped with ROS time, is read on the trial's time from the
     # start instant the bag holds: its analysis agrees with the runner's. Each files
-    # the latest state at each period of its own receive time, so the two may sample
-    # a pair one period apart: up to 2 x 1 m/s x 20 ms (1.4 cm was seen).
+    # the latest state at each period of its own receive time, and on a busy machine
+    # the two receive times of one state differ by periods: 1.4 cm and 4.8 cm apart
+    # were seen (2026-12-24); a wrong time origin would be metres.
     analysed = compute_metrics(analyse_source(out).trace)
-    assert analysed['min_clearance_m'] == pytest.approx(metrics['min_clearance_m'], abs=0.04)
+    assert analysed['min_clearance_m'] == pytest.approx(metrics['min_clearance_m'], abs=0.1)
     assert analysed['duration_s'] >= 19.0
 
 
