@@ -7,15 +7,12 @@ leave it running."""
 import dataclasses
 
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
 
 from formation_common import codecs
 from formation_controller.node import FormationControllerNode
 from formation_controller.runtime import Broadcast, Internals, WheelCommand
 from formation_lab.scenario import load_scenario
-from trial_checks import ROOT, harnessed_node, runtimes, start_state
+from trial_checks import ROOT, harnessed_node, runtimes, start_state, state_after_configure
 
 CONTROLLER = '/robot_1/formation_controller'
 
@@ -90,13 +87,4 @@ def test_with_an_external_plant_it_reads_its_robot_sides_odometry():
 
 @pytest.mark.parametrize('topic', ['/robot_1/odom', '~/odom', 'odom/', ''])
 def test_an_odometry_topic_not_relative_to_the_robot_is_refused(topic):
-    context = Context()
-    rclpy.init(context=context)
-    node = FormationControllerNode(context=context, parameter_overrides=[
-        Parameter('odometry_topic', value=topic)])
-    try:
-        node.trigger_configure()
-        assert node.lifecycle_state == 'unconfigured'
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+    assert state_after_configure(FormationControllerNode, odometry_topic=topic) == 'unconfigured'

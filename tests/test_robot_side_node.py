@@ -6,10 +6,7 @@ stale or a stop holds, and zero torque without odometry; deactivated, it brakes 
 rest and writes zero last."""
 
 import pytest
-import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.context import Context
-from rclpy.parameter import Parameter
 from std_msgs.msg import Bool
 
 from formation_common import codecs
@@ -20,7 +17,7 @@ from formation_loops.robot_loop import LoopState
 from formation_loops.torque_law import stopping_torques
 from formation_loops.torque_loop import FormationTorqueLoop
 from formation_robot.node import RobotSideNode
-from trial_checks import ROOT, harnessed_node
+from trial_checks import ROOT, harnessed_node, state_after_configure
 
 SIDE = '/robot_1/robot_side'
 EFFORT = '/robot_1/effort_controller/commands'
@@ -140,16 +137,8 @@ def test_deactivated_it_brakes_to_rest_then_writes_zero_and_stops(node):
 
 
 def test_in_lockstep_it_refuses_to_configure():
-    context = Context()
-    rclpy.init(context=context)
-    node = RobotSideNode(context=context, parameter_overrides=[
-        Parameter('mode', value='lockstep'), Parameter('thread_priority', value=0)])
-    try:
-        node.trigger_configure()
-        assert node.lifecycle_state == 'unconfigured'
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+    assert state_after_configure(RobotSideNode, mode='lockstep',
+                                 thread_priority=0) == 'unconfigured'
 
 
 def test_the_velocity_output_writes_the_held_alphas_as_wheel_speeds(swap4):

@@ -334,6 +334,21 @@ def start_state(spec):
     return RobotState(x, y, phi, 0.0, 0.0)
 
 
+def state_after_configure(node_class, **values):
+    """The lifecycle state a ``node_class`` made with the parameter overrides
+    ``values`` is in after it was told to configure, in a context of its own."""
+    context = Context()
+    rclpy.init(context=context)
+    node = node_class(context=context, parameter_overrides=[
+        Parameter(name, value=value) for name, value in values.items()])
+    try:
+        node.trigger_configure()
+        return node.lifecycle_state
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 @contextlib.contextmanager
 def harnessed_node(node_class, scenario, fqn, mode='lockstep', plants='sim', **values):
     """The node ``fqn`` of ``scenario``'s params (lockstep unless ``mode``; ``values``

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -32,6 +31,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
 
 from formation_common import names
+from formation_tools.interfaces import InterfaceError, definition_path
 
 #: Topics on which the recorder stores what a bag needs to be analysed alone.
 SCENARIO_TOPIC = names.TRIAL_SCENARIO.name
@@ -87,22 +87,10 @@ def _jazzy_store():
 
 
 def _msg_text(name):
-    package, kind, short = _split_type(name)
     try:
-        share = Path(get_package_share_directory(package))
-    except PackageNotFoundError:
-        raise BagError(f'no installed package defines {name}') from None
-    path = share / kind / f'{short}.msg'
-    if not path.is_file():
-        raise BagError(f'no definition of {name} in {share}')
-    return path.read_text(encoding='utf-8')
-
-
-def _split_type(name):
-    parts = name.split('/')
-    if len(parts) != 3 or not all(parts):
-        raise BagError(f'{name!r} is not a type name of the form package/msg/Type')
-    return parts
+        return definition_path(name).read_text(encoding='utf-8')
+    except InterfaceError as err:
+        raise BagError(f'no installed definition of {name}: {err}') from None
 
 
 def _used_types(fields):

@@ -3,7 +3,8 @@ every nested type expanded below its field, one tab deeper, as the real verb pri
 it (the top level with its comments, nested types without theirs).
 
 Definitions are read from each package's ``share/<pkg>/msg|srv`` through the ament
-index, the installed ``.msg`` and ``.srv`` files that the real CLI reads too.
+index (:func:`definition_path`), the installed ``.msg`` and ``.srv`` files that the
+real CLI reads too; the bag tools take the schemas they write from there as well.
 """
 
 import re
@@ -22,7 +23,14 @@ class InterfaceError(LookupError):
     """A type name that names no installed interface."""
 
 
-def _path(type_name):
+def definition_path(type_name):
+    """The installed ``.msg`` or ``.srv`` file of ``type_name`` (``pkg/msg/Name``).
+
+    Raises
+    ------
+    InterfaceError
+        For a malformed name, an unknown package or a type it does not have.
+    """
     parts = type_name.split('/')
     if len(parts) != 3 or parts[1] not in ('msg', 'srv'):
         raise InterfaceError(f'{type_name!r} is not of the form pkg/msg/Name or pkg/srv/Name')
@@ -59,7 +67,7 @@ def _nested(type_name, depth):
     each nested type expanded below its field."""
     package = type_name.split('/')[0]
     out = []
-    for line in _path(type_name).read_text(encoding='utf-8').splitlines():
+    for line in definition_path(type_name).read_text(encoding='utf-8').splitlines():
         code = line.split('#', 1)[0].rstrip()
         if not code.strip():
             continue
@@ -80,7 +88,7 @@ def show(type_name):
     """
     package = type_name.split('/')[0]
     out = []
-    for line in _path(type_name).read_text(encoding='utf-8').splitlines():
+    for line in definition_path(type_name).read_text(encoding='utf-8').splitlines():
         out.append(line.rstrip())
         inner = _field_type(line, package)
         if inner is not None:
