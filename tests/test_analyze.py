@@ -65,17 +65,14 @@ def test_the_communication_graph_tells_lost_links_from_delivered_ones(simulated_
 
 
 def test_realtime_bag_is_sampled_by_receive_time(tmp_path):
-    """As the runner files a realtime trial: the latest of everything at every period of
-    receive time; here every period arrives 20 ms after the one before."""
+    """As the runner files a realtime trial: each period from what was stamped for it,
+    made a row once a message received ROW_LAG_S after it is read, the rest at the
+    bag's end; here every period arrives 20 ms after the one before."""
     scenario_path = short_scenario(tmp_path, duration_s=0.4)
     trace = write_bag_of_simulation(tmp_path / 'bag', scenario_path, mode='realtime')
     result = analyze.analyse_bag(tmp_path / 'bag')
     assert result.mode == 'realtime'
-    rows = len(result.trace.t)
-    # The last period is never followed by a tick of receive time.
-    assert rows == len(trace.t) - 1
-    assert np.array_equal(result.trace.x, trace.x[:rows])
-    assert any('ends at' in note for note in result.notes)
+    assert np.array_equal(result.trace.x, trace.x)
 
 
 def test_analysis_of_a_simulate_output_directory(tmp_path):

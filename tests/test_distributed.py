@@ -24,6 +24,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common.codecs import (
     BROADCAST_FIELDS, INTERNAL_FIELDS, STATE_FIELDS, WHEELS, odometry, reference_to_msg)
 from formation_trials.analyze import analyse_source
+from formation_trials.exit_status import EXIT_STARVED
 from formation_lab.metrics import compute_metrics
 from formation_lab.samples import read_samples_csv
 from formation_trials.params import write_params_file
@@ -424,17 +425,22 @@ def test_realtime_robot_loop_with_prediction_is_safe_beside_a_busy_process(
     finally:
         busy.kill()
         busy.wait()
-    # Under heavy load a node may not stop within the runner's grace after SIGINT
-    # (exit 3, "not stopped ... killed"): that is the shutdown, not the trial.
+    metrics = yaml.safe_load((out / 'metrics.json').read_text())
+    rates = metrics['timing']['control_rate_hz'].values()
+    print(f"\n{name} live beside a busy process: exit {result.returncode}, min clearance "
+          f"{metrics.get('min_clearance_m')} m, control rate {min(rates):.1f}-{max(rates):.1f} Hz")
+    assert metrics.get('collisions', 0) == 0 and not metrics.get('diverged')
+    # Safe either way: a machine that could not keep the rate is stopped and says so
+    # (exit 4, issue 24) ...
+    if result.returncode == EXIT_STARVED:
+        assert 'could not keep real time' in result.stderr
+        return
+    # ... and under heavy load a node may not stop within the runner's grace after
+    # SIGINT (exit 3, "not stopped ... killed"): that is the shutdown, not the trial.
     assert result.returncode == 0 or (result.returncode == 3 and 'not stopped' in result.stderr
                                       and 'exited with' not in result.stderr), \
         result.stderr[-3000:]
     assert 'WARNING' not in result.stderr
-    metrics = yaml.safe_load((out / 'metrics.json').read_text())
-    rates = metrics['timing']['control_rate_hz'].values()
-    print(f"\n{name} live beside a busy process: min clearance {metrics['min_clearance_m']:.3f} m, "
-          f"control rate {min(rates):.1f}-{max(rates):.1f} Hz")
-    assert metrics['collisions'] == 0 and metrics['diverged'] is False
     assert metrics['duration_s'] >= seconds - 1.0
 
 

@@ -10,7 +10,8 @@ import sys
 import pytest
 
 from formation_trials.exit_status import (EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK,
-                                          EXIT_UNSAFE, TrialOutcome, exit_status, finished)
+                                          EXIT_STARVED, EXIT_UNSAFE, TrialOutcome,
+                                          exit_status, finished)
 from trial_checks import robot, scenario_data, scenario_file
 
 DIVERGED = {'robot': 1, 't_s': 2.0, 'reason': 'speed'}
@@ -27,6 +28,10 @@ DIVERGED = {'robot': 1, 't_s': 2.0, 'reason': 'speed'}
     (TrialOutcome(unclean_stop=True, diverged=DIVERGED), EXIT_UNSAFE),
     (TrialOutcome(failure='stalled at t = 1.0 s', collisions=1), EXIT_FAILURE),
     (TrialOutcome(interrupted=True, failure='stalled'), EXIT_INTERRUPTED),
+    # What a starved trial recorded is the machine's: that outranks its unsafe end.
+    (TrialOutcome(starved='could not keep real time', collisions=2,
+                  stops={'robot_1': 'clearance'}), EXIT_STARVED),
+    (TrialOutcome(starved='could not keep real time', died=('robot_2/robot_sim',)), EXIT_FAILURE),
 ])
 def test_the_strongest_observation_decides(outcome, status):
     assert exit_status(outcome) == status

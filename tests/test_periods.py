@@ -75,3 +75,47 @@ def test_the_control_rate_counts_law_instants_even_two_in_one_period():
         assert log.add_internals(1, {'t': t, 'neighbours_heard': 0.0}) is None
     assert log.control_steps[1] == 4
     assert log.timing(1.0)['control_rate_hz']['1'] == 4.0
+
+
+def realtime_log():
+    log = PeriodLog(SCENARIO)
+    for rid in log.ids:
+        log.placeholder['law'][rid] = {'t': 0.0}
+    return log
+
+
+def test_a_realtime_row_holds_each_robot_at_its_own_instant_never_a_later_one():
+    """Robot 2's states come late: row 2 holds its state of period 1 until its state
+    of period 2 comes, and never takes its state of period 3, which came first."""
+    log = realtime_log()
+    for k in range(4):
+        log.add_reference(reference(k * log.period, float(k)))
+    for rid in log.ids:
+        log.add_odom(rid, 0.0, (0.0, float(rid), 0.0, 0.0, 0.0))
+    for k in (1, 2, 3):
+        log.add_odom(1, k * log.period, (float(k), 1.0, 0.0, 0.0, 0.0))
+    log.add_odom(2, 1 * log.period, (1.0, 2.0, 0.0, 0.0, 0.0))
+    log.add_odom(2, 3 * log.period, (3.0, 2.0, 0.0, 0.0, 0.0))
+    for rid in (3, 4):
+        log.add_odom(rid, 3 * log.period, (3.0, float(rid), 0.0, 0.0, 0.0))
+    assert all(log.sample_row(k) for k in range(3))
+    assert log.odom[2][1] == (2.0, 1.0, 0.0, 0.0, 0.0)
+    assert log.odom[2][2] == (1.0, 2.0, 0.0, 0.0, 0.0)   # held from period 1
+    assert log.odom[2][3] == (0.0, 3.0, 0.0, 0.0, 0.0)   # held from period 0
+    assert log.reference[2].x == 2.0
+    # Robot 2's state of period 2 comes after its row was made: it replaces the held one.
+    log.add_odom(2, 2 * log.period, (2.0, 2.0, 0.0, 0.0, 0.0))
+    assert log.odom[2][2] == (2.0, 2.0, 0.0, 0.0, 0.0)
+
+
+def test_a_realtime_row_waits_until_every_stream_has_a_value():
+    log = realtime_log()
+    assert not log.sample_row(0)
+    log.add_reference(reference(0.0, 0.0))
+    for rid in log.ids[:-1]:
+        log.add_odom(rid, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0))
+    assert not log.sample_row(0)
+    # A stream that begins after the period: its first value stands for the ones before.
+    log.add_odom(log.ids[-1], 2 * log.period, (5.0, 0.0, 0.0, 0.0, 0.0))
+    assert log.sample_row(0)
+    assert log.odom[0][log.ids[-1]] == (5.0, 0.0, 0.0, 0.0, 0.0)

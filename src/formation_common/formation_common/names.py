@@ -168,6 +168,10 @@ INTERNALS = Topic('internals', RECORD_TYPE)
 
 #: The value of every node's status that names its lifecycle state.
 LIFECYCLE_STATE_KEY = 'lifecycle state'
+#: The value of a robot side's status (realtime) that says why its own proximity stop
+#: last engaged ('never engaged' if it did not), which the runner reads.
+PROXIMITY_STOP_KEY = 'proximity stop'
+PROXIMITY_NEVER = 'never engaged'
 
 # The keys of the values of the clock owner's stall report (its ERROR status on
 # /diagnostics), which the runner reads.

@@ -23,10 +23,26 @@ import math
 #: of 10 ms takes a robot at rest to a few km/s: absurd, but still finite, so the
 #: divergence check, not a non-finite state, ends such a run.
 TORQUE_SANITY_BOUND_NM = 1e6
-#: The default of how many control periods a command stays fresh (the dynamics node's
-#: ``command_timeout_periods``; in lockstep and in the centralized simulation: how many
-#: periods in a row the last accepted command stands in for refused ones).
+#: The default, in lockstep and in the centralized simulation, of how many periods in
+#: a row the last accepted command stands in for refused ones (``command_timeout_periods``).
 COMMAND_TIMEOUT_PERIODS = 10
+#: The default, in realtime, of how many control periods a command stays fresh: older,
+#: the robot brakes (with a loop beside the motors) or coasts. Tied to the period, so
+#: that a controller starved of CPU stops its robot within a few of its periods
+#: instead of letting it run on one old set point: 4 periods is the loop's
+#: first-order hold (2 periods) and 2 more of lateness (at 50 Hz, 80 ms; the longest
+#: gap between two law instants measured beside a busy process was 0.05 s,
+#: docs/real_robot.md).
+REALTIME_TIMEOUT_PERIODS = 4
+
+
+def timeout_periods(mode, periods=0):
+    """How many periods a command stays fresh in ``mode``: ``periods``, or with 0 the
+    mode's default (:data:`COMMAND_TIMEOUT_PERIODS` in lockstep,
+    :data:`REALTIME_TIMEOUT_PERIODS` in realtime)."""
+    if periods:
+        return periods
+    return REALTIME_TIMEOUT_PERIODS if mode == 'realtime' else COMMAND_TIMEOUT_PERIODS
 
 
 def torque_refusal(bound, tau_right, tau_left):

@@ -71,7 +71,7 @@ from formation_common.qos import (
 from formation_common.records import RecordError
 from formation_common.sources import Source
 from formation_loops.robot_loop import LoopState, RobotLoopError
-from formation_robot.command_guard import COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
+from formation_robot.command_guard import REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
 from formation_robot.loop_parameters import declare_robot_loop
 from formation_robot.robot_side import RobotSide
 from formation_robot.state_prediction import StatePredictor
@@ -110,7 +110,7 @@ class RobotSideNode(ProjectNode):
                   positive=True),
             Param('world_frame', codecs.WORLD_FRAME,
                   'frame_id odometry must carry; other odometry is refused'),
-            Param('command_timeout_periods', COMMAND_TIMEOUT_PERIODS,
+            Param('command_timeout_periods', REALTIME_TIMEOUT_PERIODS,
                   'a set point older than this many control periods makes the loop brake',
                   low=1, read_only=False),
             Param('state_timeout_s', 0.1, 'odometry older than this gives zero torque '

@@ -36,7 +36,7 @@ from formation_common.codecs import (
     planar_state, reference_from_msg)
 from formation_tools.qos_matching import message_class
 from formation_common import names
-from formation_trials.periods import PeriodLog, build_trace, divergence
+from formation_trials.periods import ROW_LAG_S, PeriodLog, build_trace, divergence
 from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_trials.outputs import trial_metrics, write_trial_outputs
@@ -210,6 +210,15 @@ def _heard_topic(scenario, rid):
     return scenario.robot_names.topic(rid, names.NEIGHBOUR_BROADCASTS)
 
 
+def _rows_until(log, rows, n_rows, heard_t, lag):
+    """Realtime: make rows of every period up to ``lag`` [s] before the trial time
+    ``heard_t`` (None: none); the number of rows then."""
+    while (heard_t is not None and rows < n_rows and heard_t >= rows * log.period + lag
+           and log.sample_row(rows)):
+        rows += 1
+    return rows
+
+
 def _nan_internals(t):
     record = dict.fromkeys(INTERNAL_FIELDS, math.nan)
     record.update(t=t, neighbours_heard=0.0)
@@ -241,8 +250,10 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
     are read on the trial's time from ``start`` (a :class:`TrialStart`, filled from the
     bag's ``/trial/start_time`` if it holds none; odometry before it is not filed).
 
-    Realtime rows are filed as the runner files them: the latest of everything at
-    every control period of receive time from the first reference on. In lockstep
+    Realtime rows are made as the runner makes them (:meth:`PeriodLog.sample_row`):
+    period k once a message received :data:`ROW_LAG_S` after its instant is read,
+    and the rest at the bag's end; the relay's deliveries are filed by the period of
+    their receive time. In lockstep
     the relay sends each robot one message per period, so a robot's n-th is period n.
     """
     log = PeriodLog(scenario)
@@ -253,9 +264,9 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
         if spec.id not in without_internals:
             by_topic[scenario.robot_names.topic(spec.id, names.INTERNALS)] = ('internals', spec.id)
         else:
-            log.latest['internals'][spec.id] = _nan_internals(0.0)
+            log.placeholder['law'][spec.id] = _nan_internals(0.0)
         if spec.id in without_loop:
-            log.latest['loop'][spec.id] = _nan_loop(0.0)
+            log.placeholder['loop'][spec.id] = _nan_loop(0.0)
         elif scenario.torque_loop.at_robot:
             by_topic[scenario.robot_names.topic(spec.id, names.LOOP_INTERNALS)] = ('loop', spec.id)
     for rid in relayed:
@@ -266,16 +277,14 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
                'loop': message_class(RECORD_TYPE),
                'start': message_class(names.TRIAL_START.type)}
     refused = {}
-    first = last = None
-    next_sample = None
+    first = last = heard_t = None
     rows = 0
     n_rows = scenario.n_periods + 1
     for topic, _, stamp, data in read_messages(path, set(by_topic)):
         kind, rid = by_topic[topic]
-        if mode == 'realtime' and next_sample is not None:
-            while stamp >= next_sample and rows < n_rows:
-                rows += log.sample_latest(rows)
-                next_sample += round(scenario.control_period_s * 1e9)
+        if mode == 'realtime':
+            heard_t = start.trial_time(stamp)
+            rows = _rows_until(log, rows, n_rows, heard_t, ROW_LAG_S)
         try:
             msg = deserialize_message(data, classes[kind])
         except Exception as err:  # noqa: BLE001 - rclpy raises whatever the C side reports
@@ -302,7 +311,12 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
                 if not log.before_start(record['t']):
                     log.add_loop_internals(rid, record)
             elif kind == 'heard':
-                k = relayed_count[rid] if mode == 'lockstep' else rows
+                if mode == 'lockstep':
+                    k = relayed_count[rid]
+                elif heard_t is None:
+                    continue
+                else:
+                    k = round(heard_t / scenario.control_period_s)
                 relayed_count[rid] += 1
                 heard.setdefault(k, {})[rid] = {shared.id for *_, shared in
                                                 broadcasts_from_msg(msg, len(scenario.robots))}
@@ -310,9 +324,11 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
                 log.add_reference(reference_from_msg(msg))
                 if first is None:
                     first = stamp
-                    next_sample = stamp
         except RecordError:
             refused[topic] = refused.get(topic, 0) + 1
+    if mode == 'realtime':
+        # The bag is whole: what was not heard by its end never will be.
+        rows = _rows_until(log, rows, n_rows, heard_t, 0.0)
     for topic, count in refused.items():
         notes.append(f'{topic}: {count} messages refused (bad layout or values)')
     span = (last - first) * 1e-9 if first is not None and last is not None else 0.0

@@ -12,6 +12,11 @@ The statuses, strongest first (the first that applies is the status):
   not start or be configured, a stalled lockstep exchange, a process that died
   while it ran. What it recorded is then not a result of the scenario, whatever it
   shows.
+- 4 (:data:`EXIT_STARVED`): realtime, the machine could not keep real time: a
+  controller ran the law below the rate bound, or a robot's physics fell behind the
+  wall clock (:mod:`formation_trials.realtime_watch`); the runner ended the trial
+  there. What it recorded is the machine's, not the law's, safe or not, so this
+  outranks an unsafe result (whose lines are said too).
 - 1 (:data:`EXIT_UNSAFE`): it ran, and the result is not a safe run of the law: a
   divergence, a collision in the metrics, a robot the collision monitor or the
   e-stop stopped, or a second publisher on a robot's command topic.
@@ -27,6 +32,7 @@ or domain that cannot be used; no trial runs then.
 from dataclasses import dataclass, field
 
 EXIT_OK, EXIT_UNSAFE, EXIT_SCENARIO, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_STARVED = 4
 
 
 @dataclass(frozen=True)
@@ -52,6 +58,8 @@ class TrialOutcome:
         ``{robot or 'e_stop': reason}`` of the safety stops heard.
     collisions : int
         Samples of the metrics in which two robots were closer than their radii.
+    starved : str or None
+        Realtime: why the trial could not keep real time.
     """
 
     interrupted: bool = False
@@ -62,6 +70,7 @@ class TrialOutcome:
     unsafe: str | None = None
     stops: dict = field(default_factory=dict)
     collisions: int = 0
+    starved: str | None = None
 
 
 def exit_status(outcome: TrialOutcome) -> int:
@@ -70,6 +79,8 @@ def exit_status(outcome: TrialOutcome) -> int:
         return EXIT_INTERRUPTED
     if outcome.failure is not None or outcome.died:
         return EXIT_FAILURE
+    if outcome.starved is not None:
+        return EXIT_STARVED
     if outcome.diverged or outcome.unsafe is not None or outcome.stops or outcome.collisions:
         return EXIT_UNSAFE
     return EXIT_FAILURE if outcome.unclean_stop else EXIT_OK
@@ -77,5 +88,5 @@ def exit_status(outcome: TrialOutcome) -> int:
 
 def finished(status: int) -> bool:
     """Whether a trial of ``status`` ran to its end (what ``provenance.json`` says as
-    ``finished``): all but a failure and an interruption."""
-    return status not in (EXIT_FAILURE, EXIT_INTERRUPTED)
+    ``finished``): all but a failure, a starved trial and an interruption."""
+    return status not in (EXIT_FAILURE, EXIT_STARVED, EXIT_INTERRUPTED)

@@ -46,6 +46,7 @@ from formation_common.trial_time import TrialStart, nanoseconds
 from formation_common.codecs import (
     WORLD_FRAME, internals_from_msg, loop_internals_from_msg, planar_state, reference_from_msg)
 from formation_trials.periods import PeriodLog
+from formation_trials.realtime_watch import RateBound, RealTimeWatch
 from formation_trials.trial_plan import expected_endpoints
 
 #: Realtime, how far past the trial's end the nodes' stamps may run (they publish
@@ -73,7 +74,7 @@ class TrialObserver(PeriodLog):
         The first second publisher seen on a robot's command topic.
     """
 
-    def __init__(self, node, scenario, say, mode='lockstep', plants='sim'):
+    def __init__(self, node, scenario, say, mode='lockstep', plants='sim', rate_bound=RateBound()):
         super().__init__(scenario, first_valid=mode == 'lockstep',
                          overrun_s=REALTIME_OVERRUN_S if mode == 'realtime' else 0.0)
         #: Messages handled so far, of every topic it follows.
@@ -103,8 +104,28 @@ class TrialObserver(PeriodLog):
                            EXCHANGE_QOS)
         quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self.take_reports,
                            DIAGNOSTICS_QOS)
+        #: Realtime: whether the trial keeps real time (None in lockstep).
+        self.watch = None
         if mode == 'realtime':
             quiet_subscription(node, Time, names.TRIAL_START.name, self._on_start, LATCHED_QOS)
+            robots = scenario.robot_names
+            plant = names.ROBOT_SIDE_NODE if plants == 'external' else names.SIM_NODE
+            self.watch = RealTimeWatch(
+                self.period, {rid: robots.node(rid, names.CONTROLLER_NODE) for rid in self.ids},
+                {rid: robots.node(rid, plant) for rid in self.ids}, rate_bound)
+
+    def trial_now(self):
+        """Realtime: the trial's time now [s] by the runner's clock (None before the
+        trial's start instant was heard)."""
+        return self._start.trial_time(self._node.get_clock().now().nanoseconds)
+
+    def timing(self, wall_s):
+        """The achieved rates (:meth:`PeriodLog.timing`), and realtime the lateness and
+        the rate bound's verdict (:meth:`RealTimeWatch.timing`)."""
+        out = super().timing(wall_s)
+        if self.watch is not None:
+            out.update(self.watch.timing())
+        return out
 
     def last_look(self):
         """Look at every topic's publishers once more (the trial is over)."""
@@ -151,6 +172,8 @@ class TrialObserver(PeriodLog):
         refused = self.add_odom(rid, t, tuple(state))
         if refused:
             self._refuse(topic, refused)
+        elif self.watch is not None:
+            self.watch.state(rid, t)
 
     def _on_internals(self, rid, msg):
         self.heard += 1
@@ -165,6 +188,8 @@ class TrialObserver(PeriodLog):
         refused = self.add_internals(rid, record)
         if refused:
             self._refuse(topic, refused)
+        elif self.watch is not None:
+            self.watch.law(rid, record['t'])
 
     def _on_loop(self, rid, msg):
         self.heard += 1

@@ -1,6 +1,6 @@
 """Files a trial leaves behind: ``samples.csv`` (:mod:`formation_lab.samples`),
-``metrics.json``, ``provenance.json`` and the plots. Nothing here imports rclpy or ROS
-message types.
+``metrics.json``, ``provenance.json`` and the plots, and the lines the runner says of
+its progress and its result. Nothing here imports rclpy or ROS message types.
 """
 
 import datetime
@@ -16,6 +16,7 @@ from pathlib import Path
 
 from formation_lab.metrics import compute_metrics
 from formation_lab.samples import write_samples_csv
+from formation_lab.simulation import progress_figures
 from formation_trials.plots import write_plots
 
 #: Where git is asked for the project commit: the checkout this module lives in.
@@ -139,12 +140,43 @@ def write_trial_outputs(trace, metrics, scenario_path, out_dir, *, command_line,
                         extra=None):
     """Write every output file of a trial to ``out_dir``: ``metrics`` (from
     :func:`trial_metrics`, computed first so that the exit status that goes into
-    ``extra`` can depend on them) to metrics.json, ``extra`` into provenance.json."""
+    ``extra`` can depend on them) to metrics.json, ``extra`` into provenance.json.
+    A trial that ended before its first sample (``trace`` None) has neither samples
+    nor plots."""
     out_dir.mkdir(parents=True, exist_ok=True)
     write_metrics_json(metrics, out_dir / 'metrics.json')
-    write_samples_csv(trace, out_dir / 'samples.csv')
+    if trace is not None:
+        write_samples_csv(trace, out_dir / 'samples.csv')
     shutil.copyfile(scenario_path, out_dir / 'scenario.yaml')
     write_provenance(out_dir / 'provenance.json', command_line=command_line, mode=mode,
                      extra=extra)
-    write_plots(trace, out_dir)
+    if trace is not None:
+        write_plots(trace, out_dir)
+
+
+def progress_line(log, k, wall):
+    """The runner's progress line at period ``k`` of a
+    :class:`~formation_trials.periods.PeriodLog`, ``wall`` [s] into the trial."""
+    ref = log.reference[k]
+    specs = log.scenario.robots
+    states = [log.odom[k][s.id] for s in specs]
+    clearance, error = progress_figures(
+        [st[0] for st in states], [st[1] for st in states],
+        [ref.x + s.offset[0] for s in specs], [ref.y + s.offset[1] for s in specs],
+        [s.safety_radius for s in specs])
+    t = k * log.period
+    return (f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
+            f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
+
+
+def summary_line(trace, metrics, wall):
+    """The runner's line of a trial's result (``metrics`` of ``trace``)."""
+    return (f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
+            f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
+            f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
+            f'{_fmt(metrics["convergence_time_s"], "s")}')
+
+
+def _fmt(value, unit):
+    return 'none' if value is None else f'{value:.3f} {unit}'
 

@@ -96,6 +96,11 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     loop = scenario.torque_loop
     for spec in scenario.robots:
         phys = spec.physical
+        others = [o for o in scenario.robots if o.id != spec.id]
+        # An empty list has no parameter type: a robot alone keeps the default [-1].
+        pairs = {'pairs.ids': [o.id for o in others],
+                 'pairs.a_m': [scenario.pair(spec.id, o.id).a for o in others],
+                 'pairs.b_m': [scenario.pair(spec.id, o.id).b for o in others]} if others else {}
         # With the torque loop at the robot, one loop step per physics substep.
         robot_loop = {'robot_loop.type': ROBOT_LOOP_NAME, **{
             f'robot_loop.{key}': value
@@ -109,12 +114,7 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
                 'half_axle_m': phys.b, 'thread_priority': 0, **robot_loop}
         else:
             out[robots.node(spec.id, names.SIM_NODE)] = sim_params(
-                scenario, spec, common, robot_loop)
-        others = [o for o in scenario.robots if o.id != spec.id]
-        # An empty list has no parameter type: a robot alone keeps the default [-1].
-        pairs = {'pairs.ids': [o.id for o in others],
-                 'pairs.a_m': [scenario.pair(spec.id, o.id).a for o in others],
-                 'pairs.b_m': [scenario.pair(spec.id, o.id).b for o in others]} if others else {}
+                scenario, spec, common, robot_loop, pairs)
         out[robots.node(spec.id, names.CONTROLLER_NODE)] = {
             **common, **odometry, 'robot_id': spec.id, 'offset_m': list(spec.offset),
             'wheel_radius_m': phys.r, 'half_axle_m': phys.b,
@@ -134,9 +134,10 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
     return out
 
 
-def sim_params(scenario, spec, common, robot_loop):
+def sim_params(scenario, spec, common, robot_loop, pairs=None):
     """The parameters of robot ``spec``'s dynamics node (``common``: every node's;
-    ``robot_loop``: the loop beside its motors, if any)."""
+    ``robot_loop``: the loop beside its motors, if any; ``pairs``: the controller's,
+    whose ids and a_ij its proximity stop takes)."""
     phys = spec.physical
     loop = scenario.torque_loop
     return {
@@ -150,6 +151,7 @@ def sim_params(scenario, spec, common, robot_loop):
         **{f'physical.{name}': getattr(phys, name)
            for name in ('r', 'b', 'a', 'mc', 'mw', 'Ic', 'Iw', 'Im', 'd11', 'd22')},
         **robot_loop,
+        **{key: value for key, value in (pairs or {}).items() if key != 'pairs.b_m'},
     }
 
 

@@ -7,6 +7,7 @@ Trace, so ``metrics.json`` means the same thing whichever way it was made.
 Nothing here imports rclpy or ROS message types.
 """
 
+import bisect
 import math
 from collections import defaultdict
 
@@ -16,6 +17,11 @@ from formation_common import names
 from formation_controller.baselines import is_baseline
 from formation_lab.simulation import absurd_speed, robot_lyapunov
 from formation_lab.trace import Trace
+
+#: Realtime: how long after its instant [s] a period is made a row (by the trial's
+#: time of the runner's clock, or of a bag's receive stamps), so that what was
+#: stamped for it has come (transport, a process a little short of CPU).
+ROW_LAG_S = 0.1
 
 
 class PeriodLog:
@@ -59,7 +65,11 @@ class PeriodLog:
         self.loop = defaultdict(dict)        # period -> {id: dict} (torque loop at the robot)
         self.reference = {}                  # period -> ReferenceSample
         self.at_robot = scenario.torque_loop.at_robot
-        self.latest = {'odom': {}, 'internals': {}, 'loop': {}, 'reference': None}
+        #: ``{'law' or 'loop': {robot: record}}``: what stands in for a robot none of
+        #: whose controller internals or loop internals can be had (a bag without them).
+        self.placeholder = {'law': {}, 'loop': {}}
+        # {kind: {robot id (None: the reference): sorted periods filed}}
+        self._filed = defaultdict(lambda: defaultdict(list))
         self.control_steps = defaultdict(int)
         self._law_t = {}
         self.neighbour_ages = []
@@ -102,7 +112,7 @@ class PeriodLog:
             k = self._k(t)
             refused = self._second(k, self.odom.get(k, {}).get(rid), state)
             if refused is None:
-                self.latest['odom'][rid] = state
+                self._file('state', rid, k)
                 self.odom[k][rid] = state
         return refused
 
@@ -114,7 +124,7 @@ class PeriodLog:
             previous = self.internals.get(k, {}).get(rid)
             refused = self._second(k, previous, record)
             if refused is None:
-                self.latest['internals'][rid] = record
+                self._file('law', rid, k)
                 self.internals[k][rid] = record
                 # Each law instant counts, not each period filed: an external plant's
                 # law instants jitter about the period grid, and two may fall in one.
@@ -133,7 +143,7 @@ class PeriodLog:
             k = self._k(record['t'])
             refused = self._second(k, self.loop.get(k, {}).get(rid), record)
             if refused is None:
-                self.latest['loop'][rid] = record
+                self._file('loop', rid, k)
                 self.loop[k][rid] = record
         return refused
 
@@ -144,7 +154,7 @@ class PeriodLog:
             k = self._k(ref.t)
             refused = self._second(k, self.reference.get(k), ref)
             if refused is None:
-                self.latest['reference'] = ref
+                self._file('reference', None, k)
                 self.reference[k] = ref
         return refused
 
@@ -177,17 +187,49 @@ class PeriodLog:
                     if r not in self.loop.get(k, {})]
         return out
 
-    def sample_latest(self, k):
-        """Realtime: file the latest of everything as row ``k``."""
-        lat = self.latest
-        if lat['reference'] is None or len(lat['odom']) < len(self.ids) or \
-                len(lat['internals']) < len(self.ids) or \
-                self.at_robot and len(lat['loop']) < len(self.ids):
+    def _file(self, kind, rid, k):
+        filed = self._filed[kind][rid]
+        if not filed or k > filed[-1]:
+            filed.append(k)
+        elif filed[bisect.bisect_left(filed, k)] != k:
+            bisect.insort(filed, k)
+
+    def _held(self, kind, rid, k):
+        """The period of the newest ``kind`` of robot ``rid`` filed at period ``k`` or
+        before it; if none is, the first filed (a stream that began after ``k``: its
+        first value stands for the instants before it); None if nothing is filed."""
+        filed = self._filed[kind][rid]
+        if not filed:
+            return None
+        i = bisect.bisect_right(filed, k)
+        return filed[i - 1] if i else filed[0]
+
+    def sample_row(self, k):
+        """Realtime: make period ``k`` a row. What was stamped for it is kept; a robot
+        (or the reference) not heard for it holds its newest value stamped before it,
+        as a sample-and-hold of each stream on the trial's time, so that a row never
+        pairs one robot's state of one instant with another's of a later one (the
+        rows of the latest values at each period of receive time did, by periods on
+        a busy machine). False (nothing filed) while something has no value yet."""
+        kinds = [('state', self.odom), ('law', self.internals)]
+        if self.at_robot:
+            kinds.append(('loop', self.loop))
+        held = {}
+        j = self._held('reference', None, k)
+        if j is None:
             return False
-        self.reference[k] = lat['reference']
-        self.odom[k] = dict(lat['odom'])
-        self.internals[k] = dict(lat['internals'])
-        self.loop[k] = dict(lat['loop'])
+        for kind, table in kinds:
+            for rid in self.ids:
+                i = self._held(kind, rid, k)
+                if i is not None:
+                    held[kind, rid] = table[i][rid]
+                elif rid in self.placeholder.get(kind, {}):
+                    held[kind, rid] = self.placeholder[kind][rid]
+                else:
+                    return False
+        self.reference.setdefault(k, self.reference[j])
+        for (kind, rid), value in held.items():
+            dict(kinds)[kind][k].setdefault(rid, value)
         return True
 
 

@@ -1,5 +1,6 @@
-"""The lockstep clock owner's stall report (its ERROR status on ``/diagnostics``), as
-the trial runner reads it: :func:`stall_report`, :class:`StallReport`."""
+"""What the trial runner reads of ``/diagnostics``: the lockstep clock owner's stall
+report (its ERROR status), :func:`stall_report`, :class:`StallReport`; and the robots'
+own proximity stops (:func:`own_stops`)."""
 
 import dataclasses
 import re
@@ -47,3 +48,15 @@ def stall_report(msg):
             report = StallReport(status.message, tuple(fqn for fqn in silent.split(',') if fqn),
                                  values.get(names.STALL_BEHIND_KEY, ''))
     return report
+
+
+def own_stops(msg):
+    """``{robot namespace: reason}`` of the robot sides in the DiagnosticArray ``msg``
+    whose own proximity stop has engaged (:data:`names.PROXIMITY_STOP_KEY`)."""
+    out = {}
+    for status in msg.status:
+        for value in status.values:
+            if value.key == names.PROXIMITY_STOP_KEY and value.value != names.PROXIMITY_NEVER:
+                robot = status.name.strip('/').rpartition('/')[0] or status.name
+                out[robot] = f'its own proximity stop: {value.value[:300]}'
+    return out

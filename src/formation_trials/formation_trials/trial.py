@@ -49,8 +49,9 @@ from formation_common import names
 from formation_tools.lifecycle_client import TransitionFailed, change_states
 from formation_trials.params import plants_refusal, write_params_file
 from formation_trials.run_dirs import MARKER
-from formation_trials.stalls import stall_report
-from formation_trials.periods import build_trace, divergence
+from formation_trials.stalls import own_stops, stall_report
+from formation_trials.periods import ROW_LAG_S, build_trace, divergence
+from formation_trials.realtime_watch import RateBound
 from formation_trials.processes import ToolProcess, activation_groups, dump_stacks, \
     enclave_path, stop_processes, tail, trial_nodes
 from formation_trials.markers import write_markers_params
@@ -59,8 +60,8 @@ from formation_trials.trial_plan import expected_endpoints, realization_warning
 from formation_trials.recorder import STOP_S, report_bag, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
-from formation_trials.outputs import trial_metrics, write_provenance, write_trial_outputs
-from formation_lab.simulation import progress_figures
+from formation_trials.outputs import progress_line, summary_line, trial_metrics, \
+    write_provenance, write_trial_outputs
 from formation_safety.stops import MonitorSettings
 from formation_common.codecs import stops_of_state
 from formation_common.executor import init_with_stop_flag, make_executor
@@ -123,18 +124,21 @@ class TrialRunner:
         The project's dynamics nodes, or plants started elsewhere, each driven by a
         ``robot_side`` node it starts (:mod:`formation_robot.node`), waiting up to
         :data:`PLANT_WAIT_S` for each robot's ``odom`` and effort subscriber.
+    rate_bound : formation_trials.realtime_watch.RateBound
+        Realtime: below it the trial could not keep real time, and ends (exit 4).
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
                  network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
                  remote_robots=(), enclave_prefix=None, record=True, markers=False,
-                 collision_monitor=None, plants='sim'):
+                 collision_monitor=None, plants='sim', rate_bound=RateBound()):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
         refused = plants_refusal(self.scenario, mode, plants, processes, remote_robots)
         if refused:
             raise ScenarioError(refused)
         self.plants = plants
+        self.rate_bound = rate_bound
         self.out_dir = Path(out_dir)
         self.mode = mode
         self.relay = {'delay_s': 0.0, 'loss_probability': 0.0, 'seed': 0, **(relay or {})}
@@ -278,7 +282,8 @@ class TrialRunner:
         try:
             for proc in self.nodes:
                 proc.start(params_file, env, log_dir, self.enclave_prefix)
-            observer = TrialObserver(node, self.scenario, self._say, self.mode, self.plants)
+            observer = TrialObserver(node, self.scenario, self._say, self.mode, self.plants,
+                                     self.rate_bound)
             quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self._on_diagnostics,
                                DIAGNOSTICS_QOS)
             quiet_subscription(node, MonitorState, names.MONITOR_STATE.name, self._on_stops,
@@ -310,18 +315,20 @@ class TrialRunner:
             self._node = node
         # Whatever ended the trial, what was recorded up to there is written.
         trace = metrics = None
+        timing = {} if observer is None else {'timing': observer.timing(wall)}
         if self._rows > 0:
             trace = build_trace(observer, self._rows, diverged)
-            metrics = trial_metrics(trace, {'timing': observer.timing(wall)})
+            metrics = trial_metrics(trace, timing)
         status = exit_status(TrialOutcome(
             interrupted=interrupted, failure=failure, died=tuple(self.died),
             unclean_stop=unclean_stop, diverged=diverged,
             unsafe=None if observer is None else observer.unsafe, stops=dict(self.stops),
-            collisions=metrics['collisions'] if metrics else 0))
+            collisions=metrics['collisions'] if metrics else 0,
+            starved=observer.watch.starved if observer and observer.watch else None))
         if self.stops:
             self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
-        if metrics is not None:
-            self._write_outputs(trace, metrics, command_line, wall, status, observer)
+        if observer is not None:
+            self._write_outputs(trace, metrics or timing, command_line, wall, status, observer)
         return status
 
     def close(self):
@@ -334,6 +341,8 @@ class TrialRunner:
         rclpy.try_shutdown()
 
     def _write_outputs(self, trace, metrics, command_line, wall, status, observer):
+        """Every output; before the first row (``trace`` None) ``metrics.json`` holds
+        the timing only, and ``provenance.json`` says why."""
         write_trial_outputs(
             trace, metrics, self.scenario_path, self.out_dir,
             command_line=command_line or ['trial'], mode=self.mode,
@@ -345,10 +354,10 @@ class TrialRunner:
                    'runner_refused': dict(sorted(observer.refused.items())),
                    'second_publishers': observer.second_publishers,
                    'safety_stops': self.stops})
-        self._say(f'{trace.t[-1]:.1f} s of trial in {wall:.1f} s wall; min clearance '
-                  f'{_fmt(metrics["min_clearance_m"], "m")}, final position error '
-                  f'{_fmt(metrics["final_position_error_m"], "m")}, convergence time '
-                  f'{_fmt(metrics["convergence_time_s"], "s")}')
+        if trace is None:
+            self._say(f'ended before its first sample; timing in {self.out_dir / "metrics.json"}')
+            return
+        self._say(summary_line(trace, metrics, wall))
         self._say(f'metrics, samples and plots in {self.out_dir}')
         if self.record:
             report_bag(self.out_dir / 'bag', self._say)
@@ -415,6 +424,10 @@ class TrialRunner:
         report = stall_report(msg)
         if report is not None:
             self._stall = report
+        for key, reason in own_stops(msg).items():
+            if key not in self.stops:
+                self.stops[key] = reason
+                self._say(f'STOP {key}: {reason}')
 
     def _on_stops(self, msg):
         for key, reason in stops_of_state(msg).items():
@@ -430,7 +443,6 @@ class TrialRunner:
         printed = -1
         last_progress = time.monotonic()
         start = time.monotonic()
-        next_sample = start
         while self._rows < n_rows and observer.unsafe is None:
             rows = self._rows
             self._spin_ready(observer)
@@ -455,16 +467,19 @@ class TrialRunner:
                                        f'{self.stall_timeout_s + 20.0:g} s, and no word from '
                                        f'/{names.CLOCK_NODE}')
             else:
-                now = time.monotonic()
-                observer.now_s = now - self._activating
-                while now >= next_sample and rows < n_rows:
-                    if observer.sample_latest(rows):
-                        rows += 1
-                    next_sample += sc.control_period_s
+                observer.now_s = time.monotonic() - self._activating
+                now = observer.trial_now()
+                while (now is not None and rows < n_rows
+                       and now >= rows * sc.control_period_s + ROW_LAG_S and observer.sample_row(rows)):
+                    rows += 1
+                if now is not None and observer.watch.check(now):
+                    self._say(f'STARVED: {observer.watch.starved}')
+                    self._rows = rows
+                    return None
             shown = (rows - 1) // every * every
             if self.progress and rows and shown > printed:
                 printed = shown
-                self._progress(observer, shown, time.monotonic() - start)
+                self._say(progress_line(observer, shown, time.monotonic() - start))
             self._rows = rows
             diverged = divergence(observer, rows - 1, limits) if rows else None
             if diverged:
@@ -482,19 +497,3 @@ class TrialRunner:
             self._executor.spin_once(timeout_sec=0.0)
             if observer.heard == before:
                 return
-
-    def _progress(self, observer, k, wall):
-        ref = observer.reference[k]
-        specs = self.scenario.robots
-        states = [observer.odom[k][s.id] for s in specs]
-        clearance, error = progress_figures(
-            [st[0] for st in states], [st[1] for st in states],
-            [ref.x + s.offset[0] for s in specs], [ref.y + s.offset[1] for s in specs],
-            [s.safety_radius for s in specs])
-        t = k * self.scenario.control_period_s
-        self._say(f't = {t:7.1f} s   min clearance {clearance:7.3f} m   max tracking error '
-                  f'{error:7.3f} m   ({t / max(wall, 1e-9):.2f} trial s per wall s)')
-
-
-def _fmt(value, unit):
-    return 'none' if value is None else f'{value:.3f} {unit}'

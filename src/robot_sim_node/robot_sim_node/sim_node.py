@@ -8,8 +8,9 @@ the node's activation (its physics time), and the header of its odometry and
 joint_states carries that instant on the node's ROS clock. A tick that comes late (a process starved of CPU misses
 timer ticks) integrates every period that is due by then, publishing each, so the
 robot's physics keeps up with the wall clock as a real robot's does. A command older than
-``command_timeout_periods`` periods (default 10: 200 ms at 50 Hz, wide of the
-100+ ms scheduling hiccups seen on 2 cores) is dropped for zero torque (the robot coasts
+``command_timeout_periods`` periods (default in realtime
+:data:`formation_robot.command_guard.REALTIME_TIMEOUT_PERIODS`, 4: 80 ms at 50 Hz, so
+a controller starved of CPU stops its robot) is dropped for zero torque (the robot coasts
 down under its damping), with one log line when that starts and one when fresh
 commands return. A command that names the wheels wrongly or carries a non-finite
 torque is refused with a log line and never reaches the physics (lockstep waits
@@ -93,16 +94,23 @@ from formation_common.records import RecordError
 from formation_loops.robot_loop import RobotLoopError
 from formation_common.sources import Source
 from robot_sim_node import wheel_speed_loop
+from formation_robot.proximity import PROXIMITY_SOURCE
 from formation_robot.command_guard import (
-    COMMAND_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound)
+    COMMAND_TIMEOUT_PERIODS, REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound,
+    timeout_periods)
 from robot_sim_node.odometry_noise import OdometryNoise
 from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, substeps_for
-from formation_robot.loop_parameters import declare_robot_loop
+from formation_robot.loop_parameters import declare_robot_loop, proximity_parameters, \
+    proximity_stop
 from formation_robot.robot_side import RobotSide
 from robot_sim_node.urdf import robot_urdf
 
 #: What the simulated robot takes (its ``input`` parameter).
 INPUTS = ('wheel_torque', 'velocity')
+#: Realtime: a tick that finds the physics this far behind the wall clock [s] says so
+#: (once per episode; the largest lag is on /diagnostics): the process is short of
+#: CPU, and what it integrates late is the machine's, not the law's.
+LAG_WARNING_S = 0.2
 
 PHYSICAL = (('r', 'wheel radius [m]', True), ('b', 'half the wheel separation [m]', True),
             ('a', 'axle midpoint P0 to centre of mass [m]', False),
@@ -120,6 +128,8 @@ class RobotSimNode(ProjectNode):
     def __init__(self, **kwargs):
         super().__init__(names.SIM_NODE, **kwargs)
         self._timer = None
+        self._lag_s = 0.0
+        self._worst_lag_s = 0.0
 
     def parameters(self):
         return [
@@ -132,11 +142,18 @@ class RobotSimNode(ProjectNode):
                   'beyond it is refused and the last accepted one applied', low=0.0,
                   positive=True),
             Param('integration_step_s', 0.001, 'largest RK4 substep [s]', low=0.0, positive=True),
-            Param('command_timeout_periods', COMMAND_TIMEOUT_PERIODS,
+            Param('command_timeout_periods', 0,
                   'realtime: a command older than this many periods gives zero torque '
                   '(with a robot loop: the loop brakes); lockstep: the most periods the last '
-                  'accepted command stands in for refused ones', low=1,
-                  read_only=False),
+                  'accepted command stands in for refused ones; 0: the mode\'s default '
+                  f'({REALTIME_TIMEOUT_PERIODS} realtime, {COMMAND_TIMEOUT_PERIODS} lockstep)',
+                  low=0, read_only=False),
+            Param('proximity_stop', True,
+                  "realtime: the robot's own proximity stop on the neighbour states it hears "
+                  '(formation_robot.proximity); never in lockstep'),
+            Param('pairs.ids', [-1], 'ids of the robots this one may meet (the proximity stop)'),
+            Param('pairs.a_m', [0.0], 'a_ij for each of pairs.ids [m]', low=0.0),
+            *proximity_parameters(),
             Param('robot_loop.type', '',
                   "loop beside the motors, by its entry-point name; '' = held wheel torques "
                   'from cmd_wheel_torque'),
@@ -212,6 +229,13 @@ class RobotSimNode(ProjectNode):
                            command_qos)
             # Its set points and internals are records, on the trial's time.
             self.follow_trial_start()
+        self._proximity = None
+        if self.mode == 'realtime' and p['proximity_stop']:
+            self._proximity = proximity_stop(p)
+            if self._loop_internals is None:
+                self.follow_trial_start()
+            self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_neighbours,
+                           input_qos(self.mode, 'newest'))
         # The command reaches the motors: from its controller alone.
         self._command_fqn = self.resolve_topic_name(self._command_topic)
         self.sources.add(self._command_topic, Source(
@@ -219,8 +243,8 @@ class RobotSimNode(ProjectNode):
         if self.mode == 'lockstep':
             self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS, sole=True)
         self._id = p['robot_id']
-        self.side = RobotSide(self.mode, self.period, self._bound, p['command_timeout_periods'],
-                              self._loop)
+        self.side = RobotSide(self.mode, self.period, self._bound,
+                              timeout_periods(self.mode, p['command_timeout_periods']), self._loop)
         for topic, qos in ((names.SAFETY_STOP.name, input_qos(self.mode, 'stop')),
                            (names.E_STOP.name, E_STOP_LISTEN_QOS)):
             # A stop is heeded in every state: it must hold when the node is activated.
@@ -258,11 +282,14 @@ class RobotSimNode(ProjectNode):
                   ('stopped by', ', '.join(sorted(side.stopped_by)) or 'none')]
         if self.mode == 'realtime':
             values.append(('coasting (command stale)', str(side.coasting)))
+            values.append(('largest physics lag [s]', f'{self._worst_lag_s:.3f}'))
+            if self._proximity is not None:
+                values.append((names.PROXIMITY_STOP_KEY, self._proximity.last or names.PROXIMITY_NEVER))
         return values
 
     def parameters_changed(self, values):
         if 'command_timeout_periods' in values:
-            self.side.timeout_periods = values['command_timeout_periods']
+            self.side.timeout_periods = timeout_periods(self.mode, values['command_timeout_periods'])
 
     def _on_clock(self, msg):
         if not self._started and self._is_active():
@@ -297,6 +324,28 @@ class RobotSimNode(ProjectNode):
                                              f'{names.TRIAL_START.name} yet: the loop brakes')
             return
         self._take(t, values, at)
+
+    def _on_neighbours(self, msg):
+        try:
+            records = codecs.states_from_msg(msg, len(self._proximity.a_m) + 1)
+        except RecordError as err:
+            self.reject(names.NEIGHBOUR_STATES.name, str(err))
+            return
+        for t, rid, state in records:
+            self._proximity.hear(t, rid, state.x, state.y, state.v)
+
+    def _check_proximity(self):
+        """Realtime: the proximity stop on the robot's state now, each change said."""
+        now = self._trial_time(self.side.k)
+        if now is None:
+            return
+        st = self._plant.state
+        engaged, line = self._proximity.check(now, st.x, st.y, self._plant.v)
+        if line is not None:
+            self._say('error' if engaged else 'warning', line)
+        said = self.side.stop(PROXIMITY_SOURCE, engaged)
+        if said is not None:
+            self._say(*said)
 
     def _on_stop(self, topic, msg):
         """A stop (True) or its release (False) on ``topic``; each change said once."""
@@ -338,11 +387,23 @@ class RobotSimNode(ProjectNode):
         if not self._is_active():
             return
         due = (self.get_clock().now().nanoseconds - self._start_ns) // self._period_ns
+        self._note_lag((due - self.side.k - 1) * self.period)
         drive, said = self.side.drive(self._now())
         if said is not None:
             self._say(*said)
         while self.side.k < due and self._advance(drive):
             pass
+        if self._proximity is not None:
+            self._check_proximity()
+
+    def _note_lag(self, lag):
+        """Realtime: the physics is ``lag`` [s] behind the wall clock at a tick."""
+        if lag > LAG_WARNING_S and self._lag_s <= LAG_WARNING_S:
+            self.get_logger().warning(
+                f'robot {self._id}: physics {lag:.3f} s behind the wall clock (this process is '
+                'short of CPU): it integrates the periods due under the command it has')
+        self._lag_s = lag
+        self._worst_lag_s = max(self._worst_lag_s, lag)
 
     def _advance(self, drive):
         """One period of physics under ``drive``; False if the physics stopped."""

@@ -28,7 +28,9 @@ Exit status: 0 for a clean trial; 1 for a collision, a divergence or a robot sto
 by the collision monitor or the e-stop; 2 for a scenario that cannot be run, an
 output directory that may not be written or a domain that may not be used; 3 when a
 node could not start or be configured, a process died, or the lockstep exchange
-stalled; 130 when interrupted.
+stalled; 4 when, realtime, the machine could not keep real time (a controller below
+``--rate-bound`` of its rate, or a robot's physics behind the wall clock, over
+``--rate-window-s``: :mod:`formation_trials.realtime_watch`); 130 when interrupted.
 """
 
 import argparse
@@ -44,6 +46,7 @@ from formation_trials.domains import DomainError, check_domain
 from formation_trials.processes import by_hand
 from formation_trials.run_dirs import RunDirError, add_run_dir_arguments, prepare_run_dir
 from formation_trials.exit_status import EXIT_OK, EXIT_SCENARIO
+from formation_trials.realtime_watch import RateBound
 from formation_trials.trial import TrialRunner
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, MonitorSettings
 
@@ -134,7 +137,19 @@ def main(argv=None):
                         default=DEFAULT_ODOM_TIMEOUT_S,
                         help='the monitor stops a robot whose odometry has not come for this '
                              f'long (default {DEFAULT_ODOM_TIMEOUT_S:g} s)')
+    parser.add_argument('--rate-bound', type=_number(0.0, True), default=RateBound.fraction,
+                        help='realtime: end the trial (exit 4) once a controller runs the law '
+                             'below this fraction of its rate, or a robot\'s physics falls '
+                             'behind the wall clock by more than (1 - it) of the window '
+                             f'(default {RateBound.fraction:g})')
+    parser.add_argument('--rate-window-s', type=_number(0.0, True), default=RateBound.window_s,
+                        help='realtime: over how long the rate bound is judged '
+                             f'(default {RateBound.window_s:g} s)')
     args = parser.parse_args(argv)
+    try:
+        rate_bound = RateBound(args.rate_bound, args.rate_window_s)
+    except ValueError as err:
+        parser.error(str(err))
     monitor = args.realtime if args.collision_monitor is None else args.collision_monitor
     try:
         domain_id = None if args.domain_id is None else check_domain(args.domain_id)
@@ -151,7 +166,8 @@ def main(argv=None):
                              enclave_prefix=args.enclave_prefix, record=not args.no_bag,
                              markers=args.markers, plants=args.plants,
                              collision_monitor=monitor and MonitorSettings(
-                                 args.monitor_clearance_m, args.monitor_timeout_s))
+                                 args.monitor_clearance_m, args.monitor_timeout_s),
+                             rate_bound=rate_bound)
     except (ScenarioError, RunDirError, DomainError) as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO

@@ -1,0 +1,169 @@
+"""Whether a realtime trial keeps real time: :class:`RealTimeWatch`.
+
+A realtime trial is the law's only while every node keeps its period. Starved of CPU
+(a busy machine, the whole trial on one core), a controller runs the law at a
+fraction of its rate, the physics falls behind the wall clock, and what the trial
+records is then the machine's, not the law's: at 2-3 Hz the paper's gains diverged
+(measured 2026-12-22, issue 24). The watch follows, from what the runner hears:
+
+- each robot's law instants (the ``t`` of its controller's internals): its control
+  rate over the last ``window_s`` of trial time, and its longest gap;
+- each robot's odometry: how far its newest state was behind the runner's clock
+  when the runner looked (reported, not judged: it holds the runner's own lateness
+  too; 0.27 s was seen beside three busy processes while every controller ran at
+  50 Hz).
+
+A trial is starved once a controller's rate over a window (``window_s``, ending
+:data:`TRANSPORT_SLACK_S` ago) has stayed below ``fraction`` of its nominal rate for
+``window_s``, at every look: a dip of the first second (sparse5 beside a busy
+process once ran 39 Hz of 50 over its first second, then 49) is not starvation, a
+machine that cannot keep up is. A physics
+that falls behind is caught there too: the controller runs on its robot's
+odometry, one state at a time, and skips the states that come in a burst. Trial
+times are wall-clock times here (realtime), and the rate counts what was stamped,
+not when it was heard, so a late runner does not make a controller late.
+
+Nothing here imports rclpy.
+"""
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+#: How long a message may take from its stamp to the runner and still count in its
+#: window [s]; what is later than this is late.
+TRANSPORT_SLACK_S = 0.1
+
+
+@dataclass(frozen=True)
+class RateBound:
+    """The real-time bound: starved below ``fraction`` of the nominal rate over a
+    window of ``window_s`` [s] (the runner's ``--rate-bound`` and
+    ``--rate-window``)."""
+
+    fraction: float = 0.8
+    window_s: float = 1.0
+
+    def __post_init__(self):
+        if not (isinstance(self.fraction, (int, float)) and 0.0 < self.fraction <= 1.0):
+            raise ValueError(f'the rate bound must be a fraction in (0, 1], got {self.fraction!r}')
+        if not (isinstance(self.window_s, (int, float)) and math.isfinite(self.window_s)
+                and self.window_s > 0.0):
+            raise ValueError(f'the rate window must be a duration > 0 s, got {self.window_s!r}')
+
+
+class RealTimeWatch:
+    """The timing of one realtime trial; see the module docstring.
+
+    Parameters
+    ----------
+    period : float
+        The control period [s].
+    controllers : dict
+        ``{robot id: name}`` of the node that runs each robot's law, for the report.
+    plants : dict
+        ``{robot id: name}`` of the node that publishes each robot's odometry.
+    bound : RateBound
+
+    Attributes
+    ----------
+    starved : str or None
+        The line that said the trial could not keep real time (set once).
+    """
+
+    def __init__(self, period, controllers, plants, bound=RateBound()):
+        self.period = period
+        self.bound = bound
+        self.controllers = dict(controllers)
+        self.plants = dict(plants)
+        self.starved = None
+        self._instants = {rid: deque() for rid in self.controllers}
+        self._first = {}
+        self._last = {}
+        self._gap = dict.fromkeys(self.controllers, 0.0)
+        self._newest = {}
+        self._lag = dict.fromkeys(self.plants, 0.0)
+        self._lowest_rate = {}
+        self._below_since = {}
+
+    def law(self, rid, t):
+        """Robot ``rid``'s controller ran the law at trial time ``t`` [s]."""
+        last = self._last.get(rid)
+        if last is not None and t <= last:
+            return
+        if last is not None:
+            self._gap[rid] = max(self._gap[rid], t - last)
+        else:
+            self._first[rid] = t
+        self._last[rid] = t
+        self._instants[rid].append(t)
+
+    def state(self, rid, t):
+        """Robot ``rid``'s physics published its state of trial time ``t`` [s]."""
+        if t > self._newest.get(rid, -math.inf):
+            self._newest[rid] = t
+
+    def check(self, now):
+        """Look at the trial at trial time ``now`` [s]; the line saying it could not
+        keep real time the first time it could not (then kept in :attr:`starved`),
+        else None."""
+        if self.starved is not None:
+            return None
+        window = self.bound.window_s
+        end = now - TRANSPORT_SLACK_S
+        for rid, name in self.controllers.items():
+            first = self._first.get(rid)
+            if first is None or end - window < first:
+                continue
+            instants = self._instants[rid]
+            while instants and instants[0] <= end - window:
+                instants.popleft()
+            rate = sum(1 for t in instants if t <= end) / window
+            self._lowest_rate[rid] = min(self._lowest_rate.get(rid, math.inf), rate)
+            nominal = 1.0 / self.period
+            if rate >= self.bound.fraction * nominal:
+                self._below_since.pop(rid, None)
+                continue
+            since = self._below_since.setdefault(rid, end)
+            if end - since >= window:
+                return self._starve(
+                    f'{name} ran the law at {rate:.1f} Hz of its {nominal:g} Hz '
+                    f'({100.0 * rate / nominal:.0f} %) over the {window:g} s to t = {end:.2f} s, '
+                    f'below the bound since t = {since:.2f} s (its longest gap so far '
+                    f'{self._gap[rid]:.3f} s)')
+        for rid in self.plants:
+            if rid in self._newest:
+                self._lag[rid] = max(self._lag[rid], now - self._newest[rid])
+        return None
+
+    def _starve(self, what):
+        self.starved = (f'could not keep real time: {what}; the results are not the '
+                        f'law\'s (bound: {100.0 * self.bound.fraction:.0f} % of the nominal '
+                        f'rate over {self.bound.window_s:g} s)')
+        return self.starved
+
+    def lateness(self):
+        """``{node: seconds}``: how late each controller was at worst: its longest gap
+        between two law instants beyond one period."""
+        return {name: max(0.0, self._gap[rid] - self.period)
+                for rid, name in self.controllers.items()}
+
+    def odometry_lag(self):
+        """``{node: seconds}``: the largest lag of each plant's newest state behind the
+        runner's clock when it looked (the runner's own lateness included)."""
+        return {name: self._lag[rid] for rid, name in self.plants.items()}
+
+    def timing(self):
+        """What ``metrics.json`` keeps of it under ``timing``."""
+        late = self.lateness()
+        worst = max(late, key=late.get) if late else None
+        return {
+            'lateness_s': late,
+            'worst_lateness': ({'node': worst, 'seconds': late[worst]} if worst is not None
+                               else None),
+            'odometry_lag_s': self.odometry_lag(),
+            'lowest_control_rate_hz': {self.controllers[rid]: rate
+                                       for rid, rate in self._lowest_rate.items()},
+            'rate_bound': {'fraction': self.bound.fraction, 'window_s': self.bound.window_s},
+            'starved': self.starved,
+        }
