@@ -17,6 +17,16 @@ trial). Per run: collision, divergence, minimum clearance, final position error;
 per row, how many runs were safe.
 
     ./scripts/bench live [--runs 10] [--seconds 40] [--only swap4|sparse5]
+
+``--starved`` measures instead what a machine short of CPU does to the shipped
+realization (issue 24): swap4 and sparse5, torque loop at the robot with
+prediction, the collision monitor and the robots' own stops on, each ``--runs``
+times quiet, beside 1 and 3 busy processes, and with the whole trial pinned to
+core 0 beside 2 (``taskset -c 0``). Per run: exit status, achieved control rates,
+worst lateness, collision samples, stops, and the runner's "could not keep real
+time" line; per condition, a line of the table.
+
+    ./scripts/bench live --starved [--runs 3] [--seconds 12]
 """
 
 import argparse
@@ -75,13 +85,86 @@ def live_run(scenario, out, busy):
     return json.loads(metrics_file.read_text()), last
 
 
+#: (label, busy processes, pinned to core 0)
+STARVED_CONDITIONS = (('quiet', 0, False), ('1 busy', 1, False), ('3 busy', 3, False),
+                      ('core 0, 2 busy', 2, True))
+
+
+def starved_run(scenario, out, busy, pinned):
+    """One realtime trial with ``busy`` busy processes beside it (all on core 0 when
+    ``pinned``); ``(exit status, metrics or None, provenance or None, starved line)``."""
+    pin = ['taskset', '-c', '0'] if pinned else []
+    neighbours = [subprocess.Popen([*pin, *BUSY]) for _ in range(busy)]
+    try:
+        done = subprocess.run([*pin, sys.executable, '-m', 'formation_trials.programs.run',
+                               str(scenario), '--out', str(out), '--realtime', '--quiet',
+                               '--no-bag'], capture_output=True, text=True, check=False)
+    finally:
+        for neighbour in neighbours:
+            neighbour.send_signal(signal.SIGKILL)
+            neighbour.wait()
+    said = next((line for line in done.stderr.splitlines() if 'could not keep real time' in line),
+                None)
+    read = [json.loads(path.read_text()) if path.exists() else None
+            for path in (out / 'metrics.json', out / 'provenance.json')]
+    return done.returncode, *read, said
+
+
+def starved_table(args, tmp):
+    """The --starved measurement; prints a line per run and the table."""
+    table = []
+    for case, name in (('swap4', 'swap4_realtime'), ('sparse5', 'sparse5_circle')):
+        if args.only not in (None, case):
+            continue
+        scenario = scenario_file(tmp / case, name, args.seconds, ROBOT_LOOP)
+        for label, busy, pinned in STARVED_CONDITIONS:
+            print(f'{case}, {label} ({args.runs} runs of {args.seconds:g} s):', flush=True)
+            runs = []
+            for run in range(args.runs):
+                status, metrics, provenance, said = starved_run(
+                    scenario, tmp / f'{case}-{label}-{run}'.replace(' ', '_'), busy, pinned)
+                timing = (metrics or {}).get('timing', {})
+                rates = list(timing.get('control_rate_hz', {}).values()) or [0.0]
+                worst = timing.get('worst_lateness') or {}
+                stops = sorted((provenance or {}).get('safety_stops', {}))
+                collisions = (metrics or {}).get('collisions', 0)
+                runs.append((status, collisions, min(rates)))
+                print(f'  run {run + 1}: exit {status}, collisions {collisions}, rate '
+                      f'{min(rates):.1f}-{max(rates):.1f} Hz, worst lateness '
+                      f'{worst.get("seconds", 0.0):.3f} s ({worst.get("node", "-")}), stops '
+                      f'{", ".join(stops) or "none"}' + (f'\n    {said}' if said else ''),
+                      flush=True)
+            table.append((case, label, runs))
+    print(f'\nstarved live, 50 Hz, torque loop at the robot + prediction, {args.seconds:g} s per run:')
+    print(f'  {"case":<8} {"condition":<16} {"exit 0":>6} {"exit 4":>6} {"exit 1":>6} '
+          f'{"other":>5} {"collided":>8} {"lowest rate":>11}')
+    for case, label, runs in table:
+        count = {code: sum(status == code for status, _, _ in runs) for code in (0, 4, 1)}
+        other = len(runs) - sum(count.values())
+        collided = sum(collisions > 0 for _, collisions, _ in runs)
+        lowest = min(rate for _, _, rate in runs)
+        print(f'  {case:<8} {label:<16} {count[0]:>6} {count[4]:>6} {count[1]:>6} {other:>5} '
+              f'{collided:>8} {lowest:>8.1f} Hz')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--runs', type=int, default=10, help='trials per row (default 10)')
-    parser.add_argument('--seconds', type=float, default=40.0,
-                        help='trial time of each run [s] (default 40)')
+    parser.add_argument('--runs', type=int, default=None,
+                        help='trials per row (default 10; --starved: 3)')
+    parser.add_argument('--seconds', type=float, default=None,
+                        help='trial time of each run [s] (default 40; --starved: 12)')
     parser.add_argument('--only', choices=('swap4', 'sparse5'), help='one case only')
+    parser.add_argument('--starved', action='store_true',
+                        help='the starved-machine table instead (see the module docstring)')
     args = parser.parse_args()
+    if args.starved:
+        args.runs = args.runs or 3
+        args.seconds = args.seconds or 12.0
+        with tempfile.TemporaryDirectory() as tmp:
+            starved_table(args, Path(tmp))
+        return
+    args.runs = args.runs or 10
+    args.seconds = args.seconds or 40.0
     rows = [row for row in ROWS if args.only in (None, row[0])]
     summary = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -90,3 +90,17 @@ def test_provenance_outside_a_git_checkout(tmp_path, monkeypatch):
     monkeypatch.setattr(outputs, '_SOURCE_DIR', tmp_path)
     record = write_provenance(tmp_path / 'provenance.json', command_line='run', mode='test')
     assert record['commit'] is None and record['dirty'] is None
+
+
+def test_a_trial_that_ended_before_its_first_row_still_writes_its_timing(tmp_path):
+    """A realtime trial starved before its first row: metrics.json holds the timing,
+    provenance.json the status; there are no samples and no plots."""
+    scenario = tmp_path / 'scenario.yaml'
+    scenario.write_text('name: x\n')
+    timing = {'timing': {'starved': 'could not keep real time: ...', 'worst_lateness': None}}
+    outputs.write_trial_outputs(None, timing, scenario, tmp_path / 'out', command_line=['trial'],
+                                mode='realtime', extra={'exit_status': 4})
+    out = tmp_path / 'out'
+    assert json.loads((out / 'metrics.json').read_text()) == timing
+    assert json.loads((out / 'provenance.json').read_text())['exit_status'] == 4
+    assert not (out / 'samples.csv').exists() and not list(out.glob('*.png'))

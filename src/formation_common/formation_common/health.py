@@ -1,4 +1,6 @@
-"""What a node's 1 Hz status says about its inputs: rates and ages per topic.
+"""What a node's 1 Hz status says about its inputs (rates and ages per topic,
+:class:`InputHealth`) and about its own periodic work (the rate it achieves and how
+late it ran at worst, :class:`PeriodLateness`).
 
 The layout is diagnostic_updater's (one ``DiagnosticStatus`` per node, its values
 ``key: value`` strings); this module only counts, so it imports neither rclpy nor
@@ -6,6 +8,9 @@ message types. Times are seconds of a monotonic clock the caller passes in.
 """
 
 from dataclasses import dataclass, field
+
+#: How a status key of :class:`PeriodLateness` ends (the runner reads it).
+LATENESS_KEY = 'largest lateness [s]'
 
 
 @dataclass
@@ -55,3 +60,51 @@ class InputHealth:
     def clear(self):
         """Forget every topic (the node was cleaned up)."""
         self._inputs.clear()
+
+
+@dataclass
+class PeriodLateness:
+    """How a node's periodic work keeps its period: each run against the one before.
+
+    Parameters
+    ----------
+    period_s : float
+        The nominal period [s].
+    what : str
+        What runs each period, for the status keys (``law``, ``physics tick`` ...).
+
+    Attributes
+    ----------
+    worst_s : float
+        The longest time between two runs beyond one period [s].
+    """
+
+    period_s: float
+    what: str
+    worst_s: float = 0.0
+    _last_s: float | None = None
+    _count: int = 0
+    _window_s: float | None = None
+
+    def ran(self, now_s):
+        """The work ran at ``now_s`` [s, monotonic]."""
+        if self._last_s is not None:
+            self.worst_s = max(self.worst_s, now_s - self._last_s - self.period_s)
+        if self._window_s is None:
+            self._window_s = now_s
+        self._last_s = now_s
+        self._count += 1
+
+    def report(self, now_s):
+        """``[(key, value), ...]``: the achieved rate [Hz] since the last report (none
+        before the first run), the nominal one and the largest lateness; starts a new
+        window."""
+        nominal = 1.0 / self.period_s
+        values = [(f'{self.what} rate [Hz]', 'not run yet' if self._window_s is None else
+                   f'{self._count / max(now_s - self._window_s, 1e-9):.1f}'),
+                  (f'{self.what} nominal rate [Hz]', f'{nominal:g}'),
+                  (f'{self.what} {LATENESS_KEY}', f'{self.worst_s:.3f}')]
+        if self._window_s is not None:
+            self._window_s = now_s
+            self._count = 0
+        return values

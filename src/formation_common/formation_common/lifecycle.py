@@ -113,6 +113,9 @@ class ProjectNode(LifecycleNode):
         #: Configured: the entities the node had before configure (the rest is the trial's).
         self._owned = None
         self._health = InputHealth(time.monotonic())
+        #: A node with periodic work measures it here (:class:`PeriodLateness`), and
+        #: its status says the achieved rate and the largest lateness.
+        self.lateness = None
         # Each input's subscription QoS, and the publishers found incompatible (gids).
         self._inputs = {}
         self._incompatible = set()
@@ -369,7 +372,10 @@ class ProjectNode(LifecycleNode):
                 'in order, and the stranger\'s may be among them')
 
     def _status_tick(self):
-        self._rates = self._health.report(time.monotonic())
+        now = time.monotonic()
+        self._rates = self._health.report(now)
+        if self.lateness is not None:
+            self._rates += self.lateness.report(now)
         self._look_for_incompatible_publishers()
         self._publish_diagnostics()
 

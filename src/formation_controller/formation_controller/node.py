@@ -97,6 +97,7 @@ from rclpy.clock import Clock, ClockType
 
 from formation_common import codecs, names
 from formation_common.executor import run_node
+from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import (
     ODOMETRY_TOPIC, Param, ParameterError, declare, odometry_topic)
@@ -269,6 +270,7 @@ class FormationControllerNode(ProjectNode):
 
     def activate(self):
         if self.mode == 'realtime':
+            self.lateness = PeriodLateness(self.period, 'law')
             # Own states drive the law; this checks, on the steady clock, that they
             # still come.
             self._watchdog = self.create_timer(
@@ -395,6 +397,8 @@ class FormationControllerNode(ProjectNode):
             else:
                 self._output.stop_without_state(item.stamp)
         elif isinstance(item, Internals):
+            if self.lateness is not None:
+                self.lateness.ran(time.monotonic())
             self._pub_internals.publish(codecs.internals_msg(
                 item.t, item.local, item.out, item.theta_hat_used, item.lyapunov_share,
                 item.neighbour_age, item.remembered))

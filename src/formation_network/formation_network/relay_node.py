@@ -29,6 +29,7 @@ rounds ahead.
 
 import math
 import sys
+import time
 from collections import defaultdict, deque
 
 from nav_msgs.msg import Odometry
@@ -37,6 +38,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common import names
 from formation_common.records import RecordError, pack_records, record_fields, unpack_records
 from formation_common.executor import run_node
+from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import (
     NAMESPACE_FORMAT, ODOMETRY_TOPIC, Param, ParameterError, declare, odometry_topic, robot_names)
@@ -123,6 +125,7 @@ class RangeRelayNode(ProjectNode):
 
     def activate(self):
         if self.mode == 'realtime':
+            self.lateness = PeriodLateness(self.period, 'relay')
             self._timer = self.create_timer(self.period, self._send_latest)
 
     def deactivate(self):
@@ -224,6 +227,7 @@ class RangeRelayNode(ProjectNode):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _send_latest(self):
+        self.lateness.ran(time.monotonic())
         positions = {rid: queue[-1][1][2:4] for rid, queue in self._history[STATES].items() if queue}
         if len(positions) < len(self._ids):
             return

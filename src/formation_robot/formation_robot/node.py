@@ -24,12 +24,18 @@ robot's ros2_control, or another simulator serving the same interface):
   (:class:`formation_robot.robot_side.RobotSide`): set points in order and within
   the loop's bounds, fresh for ``command_timeout_periods`` control periods, the stop
   gate (``safety_stop``, ``/e_stop``) and the brake for good once a second publisher
-  is seen on its set-point topic or on its own motor topic.
+  is seen on its set-point topic or on its own motor topic;
+- the robot's own proximity stop (``proximity_stop``, :mod:`formation_robot.proximity`):
+  once a control period, on the robot's newest odometry and the neighbour states the
+  range relay passes it (``radio/neighbour_states``), it brakes while a neighbour is
+  inside ``a_ij`` (``pairs.a_m``) plus a margin grown by the speeds and the age of
+  what it heard, whatever the law commands.
 
 Inputs: ``odom`` (nav_msgs/Odometry in ``world_frame``, from the robot's driver,
 taken best effort with a queue of one so that any publisher matches and only the
 newest state is used), ``robot_loop/command`` (the controller's set points),
-``safety_stop``, ``/e_stop`` and ``/trial/start_time``. It republishes the first
+``safety_stop``, ``/e_stop``, ``/trial/start_time`` and ``radio/neighbour_states``.
+It republishes the first
 odometry due each control period on ``formation/odom`` (reliable, as a dynamics
 node's ``odom``) for the nodes that run the formation (the controller, the range
 relay, the runner): a driver's 200 Hz, taken by each of them, would cost the
@@ -63,6 +69,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 
 from formation_common import codecs, names
 from formation_common.executor import run_node
+from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.period_grid import PeriodGrid
@@ -72,7 +79,9 @@ from formation_common.records import RecordError
 from formation_common.sources import Source
 from formation_loops.robot_loop import LoopState, RobotLoopError
 from formation_robot.command_guard import REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
-from formation_robot.loop_parameters import declare_robot_loop
+from formation_robot.loop_parameters import declare_robot_loop, proximity_parameters, \
+    proximity_stop
+from formation_robot.proximity import hold as hold_proximity
 from formation_robot.robot_side import RobotSide
 from formation_robot.state_prediction import StatePredictor
 from formation_robot.wheel_output import OUTPUTS, WheelOutput, at_rest
@@ -126,6 +135,12 @@ class RobotSideNode(ProjectNode):
                   "ros2_control's controller manager asks for its loop (0: the normal "
                   'scheduler; refused by the system: a warning, and it runs as it is)',
                   low=0, high=99),
+            Param('proximity_stop', True,
+                  "the robot's own proximity stop on the neighbour states it hears "
+                  '(formation_robot.proximity)'),
+            Param('pairs.ids', [-1], 'ids of the robots this one may meet (the proximity stop)'),
+            Param('pairs.a_m', [0.0], 'a_ij for each of pairs.ids [m]', low=0.0),
+            *proximity_parameters(),
             Param('state_prediction', True,
                   'carry the odometry forward by its age plus half a motor period '
                   '(formation_robot.state_prediction); off for a noisy odometry'),
@@ -157,8 +172,13 @@ class RobotSideNode(ProjectNode):
         if p['thread_priority']:
             self._ask_realtime(p['thread_priority'])
         self._grid = PeriodGrid(self._motor_period)
+        self.lateness = PeriodLateness(self._motor_period, 'loop step')
         self._predictor = StatePredictor(self._r, self._b) if p['state_prediction'] else None
         self.follow_trial_start()
+        self._proximity = proximity_stop(p) if p['proximity_stop'] else None
+        if self._proximity is not None:
+            self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_neighbours,
+                           input_qos(self.mode, 'newest'))
         self._motor_topic = p['effort_topic'] if p['output'] == 'effort' else p['velocity_topic']
         # Not a lifecycle publisher: deactivated, the node still brakes the robot to rest.
         self._motor = self.create_publisher(
@@ -245,6 +265,8 @@ class RobotSideNode(ProjectNode):
                 ('loop diverged', side.diverged or 'no'),
                 ('stopped by', ', '.join(sorted(side.stopped_by)) or 'none'),
                 ('set point stale', str(side.coasting)),
+                *([(names.PROXIMITY_STOP_KEY, self._proximity.last or names.PROXIMITY_NEVER)]
+                  if self._proximity is not None else []),
                 ('settling', str(self._settle_until is not None))]
 
     def parameters_changed(self, values):
@@ -274,8 +296,25 @@ class RobotSideNode(ProjectNode):
         if (self.active and self._settle_until is None
                 and self._grid.due(stamp)):
             self._step()
-        if self._formation_odom.is_activated and self._formation_grid.due(stamp):
-            self._formation_odom.publish(msg)
+        if self._formation_grid.due(stamp):
+            if self._formation_odom.is_activated:
+                self._formation_odom.publish(msg)
+            if self._proximity is not None and self.trial_start.known:
+                self._check_proximity()
+
+    def _on_neighbours(self, msg):
+        try:
+            self._proximity.hear_states(
+                codecs.states_from_msg(msg, len(self._proximity.a_m) + 1))
+        except RecordError as err:
+            self.reject(names.NEIGHBOUR_STATES.name, str(err))
+
+    def _check_proximity(self):
+        """Once a control period: the proximity stop on the robot's newest state."""
+        now = self.trial_start.trial_time(self.get_clock().now().nanoseconds)
+        st = self._state
+        for said in hold_proximity(self._proximity, self.side, now, st.x, st.y, st.v):
+            self._say(*said)
 
     def _on_command(self, msg):
         try:
@@ -316,6 +355,7 @@ class RobotSideNode(ProjectNode):
 
     def _step(self):
         """One loop step on the newest state, written at once."""
+        self.lateness.ran(time.monotonic())
         now_ns = self.get_clock().now().nanoseconds
         drive, said = self.side.drive(now_ns * 1e-9)
         if said is not None:

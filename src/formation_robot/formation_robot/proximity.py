@@ -80,6 +80,11 @@ class ProximityStop:
         if held is None or t >= held[0]:
             self._heard[rid] = (t, x, y, v)
 
+    def hear_states(self, records):
+        """Take relayed ``[(t, id, state)]`` (``state`` with ``x``, ``y``, ``v``)."""
+        for t, rid, state in records:
+            self.hear(t, rid, state.x, state.y, state.v)
+
     def check(self, now, x, y, v):
         """At trial time ``now`` [s], with the robot at ``(x, y)`` at speed ``v``:
         ``(engaged, line)``, ``line`` saying why it engaged or that it released when
@@ -108,3 +113,15 @@ class ProximityStop:
             self.engaged = None
             return False, 'proximity stop released: every neighbour is clear'
         return True, None
+
+
+def hold(proximity, side, now, x, y, v):
+    """Check ``proximity`` at trial time ``now`` on the robot at ``(x, y)``, speed
+    ``v``, and hold or release it in the stop gate of ``side`` (a
+    :class:`~formation_robot.robot_side.RobotSide`); the ``(level, line)`` to say."""
+    engaged, line = proximity.check(now, x, y, v)
+    said = [] if line is None else [('error' if engaged else 'warning', line)]
+    gate = side.stop(PROXIMITY_SOURCE, engaged)
+    if gate is not None:
+        said.append(gate)
+    return said

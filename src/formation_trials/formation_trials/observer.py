@@ -28,6 +28,7 @@ once per topic and counted, and ``samples.csv`` and ``metrics.json`` hold only w
 was taken. Each record is decoded with a bound on its size (one record).
 """
 
+import math
 from collections import Counter
 
 from builtin_interfaces.msg import Time
@@ -36,6 +37,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
+from formation_common.health import LATENESS_KEY
 from formation_common.lifecycle import quiet_subscription
 from formation_common.source_guard import SourceGuard
 from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS
@@ -79,6 +81,8 @@ class TrialObserver(PeriodLog):
                          overrun_s=REALTIME_OVERRUN_S if mode == 'realtime' else 0.0)
         #: Messages handled so far, of every topic it follows.
         self.heard = 0
+        #: ``{node: {what: seconds}}``: the largest lateness each node said of itself.
+        self.node_lateness = {}
         self._say = say
         self.refused = Counter()
         self.second_publishers = {}
@@ -115,9 +119,11 @@ class TrialObserver(PeriodLog):
                 {rid: robots.node(rid, plant) for rid in self.ids}, rate_bound)
 
     def trial_now(self):
-        """Realtime: the trial's time now [s] by the runner's clock (None before the
-        trial's start instant was heard)."""
-        return self._start.trial_time(self._node.get_clock().now().nanoseconds)
+        """Realtime: the trial's time now [s] by the runner's clock; before the
+        trial's start instant was heard, :attr:`now_s` (the time since the runner
+        began to activate the nodes, which is ahead of it)."""
+        now = self._start.trial_time(self._node.get_clock().now().nanoseconds)
+        return self.now_s if now is None else now
 
     def timing(self, wall_s):
         """The achieved rates (:meth:`PeriodLog.timing`), and realtime the lateness and
@@ -125,6 +131,7 @@ class TrialObserver(PeriodLog):
         out = super().timing(wall_s)
         if self.watch is not None:
             out.update(self.watch.timing())
+            out['node_lateness_s'] = dict(sorted(self.node_lateness.items()))
         return out
 
     def last_look(self):
@@ -137,9 +144,22 @@ class TrialObserver(PeriodLog):
         less than a second of wall time may come and go between two of its looks)."""
         for status in msg.status:
             for value in status.values:
+                if value.key.endswith(LATENESS_KEY):
+                    self._node_lateness(status.name, value)
+                    continue
                 found = reported(value.key, value.value)
                 if found is not None and found.topic not in self.second_publishers:
                     self._second_publisher(found)
+
+    def _node_lateness(self, fqn, value):
+        """A node's own largest lateness on its status (:class:`PeriodLateness`)."""
+        try:
+            seconds = float(value.value)
+        except ValueError:
+            return
+        if math.isfinite(seconds):
+            what = value.key[:-len(LATENESS_KEY)].strip()
+            self.node_lateness.setdefault(fqn[:200], {})[what[:40]] = seconds
 
     def _second_publisher(self, found):
         self.second_publishers[found.topic] = list(found.strangers)

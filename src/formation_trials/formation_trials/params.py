@@ -111,7 +111,8 @@ def node_params(scenario, mode='lockstep', relay=None, stall_timeout_s=None, mon
             # SCHED_FIFO they took the CPU the relay and the controllers needed.
             out[robots.node(spec.id, names.ROBOT_SIDE_NODE)] = {
                 **common, 'robot_id': spec.id, 'wheel_radius_m': phys.r,
-                'half_axle_m': phys.b, 'thread_priority': 0, **robot_loop}
+                'half_axle_m': phys.b, 'thread_priority': 0, **robot_loop,
+                **{key: value for key, value in pairs.items() if key != 'pairs.b_m'}}
         else:
             out[robots.node(spec.id, names.SIM_NODE)] = sim_params(
                 scenario, spec, common, robot_loop, pairs)

@@ -469,10 +469,10 @@ class TrialRunner:
             else:
                 observer.now_s = time.monotonic() - self._activating
                 now = observer.trial_now()
-                while (now is not None and rows < n_rows
+                while (rows < n_rows
                        and now >= rows * sc.control_period_s + ROW_LAG_S and observer.sample_row(rows)):
                     rows += 1
-                if now is not None and observer.watch.check(now):
+                if observer.watch.check(now):
                     self._say(f'STARVED: {observer.watch.starved}')
                     self._rows = rows
                     return None

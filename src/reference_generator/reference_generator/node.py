@@ -18,6 +18,7 @@ resumes from a pause, shifted. In lockstep the instant is 0, the start of ``/clo
 
 import math
 import sys
+import time
 
 from builtin_interfaces.msg import Time
 from rclpy.time import Time as RosTime
@@ -27,6 +28,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common.codecs import reference_to_msg
 from formation_common import names
 from formation_common.executor import run_node
+from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.qos import EXCHANGE_QOS, LATCHED_QOS
@@ -93,6 +95,7 @@ class ReferenceGeneratorNode(ProjectNode):
                 self.get_logger().info(
                     f'resumed at t = {(now - self._start_ns) * 1e-9:.3f} s after a pause of '
                     f'{(now - self._paused_ns) * 1e-9:.3f} s')
+            self.lateness = PeriodLateness(self._publish_period, 'reference')
             self._timers = [self.create_timer(self._publish_period, self._on_timer),
                             self.create_timer(START_REPEAT_S, self._publish_start)]
         else:
@@ -135,6 +138,7 @@ class ReferenceGeneratorNode(ProjectNode):
         self._pub.publish(reference_to_msg(self._trajectory.sample(k * self.period)))
 
     def _on_timer(self):
+        self.lateness.ran(time.monotonic())
         t = (self.get_clock().now().nanoseconds - self._start_ns) * 1e-9
         self._pub.publish(reference_to_msg(self._trajectory.sample(t)))
 

@@ -56,6 +56,13 @@ state, logged like the coasting above. Two take that place:
   through the trial's start instant; before it has heard one, set points are refused
   and the loop brakes. The loop's internals are records on the trial's time too.
 
+Realtime, the robot's own proximity stop (``proximity_stop``, default on;
+:mod:`formation_robot.proximity`) is checked every tick on the physics' state and
+the neighbour states the relay passes it (``radio/neighbour_states``): it holds the
+stop gate below while a neighbour is inside ``a_ij`` (``pairs.a_m``) plus a margin
+grown by the speeds and the age of what it heard; a tick that finds the physics
+more than :data:`LAG_WARNING_S` behind the wall clock says so.
+
 A stop outranks every command: while True holds on the robot's ``safety_stop`` (the
 collision monitor's, :mod:`formation_safety.node`) or on ``/e_stop`` (anybody's),
 each period is integrated under zero torque (with a loop beside the motors: the
@@ -78,6 +85,7 @@ physics (:mod:`robot_sim_node.physics`).
 """
 
 import sys
+import time
 
 from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
@@ -87,6 +95,7 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 
 from formation_common import codecs, names
 from formation_common.executor import run_node
+from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
 from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, input_qos
@@ -94,7 +103,7 @@ from formation_common.records import RecordError
 from formation_loops.robot_loop import RobotLoopError
 from formation_common.sources import Source
 from robot_sim_node import wheel_speed_loop
-from formation_robot.proximity import PROXIMITY_SOURCE
+from formation_robot.proximity import hold as hold_proximity
 from formation_robot.command_guard import (
     COMMAND_TIMEOUT_PERIODS, REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound,
     timeout_periods)
@@ -266,6 +275,7 @@ class RobotSimNode(ProjectNode):
             # stopped at (its time does not count the pause).
             self._start_ns = self.get_clock().now().nanoseconds - self.side.k * self._period_ns
             self._publish_state()
+            self.lateness = PeriodLateness(self.period, 'physics tick')
             self._timer = self.create_timer(self.period, self._tick)
 
     def deactivate(self):
@@ -327,25 +337,18 @@ class RobotSimNode(ProjectNode):
 
     def _on_neighbours(self, msg):
         try:
-            records = codecs.states_from_msg(msg, len(self._proximity.a_m) + 1)
+            self._proximity.hear_states(
+                codecs.states_from_msg(msg, len(self._proximity.a_m) + 1))
         except RecordError as err:
             self.reject(names.NEIGHBOUR_STATES.name, str(err))
-            return
-        for t, rid, state in records:
-            self._proximity.hear(t, rid, state.x, state.y, state.v)
 
     def _check_proximity(self):
         """Realtime: the proximity stop on the robot's state now, each change said."""
         now = self._trial_time(self.side.k)
-        if now is None:
-            return
-        st = self._plant.state
-        engaged, line = self._proximity.check(now, st.x, st.y, self._plant.v)
-        if line is not None:
-            self._say('error' if engaged else 'warning', line)
-        said = self.side.stop(PROXIMITY_SOURCE, engaged)
-        if said is not None:
-            self._say(*said)
+        if now is not None:
+            for said in hold_proximity(self._proximity, self.side, now, self._plant.state.x,
+                                       self._plant.state.y, self._plant.v):
+                self._say(*said)
 
     def _on_stop(self, topic, msg):
         """A stop (True) or its release (False) on ``topic``; each change said once."""
@@ -386,6 +389,7 @@ class RobotSimNode(ProjectNode):
         """Realtime: every period due by now, under the command the robot has."""
         if not self._is_active():
             return
+        self.lateness.ran(time.monotonic())
         due = (self.get_clock().now().nanoseconds - self._start_ns) // self._period_ns
         self._note_lag((due - self.side.k - 1) * self.period)
         drive, said = self.side.drive(self._now())
