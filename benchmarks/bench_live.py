@@ -126,7 +126,8 @@ def starved_table(args, tmp):
                 timing = (metrics or {}).get('timing', {})
                 rates = list(timing.get('control_rate_hz', {}).values()) or [0.0]
                 worst = timing.get('worst_lateness') or {}
-                stops = sorted((provenance or {}).get('safety_stops', {}))
+                stops = [f'{key} ({why})' for key, why in
+                         sorted((provenance or {}).get('safety_stops', {}).items())]
                 collisions = (metrics or {}).get('collisions', 0)
                 runs.append((status, collisions, min(rates)))
                 print(f'  run {run + 1}: exit {status}, collisions {collisions}, rate '

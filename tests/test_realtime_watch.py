@@ -2,7 +2,7 @@
 
 import pytest
 
-from formation_trials.realtime_watch import TRANSPORT_SLACK_S, RateBound, RealTimeWatch
+from formation_trials.realtime_watch import RateBound, RealTimeWatch
 
 PERIOD = 0.02
 
@@ -46,7 +46,7 @@ def test_a_controller_below_the_bound_for_a_window_is_named_with_its_rate():
     assert 'not the law' in said and 'Hz of its 50 Hz' in said
     # The rate over the last second falls below the bound (40 Hz) once more than
     # 0.4 s of it ran at 25 Hz, and stays below for a second more.
-    assert 4.4 <= when <= 4.4 + TRANSPORT_SLACK_S + 2 * PERIOD
+    assert 4.4 <= when <= 4.4 + 2 * PERIOD
     assert w.timing()['starved'] == said
     assert w.timing()['worst_lateness']['node'] == '/robot_2/formation_controller'
     assert w.timing()['worst_lateness']['seconds'] == pytest.approx(PERIOD, abs=1e-6)
@@ -78,6 +78,21 @@ def test_a_dip_shorter_than_the_window_is_not_starvation():
     assert w.timing()['lowest_control_rate_hz']['/robot_1/formation_controller'] < 40.0
 
 
+def test_a_controller_that_does_not_run_the_law_is_not_judged_while_silent():
+    """Dead (the runner reports it) or braking while the reference is paused (the
+    trial's time pauses with it): its windows are on its own instants' time."""
+    w = watch()
+    run(w, 3.0, lambda rid, t: 50.0)
+    # Robot 2 silent while the runner's time goes on; robot 1 at its rate.
+    for k in range(1, 150):
+        w.law(1, 3.0 + k * PERIOD)
+        assert w.check(3.0 + k * PERIOD) is None
+    # Robot 2 goes on after a pause of its trial time: contiguous instants.
+    for k in range(1, 100):
+        w.law(2, 3.0 + k * PERIOD)
+    assert w.check(6.0) is None
+
+
 def test_no_verdict_before_a_whole_window_was_run():
     w = watch()
     w.law(1, 0.0)
@@ -89,3 +104,11 @@ def test_no_verdict_before_a_whole_window_was_run():
 def test_a_bound_that_means_nothing_is_refused(fraction, window):
     with pytest.raises(ValueError, match='rate'):
         RateBound(fraction, window)
+
+
+def test_no_trial_ends_clean_below_the_bound():
+    w = watch()
+    assert w.whole_trial({1: 49.0, 2: 41.0}) is None
+    said = w.whole_trial({1: 49.0, 2: 39.0})
+    assert 'could not keep real time' in said and '/robot_2/formation_controller' in said
+    assert 'over the whole trial' in said and w.starved == said

@@ -134,6 +134,20 @@ class TrialObserver(PeriodLog):
             out['node_lateness_s'] = dict(sorted(self.node_lateness.items()))
         return out
 
+    def starved(self, wall_s, ran, dead=()):
+        """Realtime: why the trial could not keep real time (what the watch said while
+        it ran; else, if it ``ran`` (not failed, not interrupted), the whole trial's
+        control rates over ``wall_s`` against the bound, said here, but for the
+        controllers named in ``dead``, whose process died), or None."""
+        if self.watch is None:
+            return None
+        line = None if not ran else self.watch.whole_trial(
+            {rid: self.control_steps[rid] / max(wall_s, 1e-9) for rid in self.ids
+             if self.watch.controllers[rid] not in dead})
+        if line is not None:
+            self._say(f'STARVED: {line}')
+        return self.watch.starved
+
     def last_look(self):
         """Look at every topic's publishers once more (the trial is over)."""
         self._sources.check(final=True)

@@ -7,21 +7,26 @@ records is then the machine's, not the law's: at 2-3 Hz the paper's gains diverg
 (measured 2026-12-22, issue 24). The watch follows, from what the runner hears:
 
 - each robot's law instants (the ``t`` of its controller's internals): its control
-  rate over the last ``window_s`` of trial time, and its longest gap;
+  rate over the ``window_s`` of its own trial time up to each instant, and its
+  longest gap;
 - each robot's odometry: how far its newest state was behind the runner's clock
   when the runner looked (reported, not judged: it holds the runner's own lateness
   too; 0.27 s was seen beside three busy processes while every controller ran at
   50 Hz).
 
-A trial is starved once a controller's rate over a window (``window_s``, ending
-:data:`TRANSPORT_SLACK_S` ago) has stayed below ``fraction`` of its nominal rate for
-``window_s``, at every look: a dip of the first second (sparse5 beside a busy
-process once ran 39 Hz of 50 over its first second, then 49) is not starvation, a
-machine that cannot keep up is. A physics
-that falls behind is caught there too: the controller runs on its robot's
-odometry, one state at a time, and skips the states that come in a burst. Trial
-times are wall-clock times here (realtime), and the rate counts what was stamped,
-not when it was heard, so a late runner does not make a controller late.
+A trial is starved once a controller's rate over a window (``window_s`` of its law
+instants' own time, up to each one) has stayed below ``fraction`` of its nominal
+rate for ``window_s``: a dip of the first second (sparse5 beside a busy process
+once ran 39 Hz of 50 over its first second, then 49) is not starvation, a machine
+that cannot keep up is. The law instants are stamped on the wall clock (realtime),
+so a late runner does not make a controller late; and the windows are on the law's
+own time, so a controller that does not run the law (dead, which the runner
+reports, or braking while its reference is paused: the trial's time pauses with
+it) is not judged while it does not. A physics that falls behind is caught there
+too: the controller runs on its robot's odometry, one state at a time, and skips
+the states that come in a burst. At the end, :meth:`RealTimeWatch.whole_trial`
+holds each controller's rate over the whole trial to the bound, so that no trial
+ends clean below it.
 
 Nothing here imports rclpy.
 """
@@ -29,11 +34,6 @@ Nothing here imports rclpy.
 import math
 from collections import deque
 from dataclasses import dataclass
-
-#: How long a message may take from its stamp to the runner and still count in its
-#: window [s]; what is later than this is late.
-TRANSPORT_SLACK_S = 0.1
-
 
 @dataclass(frozen=True)
 class RateBound:
@@ -85,9 +85,11 @@ class RealTimeWatch:
         self._lag = dict.fromkeys(self.plants, 0.0)
         self._lowest_rate = {}
         self._below_since = {}
+        self._told = False
 
     def law(self, rid, t):
-        """Robot ``rid``'s controller ran the law at trial time ``t`` [s]."""
+        """Robot ``rid``'s controller ran the law at trial time ``t`` [s]; its rate
+        over the window that ends there is judged at once (:meth:`check` says it)."""
         last = self._last.get(rid)
         if last is not None and t <= last:
             return
@@ -96,7 +98,25 @@ class RealTimeWatch:
         else:
             self._first[rid] = t
         self._last[rid] = t
-        self._instants[rid].append(t)
+        instants = self._instants[rid]
+        instants.append(t)
+        window = self.bound.window_s
+        while instants[0] <= t - window:
+            instants.popleft()
+        if self.starved is not None or t - window < self._first[rid]:
+            return
+        rate = len(instants) / window
+        self._lowest_rate[rid] = min(self._lowest_rate.get(rid, math.inf), rate)
+        nominal = 1.0 / self.period
+        if rate >= self.bound.fraction * nominal:
+            self._below_since.pop(rid, None)
+            return
+        since = self._below_since.setdefault(rid, t)
+        if t - since >= window:
+            self._starve(f'{self.controllers[rid]} ran the law at {rate:.1f} Hz of its '
+                         f'{nominal:g} Hz ({100.0 * rate / nominal:.0f} %) over the {window:g} s '
+                         f'to t = {t:.2f} s, below the bound since t = {since:.2f} s (its longest '
+                         f'gap so far {self._gap[rid]:.3f} s)')
 
     def state(self, rid, t):
         """Robot ``rid``'s physics published its state of trial time ``t`` [s]."""
@@ -104,36 +124,31 @@ class RealTimeWatch:
             self._newest[rid] = t
 
     def check(self, now):
-        """Look at the trial at trial time ``now`` [s]; the line saying it could not
-        keep real time the first time it could not (then kept in :attr:`starved`),
-        else None."""
-        if self.starved is not None:
-            return None
-        window = self.bound.window_s
-        end = now - TRANSPORT_SLACK_S
-        for rid, name in self.controllers.items():
-            first = self._first.get(rid)
-            if first is None or end - window < first:
-                continue
-            instants = self._instants[rid]
-            while instants and instants[0] <= end - window:
-                instants.popleft()
-            rate = sum(1 for t in instants if t <= end) / window
-            self._lowest_rate[rid] = min(self._lowest_rate.get(rid, math.inf), rate)
-            nominal = 1.0 / self.period
-            if rate >= self.bound.fraction * nominal:
-                self._below_since.pop(rid, None)
-                continue
-            since = self._below_since.setdefault(rid, end)
-            if end - since >= window:
-                return self._starve(
-                    f'{name} ran the law at {rate:.1f} Hz of its {nominal:g} Hz '
-                    f'({100.0 * rate / nominal:.0f} %) over the {window:g} s to t = {end:.2f} s, '
-                    f'below the bound since t = {since:.2f} s (its longest gap so far '
-                    f'{self._gap[rid]:.3f} s)')
+        """Look at the trial at the runner's trial time ``now`` [s] (the odometry's
+        lag); the line saying it could not keep real time the first time after it
+        could not, else None."""
         for rid in self.plants:
             if rid in self._newest:
                 self._lag[rid] = max(self._lag[rid], now - self._newest[rid])
+        if self.starved is None or self._told:
+            return None
+        self._told = True
+        return self.starved
+
+    def whole_trial(self, rates):
+        """At the trial's end: ``rates`` (``{robot id: Hz}``, each controller's law
+        instants over the trial's wall time, as ``metrics.json`` has them; a robot
+        whose controller died is left out by the caller) against the bound, so that no
+        trial ends clean below it; the line if one is below (then kept in
+        :attr:`starved`), else None."""
+        if self.starved is not None:
+            return None
+        nominal = 1.0 / self.period
+        for rid, rate in rates.items():
+            name = self.controllers[rid]
+            if rate < self.bound.fraction * nominal:
+                return self._starve(f'{name} ran the law at {rate:.1f} Hz of its {nominal:g} Hz '
+                                    f'({100.0 * rate / nominal:.0f} %) over the whole trial')
         return None
 
     def _starve(self, what):

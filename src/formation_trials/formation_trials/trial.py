@@ -124,8 +124,7 @@ class TrialRunner:
         The project's dynamics nodes, or plants started elsewhere, each driven by a
         ``robot_side`` node it starts (:mod:`formation_robot.node`), waiting up to
         :data:`PLANT_WAIT_S` for each robot's ``odom`` and effort subscriber.
-    rate_bound : formation_trials.realtime_watch.RateBound
-        Realtime: below it the trial could not keep real time, and ends (exit 4).
+    rate_bound : formation_trials.realtime_watch.RateBound (realtime: below it, exit 4)
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
@@ -315,6 +314,8 @@ class TrialRunner:
             self._node = node
         # Whatever ended the trial, what was recorded up to there is written.
         trace = metrics = None
+        dead = [fqn for proc in self.nodes if proc.label in self.died for _, fqn in proc.hosted]
+        starved = observer and observer.starved(wall, failure is None and not interrupted, dead)
         timing = {} if observer is None else {'timing': observer.timing(wall)}
         if self._rows > 0:
             trace = build_trace(observer, self._rows, diverged)
@@ -324,7 +325,7 @@ class TrialRunner:
             unclean_stop=unclean_stop, diverged=diverged,
             unsafe=None if observer is None else observer.unsafe, stops=dict(self.stops),
             collisions=metrics['collisions'] if metrics else 0,
-            starved=observer.watch.starved if observer and observer.watch else None))
+            starved=starved))
         if self.stops:
             self._say(f'STOPPED (the result is not the law\'s): {", ".join(sorted(self.stops))}')
         if observer is not None:
