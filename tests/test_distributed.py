@@ -24,7 +24,7 @@ from std_msgs.msg import Float64MultiArray
 from formation_common.codecs import (
     BROADCAST_FIELDS, INTERNAL_FIELDS, STATE_FIELDS, WHEELS, odometry, reference_to_msg)
 from formation_trials.analyze import analyse_source
-from formation_trials.exit_status import EXIT_STARVED
+from formation_trials.exit_status import EXIT_STARVED, EXIT_UNSAFE
 from formation_lab.metrics import compute_metrics
 from formation_lab.samples import read_samples_csv
 from formation_trials.params import write_params_file
@@ -431,9 +431,15 @@ def test_realtime_robot_loop_with_prediction_is_safe_beside_a_busy_process(
           f"{metrics.get('min_clearance_m')} m, control rate {min(rates):.1f}-{max(rates):.1f} Hz")
     assert metrics.get('collisions', 0) == 0 and not metrics.get('diverged')
     # Safe either way: a machine that could not keep the rate is stopped and says so
-    # (exit 4, issue 24) ...
+    # (exit 4, issue 24), and so is a robot whose neighbour states came too old for
+    # its own proximity stop or for the collision monitor (exit 1, each stop said) ...
     if result.returncode == EXIT_STARVED:
         assert 'could not keep real time' in result.stderr
+        return
+    if result.returncode == EXIT_UNSAFE:
+        stops = [line for line in result.stderr.splitlines() if line.startswith('trial: STOP ')]
+        assert stops and 'DIVERGED' not in result.stderr and 'COLLISION' not in result.stderr, \
+            result.stderr[-3000:]
         return
     # ... and under heavy load a node may not stop within the runner's grace after
     # SIGINT (exit 3, "not stopped ... killed"): that is the shutdown, not the trial.

@@ -23,12 +23,13 @@ def test_it_engages_inside_the_bound_and_says_who_and_why():
     assert s.engaged is not None and s.last == s.engaged
 
 
-def test_the_margin_grows_with_the_speeds_and_the_age_of_the_state():
+def test_the_margin_grows_with_the_speeds_and_the_age_of_the_neighbours_state():
     s = stop()
-    s.hear(1.0, 2, 2.4, 0.0, 1.0)
+    s.hear(1.0, 2, 2.25, 0.0, 1.0)
     # Fresh: 2 + 0.1 + (1 + 1) * 0.05 = 2.2 m: clear.
     assert s.check(1.0, 0.0, 0.0, 1.0)[0] is False
-    # The same state 0.1 s old: 2 + 0.1 + 2 * 0.15 = 2.4 m: engaged.
+    # The same state 0.1 s old: what the neighbour may have moved since, 1 m/s * 0.1 s,
+    # is added (the robot's own state is current): 2.3 m, engaged.
     assert s.check(1.1, 0.0, 0.0, 1.0)[0] is True
     assert '0.100 s old' in s.engaged
 

@@ -112,3 +112,12 @@ def test_no_trial_ends_clean_below_the_bound():
     said = w.whole_trial({1: 49.0, 2: 39.0})
     assert 'could not keep real time' in said and '/robot_2/formation_controller' in said
     assert 'over the whole trial' in said and w.starved == said
+
+
+def test_a_physics_more_than_a_fifth_of_a_window_late_is_starvation():
+    w = watch()
+    w.physics_late('/robot_1/robot_sim', 0.15)
+    assert w.starved is None
+    w.physics_late('/robot_1/robot_sim', 0.25)
+    assert 'could not keep real time' in w.starved and '/robot_1/robot_sim' in w.starved
+    assert w.check(1.0) == w.starved and w.check(1.1) is None

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 #: How a status key of :class:`PeriodLateness` ends (the runner reads it).
 LATENESS_KEY = 'largest lateness [s]'
+#: What a dynamics node's :class:`PeriodLateness` measures: how late its physics ran.
+PHYSICS_TICK = 'physics tick'
 
 
 @dataclass

@@ -10,8 +10,8 @@ from formation_loops.robot_loop import RobotLoopError, load_robot_loop
 from formation_robot.proximity import ProximitySettings, ProximityStop
 
 _PROXIMITY_HELP = {
-    'margin_m': 'the proximity stop engages inside a_ij plus this [m], plus the speeds times '
-                '(age + reaction_s)',
+    'margin_m': "the proximity stop engages inside a_ij plus this [m], plus the neighbour's "
+                'speed times the age of its state and both speeds times reaction_s',
     'reaction_s': "the proximity stop's reaction time [s]",
     'release_m': 'the proximity stop releases this far beyond where it engages [m]',
     'forget_s': 'a neighbour not heard for this long is forgotten by the proximity stop [s]',

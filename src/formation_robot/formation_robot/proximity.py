@@ -6,17 +6,18 @@ law and of the central collision monitor, on nothing but the robot's own state a
 the relayed states of its neighbours (``radio/neighbour_states``). It engages when a
 neighbour is closer than
 
-    a_ij + margin_m + (|v_i| + |v_j|) * (age + reaction_s)
+    a_ij + margin_m + |v_j| * age + (|v_i| + |v_j|) * reaction_s
 
 (``age``: how old the neighbour's state is; the robot's own is current), so that
-what a neighbour may have moved since it was heard, and while the robot reacts, is
-inside the bound; and releases once every neighbour is ``release_m`` beyond it. A
+what the neighbour may have moved since it was heard, and both while the robot
+reacts, is inside the bound; and releases once every neighbour is ``release_m`` beyond it. A
 neighbour not heard for ``forget_s`` is forgotten (it left the radio range, which
 is far beyond ``a_ij``). With the defaults it never engages in the shipped
 scenarios' nominal runs: in the centralized simulation their closest approach is
 0.64 m beyond ``a_ij`` (sparse5_circle, t = 6.6 s, both robots at 0.8 m/s: a bound
-of 0.24 m beyond ``a_ij`` with a state 0.04 s old), and no pair comes within 0.39 m
-of its bound. Two robots closing at 4 m/s with a state 0.04 s old are stopped 0.46 m
+of 0.21 m beyond ``a_ij`` with a state 0.04 s old), and no pair comes within 0.43 m
+of its bound; there, it takes neighbour states over half a second old to engage
+it. Two robots closing at 2 m/s each, with a state 0.04 s old, are stopped 0.38 m
 beyond ``a_ij``.
 
 Nothing here imports rclpy.
@@ -96,7 +97,8 @@ class ProximityStop:
             if age > s.forget_s:
                 del self._heard[rid]
                 continue
-            bound = self.a_m[rid] + s.margin_m + (abs(v) + abs(vj)) * (max(age, 0.0) + s.reaction_s)
+            bound = (self.a_m[rid] + s.margin_m + abs(vj) * max(age, 0.0)
+                     + (abs(v) + abs(vj)) * s.reaction_s)
             slack = math.hypot(x - xj, y - yj) - bound
             if nearest is None or slack < nearest[0]:
                 nearest = (slack, rid, bound, age)

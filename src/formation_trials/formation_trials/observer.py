@@ -37,7 +37,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
-from formation_common.health import LATENESS_KEY
+from formation_common.health import LATENESS_KEY, PHYSICS_TICK
 from formation_common.lifecycle import quiet_subscription
 from formation_common.source_guard import SourceGuard
 from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS
@@ -174,6 +174,8 @@ class TrialObserver(PeriodLog):
         if math.isfinite(seconds):
             what = value.key[:-len(LATENESS_KEY)].strip()
             self.node_lateness.setdefault(fqn[:200], {})[what[:40]] = seconds
+            if what == PHYSICS_TICK and self.watch is not None:
+                self.watch.physics_late(fqn[:200], seconds)
 
     def _second_publisher(self, found):
         self.second_publishers[found.topic] = list(found.strangers)

@@ -118,6 +118,17 @@ class RealTimeWatch:
                          f'to t = {t:.2f} s, below the bound since t = {since:.2f} s (its longest '
                          f'gap so far {self._gap[rid]:.3f} s)')
 
+    def physics_late(self, name, seconds):
+        """The node ``name`` said its physics ran ``seconds`` [s] late at worst (a
+        tick that found it that far behind the wall clock, :class:`PeriodLateness` on
+        its status): beyond ``(1 - fraction) * window_s`` its real-time factor fell
+        below the bound (it integrated less than ``fraction`` of a window in one)."""
+        allowed = (1.0 - self.bound.fraction) * self.bound.window_s
+        if self.starved is None and seconds > allowed:
+            self._starve(f'{name}\'s physics fell {seconds:.3f} s behind the wall clock (more '
+                         f'than {allowed:.2f} s: its real-time factor below '
+                         f'{self.bound.fraction:g} over {self.bound.window_s:g} s)')
+
     def state(self, rid, t):
         """Robot ``rid``'s physics published its state of trial time ``t`` [s]."""
         if t > self._newest.get(rid, -math.inf):

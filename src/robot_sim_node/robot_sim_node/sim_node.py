@@ -95,7 +95,7 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 
 from formation_common import codecs, names
 from formation_common.executor import run_node
-from formation_common.health import PeriodLateness
+from formation_common.health import PHYSICS_TICK, PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
 from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, input_qos
@@ -275,7 +275,7 @@ class RobotSimNode(ProjectNode):
             # stopped at (its time does not count the pause).
             self._start_ns = self.get_clock().now().nanoseconds - self.side.k * self._period_ns
             self._publish_state()
-            self.lateness = PeriodLateness(self.period, 'physics tick')
+            self.lateness = PeriodLateness(self.period, PHYSICS_TICK)
             self._timer = self.create_timer(self.period, self._tick)
 
     def deactivate(self):
