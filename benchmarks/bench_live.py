@@ -130,7 +130,9 @@ def starved_table(args, tmp):
                          sorted((provenance or {}).get('safety_stops', {}).items())]
                 collisions = (metrics or {}).get('collisions', 0)
                 runs.append((status, collisions, min(rates)))
-                print(f'  run {run + 1}: exit {status}, collisions {collisions}, rate '
+                final = (metrics or {}).get('final_position_error_m')
+                print(f'  run {run + 1}: exit {status}, collisions {collisions}, final error '
+                      f'{_fmt(final)}, rate '
                       f'{min(rates):.1f}-{max(rates):.1f} Hz, worst lateness '
                       f'{worst.get("seconds", 0.0):.3f} s ({worst.get("node", "-")}), stops '
                       f'{", ".join(stops) or "none"}' + (f'\n    {said}' if said else ''),
