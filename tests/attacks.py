@@ -5,10 +5,11 @@ about it."""
 
 import time
 
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from rclpy.serialization import serialize_message
 
+from formation_common.codecs import BROADCAST_FIELDS, broadcast_msg, neighbour_broadcasts_msg
 from formation_common.qos import EXCHANGE_QOS
+from formation_common.values import RobotState, SharedTerms
 
 
 def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
@@ -23,16 +24,13 @@ def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
     return publisher
 
 
-def oversized_record(fields, values=999_990, fill=1.0):
-    """A record message of ``values`` values (``fill`` each) whose layout is valid for
-    ``fields``: as many records as they make, labelled as the receiver expects."""
-    rows = values // len(fields)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='rows', size=rows, stride=rows * len(fields)),
-                      MultiArrayDimension(label=','.join(fields), size=len(fields),
-                                          stride=len(fields))]
-    msg.data = [fill] * (rows * len(fields))
-    return msg
+def oversized_bundle(values=999_990, fill=1.0):
+    """A ``NeighbourBroadcasts`` of about ``values`` values (``fill`` each, 18 per
+    broadcast): far more broadcasts than any trial has robots, each well-formed."""
+    cast = broadcast_msg(fill, RobotState(fill, fill, fill, fill, fill), (fill, fill),
+                         SharedTerms(1, (fill, fill), (fill, fill), fill, fill, fill, (fill, fill)))
+    return neighbour_broadcasts_msg([cast] * (values // len(BROADCAST_FIELDS)))
+
 
 def answer(node, executor, heard_type, heard_topic, msg_type, topic, reply, until,
            qos=EXCHANGE_QOS):

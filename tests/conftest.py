@@ -19,13 +19,23 @@ from trial_checks import SCENARIOS, short_scenario, write_bag_of_simulation
 _WORKER_DOMAINS = {'gw0': (101, 151), 'gw1': (151, 201)}
 
 
+#: What a realtime trial that the machine starved says (exit 4, issue 24).
+STARVED_WORDS = 'STARVED: could not keep real time'
+
+
 def pytest_collection_modifyitems(items):
     """The live tests share one xdist group, so they run one at a time on one worker
     (with ``--dist loadgroup``) while the other runs the rest: a live test has the
-    busy core beside it that it must pass with, never two."""
+    busy core beside it that it must pass with, never two.
+
+    A test that failed because its realtime trial said the machine could not keep real
+    time (the other worker's test, a build beside the suite) is run again, at most
+    twice, and only then: the trial's result was the machine's, not the law's, and the
+    runner said so. Every other failure stands at once."""
     for item in items:
         if item.get_closest_marker('live'):
             item.add_marker(pytest.mark.xdist_group('live'))
+        item.add_marker(pytest.mark.flaky(reruns=2, only_rerun=[STARVED_WORDS]))
 
 
 class RosProcesses:

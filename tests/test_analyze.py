@@ -128,7 +128,7 @@ def test_bad_sources_get_one_line_and_status_2(simulated_bag, tmp_path, capsys):
 
 def test_bag_without_scenario_asks_for_one(tmp_path, capsys):
     writer = BagWriter(tmp_path / 'bag')
-    writer.add_topic('/reference', 'std_msgs/msg/Float64MultiArray', [EXCHANGE])
+    writer.add_topic('/reference', 'formation_interfaces/msg/ReferenceSample', [EXCHANGE])
     writer.close()
     assert analyze_program.main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out')]) == 2
     assert '--scenario' in one_error_line(capsys)

@@ -18,14 +18,13 @@ from lifecycle_msgs.msg import Transition
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from formation_interfaces.msg import ControllerInternals, NeighbourBroadcasts, ReferenceSample
 
-from attacks import answer, oversized_record, play
+from attacks import answer, oversized_bundle, play
 from formation_common import names
 from formation_common.qos import EXCHANGE_QOS
-from formation_common.records import pack_records
 from formation_common.codecs import (
-    BROADCAST_FIELDS, INTERNAL_FIELDS, odometry, planar_state, reference_from_msg,
+    odometry, planar_state, reference_from_msg,
     reference_to_msg, seconds, stamp, wheel_command)
 from formation_lab.scenario import load_scenario
 from formation_lab.simulation import simulate
@@ -91,10 +90,11 @@ def test_nan_odometry_from_a_stranger_is_refused_and_the_trial_equals_the_clean_
 
 def test_a_million_values_on_the_relayed_broadcasts_are_refused_undecoded_and_the_trial_equals_the_clean_run(
         ros_node, tmp_path):
-    """Issue 13, attack 4: a 999,990-value record with valid labels on
-    /robot_1/radio/neighbour_broadcasts once replaced the relay's bundle and stalled the
-    trial. The controller now refuses it before decoding it (more records than the
-    trial has robots), says so on /diagnostics, and the trial is the clean one."""
+    """Issue 13, attack 4: a bundle of a million values (55,555 well-formed
+    broadcasts) on /robot_1/radio/neighbour_broadcasts once replaced the relay's bundle
+    and stalled the trial. The controller refuses it before decoding it (more
+    broadcasts than the trial has robots), says so on /diagnostics, and the trial is
+    the clean one."""
     node, executor = ros_node
     diagnostics = []
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_LISTEN_QOS)
@@ -108,9 +108,8 @@ def test_a_million_values_on_the_relayed_broadcasts_are_refused_undecoded_and_th
         # An inactive node ignores its inputs: the attack must meet an active one.
         assert spin_until(executor, lambda: active(diagnostics, '/robot_1/formation_controller'),
                           60.0)
-        stranger = play(node, executor, Float64MultiArray, topic,
-                        [oversized_record(BROADCAST_FIELDS, fill=0.02 * k) for k in (1, 2)],
-                        0.3)
+        stranger = play(node, executor, NeighbourBroadcasts, topic,
+                        [oversized_bundle(fill=0.02 * k) for k in (1, 2)], 0.3)
         # Gone, so that the recorder's drain does not wait for it (the NaN test has that).
         node.destroy_publisher(stranger)
         output, _ = runner.communicate(timeout=300)
@@ -223,12 +222,12 @@ def test_a_stranger_still_publishing_after_the_trial_does_not_hold_the_bag_open(
         runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run',
                                    str(path), '--out', str(out), '--quiet'],
                                   stdout=stream, stderr=subprocess.STDOUT, text=True)
-    stray = pack_records(INTERNAL_FIELDS, [[100.0] + [0.0] * (len(INTERNAL_FIELDS) - 1)])
+    stray = ControllerInternals(t_s=100.0)
     try:
         # The runner and the recorder subscribe to it.
         assert wait_for_subscribers(node, executor, ['/robot_1/internals'], timeout=60.0,
                                     count=2), log.read_text()
-        play(node, executor, Float64MultiArray, '/robot_1/internals',
+        play(node, executor, ControllerInternals, '/robot_1/internals',
              until_after_exit(runner, 1.0, stray), 0.05)
     finally:
         if runner.poll() is None:
@@ -436,7 +435,7 @@ def test_a_spoofed_reference_is_refused_and_never_recorded(ros_node, tmp_path):
         if len(previous) < 2 or previous[-2].t < 0.5:
             return None
         return reference_to_msg(replace(previous[-2], x=previous[-2].x + 100.0))
-    sent = answer(node, executor, Float64MultiArray, '/reference', Float64MultiArray,
+    sent = answer(node, executor, ReferenceSample, '/reference', ReferenceSample,
                   '/reference', spoofed, heard)
     status, output = finish(runner, log)
     assert status == 0, output[-3000:]

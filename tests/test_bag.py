@@ -23,7 +23,7 @@ def test_bag_reads_back_with_an_independent_reader(simulated_bag):
     odom = first['/robot_1/odom']
     assert (odom.pose.pose.position.x, odom.pose.pose.position.y) == (trace.x[0, 0], trace.y[0, 0])
     assert odom.header.frame_id == 'map' and odom.child_frame_id == 'robot_1/base_link'
-    assert first['/reference'].layout.dim[1].label.startswith('t,x,y,')
+    assert first['/reference'].t_s == 0.0 and first['/reference'].header.frame_id == 'map'
     metadata = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert metadata['storage_identifier'] == 'mcap' and metadata['version'] == 9
     topics = {entry['topic_metadata']['name']: entry

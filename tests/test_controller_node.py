@@ -36,9 +36,9 @@ def feed_period(node, swap4, k, heard):
     own = start_state(swap4.robots[0])
     node._on_odom(codecs.odometry(t, '/robot_1', own.x, own.y, own.phi, own.v, own.w))
     node._on_reference(codecs.reference_to_msg(swap4.reference.sample(t)))
-    node._on_states(codecs.pack_records(codecs.STATE_FIELDS, [
+    node._on_states(codecs.neighbour_states_msg([
         (t, j, s.x, s.y, s.phi, s.v, s.w) for j, s in heard]))
-    node._on_broadcasts(codecs.pack_records(codecs.BROADCAST_FIELDS, []))
+    node._on_broadcasts(codecs.neighbour_broadcasts_msg([]))
 
 
 def test_the_node_publishes_what_its_runtime_returns(node, swap4):
@@ -58,8 +58,8 @@ def test_the_node_publishes_what_its_runtime_returns(node, swap4):
     assert isinstance(broadcast, Broadcast) and isinstance(command, WheelCommand)
     assert isinstance(internals, Internals)
     _, sent_broadcast = node.sent[0]
-    assert list(sent_broadcast.data) == list(codecs.broadcast_msg(
-        0.0, own, broadcast.reference, broadcast.shared).data)
+    assert codecs.broadcast_row(sent_broadcast) == codecs.broadcast_row(codecs.broadcast_msg(
+        0.0, own, broadcast.reference, broadcast.shared))
     assert codecs.torques(node.sent[1][1])[1:] == (command.tau_right, command.tau_left)
 
 

@@ -19,10 +19,13 @@ from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from formation_interfaces.msg import (
+    Broadcast, ControllerInternals, LoopCommand, LoopInternals, NeighbourBroadcasts,
+    NeighbourStates, ReferenceSample)
 
-from formation_common.codecs import (
-    BROADCAST_FIELDS, INTERNAL_FIELDS, STATE_FIELDS, WHEELS, odometry, reference_to_msg)
+from formation_common import codecs
+from formation_common.codecs import WHEELS, odometry, reference_to_msg
+from formation_common.values import RobotState, SharedTerms
 from formation_trials.analyze import analyse_source
 from formation_trials.exit_status import EXIT_STARVED, EXIT_UNSAFE
 from formation_lab.metrics import compute_metrics
@@ -34,7 +37,6 @@ from formation_trials.stalls import stall_report
 from formation_common import names
 from formation_lab.scenario import load_scenario
 from formation_lab.simulation import make_radio, simulate
-from formation_common.records import pack_records, record_fields, unpack_records
 from formation_loops.torque_loop import FormationTorqueLoop
 from formation_common.qos import EXCHANGE_QOS
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
@@ -42,6 +44,11 @@ from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, late
                           wait_for_subscribers)
 
 PERIOD = 0.01
+
+
+def terms_of(rid):
+    """Phase-1 terms of robot ``rid``, all zero."""
+    return SharedTerms(rid, (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0, (0.0, 0.0))
 
 
 def relay_params(path, radii):
@@ -59,16 +66,19 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
     relay_params(params, radii)
     ros_processes.start('formation_network', 'range_relay', '--params-file', str(params))
     odom_pubs = {r: node.create_publisher(Odometry, f'/robot_{r}/odom', EXCHANGE_QOS) for r in radii}
-    cast_pubs = {r: node.create_publisher(Float64MultiArray, f'/robot_{r}/radio/broadcast',
+    cast_pubs = {r: node.create_publisher(Broadcast, f'/robot_{r}/radio/broadcast',
                                           EXCHANGE_QOS) for r in radii}
     got = {'states': {}, 'broadcasts': {}}
+    # As rows (t, id, x, y): the relayed states at their true positions.
+    decode = {'states': lambda msg: [(t, j, s.x, s.y) for t, j, s in
+                                     codecs.states_from_msg(msg, len(radii))],
+              'broadcasts': lambda msg: [(t, shared.id, s.x, s.y) for t, s, _, shared in
+                                         codecs.broadcasts_from_msg(msg, len(radii))]}
     for r in radii:
-        for kind, fields in (('states', STATE_FIELDS), ('broadcasts', BROADCAST_FIELDS)):
+        for kind, msg_type in (('states', NeighbourStates), ('broadcasts', NeighbourBroadcasts)):
             node.create_subscription(
-                Float64MultiArray, f'/robot_{r}/radio/neighbour_{kind}',
-                lambda msg, r=r, kind=kind, fields=fields:
-                    got[kind].setdefault(r, []).append(unpack_records(msg, fields,
-                                                                       max_rows=len(radii))),
+                msg_type, f'/robot_{r}/radio/neighbour_{kind}',
+                lambda msg, r=r, kind=kind: got[kind].setdefault(r, []).append(decode[kind](msg)),
                 EXCHANGE_QOS)
     change_states(node, executor, ['/range_relay'], Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, ['/range_relay'], Transition.TRANSITION_ACTIVATE)
@@ -96,8 +106,9 @@ def test_relay_delivers_exactly_within_the_receivers_radius(ros_processes, ros_n
         assert spin_until(executor, lambda: all(len(got['states'].get(r, ())) > k for r in radii), 5.0)
         for r in radii:
             x, y = true_position(r, k)
-            claimed = [t, r, x + 100.0, y - 100.0] + [0.0] * (len(BROADCAST_FIELDS) - 4)
-            cast_pubs[r].publish(pack_records(BROADCAST_FIELDS, [claimed]))
+            claimed = codecs.broadcast_msg(t, RobotState(x + 100.0, y - 100.0, 0.0, 0.0, 0.0),
+                                           (0.0, 0.0), terms_of(r))
+            cast_pubs[r].publish(claimed)
         assert spin_until(executor, lambda: all(len(got['broadcasts'].get(r, ())) > k
                                                 for r in radii), 5.0)
 
@@ -147,15 +158,15 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
         ('robot_sim_node', 'robot_sim'), ('formation_controller', 'formation_controller')))
     at_robot = scenario.torque_loop.at_robot
     heard = {}
-    commands = ((('robot_loop/command', Float64MultiArray),
-                 ('robot_loop/internals', Float64MultiArray)) if at_robot
+    commands = ((('robot_loop/command', LoopCommand),
+                 ('robot_loop/internals', LoopInternals)) if at_robot
                 else (('cmd_wheel_torque', JointState),))
     topics = (('odom', Odometry), ('joint_states', JointState), *commands,
-              ('radio/broadcast', Float64MultiArray), ('internals', Float64MultiArray))
+              ('radio/broadcast', Broadcast), ('internals', ControllerInternals))
     for topic, msg_type in topics:
         node.create_subscription(msg_type, f'/robot_1/{topic}',
                                  lambda msg, topic=topic: heard.setdefault(topic, msg), EXCHANGE_QOS)
-    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    reference = node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
     fqns = ['/robot_1/robot_sim', '/robot_1/formation_controller']
     change_states(node, executor, fqns, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqns, Transition.TRANSITION_ACTIVATE)
@@ -172,16 +183,19 @@ def test_one_robot_started_by_hand_publishes_its_topics(ros_processes, ros_node,
     assert odom.child_frame_id == 'robot_1/base_link'
     assert heard['joint_states'].name == list(WHEELS)
     if at_robot:
-        assert record_fields(heard['robot_loop/command']) == (
-            't', *FormationTorqueLoop.COMMAND_FIELDS)
-        assert record_fields(heard['robot_loop/internals']) == (
+        t, values = codecs.loop_command(heard['robot_loop/command'],
+                                        FormationTorqueLoop.COMMAND_FIELDS)
+        assert all(map(math.isfinite, values))
+        assert set(codecs.loop_internals_from_msg(heard['robot_loop/internals'])) == {
             't', 'tau_right', 'tau_left', *(f'theta_hat_{n}' for n in range(6)),
-            'estimate_restarts')
+            'estimate_restarts'}
     else:
         cmd = heard['cmd_wheel_torque']
         assert cmd.name == list(WHEELS) and all(math.isfinite(tau) for tau in cmd.effort)
-    assert heard['radio/broadcast'].layout.dim[1].label == ','.join(BROADCAST_FIELDS)
-    assert heard['internals'].layout.dim[1].label == ','.join(INTERNAL_FIELDS)
+    # Stamped with the ROS time of the instant they hold for, in the world frame.
+    for topic in ('radio/broadcast', 'internals'):
+        assert heard[topic].header.frame_id == 'map' and heard[topic].header.stamp.sec > 0
+    assert heard['radio/broadcast'].state.id == 1
     # A transition the active state does not offer (configure again, as a user may
     # ask by hand) is refused, and both nodes live on.
     for fqn in fqns:
@@ -489,8 +503,8 @@ def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
 
 def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_processes, ros_node,
                                                                        tmp_path):
-    """NaN, infinity, a wrong array length, a foreign layout and out-of-order stamps
-    are refused and counted on /diagnostics; a state that makes the law overflow is
+    """NaN, infinity, a reference speed that is not > 0, a relayed broadcast with a
+    NaN and out-of-order stamps are refused and counted on /diagnostics; a state that makes the law overflow is
     braked from; every command stays finite."""
     node, executor = ros_node
     scenario = start_robot_1(ros_processes, tmp_path)
@@ -498,8 +512,8 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', commands.append, EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_LISTEN_QOS)
     odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
-    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
-    casts = node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_broadcasts',
+    reference = node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
+    casts = node.create_publisher(NeighbourBroadcasts, '/robot_1/radio/neighbour_broadcasts',
                                   EXCHANGE_QOS)
     fqn = ['/robot_1/formation_controller']
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
@@ -521,18 +535,19 @@ def test_controller_refuses_bad_input_counts_it_and_never_commands_nan(ros_proce
     assert spin_until(executor, lambda: len(commands) >= 3, 5.0)
 
     bad_reference = reference_to_msg(scenario.reference.sample(0.2))
-    bad_reference.data[3] = float('nan')
+    bad_reference.velocity.x = float('nan')
     # Realtime, the controller keeps only the newest reference and own state unread
     # (a queue of one): each bad one must be taken before the next comes.
     reference.publish(bad_reference)
     spin_until(executor, lambda: False, 0.2)
-    short = reference_to_msg(scenario.reference.sample(0.2))
-    short.data = list(short.data)[:-1]
-    reference.publish(short)
+    standing = reference_to_msg(scenario.reference.sample(0.2))
+    standing.speed_mps = 0.0
+    reference.publish(standing)
     odom.publish(odometry(0.2, '/robot_1', float('inf'), 0.0, 0.0, 0.0, 0.0))
     spin_until(executor, lambda: False, 0.2)
     odom.publish(odometry(0.01, '/robot_1', *spec.initial_pose, 0.0, 0.0))   # older than 0.1 s
-    casts.publish(pack_records(('t', 'id', 'x'), [[0.2, 2.0, 1.0]]))
+    casts.publish(codecs.neighbour_broadcasts_msg([codecs.broadcast_msg(
+        0.2, RobotState(1.0, float('nan'), 0.0, 0.0, 0.0), (0.0, 0.0), terms_of(2))]))
     for k in range(6, 10):
         good_step(k)
     # Finite but absurd: the law's torques overflow. Not sent, and the estimate is kept,
@@ -571,11 +586,11 @@ def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_sec
     generator = rclpy.create_node('reference_generator', context=node.context)
     stranger = rclpy.create_node('stranger', context=node.context)
     broadcasts, diagnostics = [], []
-    node.create_subscription(Float64MultiArray, '/robot_1/radio/broadcast', broadcasts.append,
+    node.create_subscription(Broadcast, '/robot_1/radio/broadcast', broadcasts.append,
                              EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, DIAGNOSTICS_LISTEN_QOS)
-    reference = generator.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
-    spoof = stranger.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    reference = generator.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
+    spoof = stranger.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
     fqn = ['/robot_1/formation_controller']
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)
@@ -590,11 +605,10 @@ def test_lockstep_controller_keeps_the_first_of_two_references_and_names_the_sec
     node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS).publish(
         odometry(0.0, '/robot_1', *spec.initial_pose, 0.0, 0.0))
     # Round 1 of period 0: nobody heard (the controller then runs phase 1 and broadcasts).
-    node.create_publisher(Float64MultiArray, '/robot_1/radio/neighbour_states',
-                          EXCHANGE_QOS).publish(pack_records(STATE_FIELDS, []))
+    node.create_publisher(NeighbourStates, '/robot_1/radio/neighbour_states',
+                          EXCHANGE_QOS).publish(codecs.neighbour_states_msg([]))
     assert spin_until(executor, lambda: broadcasts, 5.0)
-    (record,) = unpack_records(broadcasts[0], BROADCAST_FIELDS, max_rows=1)
-    assert record[BROADCAST_FIELDS.index('x_ref')] == sample.x + spec.offset[0]
+    assert broadcasts[0].x_ref_m == sample.x + spec.offset[0]
 
     def values():
         status = latest_status(diagnostics, '/robot_1/formation_controller')
@@ -618,7 +632,7 @@ def realtime_controller_of_robot_1(ros_processes, ros_node, tmp_path, override):
                              lambda msg: commands.append((time.monotonic(), tuple(msg.effort))),
                              EXCHANGE_QOS)
     odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
-    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    reference = node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
     fqn = ['/robot_1/formation_controller']
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)

@@ -28,10 +28,10 @@ PACKAGES = ('formation_loops', 'formation_common', 'formation_safety', 'referenc
 ROS_MODULES = frozenset({
     'formation_common.executor', 'formation_common.lifecycle', 'formation_common.parameters',
     'formation_common.source_guard',
-    'formation_common.qos', 'formation_common.records', 'formation_common.codecs',
+    'formation_common.qos', 'formation_common.codecs',
     'formation_safety.e_stop', 'formation_safety.node', 'reference_generator.node',
     'formation_network.clock_node', 'formation_network.relay_node',
-    'robot_sim_node.sim_node',
+    'robot_sim_node.sim_node', 'robot_sim_node.frames',
     'formation_robot.node', 'formation_robot.loop_parameters',
     'formation_controller.node',
     'formation_controller.command_output',

@@ -18,7 +18,8 @@ from rcl_interfaces.srv import ListParameters
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from formation_interfaces.msg import Broadcast, ControllerInternals, ReferenceSample
+from std_msgs.msg import String
 
 from formation_common import names
 from formation_common.lifecycle import ProjectNode, guard_change_state, offered_transitions
@@ -179,10 +180,10 @@ def test_default_qos_nodes_drive_a_realtime_controller_and_hear_it(ros_processes
     scenario = start_robot_1(ros_processes, tmp_path)
     default = 10
     odom = node.create_publisher(Odometry, '/robot_1/odom', default)
-    reference = node.create_publisher(Float64MultiArray, '/reference', default)
+    reference = node.create_publisher(ReferenceSample, '/reference', default)
     commands, broadcasts = [], []
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', commands.append, default)
-    node.create_subscription(Float64MultiArray, '/robot_1/radio/broadcast', broadcasts.append,
+    node.create_subscription(Broadcast, '/robot_1/radio/broadcast', broadcasts.append,
                              default)
     fqn = ['/robot_1/formation_controller']
     change_states(node, executor, fqn, T.TRANSITION_CONFIGURE)
@@ -205,7 +206,7 @@ def test_a_publisher_of_incompatible_qos_is_named_once_in_the_log(ros_processes,
     node, executor = ros_node
     start_robot_1(ros_processes, tmp_path)
     change_states(node, executor, ['/robot_1/formation_controller'], T.TRANSITION_CONFIGURE)
-    node.create_publisher(Float64MultiArray, '/reference', qos_profile_sensor_data)
+    node.create_publisher(ReferenceSample, '/reference', qos_profile_sensor_data)
     log = tmp_path / 'formation_controller-0.log'
 
     def said():
@@ -249,7 +250,7 @@ def test_each_node_says_once_a_second_how_it_is(ros_processes, ros_node, tmp_pat
     fqn = '/robot_1/formation_controller'
     change_states(node, executor, [fqn], T.TRANSITION_CONFIGURE)
     change_states(node, executor, [fqn], T.TRANSITION_ACTIVATE)
-    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    reference = node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
     start = time.monotonic()
     while time.monotonic() - start < 4.2:
         reference.publish(reference_to_msg(scenario.reference.sample(time.monotonic() - start)))
@@ -305,10 +306,10 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     runner = ros_processes.start_module('formation_trials.programs.run', str(path), '--out',
                                         str(out), '--quiet', '--no-bag', '--realtime')
     references, arrays, internals = [], statuses(node), []
-    node.create_subscription(Float64MultiArray, names.REFERENCE.name,
+    node.create_subscription(ReferenceSample, names.REFERENCE.name,
                              lambda msg: references.append(reference_from_msg(msg).t),
                              QoSProfile(depth=100))
-    node.create_subscription(Float64MultiArray, '/robot_1/internals',
+    node.create_subscription(ControllerInternals, '/robot_1/internals',
                              lambda msg: internals.append(internals_from_msg(msg)),
                              QoSProfile(depth=100))
     assert spin_until(executor, lambda: references and references[-1] >= 2.0, 60.0)

@@ -1,5 +1,5 @@
 """Recording a real distributed trial, in real processes: the runner's bag (with the
-/tf the recorder writes from the odometry) read back by an independent reader, the analysis of that bag against the runner's own metrics, a
+live /tf of the dynamics nodes) read back by an independent reader, the analysis of that bag against the runner's own metrics, a
 second recorder started on its own and killed by SIGKILL mid-trial, the replay of
 the bag and the topic inspector on it."""
 
@@ -16,7 +16,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
+from formation_interfaces.msg import ReferenceSample
 
 from formation_trials import analyze
 from formation_tools.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, bag_contents
@@ -99,7 +99,7 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
             last_clock = msg
     recorded = {topic for topic, _ in trial_topics(scenario, 'lockstep')}
     # /e_stop is recorded too, and empty: nobody stopped this trial.
-    assert recorded - {'/e_stop'} | {SCENARIO_TOPIC, PROVENANCE_TOPIC, '/tf'} == set(counts)
+    assert recorded - {'/e_stop'} | {SCENARIO_TOPIC, PROVENANCE_TOPIC} == set(counts)
     print('\nmessages per topic:', json.dumps(counts, sort_keys=True))
     per_period = ('internals', 'cmd_wheel_torque', 'radio/broadcast', 'radio/neighbour_broadcasts')
     for topic in ['/reference', '/clock'] + [f'/robot_{i}/{kind}' for i in (1, 2, 3, 4)
@@ -108,10 +108,13 @@ def test_trial_bag_holds_every_topic_with_its_messages(recorded_trial):
     for i in (1, 2, 3, 4):
         # The dynamics node also publishes the state after the last command.
         assert counts[f'/robot_{i}/odom'] in (PERIODS, PERIODS + 1)
-    # One transform per odometry message, written by the recorder (tf_bag).
+    # One /tf per odometry message, live from each dynamics node: its base and wheels.
     assert counts['/tf'] == sum(counts[f'/robot_{i}/odom'] for i in (1, 2, 3, 4))
-    assert first['/tf'].transforms[0].header.frame_id == 'map'
-    assert first['/tf'].transforms[0].child_frame_id.endswith('/base_link')
+    assert [(t.header.frame_id, t.child_frame_id) for t in first['/tf'].transforms][0][0] == 'map'
+    assert {t.child_frame_id.partition('/')[2] for t in first['/tf'].transforms} == {
+        'base_link', 'right_wheel', 'left_wheel'}
+    assert counts['/tf_static'] == 4
+    assert first['/tf_static'].transforms[0].child_frame_id.endswith('/caster')
     assert seconds(last_clock.clock) == pytest.approx(4.0)
     ref = reference_from_msg(first['/reference'])
     assert ref == scenario.reference.sample(0.0)
@@ -188,7 +191,7 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
     clocks, references = [], []
     node.create_subscription(Clock, '/clock', lambda m: clocks.append(
         (time.monotonic(), seconds(m.clock))), EXCHANGE_QOS)
-    node.create_subscription(Float64MultiArray, '/reference', lambda m: references.append(m),
+    node.create_subscription(ReferenceSample, '/reference', lambda m: references.append(m),
                              EXCHANGE_QOS)
     replay = subprocess.Popen([sys.executable, '-m', 'formation_tools.programs.replay', str(bag),
                                '--rate', '2'], env=ros_processes.env, stderr=subprocess.PIPE,

@@ -15,6 +15,7 @@ from geometry_msgs.msg import TwistStamped
 from lifecycle_msgs.msg import Transition
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
+from formation_interfaces.msg import ControllerInternals, ReferenceSample
 from std_msgs.msg import Float64MultiArray
 
 from formation_common.qos import EXCHANGE_QOS
@@ -93,7 +94,7 @@ def realtime_controller(ros_processes, ros_node, tmp_path, command_topic, comman
     scenario = start_robot_1(ros_processes, tmp_path, *args)
     heard = {'commands': [], 'internals': [], 'diagnostics': [], 'torques': []}
     node.create_subscription(command_type, command_topic, heard['commands'].append, EXCHANGE_QOS)
-    node.create_subscription(Float64MultiArray, '/robot_1/internals',
+    node.create_subscription(ControllerInternals, '/robot_1/internals',
                              lambda msg: heard['internals'].append(internals_from_msg(msg)),
                              EXCHANGE_QOS)
     node.create_subscription(DiagnosticArray, '/diagnostics', heard['diagnostics'].append,
@@ -101,7 +102,7 @@ def realtime_controller(ros_processes, ros_node, tmp_path, command_topic, comman
     node.create_subscription(JointState, '/robot_1/cmd_wheel_torque', heard['torques'].append,
                              EXCHANGE_QOS)
     odom = node.create_publisher(Odometry, '/robot_1/odom', EXCHANGE_QOS)
-    reference = node.create_publisher(Float64MultiArray, '/reference', EXCHANGE_QOS)
+    reference = node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
     fqn = ['/robot_1/formation_controller']
     change_states(node, executor, fqn, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqn, Transition.TRANSITION_ACTIVATE)

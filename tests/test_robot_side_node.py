@@ -10,7 +10,6 @@ from builtin_interfaces.msg import Time
 from std_msgs.msg import Bool
 
 from formation_common import codecs
-from formation_common.records import pack_records
 from formation_common.sources import SecondPublisher, Source
 from formation_controller.realization import loop_config
 from formation_lab.scenario import load_scenario
@@ -178,12 +177,12 @@ def test_its_own_proximity_stop_brakes_it_while_a_neighbour_is_too_close(node, s
     start_trial_now(node)
     send_set_point(node)
     t = node.trial_start.trial_time(node.get_clock().now().nanoseconds)
-    node._on_neighbours(pack_records(codecs.STATE_FIELDS, [(t, 2, 3.05, 2.0, 0.0, 0.0, 0.0)]))
+    node._on_neighbours(codecs.neighbour_states_msg([(t, 2, 3.05, 2.0, 0.0, 0.0, 0.0)]))
     node._on_odom(odom(v=0.0, w=0.0))
     assert node.side.stopped_by == {'proximity stop'}
     status = dict(node.status_values())
     assert 'robot 2 at 2.050 m' in status['proximity stop']
-    node._on_neighbours(pack_records(codecs.STATE_FIELDS, [(t + 0.02, 2, 9.0, 2.0, 0.0, 0.0, 0.0)]))
+    node._on_neighbours(codecs.neighbour_states_msg([(t + 0.02, 2, 9.0, 2.0, 0.0, 0.0, 0.0)]))
     node._on_odom(odom(t=0.02, v=0.0, w=0.0))
     assert node.side.stopped_by == set()
     assert 'robot 2 at 2.050 m' in dict(node.status_values())['proximity stop']

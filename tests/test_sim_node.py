@@ -4,6 +4,8 @@ Each wheel command steps its physics by one period under what its robot side giv
 (the same bits as the physics stepped directly), and an e-stop makes the next
 period's torque zero until it is released."""
 
+import math
+
 import pytest
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
@@ -64,3 +66,33 @@ def test_a_command_for_another_period_is_refused_and_does_not_step(node):
     node._on_command(codecs.wheel_command(5 * PERIOD, 5.0, 5.0))
     assert node.side.k == 0 and len(states(node)) == 1
     assert node.rejected
+
+
+def test_its_frames_on_tf_follow_the_odometry_and_the_wheel_angles(node, swap4):
+    """/tf with every odometry: map -> robot_1/base_link at the odometry's pose and
+    stamp, each wheel turned by its joint angle about its axle at y = -+b; /tf_static:
+    the caster, latched, at each activation."""
+    node._on_command(codecs.wheel_command(0.0, 5.0, 3.0))
+    odom = [msg for topic, msg in node.sent if topic == '/robot_1/odom'][-1]
+    wheels = [msg for topic, msg in node.sent if topic == '/robot_1/joint_states'][-1]
+    tf = [msg for topic, msg in node.sent if topic == '/tf']
+    assert len(tf) == len(states(node))
+    base, right, left = tf[-1].transforms
+    assert (base.header.frame_id, base.child_frame_id) == ('map', 'robot_1/base_link')
+    assert base.header.stamp == odom.header.stamp
+    assert (base.transform.translation.x, base.transform.translation.y) == (
+        odom.pose.pose.position.x, odom.pose.pose.position.y)
+    assert base.transform.rotation == odom.pose.pose.orientation
+    b = swap4.robot(1).physical.b
+    for transform, link, y, angle in ((right, 'right_wheel', -b, wheels.position[0]),
+                                      (left, 'left_wheel', b, wheels.position[1])):
+        assert (transform.header.frame_id, transform.child_frame_id) == (
+            'robot_1/base_link', f'robot_1/{link}')
+        assert transform.transform.translation.y == y
+        q = transform.transform.rotation
+        assert (q.x, q.y, q.z, q.w) == (0.0, math.sin(angle / 2), 0.0, math.cos(angle / 2))
+    node.trigger_deactivate()
+    node.trigger_activate()
+    (static,) = [msg for topic, msg in node.sent if topic == '/tf_static']
+    (caster,) = static.transforms
+    assert caster.child_frame_id == 'robot_1/caster'

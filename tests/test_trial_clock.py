@@ -13,7 +13,7 @@ from lifecycle_msgs.msg import Transition
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from formation_interfaces.msg import ControllerInternals, LoopInternals, ReferenceSample
 
 from formation_common import names
 from formation_common.qos import LATCHED_QOS
@@ -53,13 +53,13 @@ def test_a_controller_started_late_joins_the_running_trial_on_its_time(
     ros_processes.start('robot_sim_node', 'robot_sim', *robot)
     heard = {}
     listen(node, heard, names.TRIAL_START.name, Time, nanoseconds, LATCHED_QOS)
-    listen(node, heard, names.REFERENCE.name, Float64MultiArray, reference_from_msg)
+    listen(node, heard, names.REFERENCE.name, ReferenceSample, reference_from_msg)
     listen(node, heard, '/robot_1/odom', Odometry,
            lambda msg: (nanoseconds(msg.header.stamp), planar_state(msg)))
     listen(node, heard, '/robot_1/joint_states', JointState,
            lambda msg: nanoseconds(msg.header.stamp))
-    listen(node, heard, '/robot_1/internals', Float64MultiArray, internals_from_msg)
-    listen(node, heard, '/robot_1/robot_loop/internals', Float64MultiArray,
+    listen(node, heard, '/robot_1/internals', ControllerInternals, internals_from_msg)
+    listen(node, heard, '/robot_1/robot_loop/internals', LoopInternals,
            loop_internals_from_msg)
     arrays = []
     node.create_subscription(DiagnosticArray, names.DIAGNOSTICS.name, arrays.append,
@@ -134,7 +134,7 @@ def test_relayed_states_stay_fresh_through_a_pause_of_the_trials_time(
                         '--params-file', str(params))
     fqns.append(CONTROLLER)
     heard = {}
-    listen(node, heard, '/robot_1/internals', Float64MultiArray, internals_from_msg)
+    listen(node, heard, '/robot_1/internals', ControllerInternals, internals_from_msg)
     generator = ['/' + names.REFERENCE_GENERATOR_NODE]
     change_states(node, executor, fqns + generator, Transition.TRANSITION_CONFIGURE)
     change_states(node, executor, fqns, Transition.TRANSITION_ACTIVATE)

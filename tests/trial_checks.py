@@ -20,10 +20,13 @@ from rclpy.qos import QoSProfile
 from rclpy.time import Time as RosTime
 from rclpy.serialization import serialize_message
 
+from formation_common import names
 from formation_common.names import TRIAL_START, robot_namespace
 from formation_common.qos import LATCHED_QOS
-from formation_common.records import pack_records
-from formation_common.codecs import BROADCAST_FIELDS, INTERNAL_FIELDS, odometry, reference_to_msg
+from formation_common.codecs import (
+    INTERNAL_FIELDS, broadcast_msg, internals_record_msg, neighbour_broadcasts_msg, odometry,
+    reference_to_msg)
+from formation_common.values import SharedTerms
 from formation_controller.law import RobotState
 from formation_controller.runtime import ControllerRuntime, RuntimeConfig
 from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
@@ -206,13 +209,13 @@ def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep', lost=
     writer = BagWriter(path)
     writer.write_text(SCENARIO_TOPIC, START_NS, scenario_path.read_text())
     writer.write_text(PROVENANCE_TOPIC, START_NS, json.dumps({'mode': mode}))
-    topics = [('/reference', 'std_msgs/msg/Float64MultiArray')]
+    topics = [('/reference', names.REFERENCE.type)]
     for spec in scenario.robots:
         ns = robot_namespace(spec.id)
         topics += [(f'{ns}/odom', 'nav_msgs/msg/Odometry'),
-                   (f'{ns}/internals', 'std_msgs/msg/Float64MultiArray')]
+                   (f'{ns}/internals', names.INTERNALS.type)]
         if lost is not None:
-            topics.append((f'{ns}/radio/neighbour_broadcasts', 'std_msgs/msg/Float64MultiArray'))
+            topics.append((f'{ns}/radio/neighbour_broadcasts', names.NEIGHBOUR_BROADCASTS.type))
     for topic, kind in topics:
         if topic not in skip:
             writer.add_topic(topic, kind, [EXCHANGE])
@@ -232,14 +235,15 @@ def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep', lost=
                           tau_left=trace.torque[k, c, 1],
                           **{f'theta_hat_{m}': trace.theta_hat[k, c, m] for m in range(6)})
             if f'{ns}/internals' not in skip:
-                writer.write(f'{ns}/internals', now, serialize_message(
-                    pack_records(INTERNAL_FIELDS, [[record[f] for f in INTERNAL_FIELDS]])))
+                writer.write(f'{ns}/internals', now, serialize_message(internals_record_msg(record)))
             if lost is not None:
                 senders = [scenario.robots[j].id for j, i in links(trace, radii, k) if i == c]
-                rows = [[t, j] + [0.0] * (len(BROADCAST_FIELDS) - 2) for j in senders
-                        if (k, j, spec.id) not in lost]
+                casts = [broadcast_msg(t, RobotState(0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0),
+                                       SharedTerms(j, (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0,
+                                                   (0.0, 0.0)))
+                         for j in senders if (k, j, spec.id) not in lost]
                 writer.write(f'{ns}/radio/neighbour_broadcasts', now, serialize_message(
-                    pack_records(BROADCAST_FIELDS, rows)))
+                    neighbour_broadcasts_msg(casts)))
     writer.close()
     return trace
 

@@ -14,7 +14,7 @@ from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rcl_interfaces.msg import SetParametersResult
 
-from formation_common import names
+from formation_common import codecs, names
 from formation_common.health import InputHealth
 from formation_common.parameters import Param, ParameterError, check, declare
 from formation_common.qos import DIAGNOSTICS_QOS, input_qos
@@ -186,6 +186,20 @@ class ProjectNode(LifecycleNode):
             self.sources.add(topic)
         return subscription
 
+    def subscribe_bounded(self, topic, entries, callback, qos, sole=False):
+        """Subscribe ``topic`` (a relayed array, :func:`formation_common.codecs.size_bound`)
+        serialized, so that a message longer than ``entries`` entries take is refused
+        (said, counted) before it is deserialized; ``callback`` gets the message."""
+        def take(data):
+            try:
+                msg = codecs.bounded_message(data, topic, entries)
+            except codecs.MessageError as err:
+                self.reject(topic.name, str(err))
+                return
+            callback(msg)
+        return self.subscribe(codecs.message_type(topic), topic.name, take, qos, raw=True,
+                              sole=sole)
+
     def follow_trial_start(self):
         """Keep the trial's start instant in :attr:`trial_start` (configure calls this
         in a node that needs trial times, :mod:`formation_common.trial_time`): realtime
@@ -194,6 +208,15 @@ class ProjectNode(LifecycleNode):
         if self.mode == 'realtime':
             self.subscribe(Time, names.TRIAL_START.name, self._on_trial_start,
                            input_qos(self.mode, 'newest'), sole=True, inactive=True)
+
+    def stamp_of(self, t):
+        """The header stamp of a message that holds for trial time ``t`` [s]: that
+        instant on this node's ROS clock (lockstep: ``t`` of /clock), or now where the
+        trial's start instant is not known (yet)."""
+        ros_ns = None if self.trial_start is None else self.trial_start.ros_ns(t)
+        if ros_ns is None:
+            return self.get_clock().now().to_msg()
+        return Time(sec=ros_ns // 1_000_000_000, nanosec=ros_ns % 1_000_000_000)
 
     def _on_trial_start(self, msg):
         refused = self.trial_start.hear(nanoseconds(msg),

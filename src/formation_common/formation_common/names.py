@@ -36,8 +36,8 @@ ROBOT_NAMESPACE_FORMAT = '/robot_{id}'
 ROBOT_NAMESPACE_PARAM = 'robot_namespace_format'
 _NAMESPACE = re.compile(r'(/[A-Za-z_][A-Za-z0-9_]*)+')
 
-#: The project's stamped records (see :mod:`formation_common.records`).
-RECORD_TYPE = 'std_msgs/msg/Float64MultiArray'
+#: The package of the project's own message types (formation_interfaces).
+INTERFACES = 'formation_interfaces/msg/'
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ WORLD_FRAME = 'map'
 
 # Topics of the whole trial.
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
-REFERENCE = Topic('/reference', RECORD_TYPE)
+REFERENCE = Topic('/reference', INTERFACES + 'ReferenceSample')
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 TRIAL_SCENARIO = Topic('/trial/scenario', 'std_msgs/msg/String')
 #: Realtime: the instant (ROS time) the trial's time counts from, published by the
@@ -129,9 +129,13 @@ TRIAL_SCENARIO = Topic('/trial/scenario', 'std_msgs/msg/String')
 TRIAL_START = Topic('/trial/start_time', 'builtin_interfaces/msg/Time')
 TRIAL_PROVENANCE = Topic('/trial/provenance', 'std_msgs/msg/String')
 TRIAL_MARKERS = Topic('/trial/markers', 'visualization_msgs/msg/MarkerArray')
-#: The transform tree; in bags only: the recorder writes it from each robot's odometry
-#: (map -> <namespace>/base_link; :mod:`formation_tools.tf_bag`).
+#: The transform tree: with the project's simulated plants, each dynamics node's
+#: map -> <namespace>/base_link and its wheels at the odometry's rate; with external
+#: plants, the robot's own stack's. The standalone recorder can write it into a bag
+#: from the odometry where a graph has none (:mod:`formation_tools.tf_bag`).
 TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
+#: The frames fixed to each robot's base (its caster), latched.
+TF_STATIC = Topic('/tf_static', 'tf2_msgs/msg/TFMessage')
 
 # Topics of one robot, relative to its namespace.
 ODOM = Topic('odom', 'nav_msgs/msg/Odometry')
@@ -161,10 +165,10 @@ CMD_VEL = Topic('cmd_vel', 'geometry_msgs/msg/TwistStamped')
 EFFORT_COMMANDS = Topic('effort_controller/commands', 'std_msgs/msg/Float64MultiArray')
 #: Wheel speeds [rad/s] in the joint order of a ros2_control JointGroupVelocityController.
 VELOCITY_COMMANDS = Topic('velocity_controller/commands', 'std_msgs/msg/Float64MultiArray')
-BROADCAST = Topic('radio/broadcast', RECORD_TYPE)
-NEIGHBOUR_STATES = Topic('radio/neighbour_states', RECORD_TYPE)
-NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', RECORD_TYPE)
-INTERNALS = Topic('internals', RECORD_TYPE)
+BROADCAST = Topic('radio/broadcast', INTERFACES + 'Broadcast')
+NEIGHBOUR_STATES = Topic('radio/neighbour_states', INTERFACES + 'NeighbourStates')
+NEIGHBOUR_BROADCASTS = Topic('radio/neighbour_broadcasts', INTERFACES + 'NeighbourBroadcasts')
+INTERNALS = Topic('internals', INTERFACES + 'ControllerInternals')
 
 #: The value of every node's status that names its lifecycle state.
 LIFECYCLE_STATE_KEY = 'lifecycle state'
@@ -183,12 +187,12 @@ STALL_SILENT_KEY = 'silent'
 STALL_BEHIND_KEY = 'behind'
 
 #: The kinematic command the controller sends the loop beside the motors instead of
-#: wheel torques (torque_loop at: robot): one record ``t`` + the loop's command
-#: fields, ``t`` the instant it holds for (:mod:`formation_loops.robot_loop`).
-LOOP_COMMAND = Topic('robot_loop/command', RECORD_TYPE)
-#: What that loop publishes of itself once per control period: one record ``t``,
-#: ``tau_right``, ``tau_left`` (its torque at ``t``) + its internals (Theta_hat).
-LOOP_INTERNALS = Topic('robot_loop/internals', RECORD_TYPE)
+#: wheel torques (torque_loop at: robot), holding from its ``t_s``
+#: (:mod:`formation_loops.robot_loop`).
+LOOP_COMMAND = Topic('robot_loop/command', INTERFACES + 'LoopCommand')
+#: What that loop publishes of itself once per control period: its torque at ``t_s``
+#: and its internals (Theta_hat).
+LOOP_INTERNALS = Topic('robot_loop/internals', INTERFACES + 'LoopInternals')
 
 # The safety path (formation_safety): stops that take priority over the controller,
 # heeded by each robot's dynamics node. Both are std_msgs/Bool states published latched
@@ -201,7 +205,7 @@ E_STOP = Topic('/e_stop', 'std_msgs/msg/Bool')
 #: The collision monitor's state, latched (formation_common.qos.STOP_QOS), sent with
 #: every change and once a second while active: every stop in force, why and since
 #: when, and the e-stop's (what the runner reads of it).
-MONITOR_STATE = Topic('/collision_monitor/state', 'formation_interfaces/msg/MonitorState')
+MONITOR_STATE = Topic('/collision_monitor/state', INTERFACES + 'MonitorState')
 #: The collision monitor's status on /diagnostics is named ``<its fully qualified
 #: name>`` + this (diagnostic_updater's ``node: task`` form); its values name each stop
 #: in force, ``robot_<id>`` (:data:`STOP_KEY_FORMAT`) or :data:`E_STOP_KEY`, with its reason.

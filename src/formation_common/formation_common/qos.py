@@ -83,3 +83,11 @@ def input_qos(mode, role):
     time ``mode``; raises KeyError for an unknown role."""
     realtime = REALTIME_INPUTS[role]
     return realtime if mode == 'realtime' else (STOP_QOS if role == 'stop' else EXCHANGE_QOS)
+
+#: ``/tf`` as tf2_ros's TransformBroadcaster offers it (REP-2003 does not name it; every
+#: tf2 listener takes it): reliable, volatile, depth 100.
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+#: ``/tf_static`` as tf2_ros's StaticTransformBroadcaster offers it: latched.
+TF_STATIC_QOS = STOP_QOS

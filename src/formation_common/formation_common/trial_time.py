@@ -6,9 +6,11 @@ Two kinds of time stamp travel in a trial, each with one meaning:
   commands, ``DiagnosticArray``) carries the publishing node's ROS clock, as every
   ROS tool and driver expects (``diff_drive_controller`` times out a command by it,
   ``robot_state_publisher`` and tf look transforms up by it);
-- a record (``std_msgs/Float64MultiArray``, :mod:`formation_common.records`) carries
-  in its ``t`` field the trial time [s]: the ROS time since the trial's start
-  instant.
+- the project's own messages (``formation_interfaces``) carry, besides a header
+  stamped with the publisher's ROS clock at the instant they hold for, that instant
+  as the trial time [s] in their ``t_s`` field: the ROS time since the trial's start
+  instant. Receivers compute with ``t_s``; the header is for ROS tools
+  (``ros2 topic delay``, message_filters, a plot's time axis).
 
 In lockstep both are the same number: the ROS clock is ``/clock``, which starts at 0
 with the trial. In realtime the reference generator owns the trial's time: it takes

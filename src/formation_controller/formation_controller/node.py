@@ -15,7 +15,7 @@ lockstep period, the neighbour memory, the stop rules, the command) is
 :class:`formation_controller.runtime.ControllerRuntime`'s, the object the
 centralized simulation drives too. The node decodes each message
 (:mod:`formation_common.codecs`), refuses what only a node can judge (the odometry's
-frame, a non-finite state, a record too large, the realtime stamp windows, second
+frame, a non-finite state, a relayed array too long, the realtime stamp windows, second
 publishers), reads trial times off its clocks, hands the event to the runtime and
 sends what it returns.
 
@@ -23,9 +23,9 @@ Where the torque law runs is the parameter ``torque_loop.at``
 (:mod:`formation_controller.realization`). ``controller``: phase 2 ends in the wheel
 torques (38), sent on ``cmd_wheel_torque`` and held by the dynamics for the period.
 ``robot``: phase 2 ends in the kinematic command, sent instead on
-``robot_loop/command``: one record ``t, alpha_v, alpha_w, alpha_v_dot, alpha_w_dot,
-kappa_x, kappa_y, phi_e`` (:data:`formation_loops.torque_loop.FormationTorqueLoop.
-COMMAND_FIELDS`), where ``t`` is the instant it holds for, the trial time of the
+``robot_loop/command`` (``formation_interfaces/LoopCommand``: ``alpha_v, alpha_w,
+alpha_v_dot, alpha_w_dot, kappa_x, kappa_y, phi_e``, :data:`formation_loops.torque_loop.
+FormationTorqueLoop.COMMAND_FIELDS`), whose ``t_s`` is the instant it holds for, the trial time of the
 odometry it was computed from (in lockstep that is the period's instant); the loop beside the
 motors computes (38) and Theta_hat from it (its ``tau`` and Theta_hat are then on
 ``robot_loop/internals``; the ones in ``internals`` are 0). With
@@ -52,7 +52,7 @@ One control instant runs the two phases of :mod:`formation_controller.law`:
   through the law late.
 
 Stamps are held to the windows of :mod:`formation_common.stamps`; a relayed bundle
-with more records than robots is refused undecoded.
+with more entries than robots is refused undecoded.
 
 Neighbours not heard this instant are remembered for ``neighbour_hold_s``
 (:mod:`formation_controller.neighbours`): a lost message does not switch a potential
@@ -91,7 +91,6 @@ import sys
 import time
 
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray
 
 from rclpy.clock import Clock, ClockType
 
@@ -102,7 +101,6 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import (
     ODOMETRY_TOPIC, Param, ParameterError, declare, odometry_topic)
 from formation_common.qos import EXCHANGE_QOS, input_qos
-from formation_common.records import RecordError
 from formation_common.stamps import StampWindow
 from formation_common.trial_time import ClockOffset
 from formation_controller import command_output
@@ -206,7 +204,7 @@ class FormationControllerNode(ProjectNode):
             if not 0.0 < a < b:
                 raise ParameterError(f'pair with robot {j}: need 0 < a_ij < b_ij, got {a}, {b}')
             self._pairs[j] = (a, b)
-        # A relayed bundle holds at most one record of each robot (all have pairs).
+        # A relayed bundle holds at most one entry of each robot (all have pairs).
         self._max_records = len(self._pairs) + 1
         try:
             self._gains = ControllerGains(p['gains.k0'], p['gains.k_phi'], tuple(p['gains.L_diag']),
@@ -230,7 +228,8 @@ class FormationControllerNode(ProjectNode):
         self._own_clock = ClockOffset()
         self._stamps = StampWindow()
         self._watchdog = None
-        self._pub_broadcast = self.publisher(Float64MultiArray, names.BROADCAST.name, EXCHANGE_QOS)
+        self._pub_broadcast = self.publisher(codecs.message_type(names.BROADCAST),
+                                             names.BROADCAST.name, EXCHANGE_QOS)
         self._world_frame = p['world_frame']
         if self._at_robot:
             if p['output'] != 'wheel_torque':
@@ -239,20 +238,21 @@ class FormationControllerNode(ProjectNode):
                     f"{names.LOOP_COMMAND.name} to the loop beside the motors; output "
                     f"{p['output']!r} needs torque_loop.at 'controller'")
             self._output = None
-            self._pub_cmd = self.publisher(Float64MultiArray, names.LOOP_COMMAND.name,
+            self._pub_cmd = self.publisher(codecs.message_type(names.LOOP_COMMAND), names.LOOP_COMMAND.name,
                                            EXCHANGE_QOS)
         else:
             self._output = command_output.CommandOutput(self, p)
             self._pub_cmd = self._output.publisher
-        self._pub_internals = self.publisher(Float64MultiArray, names.INTERNALS.name, EXCHANGE_QOS)
+        self._pub_internals = self.publisher(codecs.message_type(names.INTERNALS),
+                                             names.INTERNALS.name, EXCHANGE_QOS)
         self.subscribe(Odometry, self._odometry, self._on_odom,
                        command_output.odom_qos(p, self.mode), sole=True)
-        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference,
+        self.subscribe(codecs.message_type(names.REFERENCE), names.REFERENCE.name, self._on_reference,
                        input_qos(self.mode, 'newest'), sole=True)
-        for topic, callback in ((names.NEIGHBOUR_STATES.name, self._on_states),
-                                (names.NEIGHBOUR_BROADCASTS.name, self._on_broadcasts)):
-            self.subscribe(Float64MultiArray, topic, callback, input_qos(self.mode, 'stream'),
-                           sole=True)
+        for topic, callback in ((names.NEIGHBOUR_STATES, self._on_states),
+                                (names.NEIGHBOUR_BROADCASTS, self._on_broadcasts)):
+            self.subscribe_bounded(topic, self._max_records, callback,
+                                   input_qos(self.mode, 'stream'), sole=True)
 
     def _law(self, p):
         """The paper's law, or the baseline ``controller.type`` names (velocity output only)."""
@@ -325,7 +325,7 @@ class FormationControllerNode(ProjectNode):
     def _on_reference(self, msg):
         try:
             ref = codecs.reference_from_msg(msg)
-        except RecordError as err:
+        except codecs.MessageError as err:
             self.reject(names.REFERENCE.name, str(err))
             return
         if self.mode == 'realtime':
@@ -350,7 +350,7 @@ class FormationControllerNode(ProjectNode):
     def _on_bundle(self, msg, parse, what, topic, sender):
         try:
             records = parse(msg, self._max_records)
-        except RecordError as err:
+        except codecs.MessageError as err:
             self.reject(topic, str(err))
             return
         # Realtime: each sender's stamps to its last (in lockstep the runtime holds them
@@ -385,8 +385,8 @@ class FormationControllerNode(ProjectNode):
 
     def _send(self, item):
         if isinstance(item, Broadcast):
-            self._pub_broadcast.publish(codecs.broadcast_msg(item.t, item.state, item.reference,
-                                                             item.shared))
+            self._pub_broadcast.publish(codecs.broadcast_msg(
+                item.t, item.state, item.reference, item.shared, self.stamp_of(item.t)))
         elif isinstance(item, WheelCommand):
             self._output.send(item.stamp, item.tau_right, item.tau_left, item.velocity)
         elif isinstance(item, LoopCommand):
@@ -401,7 +401,7 @@ class FormationControllerNode(ProjectNode):
                 self.lateness.ran(time.monotonic())
             self._pub_internals.publish(codecs.internals_msg(
                 item.t, item.local, item.out, item.theta_hat_used, item.lyapunov_share,
-                item.neighbour_age, item.remembered))
+                item.neighbour_age, item.remembered, self.stamp_of(item.t)))
         elif isinstance(item, Refusal):
             self.reject(self._topic_of[item.what], item.reason)
         elif isinstance(item, Log):
@@ -425,7 +425,7 @@ class FormationControllerNode(ProjectNode):
 
     def _publish_loop_command(self, t, values):
         self._pub_cmd.publish(codecs.loop_command_msg(t, FormationTorqueLoop.COMMAND_FIELDS,
-                                                      values))
+                                                      values, self.stamp_of(t)))
 
     def _start_ns(self):
         """Realtime: the trial's start instant [ns, this node's ROS clock], as heard on

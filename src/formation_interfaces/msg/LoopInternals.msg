@@ -11,3 +11,6 @@ float64 tau_left_nm
 float64[6] theta_hat
 # How often the estimate was restarted since the trial began.
 uint32 estimate_restarts
+# The internals of a loop other than the paper's torque loop (loaded by name), by name.
+string[] names
+float64[] values

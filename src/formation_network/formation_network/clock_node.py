@@ -31,7 +31,6 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
 from formation_common.executor import run_node
@@ -200,20 +199,19 @@ class _Histories:
         self._robots = robots
         self.latest = {}          # topic -> latest stamp [s], or -1.0 for any message
         self._subs = []
-        self._listen(Float64MultiArray, names.REFERENCE.name, self._record_time)
+        typed = codecs.message_type
+        self._listen(typed(names.REFERENCE), names.REFERENCE.name, self._trial_time)
         for rid in ids:
             self._listen(Odometry, self._robots.topic(rid, names.ODOM), self._header_time)
-            self._listen(Float64MultiArray, self._robots.topic(rid, names.BROADCAST),
-                         self._record_time)
+            self._listen(typed(names.BROADCAST), self._robots.topic(rid, names.BROADCAST),
+                         lambda msg: msg.state.t_s)
             self._listen(JointState, self._robots.topic(rid, names.CMD_WHEEL_TORQUE),
                          self._header_time)
-            self._listen(Float64MultiArray, self._robots.topic(rid, names.LOOP_COMMAND),
-                         self._record_time)
+            self._listen(typed(names.LOOP_COMMAND), self._robots.topic(rid, names.LOOP_COMMAND),
+                         self._trial_time)
             self._listen(TwistStamped, self._robots.topic(rid, names.CMD_VEL), self._header_time)
-            self._listen(Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_STATES),
-                         self._any)
-            self._listen(Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_BROADCASTS),
-                         self._any)
+            for topic in (names.NEIGHBOUR_STATES, names.NEIGHBOUR_BROADCASTS):
+                self._listen(typed(topic), self._robots.topic(rid, topic), self._any)
 
     def _listen(self, msg_type, topic, stamp_of):
         def heard(msg):
@@ -225,8 +223,8 @@ class _Histories:
         return codecs.seconds(msg.header.stamp)
 
     @staticmethod
-    def _record_time(msg):
-        return msg.data[0] if len(msg.data) else -1.0
+    def _trial_time(msg):
+        return msg.t_s
 
     @staticmethod
     def _any(msg):

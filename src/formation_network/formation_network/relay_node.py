@@ -7,22 +7,23 @@ external plant's ``formation/odom`` from its robot side) is within i's
 communication radius:
 
 1. its state: the robot's odometry, bundled with the others i hears into one
-   ``radio/neighbour_states`` message (records :data:`formation_common.codecs.
-   STATE_FIELDS`, ascending id; ``t`` is the instant the odometry held for on the
+   ``radio/neighbour_states`` message (``formation_interfaces/NeighbourStates``, one
+   ``RobotState`` per neighbour heard, ascending id; ``t_s`` is the instant the odometry held for on the
    trial's time, :mod:`formation_common.trial_time`: in realtime each robot's stamps
    are read through where its clock stands against the relay's, and the relay relays
    nothing until it has heard the trial's start instant);
 2. what its controller then broadcasts on ``radio/broadcast`` (state, reference and
-   the law's terms), bundled into one ``radio/neighbour_broadcasts`` message.
+   the law's terms, ``formation_interfaces/Broadcast``), bundled into one
+   ``radio/neighbour_broadcasts`` message (``NeighbourBroadcasts``).
 
 Each link (j -> i) may lose messages (probability, seeded) and delay them (whole
 periods in lockstep, seconds in realtime). Whether a link is up is decided once per
 period and holds for both rounds, so a robot always gets a neighbour's state and
 broadcast of the same period. In lockstep a round goes out once every robot's
-record of that round has arrived; in realtime a timer sends the latest each period.
-Broadcast records are forwarded as they came: the relay reads only their first two
-fields, the time ``t`` and the sender ``id``. In lockstep a record stamped for a
-period after the round the relay is collecting is refused (a robot's next record
+part of that round has arrived; in realtime a timer sends the latest each period.
+Broadcasts are forwarded as they came, once their values are finite and their
+sender is the robot whose topic they came on. In lockstep a message stamped for a
+period after the round the relay is collecting is refused (a robot's next one
 comes only once the relay has sent the round before it), so a stranger cannot fill
 rounds ahead.
 """
@@ -33,10 +34,8 @@ import time
 from collections import defaultdict, deque
 
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
-from formation_common.records import RecordError, pack_records, record_fields, unpack_records
 from formation_common.executor import run_node
 from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
@@ -54,8 +53,7 @@ STATES, BROADCASTS = 0, 1
 class RangeRelayNode(ProjectNode):
     """Lifecycle node that filters broadcasts by true distance.
 
-    Records are forwarded as they came: the relay reads only their first two fields,
-    the time ``t`` and the sender ``id``, and keeps each round's field layout.
+    Broadcasts are forwarded as they came; states are relayed from the odometry.
     """
 
     def __init__(self, **kwargs):
@@ -101,10 +99,13 @@ class RangeRelayNode(ProjectNode):
         except RadioError as err:
             raise ParameterError(str(err)) from None
         self._ids = sorted(ids)
-        # Lockstep: period -> {id: record}, per round. Realtime: the records heard,
-        # newest last, per round and sender, for delayed delivery.
+        # Per round, what is relayed of each robot: a state row (t, id, x, y, phi,
+        # v, w) or a Broadcast. Lockstep: period -> {id: item}. Realtime: the items
+        # heard, newest last, per sender, for delayed delivery.
         self._records = [defaultdict(dict), defaultdict(dict)]
-        self._fields = [codecs.STATE_FIELDS, None]
+        self._pack = [codecs.neighbour_states_msg, codecs.neighbour_broadcasts_msg]
+        # Realtime: no broadcasts are sent before the first is heard.
+        self._heard_any = [True, False]
         self._next = [0, 0]
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
@@ -115,13 +116,14 @@ class RangeRelayNode(ProjectNode):
             self.subscribe(Odometry, self._robots.topic(rid, self._odometry),
                            lambda msg, rid=rid: self._on_odom(rid, msg),
                            input_qos(self.mode, 'sensor'), sole=True)
-            self.subscribe(Float64MultiArray, self._robots.topic(rid, names.BROADCAST),
+            self.subscribe(codecs.message_type(names.BROADCAST),
+                           self._robots.topic(rid, names.BROADCAST),
                            lambda msg, rid=rid: self._on_broadcast(rid, msg),
                            input_qos(self.mode, 'stream'), sole=True)
-            self._out[STATES][rid] = self.publisher(
-                Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_STATES), EXCHANGE_QOS)
-            self._out[BROADCASTS][rid] = self.publisher(
-                Float64MultiArray, self._robots.topic(rid, names.NEIGHBOUR_BROADCASTS), EXCHANGE_QOS)
+            for n, topic in ((STATES, names.NEIGHBOUR_STATES),
+                             (BROADCASTS, names.NEIGHBOUR_BROADCASTS)):
+                self._out[n][rid] = self.publisher(codecs.message_type(topic),
+                                                   self._robots.topic(rid, topic), EXCHANGE_QOS)
 
     def activate(self):
         if self.mode == 'realtime':
@@ -147,7 +149,8 @@ class RangeRelayNode(ProjectNode):
             t = self._trial_time(rid, t)
             if t is None:
                 return
-        self._heard(STATES, rid, (t, rid, x, y, yaw, v, w), self._robots.topic(rid, self._odometry))
+        row = (t, rid, x, y, yaw, v, w)
+        self._heard(STATES, rid, t, row, self._robots.topic(rid, self._odometry))
 
     def _trial_time(self, rid, stamp):
         """Realtime: the trial time of robot ``rid``'s odometry stamped ``stamp`` [s, its
@@ -165,40 +168,37 @@ class RangeRelayNode(ProjectNode):
         return self.trial_start.trial_time(clock.local(stamp))
 
     def _on_broadcast(self, rid, msg):
+        topic = self._robots.topic(rid, names.BROADCAST)
         try:
-            fields = record_fields(msg)
-            if fields[:2] != ('t', 'id'):
-                raise RecordError(f'records must start with t, id; got {fields[:2]}')
-            if self._fields[BROADCASTS] not in (None, fields):
-                raise RecordError(f'layout {fields} differs from {self._fields[BROADCASTS]}')
-            rows = unpack_records(msg, fields, max_rows=1)
-            if len(rows) != 1 or rows[0][1] != rid:
-                raise RecordError(f'expected one record of robot {rid}')
-        except RecordError as err:
-            self.reject(self._robots.topic(rid, names.BROADCAST), str(err))
+            t, sender = codecs.broadcast_row(msg)[:2]
+        except codecs.MessageError as err:
+            self.reject(topic, str(err))
             return
-        self._fields[BROADCASTS] = fields
-        self._heard(BROADCASTS, rid, rows[0], self._robots.topic(rid, names.BROADCAST))
+        if sender != rid:
+            self.reject(topic, f'a broadcast of robot {sender} on the topic of robot {rid}')
+            return
+        self._heard_any[BROADCASTS] = True
+        self._heard(BROADCASTS, rid, t, msg, topic)
 
-    def _heard(self, n, rid, row, topic):
+    def _heard(self, n, rid, t, item, topic):
         if self.mode == 'lockstep':
-            k = self.period_index(row[0])
+            k = self.period_index(t)
             if k > self._next[n]:
-                self.reject(topic, f'stamp t = {row[0]:.3f} s is for a round after the one '
+                self.reject(topic, f'stamp t = {t:.3f} s is for a round after the one '
                                    f'being collected (t = {self._next[n] * self.period:.3f} s)')
                 return
-            # The first record of a robot's period is kept: a later, different one
-            # (a second publisher's; which is whose cannot be told) is refused, as it
-            # may come after the round went out, or before a delayed link delivers it.
-            kept = self._records[n][k].setdefault(rid, row)
-            if kept is not row:
-                if kept != row:
-                    self.reject(topic, f'a second, different record for t = {row[0]:.3f} s '
+            # The first of a robot's period is kept: a later, different one (a second
+            # publisher's; which is whose cannot be told) is refused, as it may come
+            # after the round went out, or before a delayed link delivers it.
+            kept = self._records[n][k].setdefault(rid, item)
+            if kept is not item:
+                if kept != item:
+                    self.reject(topic, f'a second, different message for t = {t:.3f} s '
                                        '(the first is kept)')
                 return
             self._send_lockstep()
         else:
-            self._history[n][rid].append((self._now(), row))
+            self._history[n][rid].append((self._now(), item))
 
     def _send_lockstep(self):
         if not self._out[STATES][self._ids[0]].is_activated:
@@ -209,9 +209,10 @@ class RangeRelayNode(ProjectNode):
                 k = self._next[n]
                 if n == STATES:
                     self._links.decide(k, {rid: row[2:4] for rid, row in self._records[n][k].items()})
+                stamp = self.stamp_of(k * self.period)
                 for rid in self._ids:
-                    rows = [self._records[n][k_sent][j] for j, k_sent in self._links.deliveries(rid, k)]
-                    self._out[n][rid].publish(pack_records(self._fields[n], rows))
+                    items = [self._records[n][k_sent][j] for j, k_sent in self._links.deliveries(rid, k)]
+                    self._out[n][rid].publish(self._pack[n](items, stamp))
                 self._next[n] = k + 1
         self._forget()
 
@@ -232,25 +233,26 @@ class RangeRelayNode(ProjectNode):
         if len(positions) < len(self._ids):
             return
         now = self._now()
+        stamp = self.get_clock().now().to_msg()
         heard = self._links.heard_now(positions)
         for n in (STATES, BROADCASTS):
-            if self._fields[n] is None:
+            if not self._heard_any[n]:
                 continue
             for rid in self._ids:
-                rows = [row for row in (self._delivered(n, j, rid, now) for j in heard[rid])
-                        if row is not None]
-                self._out[n][rid].publish(pack_records(self._fields[n], rows))
+                items = [item for item in (self._delivered(n, j, rid, now) for j in heard[rid])
+                         if item is not None]
+                self._out[n][rid].publish(self._pack[n](items, stamp))
 
     def _delivered(self, n, j, i, now):
-        """The newest record of ``j`` old enough to have crossed link ``j -> i``."""
+        """The newest item of ``j`` old enough to have crossed link ``j -> i``."""
         queue = self._history[n][j]
         # A second beyond the longest delay is all any link can still need.
         while len(queue) > 1 and queue[1][0] <= now - self._links.max_delay_s - 1.0:
             queue.popleft()
         cutoff = now - self._links.delay_s(j, i)
-        for received, row in reversed(queue):
+        for received, item in reversed(queue):
             if received <= cutoff:
-                return row
+                return item
         return None
 
 

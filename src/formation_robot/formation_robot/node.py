@@ -75,7 +75,6 @@ from formation_common.parameters import Param, ParameterError, declare
 from formation_common.period_grid import PeriodGrid
 from formation_common.qos import (
     E_STOP_LISTEN_QOS, EXCHANGE_QOS, NEWEST_QOS, SENSOR_LATEST_QOS, input_qos)
-from formation_common.records import RecordError
 from formation_common.sources import Source
 from formation_loops.robot_loop import LoopState, RobotLoopError
 from formation_robot.command_guard import REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
@@ -177,15 +176,15 @@ class RobotSideNode(ProjectNode):
         self.follow_trial_start()
         self._proximity = proximity_stop(p) if p['proximity_stop'] else None
         if self._proximity is not None:
-            self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_neighbours,
-                           input_qos(self.mode, 'newest'))
+            self.subscribe_bounded(names.NEIGHBOUR_STATES, len(self._proximity.a_m) + 1,
+                                   self._on_neighbours, input_qos(self.mode, 'newest'))
         self._motor_topic = p['effort_topic'] if p['output'] == 'effort' else p['velocity_topic']
         # Not a lifecycle publisher: deactivated, the node still brakes the robot to rest.
         self._motor = self.create_publisher(
             Float64MultiArray, self._motor_topic, NEWEST_QOS,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-        self._internals = self.publisher(Float64MultiArray, names.LOOP_INTERNALS.name,
-                                         EXCHANGE_QOS)
+        self._internals = self.publisher(codecs.message_type(names.LOOP_INTERNALS),
+                                         names.LOOP_INTERNALS.name, EXCHANGE_QOS)
         # The formation's nodes take the robot's state at the control rate, as from a
         # dynamics node: at the driver's rate they would take 4 times the CPU for it.
         self._formation_odom = self.publisher(Odometry, names.FORMATION_ODOM.name, EXCHANGE_QOS)
@@ -193,8 +192,8 @@ class RobotSideNode(ProjectNode):
         own = f'{self.get_namespace().rstrip("/")}/{names.ROBOT_SIDE_NODE}'
         self.sources.add(self._motor_topic, Source(own, motor=True))
         self._command_topic = names.LOOP_COMMAND.name
-        self.subscribe(Float64MultiArray, self._command_topic, self._on_command,
-                       input_qos(self.mode, 'newest'))
+        self.subscribe(codecs.message_type(names.LOOP_COMMAND), self._command_topic,
+                       self._on_command, input_qos(self.mode, 'newest'))
         self.sources.add(self._command_topic, Source(
             f'{self.get_namespace().rstrip("/")}/{names.CONTROLLER_NODE}', motor=True))
         self.subscribe(Odometry, names.ODOM.name, self._on_odom, SENSOR_LATEST_QOS,
@@ -306,7 +305,7 @@ class RobotSideNode(ProjectNode):
         try:
             self._proximity.hear_states(
                 codecs.states_from_msg(msg, len(self._proximity.a_m) + 1))
-        except RecordError as err:
+        except codecs.MessageError as err:
             self.reject(names.NEIGHBOUR_STATES.name, str(err))
 
     def _check_proximity(self):
@@ -319,7 +318,7 @@ class RobotSideNode(ProjectNode):
     def _on_command(self, msg):
         try:
             t, values = codecs.loop_command(msg, self.side.loop.COMMAND_FIELDS)
-        except RecordError as err:
+        except codecs.MessageError as err:
             self.reject(self._command_topic, str(err))
             return
         if not self.trial_start.known:
@@ -392,12 +391,13 @@ class RobotSideNode(ProjectNode):
         return self._state if fresh else None
 
     def _publish_internals(self, t, right, left, internals):
-        """The loop's record once per control period (on the trial's time; the
+        """The loop's internals once per control period (on the trial's time; the
         output velocity's are its wheel speeds)."""
         if (not self.trial_start.known or not self._internals.is_activated
                 or not self._internals_grid.due(t)):
             return
-        self._internals.publish(codecs.loop_internals_msg(t, right, left, internals))
+        self._internals.publish(codecs.loop_internals_msg(t, right, left, internals,
+                                                          self.stamp_of(t)))
 
     def _start_settling(self):
         if self._timer is not None and self._settle_until is None:

@@ -32,8 +32,8 @@ from rclpy.serialization import deserialize_message
 from formation_tools.bag import PROVENANCE_TOPIC, SCENARIO_TOPIC, BagError, bag_contents, \
     read_messages
 from formation_common.codecs import (
-    INTERNAL_FIELDS, broadcasts_from_msg, internals_from_msg, loop_internals_from_msg,
-    planar_state, reference_from_msg)
+    INTERNAL_FIELDS, MessageError, bounded_message, broadcasts_from_msg, internals_from_msg,
+    loop_internals_from_msg, planar_state, reference_from_msg)
 from formation_tools.qos_matching import message_class
 from formation_common import names
 from formation_trials.periods import ROW_LAG_S, PeriodLog, build_trace, divergence
@@ -42,11 +42,9 @@ from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
 from formation_trials.outputs import trial_metrics, write_trial_outputs
 from formation_lab.simulation import simulate
 from formation_trials.trial_figures import write_trial_figures
-from formation_common.records import RecordError
 from formation_common.trial_time import TrialStart, nanoseconds
 
 ODOM_TYPE = names.ODOM.type
-RECORD_TYPE = names.RECORD_TYPE
 
 
 class AnalysisError(Exception):
@@ -167,7 +165,7 @@ def analyse_bag(path, scenario_path=None):
             return False
         return True
 
-    if not present(names.REFERENCE.name, RECORD_TYPE):
+    if not present(names.REFERENCE.name, names.REFERENCE.type):
         raise AnalysisError(f'{path}: nothing to analyse: ' + '; '.join(notes))
     odometry = {spec.id: bag_odometry_topic(contents, scenario, spec.id) for spec in scenario.robots}
     robots = [spec for spec in scenario.robots if present(odometry[spec.id], ODOM_TYPE)]
@@ -177,12 +175,13 @@ def analyse_bag(path, scenario_path=None):
         notes.append(f'analysed robots {[s.id for s in robots]} only')
         scenario = dataclasses.replace(scenario, robots=tuple(robots))
     without_internals = [spec.id for spec in robots
-                         if not present(scenario.robot_names.topic(spec.id, names.INTERNALS), RECORD_TYPE)]
+                         if not present(scenario.robot_names.topic(spec.id, names.INTERNALS),
+                                        names.INTERNALS.type)]
     if without_internals:
         notes.append(f'no internals of robots {without_internals}: their estimates, torques '
                      'and phi_II are not available')
     without_loop = [spec.id for spec in robots if scenario.torque_loop.at_robot and not present(
-        scenario.robot_names.topic(spec.id, names.LOOP_INTERNALS), RECORD_TYPE)]
+        scenario.robot_names.topic(spec.id, names.LOOP_INTERNALS), names.LOOP_INTERNALS.type)]
     if without_loop:
         notes.append(f'no robot-loop internals of robots {without_loop}: their estimates, '
                      'torques and phi_II are not available')
@@ -272,9 +271,10 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
     for rid in relayed:
         by_topic[_heard_topic(scenario, rid)] = ('heard', rid)
     heard, relayed_count = {}, dict.fromkeys(relayed, 0)
-    classes = {'reference': message_class(RECORD_TYPE), 'internals': message_class(RECORD_TYPE),
-               'odom': message_class(ODOM_TYPE), 'heard': message_class(RECORD_TYPE),
-               'loop': message_class(RECORD_TYPE),
+    classes = {'reference': message_class(names.REFERENCE.type),
+               'internals': message_class(names.INTERNALS.type),
+               'odom': message_class(ODOM_TYPE),
+               'loop': message_class(names.LOOP_INTERNALS.type),
                'start': message_class(names.TRIAL_START.type)}
     refused = {}
     first = last = heard_t = None
@@ -286,7 +286,13 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
             heard_t = start.trial_time(stamp)
             rows = _rows_until(log, rows, n_rows, heard_t, ROW_LAG_S)
         try:
-            msg = deserialize_message(data, classes[kind])
+            if kind == 'heard':
+                msg = bounded_message(data, names.NEIGHBOUR_BROADCASTS, len(scenario.robots))
+            else:
+                msg = deserialize_message(data, classes[kind])
+        except MessageError:
+            refused[topic] = refused.get(topic, 0) + 1
+            continue
         except Exception as err:  # noqa: BLE001 - rclpy raises whatever the C side reports
             raise BagError(f'{path}: {topic}: a message does not deserialize: {err}') from None
         try:
@@ -324,7 +330,7 @@ def _fill_log(path, scenario, mode, odometry, without_internals, without_loop, r
                 log.add_reference(reference_from_msg(msg))
                 if first is None:
                     first = stamp
-        except RecordError:
+        except MessageError:
             refused[topic] = refused.get(topic, 0) + 1
     if mode == 'realtime':
         # The bag is whole: what was not heard by its end never will be.

@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
-from std_msgs.msg import ColorRGBA, Float64MultiArray, String
+from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_tools.bag import SCENARIO_TOPIC
@@ -33,8 +33,8 @@ from formation_common import names
 from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_trials.params import dump_params
 from formation_lab.scenario import ScenarioError, load_scenario, parse_scenario
-from formation_common.records import RecordError
-from formation_common.codecs import WORLD_FRAME, planar_state, reference_from_msg
+from formation_common.codecs import (
+    WORLD_FRAME, MessageError, message_type, planar_state, reference_from_msg)
 from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
@@ -172,7 +172,7 @@ class TrialMarkersNode(ProjectNode):
         for spec in scenario.robots:
             self.subscribe(Odometry, self._scenario.robot_names.topic(spec.id, names.ODOM),
                            partial(self._on_odom, spec.id), input_qos(self.mode, 'sensor'))
-        self.subscribe(Float64MultiArray, names.REFERENCE.name, self._on_reference,
+        self.subscribe(message_type(names.REFERENCE), names.REFERENCE.name, self._on_reference,
                        input_qos(self.mode, 'newest'))
 
     def _on_odom(self, rid, msg):
@@ -183,7 +183,7 @@ class TrialMarkersNode(ProjectNode):
     def _on_reference(self, msg):
         try:
             self._reference = reference_from_msg(msg)
-        except RecordError as err:
+        except MessageError as err:
             self.reject(names.REFERENCE.name, str(err))
 
     def _publish(self):

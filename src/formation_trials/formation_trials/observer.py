@@ -2,7 +2,8 @@
 
 The runner's view of the trial is held to the same checks as the nodes': an
 odometry message in another frame than the world frame, or with a value that is not
-finite, is refused; so is a record whose layout is wrong; and in lockstep the first
+finite, is refused; so is a message of the project with a value that is not finite;
+and in lockstep the first
 valid value of each period is kept, so a second publisher on a topic cannot replace
 what the trial's own node sent (:class:`formation_trials.periods.PeriodLog`).
 
@@ -25,7 +26,7 @@ lockstep a message may be :data:`AHEAD_PERIODS` periods ahead of that (each topi
 queue holds 100, the trial waits for the slowest of its nodes, not for the runner),
 in realtime :data:`formation_common.stamps.AHEAD_LIMIT_S`. What is refused is said
 once per topic and counted, and ``samples.csv`` and ``metrics.json`` hold only what
-was taken. Each record is decoded with a bound on its size (one record).
+was taken.
 """
 
 import math
@@ -34,19 +35,18 @@ from collections import Counter
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray
 
 from formation_common import names
 from formation_common.health import LATENESS_KEY, PHYSICS_TICK
 from formation_common.lifecycle import quiet_subscription
 from formation_common.source_guard import SourceGuard
 from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, LATCHED_QOS
-from formation_common.records import RecordError
 from formation_common.sources import reported
 from formation_common.stamps import AHEAD_LIMIT_S
 from formation_common.trial_time import TrialStart, nanoseconds
 from formation_common.codecs import (
-    WORLD_FRAME, internals_from_msg, loop_internals_from_msg, planar_state, reference_from_msg)
+    WORLD_FRAME, MessageError, internals_from_msg, loop_internals_from_msg, message_type,
+    planar_state, reference_from_msg)
 from formation_trials.periods import PeriodLog
 from formation_trials.realtime_watch import RateBound, RealTimeWatch
 from formation_trials.trial_plan import expected_endpoints
@@ -98,13 +98,15 @@ class TrialObserver(PeriodLog):
         for rid in self.ids:
             quiet_subscription(node, Odometry, self.scenario.robot_names.topic(rid, self._odometry),
                                lambda msg, rid=rid: self._on_odom(rid, msg), EXCHANGE_QOS)
-            quiet_subscription(node, Float64MultiArray, self.scenario.robot_names.topic(rid, names.INTERNALS),
+            quiet_subscription(node, message_type(names.INTERNALS),
+                               self.scenario.robot_names.topic(rid, names.INTERNALS),
                                lambda msg, rid=rid: self._on_internals(rid, msg), EXCHANGE_QOS)
             if self.at_robot:
-                quiet_subscription(node, Float64MultiArray,
+                quiet_subscription(node, message_type(names.LOOP_INTERNALS),
                                    self.scenario.robot_names.topic(rid, names.LOOP_INTERNALS),
                                    lambda msg, rid=rid: self._on_loop(rid, msg), EXCHANGE_QOS)
-        quiet_subscription(node, Float64MultiArray, names.REFERENCE.name, self._on_reference,
+        quiet_subscription(node, message_type(names.REFERENCE), names.REFERENCE.name,
+                           self._on_reference,
                            EXCHANGE_QOS)
         quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self.take_reports,
                            DIAGNOSTICS_QOS)
@@ -216,7 +218,7 @@ class TrialObserver(PeriodLog):
         topic = self.scenario.robot_names.topic(rid, names.INTERNALS)
         try:
             record = internals_from_msg(msg)
-        except RecordError as err:
+        except MessageError as err:
             # Not recorded: the period then stays incomplete, and the stall report
             # names this topic.
             self._refuse(topic, str(err))
@@ -232,7 +234,7 @@ class TrialObserver(PeriodLog):
         topic = self.scenario.robot_names.topic(rid, names.LOOP_INTERNALS)
         try:
             record = loop_internals_from_msg(msg)
-        except RecordError as err:
+        except MessageError as err:
             self._refuse(topic, str(err))
             return
         if self.before_start(record['t']):
@@ -251,7 +253,7 @@ class TrialObserver(PeriodLog):
         self.heard += 1
         try:
             ref = reference_from_msg(msg)
-        except RecordError as err:
+        except MessageError as err:
             self._refuse(names.REFERENCE.name, str(err))
             return
         refused = self.add_reference(ref)

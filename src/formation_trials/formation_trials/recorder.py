@@ -14,10 +14,12 @@ pending chunk goes to disk, so a recorder killed outright loses at most that muc
 (``recover`` completes such a bag). The scenario file and the trial's
 provenance are stored as the first messages of ``/trial/scenario`` and
 ``/trial/provenance`` (``std_msgs/String``, YAML and JSON), so the bag alone is
-enough to analyse the trial. Every recorded ``nav_msgs/Odometry`` also gives one
-``/tf`` message (``map -> robot_<id>/base_link``, :mod:`formation_tools.tf_bag`),
-so RViz and Foxglove place the robots on replay; not when the graph has a ``/tf``
-of its own to record, nor with ``tf_from_odometry: false`` (``--no-tf``).
+enough to analyse the trial. A trial's ``/tf`` is recorded as its plants publish
+it; standalone, against a graph without one, every recorded ``nav_msgs/Odometry``
+also gives one ``/tf`` message (``map -> robot_<id>/base_link``,
+:mod:`formation_tools.tf_bag`), so RViz and Foxglove place the robots on replay; not
+when the graph has a ``/tf`` of its own to record, nor with ``tf_from_odometry:
+false`` (``--no-tf``).
 """
 
 import argparse
@@ -44,7 +46,8 @@ from formation_common.executor import run_node, start_at_once
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.bounded_yaml import YamlError, load_yaml_text
-from formation_common.qos import DIAGNOSTICS_QOS, EXCHANGE_QOS, SENSOR_QOS
+from formation_common.qos import (
+    DIAGNOSTICS_QOS, EXCHANGE_QOS, SENSOR_QOS, TF_QOS, TF_STATIC_QOS)
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
@@ -77,7 +80,9 @@ ROBOT_TOPICS_LOOP_AT_ROBOT = (names.ODOM, names.JOINT_STATES, names.LOOP_COMMAND
 def trial_topics(scenario, mode, monitor=False, plants='sim'):
     """``[(topic, type)]`` of everything a trial publishes, in a stable order: the
     e-stop too (a person's, heeded by every dynamics node; it has no message unless one
-    was sent), and with the collision monitor (``monitor``) every robot's stop. With
+    was sent), with the project's plants their ``/tf``, ``/tf_static`` and each
+    robot's ``robot_description``, and with the
+    collision monitor (``monitor``) every robot's stop. With
     external plants (``plants``), each robot's odometry is its robot side's
     ``formation/odom`` (the plant's, one per control period, as the formation used
     it: the plant's 200 Hz and the efforts, four times the messages, cost the
@@ -86,12 +91,17 @@ def trial_topics(scenario, mode, monitor=False, plants='sim'):
     trial_wide = [names.REFERENCE, names.TRIAL_START, names.DIAGNOSTICS] + (
         [names.CLOCK] if mode == 'lockstep' else [])
     trial_wide.append(names.E_STOP)
+    if plants != 'external':
+        trial_wide += [names.TF, names.TF_STATIC]
     out = [(topic.name, topic.type) for topic in trial_wide]
     robot_topics = (ROBOT_TOPICS_LOOP_AT_ROBOT if scenario.torque_loop.at_robot
                     else ROBOT_TOPICS)
     if plants == 'external':
         robot_topics = tuple(names.FORMATION_ODOM if topic == names.ODOM else topic
                              for topic in robot_topics if topic != names.JOINT_STATES)
+    else:
+        # Each model once (latched), so a viewer of the bag draws the robots.
+        robot_topics = (*robot_topics, names.ROBOT_DESCRIPTION)
     for spec in scenario.robots:
         out += [(scenario.robot_names.topic(spec.id, topic), topic.type) for topic in robot_topics]
         if spec.output == 'velocity':
@@ -104,13 +114,14 @@ def trial_topics(scenario, mode, monitor=False, plants='sim'):
 def write_recorder_params(path, bag_dir, scenario, mode, scenario_path, params_file,
                           command_line, provenance_extra, monitor=False, plants='sim'):
     """The recorder's params file: every topic of the trial (``monitor``: with the
-    collision monitor's), the scenario and provenance; with external plants no /tf
-    written from the odometry (the plant's stack publishes its own)."""
+    collision monitor's), the scenario and provenance; no /tf written from the
+    odometry: the project's plants publish it live (recorded), an external plant's
+    stack its own."""
     topics = trial_topics(scenario, mode, monitor, plants)
     Path(path).write_text(dump_params({'/' + names.RECORDER_NODE: {'ros__parameters': {
         'bag_path': str(bag_dir), 'topics': [t for t, _ in topics],
         'types': [kind for _, kind in topics],
-        'tf_from_odometry': plants != 'external',
+        'tf_from_odometry': False,
         'linger_s': TRIAL_LINGER_S,
         'scenario_file': str(scenario_path), 'params_file': str(params_file),
         'command_line': command_line, 'trial_mode': mode,
@@ -209,12 +220,14 @@ class TrialRecorderNode(ProjectNode):
             self._bag = BagWriter(p['bag_path'])
             self._store_trial(p, extra)
             # Topics given with their types are the trial's own, published with the
-            # exchange QoS but for the sensor topics; they are subscribed at once,
-            # before any publisher exists.
+            # exchange QoS but for the sensor topics and the transforms; they are
+            # subscribed at once, before any publisher exists.
             sensor = set(p['sensor_topics'])
             for topic, type_name in zip(topics, types):
                 self._subscribe(topic, type_name, [qos_settings(
                     DIAGNOSTICS_QOS if topic == names.DIAGNOSTICS.name else
+                    TF_QOS if topic == names.TF.name else
+                    TF_STATIC_QOS if topic == names.TF_STATIC.name else
                     SENSOR_QOS if topic in sensor else EXCHANGE_QOS)])
         except (BagError, UnknownType, OSError) as err:
             raise ParameterError(str(err)) from None

@@ -23,10 +23,8 @@ import time
 from builtin_interfaces.msg import Time
 from rclpy.time import Time as RosTime
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
 
-from formation_common.codecs import reference_to_msg
-from formation_common import names
+from formation_common import codecs, names
 from formation_common.executor import run_node
 from formation_common.health import PeriodLateness
 from formation_common.lifecycle import ProjectNode
@@ -78,7 +76,8 @@ class ReferenceGeneratorNode(ProjectNode):
         except TrajectoryError as err:
             raise ParameterError(str(err)) from None
         self._publish_period = p['publish_period_s'] or self.period
-        self._pub = self.publisher(Float64MultiArray, names.REFERENCE.name, EXCHANGE_QOS)
+        self._pub = self.publisher(codecs.message_type(names.REFERENCE), names.REFERENCE.name,
+                                   EXCHANGE_QOS)
         self._pub_start = self.publisher(Time, names.TRIAL_START.name, LATCHED_QOS)
         if self.mode == 'lockstep':
             self.subscribe(Clock, names.CLOCK.name, self._on_clock, EXCHANGE_QOS, sole=True)
@@ -135,12 +134,13 @@ class ReferenceGeneratorNode(ProjectNode):
             return
         self._next_k = k + 1
         self._last_tick = (k, t)
-        self._pub.publish(reference_to_msg(self._trajectory.sample(k * self.period)))
+        self._pub.publish(codecs.reference_to_msg(self._trajectory.sample(k * self.period)))
 
     def _on_timer(self):
         self.lateness.ran(time.monotonic())
-        t = (self.get_clock().now().nanoseconds - self._start_ns) * 1e-9
-        self._pub.publish(reference_to_msg(self._trajectory.sample(t)))
+        now = self.get_clock().now()
+        t = (now.nanoseconds - self._start_ns) * 1e-9
+        self._pub.publish(codecs.reference_to_msg(self._trajectory.sample(t), now.to_msg()))
 
 
 def main(args=None):

@@ -54,7 +54,7 @@ state, logged like the coasting above. Two take that place:
   the state. A set point's ``t`` is the trial time of the state it was computed from
   (:mod:`formation_common.trial_time`), which the node turns into its physics time
   through the trial's start instant; before it has heard one, set points are refused
-  and the loop brakes. The loop's internals are records on the trial's time too.
+  and the loop brakes. The loop's internals are on the trial's time too.
 
 Realtime, the robot's own proximity stop (``proximity_stop``, default on;
 :mod:`formation_robot.proximity`) is checked every tick on the physics' state and
@@ -91,7 +91,7 @@ from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Bool, Float64MultiArray, String
+from std_msgs.msg import Bool, String
 
 from formation_common import codecs, names
 from formation_common.executor import run_node
@@ -99,7 +99,6 @@ from formation_common.health import PHYSICS_TICK, PeriodLateness
 from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, declare
 from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, input_qos
-from formation_common.records import RecordError
 from formation_loops.robot_loop import RobotLoopError
 from formation_common.sources import Source
 from robot_sim_node import wheel_speed_loop
@@ -112,6 +111,7 @@ from robot_sim_node.physics import PhysicalParams, PhysicsError, RobotPhysics, s
 from formation_robot.loop_parameters import declare_robot_loop, proximity_parameters, \
     proximity_stop
 from formation_robot.robot_side import RobotSide
+from robot_sim_node.frames import RobotFrames
 from robot_sim_node.urdf import robot_urdf
 
 #: What the simulated robot takes (its ``input`` parameter).
@@ -183,6 +183,10 @@ class RobotSimNode(ProjectNode):
             Param('odometry_noise.seed', 0, 'seed of the odometry noise (with robot_id)'),
             Param('clock_offset_s', 0.0,
                   'realtime: added to the stamps of odom and joint_states [s]'),
+            Param('publish_tf', True,
+                  "/tf of the robot's frames with every odometry (map -> <ns>/base_link, its "
+                  'wheels) and /tf_static of its caster; false where something else publishes '
+                  'them'),
         ]
 
     def configure(self):
@@ -226,25 +230,26 @@ class RobotSimNode(ProjectNode):
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
         self._description = self.publisher(String, names.ROBOT_DESCRIPTION.name, LATCHED_QOS)
         self._urdf = robot_urdf(params)
+        self._frames = RobotFrames(self, self._ns, params) if p['publish_tf'] else None
         command_qos = input_qos(self.mode, 'newest')
         if self._loop is None:
             self.subscribe(JointState, self._command_topic, self._on_command, command_qos)
         elif p['input'] == 'velocity':
             self.subscribe(TwistStamped, self._command_topic, self._on_velocity, command_qos)
         else:
-            self._loop_internals = self.publisher(Float64MultiArray, names.LOOP_INTERNALS.name,
-                                                  EXCHANGE_QOS)
-            self.subscribe(Float64MultiArray, self._command_topic, self._on_loop_command,
-                           command_qos)
-            # Its set points and internals are records, on the trial's time.
+            self._loop_internals = self.publisher(codecs.message_type(names.LOOP_INTERNALS),
+                                                  names.LOOP_INTERNALS.name, EXCHANGE_QOS)
+            self.subscribe(codecs.message_type(names.LOOP_COMMAND), self._command_topic,
+                           self._on_loop_command, command_qos)
+            # Its set points and internals are on the trial's time.
             self.follow_trial_start()
         self._proximity = None
         if self.mode == 'realtime' and p['proximity_stop']:
             self._proximity = proximity_stop(p)
             if self._loop_internals is None:
                 self.follow_trial_start()
-            self.subscribe(Float64MultiArray, names.NEIGHBOUR_STATES.name, self._on_neighbours,
-                           input_qos(self.mode, 'newest'))
+            self.subscribe_bounded(names.NEIGHBOUR_STATES, len(self._proximity.a_m) + 1,
+                                   self._on_neighbours, input_qos(self.mode, 'newest'))
         # The command reaches the motors: from its controller alone.
         self._command_fqn = self.resolve_topic_name(self._command_topic)
         self.sources.add(self._command_topic, Source(
@@ -270,6 +275,8 @@ class RobotSimNode(ProjectNode):
 
     def activate(self):
         self._description.publish(String(data=self._urdf))
+        if self._frames is not None:
+            self._frames.publish_static(self.get_clock().now().to_msg())
         if self.mode == 'realtime':
             # Activated again after a pause, the robot goes on from the period it
             # stopped at (its time does not count the pause).
@@ -325,7 +332,7 @@ class RobotSimNode(ProjectNode):
     def _on_loop_command(self, msg):
         try:
             t, values = codecs.loop_command(msg, self._loop.COMMAND_FIELDS)
-        except RecordError as err:
+        except codecs.MessageError as err:
             self.reject(self._command_topic, str(err))
             return
         at = self._physics_time(t)
@@ -339,7 +346,7 @@ class RobotSimNode(ProjectNode):
         try:
             self._proximity.hear_states(
                 codecs.states_from_msg(msg, len(self._proximity.a_m) + 1))
-        except RecordError as err:
+        except codecs.MessageError as err:
             self.reject(names.NEIGHBOUR_STATES.name, str(err))
 
     def _check_proximity(self):
@@ -434,12 +441,12 @@ class RobotSimNode(ProjectNode):
         return True
 
     def _publish_loop_internals(self, tau_right, tau_left, internals):
-        """The loop's record of the current period, on the trial's time (none before
+        """The loop's internals of the current period, on the trial's time (none before
         its start instant is heard)."""
         t = self._trial_time(self.side.k)
         if t is not None:
             self._loop_internals.publish(
-                codecs.loop_internals_msg(t, tau_right, tau_left, internals))
+                codecs.loop_internals_msg(t, tau_right, tau_left, internals, self.stamp_of(t)))
 
     def _physics_time(self, t):
         """The physics time [s] (``k * period`` at period k) of trial time ``t`` [s]:
@@ -471,6 +478,8 @@ class RobotSimNode(ProjectNode):
         t = self._stamp()
         x, y, phi, v, w = self._noise.measure(st.x, st.y, st.phi, plant.v, plant.w)
         self._odom.publish(codecs.odometry(t, self._ns, x, y, phi, v, w))
+        if self._frames is not None:
+            self._frames.publish(t, x, y, phi, plant.wheel_angles)
         self._wheels.publish(codecs.wheel_states(t, plant.wheel_angles, st.omega_right,
                                                       st.omega_left, tau_right, tau_left))
 

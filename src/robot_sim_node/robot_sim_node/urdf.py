@@ -24,6 +24,21 @@ BODY_HEIGHT_M = 0.2
 WHEEL_WIDTH_M = 0.08
 
 
+def wheel_frames(params):
+    """``[(joint, child link, (x, y, z))]`` of the wheels, in the order of
+    :data:`formation_common.names.WHEEL_JOINTS`: each turns about its own y axis, at
+    ``y = -+b`` from ``base_link``."""
+    return [(joint, joint.replace('_joint', ''), (0.0, side * params.b, 0.0))
+            for joint, side in zip(WHEEL_JOINTS, (-1.0, 1.0))]
+
+
+def fixed_frames(params):
+    """``[(child link, (x, y, z))]`` of the links fixed to ``base_link`` (the caster),
+    what ``/tf_static`` holds."""
+    caster_r = params.r / 2.0
+    return [('caster', (BODY_LENGTH_M / 2 - caster_r, 0.0, caster_r - params.r))]
+
+
 def robot_urdf(params, name='formation_robot'):
     """The URDF (a string) of a robot with :class:`robot_sim_node.physics.PhysicalParams`
     ``params``."""
@@ -43,8 +58,7 @@ def robot_urdf(params, name='formation_robot'):
         f'{_inertia(params.Ic / 2, params.Ic / 2, params.Ic)}</inertial>',
         '  </link>',
     ]
-    for joint, side in zip(WHEEL_JOINTS, (-1.0, 1.0)):
-        link = joint.replace('_joint', '')
+    for joint, link, (x, y, z) in wheel_frames(params):
         parts += [
             f'  <link name="{link}">',
             '    <visual><origin rpy="1.5707963267948966 0 0"/><geometry>'
@@ -54,16 +68,17 @@ def robot_urdf(params, name='formation_robot'):
             '  </link>',
             f'  <joint name="{joint}" type="continuous">',
             f'    <parent link="base_link"/><child link="{link}"/>',
-            f'    <origin xyz="0 {side * b:g} 0"/><axis xyz="0 1 0"/>',
+            f'    <origin xyz="{x:g} {y:g} {z:g}"/><axis xyz="0 1 0"/>',
             '  </joint>',
         ]
+    ((caster, (x, y, z)),) = fixed_frames(params)
     parts += [
-        '  <link name="caster">',
+        f'  <link name="{caster}">',
         f'    <visual><geometry><sphere radius="{caster_r:g}"/></geometry></visual>',
         '  </link>',
-        '  <joint name="caster_joint" type="fixed">',
-        '    <parent link="base_link"/><child link="caster"/>',
-        f'    <origin xyz="{BODY_LENGTH_M / 2 - caster_r:g} 0 {caster_r - r:g}"/>',
+        f'  <joint name="{caster}_joint" type="fixed">',
+        f'    <parent link="base_link"/><child link="{caster}"/>',
+        f'    <origin xyz="{x:g} {y:g} {z:g}"/>',
         '  </joint>',
         '</robot>',
     ]
