@@ -2,7 +2,7 @@
 
 import pytest
 
-from formation_trials.realtime_watch import RateBound, RealTimeWatch
+from formation_trials.realtime_watch import RateBound, RealTimeWatch, SilentRobots
 
 PERIOD = 0.02
 
@@ -121,3 +121,20 @@ def test_a_physics_more_than_a_fifth_of_a_window_late_is_starvation():
     w.physics_late('/robot_1/robot_sim', 0.25)
     assert 'could not keep real time' in w.starved and '/robot_1/robot_sim' in w.starved
     assert w.check(1.0) == w.starved and w.check(1.1) is None
+
+
+def test_a_robot_whose_odometry_stops_is_said_silent_once_and_heard_again():
+    said = []
+    silent = SilentRobots(said.append, silent_s=0.5)
+    for now in (0.0, 0.02, 0.04):
+        silent.heard(2, now)
+        silent.check(now)
+    silent.check(0.5)
+    assert said == []
+    silent.check(0.6)
+    silent.check(1.5)
+    assert said == ['robot 2: no odometry for 0.56 s (its host or its link down, or its plant '
+                    'stopped)']
+    silent.heard(2, 2.54)
+    assert said[-1] == 'robot 2: odometry again after 2.50 s'
+    assert silent.silences == {2: [2.5]}

@@ -30,6 +30,7 @@ was taken.
 """
 
 import math
+import time
 from collections import Counter
 
 from builtin_interfaces.msg import Time
@@ -48,7 +49,7 @@ from formation_common.codecs import (
     WORLD_FRAME, MessageError, internals_from_msg, loop_internals_from_msg, message_type,
     planar_state, reference_from_msg)
 from formation_trials.periods import PeriodLog
-from formation_trials.realtime_watch import RateBound, RealTimeWatch
+from formation_trials.realtime_watch import RateBound, RealTimeWatch, SilentRobots
 from formation_trials.trial_plan import expected_endpoints
 
 #: Realtime, how far past the trial's end the nodes' stamps may run (they publish
@@ -110,9 +111,12 @@ class TrialObserver(PeriodLog):
                            EXCHANGE_QOS)
         quiet_subscription(node, DiagnosticArray, names.DIAGNOSTICS.name, self.take_reports,
                            DIAGNOSTICS_QOS)
-        #: Realtime: whether the trial keeps real time (None in lockstep).
-        self.watch = None
+        #: Realtime: whether the trial keeps real time, and which robots fell silent
+        #: (None in lockstep).
+        self.watch = self.silent = None
         if mode == 'realtime':
+            self.silent = SilentRobots(say)
+            node.create_timer(0.1, lambda: self.silent.check(time.monotonic()))
             quiet_subscription(node, Time, names.TRIAL_START.name, self._on_start, LATCHED_QOS)
             robots = scenario.robot_names
             plant = names.ROBOT_SIDE_NODE if plants == 'external' else names.SIM_NODE
@@ -134,6 +138,8 @@ class TrialObserver(PeriodLog):
         if self.watch is not None:
             out.update(self.watch.timing())
             out['node_lateness_s'] = dict(sorted(self.node_lateness.items()))
+            out['odometry_silences_s'] = {str(rid): gaps for rid, gaps
+                                          in sorted(self.silent.silences.items())}
         return out
 
     def starved(self, wall_s, ran, dead=()):
@@ -212,6 +218,7 @@ class TrialObserver(PeriodLog):
             self._refuse(topic, refused)
         elif self.watch is not None:
             self.watch.state(rid, t)
+            self.silent.heard(rid, time.monotonic())
 
     def _on_internals(self, rid, msg):
         self.heard += 1

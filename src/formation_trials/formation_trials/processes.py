@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
 
-from formation_common.names import COLLISION_MONITOR_NODE, RobotNames
+from formation_common.names import COLLISION_MONITOR_NODE, RUNNER_NODE, RobotNames
 from formation_trials.container import container_arguments, hosted_nodes
 from formation_trials.manager_plan import activation_groups as plan_activation_groups
 
@@ -56,6 +56,12 @@ class NodeProcess:
         self.log_path = None
         self.reported = False
         self.stop_s = stop_s
+        #: What the command runs under (``ip netns exec NS``: another host) and what
+        #: its environment adds (:mod:`formation_trials.hosts`).
+        self.prefix = []
+        self.env_extra = {}
+        #: Whether it looks at the whole graph (a discovery server's super client).
+        self.whole_graph = False
 
     def ros_arguments(self, params_file, enclave_prefix=None):
         """What follows the executable: its own arguments, then ``--ros-args`` with the
@@ -83,7 +89,8 @@ class NodeProcess:
         command = self.command(params_file, enclave_prefix)
         self.log_path = log_dir / (self.label.strip('/').replace('/', '.') + '.log')
         with open(self.log_path, 'w') as log:
-            self.popen = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
+            self.popen = subprocess.Popen([*self.prefix, *command], env={**env, **self.env_extra},
+                                          stdout=log, stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
 
 
@@ -94,10 +101,17 @@ class ToolProcess(NodeProcess):
     def __init__(self, executable, params_file, stop_s=0.0):
         super().__init__('formation_trials', executable, executable, stop_s=stop_s)
         self.params_file = params_file
+        self.whole_graph = True
 
     def ros_arguments(self, params_file, enclave_prefix=None):
         """As :meth:`NodeProcess.ros_arguments`, with the tool's own params file."""
         return super().ros_arguments(Path(self.params_file).resolve(), enclave_prefix)
+
+
+def enclaves(prefix, procs):
+    """The SROS2 enclaves under ``prefix`` of the runner and of every process of
+    ``procs``, for ``ros2 security create_enclave``."""
+    return [enclave_path(prefix, name) for name in [RUNNER_NODE, *(proc.label for proc in procs)]]
 
 
 def enclave_path(prefix, name):

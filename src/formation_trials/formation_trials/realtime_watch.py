@@ -193,3 +193,34 @@ class RealTimeWatch:
             'rate_bound': {'fraction': self.bound.fraction, 'window_s': self.bound.window_s},
             'starved': self.starved,
         }
+
+
+class SilentRobots:
+    """Realtime: which robots' odometry stopped coming (a host or its link down, a
+    plant that stopped), said once when a robot falls silent for ``silent_s`` of wall
+    time and once when it is heard again; :attr:`silences` keeps how long each was."""
+
+    def __init__(self, say, silent_s=0.5):
+        self.silent_s = silent_s
+        #: ``{robot id: [seconds of each silence, ...]}``, each when it ended.
+        self.silences = {}
+        self._say = say
+        self._last = {}
+        self._silent = set()
+
+    def heard(self, rid, now):
+        """Robot ``rid``'s odometry came at ``now`` [s, wall]."""
+        if rid in self._silent:
+            self._silent.discard(rid)
+            gap = now - self._last[rid]
+            self.silences.setdefault(rid, []).append(round(gap, 3))
+            self._say(f'robot {rid}: odometry again after {gap:.2f} s')
+        self._last[rid] = now
+
+    def check(self, now):
+        """Say each robot silent since more than ``silent_s`` before ``now``."""
+        for rid, last in sorted(self._last.items()):
+            if rid not in self._silent and now - last > self.silent_s:
+                self._silent.add(rid)
+                self._say(f'robot {rid}: no odometry for {now - last:.2f} s (its host or its '
+                          'link down, or its plant stopped)')

@@ -25,10 +25,12 @@ With the collision monitor (default in realtime, :mod:`formation_safety.node`), 
 runner follows its state (``/collision_monitor/state``): it says each stop once (the
 e-stop's too) and lists them in ``provenance.json`` (``safety_stops``).
 
+With ``hosts``, each robot's nodes run on a host of their own, the shared ones and the
+runner on another (:mod:`formation_trials.hosts`; ``provenance.json``: ``hosts``).
+
 Exit status (:meth:`TrialRunner.run`): decided once, after the processes stopped and
-before any output is written (:func:`formation_trials.exit_status.exit_status`), so
-``provenance.json`` holds the status the process exits with: 0 clean, 1 unsafe, 3
-failed, 130 interrupted; 2, for the command line, a scenario that cannot be run.
+before any output is written (:mod:`formation_trials.exit_status`), so
+``provenance.json`` holds the status the process exits with.
 """
 
 import os
@@ -56,10 +58,13 @@ from formation_trials.processes import ToolProcess, activation_groups, dump_stac
     enclave_path, stop_processes, tail, trial_nodes
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
-from formation_trials.trial_plan import expected_endpoints, realization_warning
+from formation_trials.trial_plan import expected_endpoints, realization_warning, \
+    wait_for_endpoints
 from formation_trials.recorder import STOP_S, report_bag, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
-from formation_trials.exit_status import EXIT_SCENARIO, TrialOutcome, exit_status, finished
+from formation_trials.exit_status import EXIT_FAILURE, EXIT_SCENARIO, TrialOutcome, \
+    exit_status, finished
+from formation_trials.hosts import HostsError, TrialHosts, hosts_refusal
 from formation_trials.outputs import progress_line, summary_line, trial_metrics, \
     write_provenance, write_trial_outputs
 from formation_safety.stops import MonitorSettings
@@ -112,7 +117,7 @@ class TrialRunner:
         drives their lifecycles and records them, but neither starts nor stops them.
     enclave_prefix : str, optional
         SROS2: start every process with ``--enclave <prefix>/<its name>`` and the
-        runner with ``<prefix>/trial_runner`` (:meth:`enclaves`).
+        runner with ``<prefix>/trial_runner`` (:func:`formation_trials.processes.enclaves`).
     record : bool
         Record every topic of the trial to the bag ``out_dir/bag``.
     markers : bool
@@ -125,15 +130,18 @@ class TrialRunner:
         ``robot_side`` node it starts (:mod:`formation_robot.node`), waiting up to
         :data:`PLANT_WAIT_S` for each robot's ``odom`` and effort subscriber.
     rate_bound : formation_trials.realtime_watch.RateBound (realtime: below it, exit 4)
+    hosts : {'multicast', 'server'}, optional
+        Each robot on a host of its own, discovering so (:mod:`formation_trials.hosts`).
     """
 
     def __init__(self, scenario_path, out_dir, mode='lockstep', relay=None, domain_id=None,
                  network=False, stall_timeout_s=10.0, progress=True, processes='per-node',
                  remote_robots=(), enclave_prefix=None, record=True, markers=False,
-                 collision_monitor=None, plants='sim', rate_bound=RateBound()):
+                 collision_monitor=None, plants='sim', rate_bound=RateBound(), hosts=None):
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)
-        refused = plants_refusal(self.scenario, mode, plants, processes, remote_robots)
+        refused = (plants_refusal(self.scenario, mode, plants, processes, remote_robots)
+                   or hosts_refusal(hosts, processes, remote_robots))
         if refused:
             raise ScenarioError(refused)
         self.plants = plants
@@ -168,17 +176,13 @@ class TrialRunner:
         self.markers = markers
         if markers:
             self.nodes.insert(0, ToolProcess('trial_markers', self.out_dir / 'markers.yaml'))
+        self.hosts = None if hosts is None else TrialHosts(
+            hosts, self.nodes, [spec.id for spec in self.scenario.robots], sys.prefix)
         self.died = []
         self._node = None
         self._stall = None
         self._activating = None
         self.stops = {}
-
-    def enclaves(self, prefix):
-        """The SROS2 enclaves under ``prefix`` of the runner and of every process it
-        starts, for ``ros2 security create_enclave``."""
-        return [enclave_path(prefix, name)
-                for name in [names.RUNNER_NODE, *(proc.label for proc in self.nodes)]]
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -191,7 +195,7 @@ class TrialRunner:
         else:
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         env.pop('ROS_LOCALHOST_ONLY', None)
-        return env
+        return env if self.hosts is None else {**env, **self.hosts.environment(False)}
 
     def run(self, command_line=None):
         """Run the trial to its end; return the exit status.
@@ -247,6 +251,13 @@ class TrialRunner:
                 os.environ[key] = env[key]
             else:
                 os.environ.pop(key, None)
+        if self.hosts is not None:
+            try:
+                self.hosts.start(self.domain_id, log_dir)
+            except HostsError as err:
+                self._say(f'FAILED: hosts of their own: {err}')
+                return EXIT_FAILURE
+            os.environ.update(self.hosts.environment())
         self._say(f'{self.scenario.name}: {len(self.scenario.robots)} robots, {self.mode}, '
                   f'ROS_DOMAIN_ID={self.domain_id}, {len(self.nodes)} processes, logs in {log_dir}'
                   + (f'; robots {self.remote_robots} run elsewhere' if self.remote_robots else '')
@@ -311,6 +322,8 @@ class TrialRunner:
         finally:
             wall = time.monotonic() - start_wall
             unclean_stop = stop_processes(self.nodes, self._say)
+            if self.hosts is not None:
+                self.hosts.stop()
             self._node = node
         # Whatever ended the trial, what was recorded up to there is written.
         trace = metrics = None
@@ -354,7 +367,8 @@ class TrialRunner:
                    'remote_robots': self.remote_robots, 'died': self.died,
                    'runner_refused': dict(sorted(observer.refused.items())),
                    'second_publishers': observer.second_publishers,
-                   'safety_stops': self.stops})
+                   'safety_stops': self.stops,
+                   'hosts': self.hosts.records() if self.hosts is not None else []})
         if trace is None:
             self._say(f'ended before its first sample; timing in {self.out_dir / "metrics.json"}')
             return
@@ -379,25 +393,11 @@ class TrialRunner:
                                f'(log: {proc.log_path}):\n' + tail(proc.log_path)) from None
 
     def _wait_for_discovery(self, node, timeout):
-        deadline = time.monotonic() + timeout
-        needed = expected_endpoints(self.scenario, self.mode, self.record,
-                                    self.monitor is not None, self.plants)
-        while True:
-            short = [(topic, pubs, subs) for topic, pubs, subs in needed
-                     if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
-            if not short:
-                break
-            self._check_processes()
-            if time.monotonic() > deadline:
-                lines = ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
-                                  f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short)
-                raise TrialFailure(f'discovery incomplete after {timeout:g} s: {lines}')
-            self._executor.spin_once(timeout_sec=0.1)
-        # The runner sees the graph; give the other participants a moment to match
-        # the same endpoints before the first reliable message goes out.
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            self._executor.spin_once(timeout_sec=0.1)
+        short = wait_for_endpoints(node, self._executor, expected_endpoints(
+            self.scenario, self.mode, self.record, self.monitor is not None, self.plants),
+            timeout, self._check_processes)
+        if short:
+            raise TrialFailure(f'discovery incomplete after {timeout:g} s: {short}')
 
     def _check_processes(self, running=False):
         """Report a process that died; raise unless the trial is ``running`` in realtime.

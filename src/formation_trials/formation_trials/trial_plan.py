@@ -1,6 +1,8 @@
 """What a trial of a scenario needs of the ROS graph before it starts
-(:func:`expected_endpoints`), and what the runner warns of before it starts one
-(:func:`realization_warning`)."""
+(:func:`expected_endpoints`, waited for by :func:`wait_for_endpoints`), and what the
+runner warns of before it starts one (:func:`realization_warning`)."""
+
+import time
 
 from formation_common import names
 
@@ -66,4 +68,26 @@ def realization_warning(scenario, mode):
     if not scenario.neighbour_prediction:
         return ('realtime without neighbour_prediction: neighbours 20-100 ms old are used '
                 'as they were')
+    return None
+
+
+def wait_for_endpoints(node, executor, needed, timeout, check):
+    """Spin ``executor`` until ``node`` sees every ``(topic, publishers, subscribers)``
+    of ``needed``, calling ``check()`` between spins, then a second more, so that the
+    other participants match the same endpoints before the first reliable message
+    goes out. Returns None, or what is still short after ``timeout`` [s] (one line)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        short = [(topic, pubs, subs) for topic, pubs, subs in needed
+                 if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
+        if not short:
+            break
+        check()
+        if time.monotonic() > deadline:
+            return ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
+                             f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short)
+        executor.spin_once(timeout_sec=0.1)
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.1)
     return None

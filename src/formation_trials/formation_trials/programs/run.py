@@ -6,6 +6,10 @@ the centralized simulation written to DIR from what the nodes published, and eve
 topic recorded to ``DIR/bag``. The trial is :class:`formation_trials.trial.TrialRunner`;
 this is only its command line.
 
+``--hosts namespaces`` runs each robot's nodes on a host of their own (a Linux
+network namespace; :mod:`formation_trials.hosts`), ``--discovery`` says how they find
+each other.
+
 ``--plants external`` drives plants that are not the project's (a real robot's
 ros2_control, another simulator): a ``robot_side`` node per robot instead of its
 dynamics node; the runner waits for each robot's ``odom`` (docs/real_robot.md).
@@ -43,9 +47,10 @@ from formation_common.executor import TEARDOWN_S, end_process, exit_after
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.container import robot_id_list
 from formation_trials.domains import DomainError, check_domain
-from formation_trials.processes import by_hand
+from formation_trials.processes import by_hand, enclaves
 from formation_trials.run_dirs import RunDirError, add_run_dir_arguments, prepare_run_dir
 from formation_trials.exit_status import EXIT_OK, EXIT_SCENARIO
+from formation_trials.hosts import DISCOVERY
 from formation_trials.realtime_watch import RateBound
 from formation_trials.trial import TrialRunner
 from formation_safety.stops import DEFAULT_CLEARANCE_M, DEFAULT_ODOM_TIMEOUT_S, MonitorSettings
@@ -120,6 +125,14 @@ def main(argv=None):
                              'or another simulator: the runner starts a robot_side node per '
                              "robot and waits for each robot's odom; realtime, torque loop at "
                              'the robot; docs/real_robot.md)')
+    parser.add_argument('--hosts', choices=('one', 'namespaces'), default='one',
+                        help='one (default: every node on this host) or namespaces (each '
+                             "robot's nodes on a host of their own, a Linux network namespace "
+                             'linked to the shared nodes by a bridge, over UDP; needs root; '
+                             'docs/running.md)')
+    parser.add_argument('--discovery', choices=DISCOVERY, default='multicast',
+                        help='with --hosts namespaces: multicast on the bridge (default) or '
+                             'the Fast DDS discovery server on the shared host')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the trial to DIR/bag')
@@ -167,13 +180,14 @@ def main(argv=None):
                              markers=args.markers, plants=args.plants,
                              collision_monitor=monitor and MonitorSettings(
                                  args.monitor_clearance_m, args.monitor_timeout_s),
-                             rate_bound=rate_bound)
+                             rate_bound=rate_bound,
+                             hosts=args.discovery if args.hosts == 'namespaces' else None)
     except (ScenarioError, RunDirError, DomainError) as err:
         print(f'trial: {err}', file=sys.stderr)
         return EXIT_SCENARIO
     command_line = ['trial', *(argv if argv is not None else sys.argv[1:])]
     if args.print_enclaves:
-        print('\n'.join(runner.enclaves(args.enclave_prefix or '/formation')))
+        print('\n'.join(enclaves(args.enclave_prefix or '/formation', runner.nodes)))
         return EXIT_OK
     if args.print_commands:
         params_file = runner.write_params_files(command_line).resolve()
