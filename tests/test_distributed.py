@@ -809,11 +809,15 @@ def test_the_runner_blames_the_nodes_the_clock_owners_stall_values_name():
         clock_status('/range_relay', '', name='/robot_1/robot_sim')])) is None
 
 
-def wait_for_line(stream_path, text, timeout):
+def wait_for_line(stream_path, text, timeout, writer=None):
+    """Whether ``text`` appears in the file ``stream_path`` within ``timeout`` [s];
+    once the process ``writer`` that writes it has exited, no longer waited for."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if stream_path.exists() and text in stream_path.read_text():
             return True
+        if writer is not None and writer.poll() is not None:
+            return stream_path.exists() and text in stream_path.read_text()
         time.sleep(0.2)
     return False
 
@@ -842,7 +846,7 @@ def test_lockstep_watchdog_names_a_node_that_stops_answering(ros_domain, tmp_pat
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
     try:
-        assert wait_for_line(log, 't =     0.0 s', 90), log.read_text()
+        assert wait_for_line(log, 't =     0.0 s', 90, runner), log.read_text()
         time.sleep(2.0)
         pid = node_pid(params, '/robot_2', 'formation_controller')
         os.kill(pid, signal.SIGSTOP)
@@ -875,14 +879,17 @@ def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, t
     path = scenario_file(tmp_path, 'swap4_realtime', duration_s=25.0)
     out = tmp_path / 'trial'
     log = tmp_path / 'runner.log'
+    # Its point is the dead controller, not the machine: a burst of the other worker's
+    # load (70-80 % of the rate for a second) does not end it (issue 24's bound is
+    # tested in tests/test_fail_safe_live.py).
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
             [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
-             '--realtime'],
+             '--realtime', '--rate-bound', '0.5'],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
     try:
-        assert wait_for_line(log, 't =    10.0 s', 120), log.read_text()
+        assert wait_for_line(log, 't =    10.0 s', 120, runner), log.read_text()
         os.kill(node_pid(params, '/robot_1', 'formation_controller'), signal.SIGKILL)
         killed_wall = time.monotonic()
         assert wait_for_line(log, 'process /robot_1/formation_controller exited with code -9', 5)
@@ -892,7 +899,7 @@ def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, t
         assert runner.returncode == 3, text
         assert 'goes on without it' in text and 'ran to its end' in text
         metrics = yaml.safe_load((out / 'metrics.json').read_text())
-        assert metrics['duration_s'] >= 24.0 and metrics['diverged'] is False
+        assert metrics['duration_s'] >= 24.0 and metrics['diverged'] is False, text
         assert metrics['collisions'] == 0
         samples = read_samples_csv(out / 'samples.csv')
         dead = samples[1]

@@ -93,13 +93,15 @@ def test_a_realtime_trial_across_hosts_is_safe(tmp_path):
     assert metrics['duration_s'] >= 9.0
 
 
-def wait_for_text(path, text, timeout):
+def wait_for_text(path, text, timeout, writer):
+    """Whether ``text`` appears in ``path`` within ``timeout`` [s] while the process
+    ``writer`` that writes it runs."""
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and writer.poll() is None:
         if path.exists() and text in path.read_text():
             return True
         time.sleep(0.1)
-    return False
+    return path.exists() and text in path.read_text()
 
 
 @needs_namespaces
@@ -116,9 +118,12 @@ def test_a_robot_whose_link_goes_down_for_2_s_brakes_is_reported_and_rejoins(tmp
         runner = subprocess.Popen(
             [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
              '--hosts', 'namespaces', '--realtime', '--no-bag', '--no-collision-monitor',
-             '--domain-id', str(domain)], stdout=stream, stderr=subprocess.STDOUT, text=True)
+             # Its point is the link, not the machine (tests/test_fail_safe_live.py):
+             # a burst of the other worker's load does not end it.
+             '--rate-bound', '0.5', '--domain-id', str(domain)],
+            stdout=stream, stderr=subprocess.STDOUT, text=True)
     try:
-        assert wait_for_text(log, 't =     0.0 s', 120.0), log.read_text()[-3000:]
+        assert wait_for_text(log, 't =     0.0 s', 120.0, runner), log.read_text()[-3000:]
         time.sleep(3.0)
         link = ['ip', '-n', f'ft{domain}-shared', 'link', 'set', 'r2']
         subprocess.run([*link, 'down'], check=True)

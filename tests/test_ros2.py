@@ -153,6 +153,11 @@ def test_node_and_topic_verbs_see_the_running_trial(trial):
     documents = [d for d in yaml.safe_load_all(echo.stdout) if d]
     assert len(documents) == 1 and documents[0]['child_frame_id'] == 'robot_1/base_link'
     assert documents[0]['header']['frame_id'] == 'map'
+    # The project's own types print by field name, as the real CLI prints them.
+    internals = ros2(env, 'topic', 'echo', '/robot_1/internals', '--once')
+    (fields,) = [d for d in yaml.safe_load_all(internals.stdout) if d]
+    assert {'header', 't_s', 'lyapunov_share', 'kappa_x', 'theta_hat'} <= set(fields)
+    assert len(fields['theta_hat']) == 6 and fields['header']['frame_id'] == 'map'
     hz = subprocess.Popen([str(SHIM), 'topic', 'hz', '/clock'], env=env,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

@@ -182,12 +182,42 @@ def get_states(node, executor, fqns, timeout=5.0, waiting=None):
             caller.destroy()
 
 
-def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None, states=None):
+class LifecycleClients:
+    """The ``change_state`` and ``get_state`` clients of lifecycle nodes, kept from
+    one request to the next (:func:`change_states` ``clients``). A client made anew
+    for each transition must be discovered anew by every node it calls; through a
+    discovery server that can take seconds, and a request sent before the node has
+    matched it is lost (a trial across hosts once lost its clock's activation so)."""
+
+    def __init__(self, node, executor):
+        self._node = node
+        self._executor = executor
+        self._callers = {}
+
+    def caller(self, srv_type, name, deadline):
+        """The :class:`ServiceCaller` of service ``name``, waiting until ``deadline``."""
+        caller = self._callers.get(name)
+        if caller is None:
+            caller = self._callers[name] = ServiceCaller(self._node, self._executor, srv_type,
+                                                         name, deadline)
+        caller.deadline = deadline
+        return caller
+
+    def destroy(self):
+        """Remove every client from the node."""
+        for caller in self._callers.values():
+            caller.destroy()
+        self._callers = {}
+
+
+def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None, states=None,
+                  clients=None):
     """Ask the lifecycle nodes ``fqns`` for ``transition``, all at once; wait for all.
 
     ``states``: the primary states ``(start, goal)`` of a transition that
     :data:`TRANSITION_STATES` does not list (cleanup, shutdown: what the node's
-    ``get_available_transitions`` says).
+    ``get_available_transitions`` says). ``clients``: a :class:`LifecycleClients` to
+    take the clients from and keep them in (default: made for this call only).
 
     ``waiting`` is called while services are awaited (the runner checks its
     processes there). An answer can be lost: the service may reply before it has
@@ -205,10 +235,11 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None, 
         ``timeout`` or does not succeed.
     """
     deadline = time.monotonic() + timeout
-    changers = {fqn: ServiceCaller(node, executor, ChangeState, f'{fqn}/change_state', deadline)
-                for fqn in fqns}
-    getters = {fqn: ServiceCaller(node, executor, GetState, f'{fqn}/get_state', deadline)
-               for fqn in fqns}
+    own = clients is None
+    if own:
+        clients = LifecycleClients(node, executor)
+    changers = {fqn: clients.caller(ChangeState, f'{fqn}/change_state', deadline) for fqn in fqns}
+    getters = {fqn: clients.caller(GetState, f'{fqn}/get_state', deadline) for fqn in fqns}
     start_state, goal_state = states or TRANSITION_STATES[transition]
     request = ChangeState.Request()
     request.transition.id = transition
@@ -240,8 +271,8 @@ def change_states(node, executor, fqns, transition, timeout=30.0, waiting=None, 
             if answer is not None and not answer.success and fate(fqn) is not Fate.CARRIED_OUT:
                 raise TransitionFailed(fqn, 'refused')
     finally:
-        for caller in (*changers.values(), *getters.values()):
-            caller.destroy()
+        if own:
+            clients.destroy()
 
 
 def lifecycle_state(node, executor, fqn, timeout=5.0):

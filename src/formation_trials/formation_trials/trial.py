@@ -48,7 +48,7 @@ from rclpy.node import Node
 from formation_trials.container import hosted_nodes
 from formation_trials.domains import DomainError, claim_domain
 from formation_common import names
-from formation_tools.lifecycle_client import TransitionFailed, change_states
+from formation_tools.lifecycle_client import LifecycleClients, TransitionFailed, change_states
 from formation_trials.params import plants_refusal, write_params_file
 from formation_trials.run_dirs import MARKER
 from formation_trials.stalls import own_stops, stall_report
@@ -283,10 +283,9 @@ class TrialRunner:
         node = Node(names.RUNNER_NODE)
         self._executor = make_executor()
         self._executor.add_node(node)
-        failure = None
+        self._lifecycle = LifecycleClients(node, self._executor)
+        failure = diverged = observer = None
         interrupted = False
-        diverged = None
-        observer = None
         self._rows = 0
         start_wall = time.monotonic()
         try:
@@ -383,7 +382,7 @@ class TrialRunner:
         """``hosted``: the ``(process, executable, fully qualified name)`` to change."""
         try:
             change_states(node, self._executor, [fqn for _, _, fqn in hosted], transition, timeout,
-                          waiting=self._check_processes)
+                          waiting=self._check_processes, clients=self._lifecycle)
         except TransitionFailed as err:
             proc = next(p for p, _, fqn in hosted if fqn == err.fqn)
             if proc is None:
