@@ -40,8 +40,8 @@ from formation_lab.simulation import make_radio, simulate
 from formation_loops.torque_loop import FormationTorqueLoop
 from formation_common.qos import EXCHANGE_QOS
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
-                          publish_trial_start, refusals, scenario_file, spin_until,
-                          wait_for_subscribers)
+                          SUITE_RATE_BOUND, publish_trial_start, refusals, scenario_file,
+                          spin_until, wait_for_subscribers)
 
 PERIOD = 0.01
 
@@ -397,7 +397,7 @@ def test_realtime_swap4_runs_20s_safely(ros_processes, tmp_path):
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
         'formation_trials.programs.run', str(path), '--out', str(out), '--realtime', '--quiet',
-        timeout=300)
+        *SUITE_RATE_BOUND, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert 'exited' not in result.stderr and 'ended with code' not in result.stderr
     metrics = yaml.safe_load((out / 'metrics.json').read_text())
@@ -879,13 +879,10 @@ def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, t
     path = scenario_file(tmp_path, 'swap4_realtime', duration_s=25.0)
     out = tmp_path / 'trial'
     log = tmp_path / 'runner.log'
-    # Its point is the dead controller, not the machine: a burst of the other worker's
-    # load (70-80 % of the rate for a second) does not end it (issue 24's bound is
-    # tested in tests/test_fail_safe_live.py).
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
             [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
-             '--realtime', '--rate-bound', '0.5'],
+             '--realtime', *SUITE_RATE_BOUND],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
     try:

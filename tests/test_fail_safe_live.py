@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from formation_trials.exit_status import EXIT_OK, EXIT_STARVED, EXIT_UNSAFE
-from trial_checks import robot, scenario_data, scenario_file
+from trial_checks import SUITE_RATE_BOUND, robot, scenario_data, scenario_file
 
 
 def outcome(out):
@@ -31,7 +31,7 @@ def test_the_robots_own_proximity_stop_holds_where_the_law_lets_them_collide(ros
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--realtime', '--quiet', '--no-bag',
-                                      '--no-collision-monitor', timeout=300)
+                                      '--no-collision-monitor', *SUITE_RATE_BOUND, timeout=300)
     assert result.returncode == EXIT_UNSAFE, result.stderr[-3000:]
     assert 'its own proximity stop: proximity stop' not in result.stderr
     assert 'its own proximity stop: robot' in result.stderr

@@ -19,7 +19,7 @@ from formation_trials.exit_status import EXIT_OK
 from formation_trials.hosts import (
     SHARED_ADDRESS, HostsError, discovery_environment, host_of, hosts_refusal,
     namespaces_refusal, plan_hosts)
-from trial_checks import largest_difference, scenario_file, short_scenario
+from trial_checks import SUITE_RATE_BOUND, largest_difference, scenario_file, short_scenario
 
 CANNOT = namespaces_refusal()
 needs_namespaces = pytest.mark.skipif(CANNOT is not None, reason=CANNOT or '')
@@ -86,7 +86,7 @@ def test_a_lockstep_trial_across_hosts_equals_the_centralized_simulation(tmp_pat
 def test_a_realtime_trial_across_hosts_is_safe(tmp_path):
     path = scenario_file(tmp_path, 'swap4_realtime', duration_s=10.0)
     out = tmp_path / 'trial'
-    result = run_trial(path, out, '--realtime', '--no-bag')
+    result = run_trial(path, out, '--realtime', '--no-bag', *SUITE_RATE_BOUND)
     assert result.returncode == EXIT_OK, result.stderr[-3000:]
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['collisions'] == 0 and not metrics['diverged']
@@ -118,9 +118,7 @@ def test_a_robot_whose_link_goes_down_for_2_s_brakes_is_reported_and_rejoins(tmp
         runner = subprocess.Popen(
             [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
              '--hosts', 'namespaces', '--realtime', '--no-bag', '--no-collision-monitor',
-             # Its point is the link, not the machine (tests/test_fail_safe_live.py):
-             # a burst of the other worker's load does not end it.
-             '--rate-bound', '0.5', '--domain-id', str(domain)],
+             *SUITE_RATE_BOUND, '--domain-id', str(domain)],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     try:
         assert wait_for_text(log, 't =     0.0 s', 120.0, runner), log.read_text()[-3000:]

@@ -32,8 +32,9 @@ from formation_tools.lifecycle_client import change_states, get_states
 from formation_trials.manager_plan import activation_groups
 from test_distributed import start_robot_1
 from test_lifecycle_manager import TrialWatch, lockstep_trial, start_container
-from trial_checks import (DIAGNOSTICS_LISTEN_QOS, largest_difference, latest_status,
-                          scenario_file, short_scenario, spin_until, wait_for_subscribers)
+from trial_checks import (DIAGNOSTICS_LISTEN_QOS, SUITE_RATE_BOUND, largest_difference,
+                          latest_status, scenario_file, short_scenario, spin_until,
+                          wait_for_subscribers)
 
 T = Transition
 ROBOTS = [1, 2, 3, 4]
@@ -304,7 +305,8 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     path = scenario_file(tmp_path, 'swap4_realtime', duration_s=8.0)
     out = tmp_path / 'trial'
     runner = ros_processes.start_module('formation_trials.programs.run', str(path), '--out',
-                                        str(out), '--quiet', '--no-bag', '--realtime')
+                                        str(out), '--quiet', '--no-bag', '--realtime',
+                                        *SUITE_RATE_BOUND)
     references, arrays, internals = [], statuses(node), []
     node.create_subscription(ReferenceSample, names.REFERENCE.name,
                              lambda msg: references.append(reference_from_msg(msg).t),

@@ -30,7 +30,12 @@ def test_a_lockstep_and_a_realtime_trial_of_a_tiny_study(ros_processes, tmp_path
     assert result.returncode == 0, result.stderr[-3000:]
     trials = pd.read_csv(out / 'trials.csv')
     assert sorted(trials['mode']) == ['lockstep', 'realtime']
-    assert trials['exit_status'].tolist() == [0, 0]
+    # The live trial is the law's at the rate the suite leaves it, or says the machine
+    # could not keep real time (exit 4, issue 24): the study records either as it came.
+    lockstep_status, live_status = trials.sort_values('mode')['exit_status'].tolist()
+    assert lockstep_status == 0
+    live = trials[trials['mode'] == 'realtime'].iloc[0]
+    assert live_status == 0 or (live_status == 4 and 'could not keep real time' in live['error'])
     lockstep = trials[trials['mode'] == 'lockstep'].iloc[0]
     assert lockstep['difference_m'] <= 1e-6
     report = (out / 'report.md').read_text()

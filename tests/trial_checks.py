@@ -248,6 +248,18 @@ def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep', lost=
     return trace
 
 
+# --- realtime trials in the suite ---------------------------------------------------------
+
+#: The rate bound (``--rate-bound``) of the realtime trials whose point is not the
+#: machine (a dead controller, a lost link, a pause, the law's safety live). Beside
+#: the other xdist worker's multi-process trials, a realtime swap4 ran its controllers
+#: at 20-25 Hz of 50 for seconds (2026-12-24, the suite's first minutes), which the
+#: default bound (80 %) rightly ends as starved (exit 4): these tests judge the law at
+#: what the suite leaves it, and the default bound itself is tested in
+#: tests/test_fail_safe_live.py.
+SUITE_RATE_BOUND = ('--rate-bound', '0.3')
+
+
 # --- trials against the centralized simulation ----------------------------------------
 
 def largest_difference(out, central, tmp_path):
