@@ -41,7 +41,7 @@ from formation_loops.torque_loop import FormationTorqueLoop
 from formation_common.qos import EXCHANGE_QOS
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
                           SUITE_RATE_BOUND, publish_trial_start, refusals, scenario_file,
-                          spin_until, wait_for_subscribers)
+                          spin_until, wait_for_line, wait_for_subscribers)
 
 PERIOD = 0.01
 
@@ -807,19 +807,6 @@ def test_the_runner_blames_the_nodes_the_clock_owners_stall_values_name():
     assert stall_report(DiagnosticArray(status=[
         clock_status('/range_relay', '', level=DiagnosticStatus.WARN),
         clock_status('/range_relay', '', name='/robot_1/robot_sim')])) is None
-
-
-def wait_for_line(stream_path, text, timeout, writer=None):
-    """Whether ``text`` appears in the file ``stream_path`` within ``timeout`` [s];
-    once the process ``writer`` that writes it has exited, no longer waited for."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if stream_path.exists() and text in stream_path.read_text():
-            return True
-        if writer is not None and writer.poll() is not None:
-            return stream_path.exists() and text in stream_path.read_text()
-        time.sleep(0.2)
-    return False
 
 
 def node_pid(params, namespace, executable):

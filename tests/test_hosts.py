@@ -19,7 +19,8 @@ from formation_trials.exit_status import EXIT_OK
 from formation_trials.hosts import (
     SHARED_ADDRESS, HostsError, discovery_environment, host_of, hosts_refusal,
     namespaces_refusal, plan_hosts)
-from trial_checks import SUITE_RATE_BOUND, largest_difference, scenario_file, short_scenario
+from trial_checks import (
+    SUITE_RATE_BOUND, largest_difference, scenario_file, short_scenario, wait_for_line)
 
 CANNOT = namespaces_refusal()
 needs_namespaces = pytest.mark.skipif(CANNOT is not None, reason=CANNOT or '')
@@ -93,17 +94,6 @@ def test_a_realtime_trial_across_hosts_is_safe(tmp_path):
     assert metrics['duration_s'] >= 9.0
 
 
-def wait_for_text(path, text, timeout, writer):
-    """Whether ``text`` appears in ``path`` within ``timeout`` [s] while the process
-    ``writer`` that writes it runs."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and writer.poll() is None:
-        if path.exists() and text in path.read_text():
-            return True
-        time.sleep(0.1)
-    return path.exists() and text in path.read_text()
-
-
 @needs_namespaces
 @pytest.mark.live
 def test_a_robot_whose_link_goes_down_for_2_s_brakes_is_reported_and_rejoins(tmp_path):
@@ -121,7 +111,7 @@ def test_a_robot_whose_link_goes_down_for_2_s_brakes_is_reported_and_rejoins(tmp
              *SUITE_RATE_BOUND, '--domain-id', str(domain)],
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     try:
-        assert wait_for_text(log, 't =     0.0 s', 120.0, runner), log.read_text()[-3000:]
+        assert wait_for_line(log, 't =     0.0 s', 120.0, runner), log.read_text()[-3000:]
         time.sleep(3.0)
         link = ['ip', '-n', f'ft{domain}-shared', 'link', 'set', 'r2']
         subprocess.run([*link, 'down'], check=True)

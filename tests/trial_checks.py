@@ -281,6 +281,19 @@ def largest_difference(out, central, tmp_path):
 
 # --- waiting on a live graph ------------------------------------------------------------
 
+def wait_for_line(stream_path, text, timeout, writer=None):
+    """Whether ``text`` appears in the file ``stream_path`` within ``timeout`` [s];
+    once the process ``writer`` that writes it has exited, no longer waited for."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if stream_path.exists() and text in stream_path.read_text():
+            return True
+        if writer is not None and writer.poll() is not None:
+            return stream_path.exists() and text in stream_path.read_text()
+        time.sleep(0.2)
+    return False
+
+
 def spin_until(executor, condition, timeout):
     """Spin ``executor`` until ``condition()`` holds; False if it did not within ``timeout`` [s]."""
     deadline = time.monotonic() + timeout

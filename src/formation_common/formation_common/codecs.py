@@ -121,8 +121,7 @@ def seconds(time_msg):
 
 def base_frame(namespace):
     """The body frame of the robot in ``namespace`` (``/robot_1`` -> ``robot_1/base_link``)."""
-    prefix = namespace.strip('/')
-    return f'{prefix}/base_link' if prefix else 'base_link'
+    return _frame(namespace, 'base_link')
 
 
 def odometry(t, namespace, x, y, yaw, v, w):
@@ -163,6 +162,7 @@ def static_transforms_msg(t, namespace, links):
 
 
 def _frame(namespace, link):
+    """The frame of the robot in ``namespace``'s ``link`` (its namespace as prefix)."""
     prefix = namespace.strip('/')
     return f'{prefix}/{link}' if prefix else link
 

@@ -216,7 +216,7 @@ class ProjectNode(LifecycleNode):
         ros_ns = None if self.trial_start is None else self.trial_start.ros_ns(t)
         if ros_ns is None:
             return self.get_clock().now().to_msg()
-        return Time(sec=ros_ns // 1_000_000_000, nanosec=ros_ns % 1_000_000_000)
+        return codecs.time_of_ns(ros_ns)
 
     def _on_trial_start(self, msg):
         refused = self.trial_start.hear(nanoseconds(msg),

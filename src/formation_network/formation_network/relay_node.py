@@ -104,8 +104,6 @@ class RangeRelayNode(ProjectNode):
         # heard, newest last, per sender, for delayed delivery.
         self._records = [defaultdict(dict), defaultdict(dict)]
         self._pack = [codecs.neighbour_states_msg, codecs.neighbour_broadcasts_msg]
-        # Realtime: no broadcasts are sent before the first is heard.
-        self._heard_any = [True, False]
         self._next = [0, 0]
         self._history = [{rid: deque() for rid in ids}, {rid: deque() for rid in ids}]
         self._out = [{}, {}]
@@ -177,7 +175,6 @@ class RangeRelayNode(ProjectNode):
         if sender != rid:
             self.reject(topic, f'a broadcast of robot {sender} on the topic of robot {rid}')
             return
-        self._heard_any[BROADCASTS] = True
         self._heard(BROADCASTS, rid, t, msg, topic)
 
     def _heard(self, n, rid, t, item, topic):
@@ -236,7 +233,9 @@ class RangeRelayNode(ProjectNode):
         stamp = self.get_clock().now().to_msg()
         heard = self._links.heard_now(positions)
         for n in (STATES, BROADCASTS):
-            if not self._heard_any[n]:
+            # No round is sent before its first message is heard (the broadcasts
+            # come once the controllers run).
+            if not any(self._history[n].values()):
                 continue
             for rid in self._ids:
                 items = [item for item in (self._delivered(n, j, rid, now) for j in heard[rid])
