@@ -91,3 +91,13 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     durability=DurabilityPolicy.VOLATILE)
 #: ``/tf_static`` as tf2_ros's StaticTransformBroadcaster offers it: latched.
 TF_STATIC_QOS = STOP_QOS
+
+
+def tf_qos(mode):
+    """What ``/tf`` is published and recorded with in time ``mode``: realtime as tf2
+    offers it (:data:`TF_QOS`); lockstep, where nothing may be lost, with
+    :data:`EXCHANGE_QOS`, so that a recorder whose reader matched a dynamics node's
+    writer only after the first periods (discovery on a busy machine takes seconds)
+    still gets them. A tf2 listener (volatile) matches either. Any other mode (a
+    recorder not told its trial's) takes tf2's, which every /tf publisher matches."""
+    return EXCHANGE_QOS if mode == 'lockstep' else TF_QOS

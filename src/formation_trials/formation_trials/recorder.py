@@ -47,7 +47,7 @@ from formation_common.lifecycle import ProjectNode
 from formation_common.parameters import Param, ParameterError, declare
 from formation_common.bounded_yaml import YamlError, load_yaml_text
 from formation_common.qos import (
-    DIAGNOSTICS_QOS, EXCHANGE_QOS, SENSOR_QOS, TF_QOS, TF_STATIC_QOS)
+    DIAGNOSTICS_QOS, EXCHANGE_QOS, SENSOR_QOS, TF_STATIC_QOS, tf_qos)
 
 #: How often the recorder looks at the graph for topics it still has to subscribe to [s].
 DISCOVERY_PERIOD_S = 0.5
@@ -226,7 +226,7 @@ class TrialRecorderNode(ProjectNode):
             for topic, type_name in zip(topics, types):
                 self._subscribe(topic, type_name, [qos_settings(
                     DIAGNOSTICS_QOS if topic == names.DIAGNOSTICS.name else
-                    TF_QOS if topic == names.TF.name else
+                    tf_qos(p['trial_mode']) if topic == names.TF.name else
                     TF_STATIC_QOS if topic == names.TF_STATIC.name else
                     SENSOR_QOS if topic in sensor else EXCHANGE_QOS)])
         except (BagError, UnknownType, OSError) as err:

@@ -11,18 +11,18 @@ frames; a real robot's stack owns its own (docs/real_robot.md).
 from tf2_msgs.msg import TFMessage
 
 from formation_common import codecs, names
-from formation_common.qos import TF_QOS, TF_STATIC_QOS
+from formation_common.qos import TF_STATIC_QOS, tf_qos
 from robot_sim_node.urdf import fixed_frames, wheel_frames
 
 
 class RobotFrames:
     """Publishers of one robot's transforms, created by ``node`` (a ProjectNode) in
     ``namespace`` for a robot of :class:`robot_sim_node.physics.PhysicalParams`
-    ``params``."""
+    ``params``, in time ``mode`` (:func:`formation_common.qos.tf_qos`)."""
 
-    def __init__(self, node, namespace, params):
+    def __init__(self, node, namespace, params, mode):
         self._namespace = namespace
-        self._tf = node.publisher(TFMessage, names.TF.name, TF_QOS)
+        self._tf = node.publisher(TFMessage, names.TF.name, tf_qos(mode))
         self._static = node.publisher(TFMessage, names.TF_STATIC.name, TF_STATIC_QOS)
         self._wheels = [(link, origin) for _, link, origin in wheel_frames(params)]
         self._fixed = fixed_frames(params)

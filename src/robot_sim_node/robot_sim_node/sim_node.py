@@ -230,7 +230,7 @@ class RobotSimNode(ProjectNode):
         self._wheels = self.publisher(JointState, names.JOINT_STATES.name, EXCHANGE_QOS)
         self._description = self.publisher(String, names.ROBOT_DESCRIPTION.name, LATCHED_QOS)
         self._urdf = robot_urdf(params)
-        self._frames = RobotFrames(self, self._ns, params) if p['publish_tf'] else None
+        self._frames = RobotFrames(self, self._ns, params, self.mode) if p['publish_tf'] else None
         command_qos = input_qos(self.mode, 'newest')
         if self._loop is None:
             self.subscribe(JointState, self._command_topic, self._on_command, command_qos)
