@@ -17,7 +17,8 @@ from study_checks import write_study
 OUTPUTS = ('study.json', 'runs.jsonl', 'runs.csv', 'runs.parquet', 'summary.csv', 'paired.csv',
            'report.md', 'failed_runs.sh', 'success_vs_comm_radius_m.png', 'success_vs_radio_loss.png',
            'min_clearance_m_by_cell.png', 'convergence_time_s_by_cell.png',
-           'phase_comm_radius_m_x_radio_loss.png')
+           'phase_comm_radius_m_x_radio_loss.png', 'agent_rates_vs_comm_radius_m.png',
+           'agent_rates_vs_radio_loss.png', 'min_pair_distance_m_by_cell.png')
 
 
 def tiny(tmp_path):
@@ -48,7 +49,13 @@ def test_a_tiny_study_writes_everything_and_twice_the_same(tmp_path, capsys):
     assert (summary['success_low'] <= summary['success_rate']).all()
     # 1 s is too short for the crossing: every run fails, and each has a scenario file.
     assert len(list((out / 'failed').glob('*.yaml'))) == 16
-    assert 'phase_comm_radius_m_x_radio_loss.png' in (out / 'report.md').read_text()
+    report = (out / 'report.md').read_text()
+    assert 'phase_comm_radius_m_x_radio_loss.png' in report
+    # The per-agent figures: no run got there in 1 s, so no agent finished, in any cell.
+    assert (runs['agents'] == 4).all() and (runs['agents_finished'] == 0).all()
+    assert (summary['agent_finish_rate'] == 0.0).all()
+    assert (summary['agent_safe_low'] <= summary['agent_safe_rate']).all()
+    assert '## Per agent' in report and 'agent_rates_vs_radio_loss.png' in report
     assert main([str(spec), '--out', str(tmp_path / 'b'), '--workers', '1', '--quiet']) == 0
     assert runs_without_wall(tmp_path / 'b').equals(runs_without_wall(out))
 

@@ -65,11 +65,15 @@ from formation_robot.robot_side import RobotSide
 
 
 class SimulationDiverged(Exception):
-    """Raised inside :func:`simulate` to end a run early; carries the report."""
+    """Raised inside :func:`simulate` to end a run early; carries the report. A run
+    its controller stopped (:class:`~formation_controller.runtime.Stopped`) says the
+    stop's ``kind`` too (``'safety violation'``: a neighbour within ``a_ij``)."""
 
-    def __init__(self, robot, t_s, reason):
+    def __init__(self, robot, t_s, reason, kind=None):
         super().__init__(f'robot {robot} at t = {t_s:.3f} s: {reason}')
         self.report = {'robot': robot, 't_s': t_s, 'reason': reason}
+        if kind is not None:
+            self.report['kind'] = kind
 
 
 def make_controllers(scenario):
@@ -315,7 +319,7 @@ def _fed(runtime, spec, t, what, value, *kinds):
     out = []
     for item in runtime.handle(t, what, value):
         if isinstance(item, Stopped):
-            raise SimulationDiverged(spec.id, t, item.detail)
+            raise SimulationDiverged(spec.id, t, item.detail, item.kind)
         if isinstance(item, Refusal):
             raise RuntimeError(f'robot {spec.id} refused its own {what} at t = {t:.3f} s: '
                                f'{item.reason}')

@@ -54,7 +54,9 @@ class Trace:
     torque_limit_hits : ndarray, shape (N,)
         (period, wheel) pairs whose torque the physics clipped.
     diverged : dict or None
-        ``{'robot': id, 't_s': t, 'reason': text}`` when the run stopped early.
+        ``{'robot': id, 't_s': t, 'reason': text}`` when the run stopped early, with
+        ``'kind'`` (the controller's stop, e.g. ``'safety violation'``) where a
+        controller stopped it in the centralized simulation.
     sample_every : int
         Periods per row of ``samples.csv``.
     applied_torque : ndarray, shape (K, N, 2), or None

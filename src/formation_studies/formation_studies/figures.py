@@ -1,6 +1,8 @@
 """Figures of a study (matplotlib, PNG): the success rate against each factor with its
-Wilson interval, the distributions of min clearance and convergence time per cell,
-and a phase diagram of the success rate over two factors."""
+Wilson interval, the per-agent safe, finish and success rates against each factor
+with their clustered intervals, the distributions of min clearance, convergence time
+and the smallest distance between two agents per cell, and a phase diagram of the
+success rate over two factors."""
 
 import matplotlib
 
@@ -8,7 +10,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from formation_studies.summary import rate_by  # noqa: E402
+from formation_studies.summary import AGENT_RATES, agent_rates, rate_by  # noqa: E402
 
 _DPI = 110
 
@@ -23,8 +25,15 @@ def write_figures(runs, factor_columns, phase, out):
         name = f'success_vs_{factor}.png'
         _success_against(runs, factor, [s for s in series if s != factor], out / name)
         names.append(name)
+        if 'agents' in runs:
+            name = f'agent_rates_vs_{factor}.png'
+            _agent_rates_against(runs, factor, [s for s in series if s != factor], out / name)
+            names.append(name)
     for metric, title in (('min_clearance_m', 'min clearance [m]'),
-                          ('convergence_time_s', 'convergence time [s]')):
+                          ('convergence_time_s', 'convergence time [s]'),
+                          ('min_pair_distance_m', 'smallest distance between two agents [m]')):
+        if metric not in runs:
+            continue
         name = f'{metric}_by_cell.png'
         _distributions(runs, metric, title, out / name)
         names.append(name)
@@ -54,6 +63,37 @@ def _success_against(runs, factor, series, path):
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+
+
+def _agent_rates_against(runs, factor, series, path):
+    fig, axes = plt.subplots(1, len(AGENT_RATES), figsize=(4.0 * len(AGENT_RATES), 3.8),
+                             squeeze=False)
+    groups = list(runs.groupby(series, sort=False)) if series else [(('all runs',), runs)]
+    values = sorted(runs[factor].unique(), key=_order)
+    shift = 0.08
+    for ax, (rate, _) in zip(axes[0], AGENT_RATES):
+        for s, (key, group) in enumerate(groups):
+            x, y, low, high = [], [], [], []
+            for k, value in enumerate(values):
+                figures = agent_rates(group[group[factor] == value])
+                if not figures:
+                    continue
+                x.append(k + shift * (s - (len(groups) - 1) / 2))
+                y.append(figures[f'{rate}_rate'])
+                low.append(figures[f'{rate}_rate'] - figures[f'{rate}_low'])
+                high.append(figures[f'{rate}_high'] - figures[f'{rate}_rate'])
+            label = key[0] if isinstance(key, tuple) else key
+            ax.errorbar(x, y, yerr=[low, high], marker='o', capsize=3, label=str(label))
+        ax.set_xticks(range(len(values)), [str(v) for v in values])
+        ax.set_xlabel(factor)
+        ax.set_title(f'per-agent {rate.removeprefix("agent_")} rate', fontsize=9)
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel('rate (clustered Wilson 95 %)')
+    axes[0][-1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)

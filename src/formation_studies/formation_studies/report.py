@@ -8,6 +8,7 @@ import yaml
 
 import pandas as pd
 
+from formation_studies.agent_figures import DEADLOCK_S, REST_SPEED_MPS, REST_YAW_RATE_RADPS
 from formation_studies.figures import write_figures
 from formation_studies.intervals import wilson_interval
 from formation_studies.runner import WALL_COLUMNS
@@ -141,6 +142,48 @@ def _trials_section(trials, summary):
     return lines
 
 
+def _rate(summary, name):
+    return [f'{r:.3f} [{lo:.3f}, {hi:.3f}]' for r, lo, hi in zip(
+        summary[f'{name}_rate'], summary[f'{name}_low'], summary[f'{name}_high'])]
+
+
+def _median_iqr(summary, metric, digits=3):
+    return [f'{m:.{digits}g} [{a:.{digits}g}, {b:.{digits}g}]' if m == m else '-' for m, a, b in
+            zip(summary[f'{metric}_median'], summary[f'{metric}_q25'], summary[f'{metric}_q75'])]
+
+
+def _agents_section(summary, success_error_m):
+    """The report's table of the figures the multi-agent safety literature reports."""
+    shown = summary.assign(
+        agent_safe=_rate(summary, 'agent_safe'), agent_finish=_rate(summary, 'agent_finish'),
+        agent_success=_rate(summary, 'agent_success'),
+        deadlocks=[f'{r} ({a})' for r, a in zip(summary['deadlock_runs'],
+                                                summary['deadlocked_agents'])],
+        min_distance=[f'{m:.3g} ({med})' for m, med in zip(
+            summary['min_pair_distance_m'], _median_iqr(summary, 'min_pair_distance_m'))],
+        formation=[f'{t} (n={n})' for t, n in zip(_median_iqr(summary, 'time_to_formation_s'),
+                                                  summary['time_to_formation_s_n'])],
+        wall=_median_iqr(summary, 'wall_time_s', 2))
+    return [
+        '## Per agent: the figures of the multi-agent safety literature', '',
+        f'Per agent, over every agent of every run of the cell: *safe* (never within '
+        f'`a_ij` of anyone, and not the robot whose controller stopped the run on a '
+        f'neighbour within it), *finish* (within {success_error_m:g} m of its slot at the '
+        f'end of a run that did not diverge), *success* (both). The interval is the '
+        f'Wilson 95 % interval at the effective sample size of agents grouped in runs '
+        f'(`formation_studies.intervals.clustered_wilson_interval`: the agents of one '
+        f'run are not independent). Deadlocks: runs with an agent at rest (|v| < '
+        f'{REST_SPEED_MPS:g} m/s, |w| < {REST_YAW_RATE_RADPS:g} rad/s) outside its success '
+        f'distance for {DEADLOCK_S:g} s or longer, and in brackets those agents. Smallest '
+        f'distance between two agents [m]: the least of the cell, then the median [IQR] '
+        f'of the runs. Time to formation [s]: from when every agent stays within the '
+        f'success distance (median [IQR] over the runs that formed: n). Wall time [s] of '
+        f'one run in a worker: median [IQR].', '',
+        _markdown(shown, ['label', 'agent_safe', 'agent_finish', 'agent_success', 'deadlocks',
+                          'min_distance', 'formation', 'wall']),
+        '']
+
+
 def _write_report(study, runs, summary, paired, figures, commands, out, machine, trials):
     wall = runs[list(WALL_COLUMNS)].sum().iloc[0]
     shown = summary.assign(
@@ -183,6 +226,8 @@ def _write_report(study, runs, summary, paired, figures, commands, out, machine,
         'All numbers: `summary.csv`; every run: `runs.csv`, `runs.parquet`.',
         '',
     ]
+    if 'agent_safe_rate' in summary:
+        text += _agents_section(summary, study.success_error_m)
     if len(paired):
         text += ['## Controllers on the same starts', '',
                  'Per setting of the other factors and pair of controllers: seeds where only '

@@ -8,9 +8,9 @@ one flat row. The rows go, in the order runs finish, one JSON line each, into th
 study's journal (``runs.jsonl``), flushed and synced before the next is taken, so
 an interrupted study loses no finished run and ``--resume`` skips them.
 
-The runs are spread by joblib over worker processes (``loky`` by default); the
-backend is named, so a registered cluster backend (Dask, Ray: see
-:func:`use_backend`) takes the same tasks without other changes.
+The runs are spread by joblib over worker processes (``loky`` by default, or any
+joblib backend by name, Ray registered from ray); ``dask`` sends each run to a Dask
+cluster as a future of its client (:func:`dask_results`).
 """
 
 import json
@@ -25,6 +25,7 @@ from tqdm import tqdm
 from formation_lab.scenario import parse_scenario
 from formation_lab.simulation import make_radio, simulate
 from formation_lab.metrics import compute_metrics
+from formation_studies.agent_figures import agent_figures, pair_bounds
 
 #: The journal of finished runs in a study directory.
 JOURNAL = 'runs.jsonl'
@@ -50,9 +51,10 @@ def run_task(task):
     The row holds ``run_id``, ``cell``, ``label``, every factor, ``seed``, ``draws``,
     every scalar of metrics.json (``min_clearance_pair`` as text ``"i-j"``,
     ``diverged`` as a bool with ``diverged_reason`` and ``diverged_t_s`` beside it),
-    ``control_effort``, the three counts ``collided``, ``diverged`` and
-    ``converged`` (final position error below ``success_error_m``), ``success`` (all
-    three right) and ``wall_time_s``.
+    ``control_effort``, the per-agent figures
+    (:func:`formation_studies.agent_figures.agent_figures`), the three counts
+    ``collided``, ``diverged`` and ``converged`` (final position error below
+    ``success_error_m``), ``success`` (all three right) and ``wall_time_s``.
     """
     start = time.perf_counter()
     scenario = parse_scenario(task['scenario'], source=task['run_id'])
@@ -64,6 +66,7 @@ def run_task(task):
            **task['factors'], 'seed': task['seed'], 'draws': task['draws']}
     row.update(flat_metrics(metrics))
     row['control_effort'] = control_effort(trace)
+    row.update(agent_figures(trace, pair_bounds(scenario), task['success_error_m']))
     error = metrics['final_position_error_m']
     row['collided'] = metrics['collisions'] > 0
     row['converged'] = error is not None and error < task['success_error_m']
@@ -120,17 +123,41 @@ def drop_cut_line(path):
 def use_backend(name):
     """Make joblib backend ``name`` usable: ``loky``, ``threading`` and
     ``multiprocessing`` are built in; ``ray`` is registered from ray (installed
-    separately); ``dask`` needs dask.distributed installed and connects a client to
-    the scheduler at ``$DASK_SCHEDULER_ADDRESS`` (a local cluster without it).
-    Returns what must stay alive while the study runs (the dask client), or None."""
+    separately). ``dask`` is not joblib's (:func:`dask_results`)."""
     if name == 'ray':
         from ray.util.joblib import register_ray
         register_ray()
-    elif name == 'dask':
-        from dask.distributed import Client
-        address = os.environ.get('DASK_SCHEDULER_ADDRESS')
-        return Client(address) if address else Client()
-    return None
+
+
+def dask_client():
+    """A ``dask.distributed.Client`` of the scheduler at ``$DASK_SCHEDULER_ADDRESS``,
+    or of a local cluster without it."""
+    from dask.distributed import Client
+    address = os.environ.get('DASK_SCHEDULER_ADDRESS')
+    return Client(address) if address else Client()
+
+
+def dask_results(client, tasks):
+    """The rows of ``tasks`` run on ``client``'s cluster, as they finish.
+
+    The client's own futures, one run each, not joblib's Dask backend: that backend
+    (joblib 1.6.0) calls Parallel back only for a task that returned, so Parallel
+    waits forever for one the scheduler failed (KilledWorker, after
+    ``distributed.scheduler.allowed-failures`` deaths of its workers); and on a
+    cluster of one worker thread joblib runs every task here, in the client. A dead
+    worker's runs are run again by the scheduler; one given up on raises here. The
+    cluster's threads set how many run at once.
+    """
+    from dask.distributed import as_completed
+    return (future.result() for future in as_completed(client.map(run_task, tasks, pure=False)))
+
+
+def joblib_results(tasks, workers, backend):
+    """The rows of ``tasks`` run by joblib ``backend`` on ``workers`` jobs, as they finish."""
+    use_backend(backend)
+    with parallel_config(backend=backend, n_jobs=workers):
+        yield from Parallel(return_as='generator_unordered')(
+            delayed(run_task)(task) for task in tasks)
 
 
 def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
@@ -141,9 +168,11 @@ def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
     tasks : list of dict
     journal_path : str or os.PathLike
     workers : int
-        Parallel jobs (joblib's ``n_jobs``; -1 for every core).
+        Parallel jobs (joblib's ``n_jobs``; -1 for every core); not used by ``'dask'``,
+        whose cluster runs a task on every worker thread.
     backend : str
-        A joblib backend name (:func:`use_backend`).
+        A joblib backend name (:func:`use_backend`), or ``'dask'``
+        (:func:`dask_results`).
     progress : bool
         Show a progress bar with the estimated time left (on stderr).
 
@@ -156,12 +185,11 @@ def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
     if not tasks:
         return rows
     drop_cut_line(journal_path)
-    keep = use_backend(backend)
+    client = dask_client() if backend == 'dask' else None
     try:
-        with open(journal_path, 'a', encoding='utf-8') as journal, \
-                parallel_config(backend=backend, n_jobs=workers):
-            results = Parallel(return_as='generator_unordered')(
-                delayed(run_task)(task) for task in tasks)
+        results = (dask_results(client, tasks) if client is not None
+                   else joblib_results(tasks, workers, backend))
+        with open(journal_path, 'a', encoding='utf-8') as journal:
             for row in tqdm(results, total=len(tasks), disable=not progress, unit='run',
                             smoothing=0.1):
                 journal.write(json.dumps(_json_ready(row)) + '\n')
@@ -169,8 +197,8 @@ def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
                 os.fsync(journal.fileno())
                 rows.append(row)
     finally:
-        if keep is not None:
-            keep.close()
+        if client is not None:
+            client.close()
     return rows
 
 

@@ -6,10 +6,15 @@ import itertools
 import numpy as np
 import pandas as pd
 
-from formation_studies.intervals import wilson_interval
+from formation_studies.intervals import clustered_wilson_interval, wilson_interval
 
 #: Metrics summarized by their median and interquartile range, per cell.
-SPREAD_METRICS = ('min_clearance_m', 'convergence_time_s', 'control_effort')
+SPREAD_METRICS = ('min_clearance_m', 'convergence_time_s', 'control_effort',
+                  'min_pair_distance_m', 'time_to_formation_s', 'wall_time_s')
+#: Per-agent rates (:mod:`formation_studies.agent_figures`): the rate's name and the
+#: per-run count of agents it counts.
+AGENT_RATES = (('agent_safe', 'agents_safe'), ('agent_finish', 'agents_finished'),
+               ('agent_success', 'agents_succeeded'))
 
 
 def runs_table(rows, factor_columns):
@@ -23,7 +28,8 @@ def runs_table(rows, factor_columns):
 
 
 def summary_table(runs, factor_columns):
-    """One row per cell: counts, the success rate and its Wilson 95 % interval, and the
+    """One row per cell: counts, the success rate and its Wilson 95 % interval, the
+    per-agent rates with their clustered intervals (:func:`agent_rates`), and the
     median and IQR (``q25``, ``q75``) of :data:`SPREAD_METRICS` over the runs that
     have the value (convergence time: the runs that converged)."""
     out = []
@@ -37,7 +43,10 @@ def summary_table(runs, factor_columns):
                     'success_high': high, 'collisions': int(group['collided'].sum()),
                     'divergences': int(group['diverged'].sum()),
                     'converged': int(group['converged'].sum())})
+        row.update(agent_rates(group))
         for metric in SPREAD_METRICS:
+            if metric not in group:
+                continue
             values = pd.to_numeric(group[metric], errors='coerce').dropna().to_numpy(float)
             q25, median, q75 = (np.percentile(values, [25, 50, 75]) if len(values)
                                 else (np.nan, np.nan, np.nan))
@@ -45,6 +54,30 @@ def summary_table(runs, factor_columns):
                         f'{metric}_q75': q75, f'{metric}_n': len(values)})
         out.append(row)
     return pd.DataFrame(out)
+
+
+def agent_rates(group):
+    """The per-agent figures of the runs in ``group`` (one cell): for each of
+    :data:`AGENT_RATES` the rate over every agent of every run with its clustered
+    Wilson 95 % interval (``_low``, ``_high``); runs with a deadlocked agent
+    (``deadlock_runs``) and deadlocked agents (``deadlocked_agents``); the smallest
+    distance between two agents of any run (``min_pair_distance_m``). Empty for runs
+    without the figures (a journal written before they existed)."""
+    if 'agents' not in group or group['agents'].isna().any():
+        return {}
+    sizes = group['agents'].astype(int).tolist()
+    out = {'agents': sum(sizes)}
+    for name, column in AGENT_RATES:
+        counts = group[column].astype(int).tolist()
+        low, high = clustered_wilson_interval(counts, sizes)
+        out.update({f'{name}_rate': sum(counts) / sum(sizes), f'{name}_low': low,
+                    f'{name}_high': high})
+    deadlocked = group['agents_deadlocked'].astype(int)
+    out.update({'deadlock_runs': int((deadlocked > 0).sum()),
+                'deadlocked_agents': int(deadlocked.sum()),
+                'min_pair_distance_m': pd.to_numeric(group['min_pair_distance_m'],
+                                                     errors='coerce').min()})
+    return out
 
 
 def paired_comparison(runs, factor_columns):
