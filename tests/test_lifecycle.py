@@ -30,6 +30,7 @@ from formation_lab.scenario import load_scenario
 from formation_lab.simulation import simulate
 from formation_tools.lifecycle_client import change_states, get_states
 from formation_trials.manager_plan import activation_groups
+from formation_trials.trial_plan import MatchingReports, wait_for_matching
 from test_distributed import start_robot_1
 from test_lifecycle_manager import TrialWatch, lockstep_trial, start_container
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, SUITE_RATE_BOUND, largest_difference,
@@ -217,6 +218,28 @@ def test_a_publisher_of_incompatible_qos_is_named_once_in_the_log(ros_processes,
     assert said() == 1
     assert f'/reference: the publisher of /{node.get_name()}' in log.read_text()
     assert 'Best effort publisher and reliable subscription' in log.read_text()
+
+
+def test_a_node_says_when_its_inputs_matched_every_publisher_a_qos_allows(
+        ros_processes, ros_node, tmp_path):
+    """The runner starts a trial only once every node says its inputs matched the
+    publishers the graph shows: the controller's /reference matched a publisher of the
+    test's, and one whose QoS cannot match (best effort) is not waited for."""
+    node, executor = ros_node
+    reports = MatchingReports()
+    node.create_subscription(DiagnosticArray, '/diagnostics', reports.take,
+                             DIAGNOSTICS_LISTEN_QOS)
+    start_robot_1(ros_processes, tmp_path)
+    fqn = '/robot_1/formation_controller'
+    change_states(node, executor, [fqn], T.TRANSITION_CONFIGURE)
+    node.create_publisher(ReferenceSample, '/reference', qos_profile_sensor_data)
+    node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
+    assert spin_until(executor, lambda: node.count_publishers('/reference') == 2, 10.0)
+    assert wait_for_matching(reports, executor, [fqn], 10.0, lambda: None) is None, \
+        reports.unmatched
+    # A node that never says it stays unmatched, and the wait names it.
+    assert wait_for_matching(reports, executor, ['/robot_9/nobody'], 0.3, lambda: None) == \
+        '/robot_9/nobody: not heard'
 
 
 def test_every_subscription_of_a_realtime_robot_is_volatile(ros_processes, ros_node, tmp_path):

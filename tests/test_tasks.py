@@ -32,6 +32,14 @@ def test_one_task_per_cell_and_seed_each_a_valid_scenario(tmp_path):
                                  'seed': task['seed']}
 
 
+def test_a_controller_block_brings_its_own_realization_to_its_cells_only(tmp_path):
+    two_rate = {'type': 'do_backstepping', 'torque_loop': {'at': 'robot', 'period_s': 0.001}}
+    study = load_study(write_study(tmp_path, grid={'controller': [two_rate, 'potential_field']}))
+    sites = {task['factors']['controller']: parse_scenario(task['scenario']).torque_loop.at_robot
+             for task in build_tasks(study)}
+    assert sites == {'do_backstepping': True, 'potential_field': False}
+
+
 def test_seeds_are_paired_across_cells(tmp_path):
     """Same start and same drawn physics for a seed in every cell; another seed differs."""
     study = load_study(write_study(tmp_path, grid={

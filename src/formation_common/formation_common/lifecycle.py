@@ -116,9 +116,11 @@ class ProjectNode(LifecycleNode):
         #: A node with periodic work measures it here (:class:`PeriodLateness`), and
         #: its status says the achieved rate and the largest lateness.
         self.lateness = None
-        # Each input's subscription QoS, and the publishers found incompatible (gids).
+        # Each input's subscription, and the publishers found incompatible (gids, and
+        # how many per topic).
         self._inputs = {}
         self._incompatible = set()
+        self._incompatible_on = Counter()
         self._publisher_counts = {}
         self._rates = []
         self._diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS.name,
@@ -181,7 +183,7 @@ class ProjectNode(LifecycleNode):
         subscription = quiet_subscription(
             self, msg_type, topic, take, copy.copy(qos), raw,
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
-        self._inputs[name] = subscription.qos_profile
+        self._inputs[name] = subscription
         if sole:
             self.sources.add(topic)
         return subscription
@@ -300,6 +302,7 @@ class ProjectNode(LifecycleNode):
         self._health.clear()
         self._inputs.clear()
         self._publisher_counts.clear()
+        self._incompatible_on.clear()
 
     def _entered(self, label):
         self.lifecycle_state = label
@@ -407,7 +410,7 @@ class ProjectNode(LifecycleNode):
         node's subscription cannot match: no message of it would ever arrive, and
         rclpy's own warning is an event handler the project leaves out (it costs
         every wake-up, and at shutdown handlers were seen to hang the process)."""
-        for topic, qos in self._inputs.items():
+        for topic, subscription in self._inputs.items():
             # The endpoints' details only when the publishers have changed: a count is
             # a tenth of their cost (see SourceGuard), and most ticks see no change.
             count = self.count_publishers(topic)
@@ -418,14 +421,26 @@ class ProjectNode(LifecycleNode):
                 gid = bytes(info.endpoint_gid)
                 if gid in self._incompatible:
                     continue
-                compatibility, reason = qos_check_compatible(info.qos_profile, qos)
+                compatibility, reason = qos_check_compatible(info.qos_profile,
+                                                             subscription.qos_profile)
                 if compatibility == QoSCompatibility.ERROR:
                     self._incompatible.add(gid)
+                    self._incompatible_on[topic] += 1
                     self.get_logger().warning(
                         f'{topic}: the publisher of '
                         f'{info.node_namespace.rstrip("/")}/{info.node_name} offers a QoS '
                         f'this subscription cannot match ({reason.strip(" ;")}); no message '
                         'of it arrives (said once)')
+
+    def unmatched_inputs(self):
+        """The inputs with a publisher in the graph that their subscription has not
+        matched yet (one whose QoS cannot match left out): a reliable message it sends
+        now may never arrive, even latched (Fast DDS loses a late joiner's history now
+        and then, eProsima/Fast-DDS#3822), so a trial starts only once every node says
+        none (:func:`formation_trials.trial_plan.wait_for_matching`)."""
+        return sorted(topic for topic, subscription in self._inputs.items()
+                      if subscription.get_publisher_count() < self.count_publishers(topic)
+                      - self._incompatible_on[topic])
 
     def _publish_diagnostics(self):
         found = self.second_publishers.values()
@@ -439,7 +454,8 @@ class ProjectNode(LifecycleNode):
             else 'no message refused')
         if found:
             message += '; second publisher on ' + ', '.join(sorted(f.topic for f in found))
-        values = [(names.LIFECYCLE_STATE_KEY, self.lifecycle_state)]
+        values = [(names.LIFECYCLE_STATE_KEY, self.lifecycle_state),
+                  (names.UNMATCHED_INPUTS_KEY, ', '.join(self.unmatched_inputs()) or 'none')]
         if self._owned is not None:
             values += self._rates + self.status_values()
             if self.trial_start is not None and self.mode == 'realtime':

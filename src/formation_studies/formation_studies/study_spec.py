@@ -22,7 +22,9 @@ The file form (YAML; units in the key names; paths relative to the study file)::
       physical: {mc: [27.0, 33.0], d11: [4.0, 6.0]}   # optional: uniform, per robot
     formation: {shape: ring, spacing_m: 5.0}   # needed with grid.robots: ring, line, grid
     grid:                       # optional; each a list of values, a factor absent = the base's
-      controller: [do_backstepping, barrier_qp, potential_field]   # types, or whole blocks
+      controller: [do_backstepping, barrier_qp, potential_field]   # types, or whole blocks;
+                                # a block's torque_loop ({at: robot, period_s: 0.001}) is
+                                # that controller's realization, for its cells only
       comm_radius_m: [4.0, 6.0, 8.0]
       radio_loss: [0.0, 0.1]
       radio_delay_s: [0.0]

@@ -47,7 +47,11 @@ def cell_scenario(study, factors):
         block = data.get('controller')
         base_type = block.get('type', DEFAULT_CONTROLLER) if isinstance(block, dict) else None
         if isinstance(value, dict):
-            data['controller'] = copy.deepcopy(value)
+            # A controller's own realization: where its torque law runs.
+            block = copy.deepcopy(value)
+            if 'torque_loop' in block:
+                data['torque_loop'] = block.pop('torque_loop')
+            data['controller'] = block
         elif value != base_type:
             data['controller'] = {'type': value}
     if 'robots' in factors:

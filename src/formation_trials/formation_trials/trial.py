@@ -3,30 +3,26 @@
 Starts every node of the trial as its own process, as ``ros2 run`` does (the reference
 generator, the range relay, each robot's dynamics node and controller, in lockstep the
 clock owner), with parameters from the scenario, or several nodes per process in
-``trial_container`` processes (:mod:`formation_trials.processes`). It
-configures them (:mod:`formation_tools.lifecycle_client`), waits until every topic has
-the publishers and subscribers it needs, activates them (the reference generator and the
-clock last, so the trial's time starts only when everything is active), follows what the
-nodes publish (:class:`formation_trials.observer.TrialObserver`), prints a progress
-line, stops every process, and writes the outputs the centralized simulation writes (the
-command line: :mod:`formation_trials.programs.run`). A realtime trial of the single-rate
-law, or without ``neighbour_prediction``, starts with a warning line
-(:func:`formation_trials.trial_plan.realization_warning`): live, only the torque loop at
-the robot with prediction is safe with the paper's gains.
+``trial_container`` processes (:mod:`formation_trials.processes`). It configures them
+(:mod:`formation_tools.lifecycle_client`), waits until every topic has the publishers
+and subscribers it needs and every node says its inputs matched them
+(:func:`formation_trials.trial_plan.wait_for_matching`), activates them (the reference
+generator and the clock last, so the trial's time starts only when everything is
+active), follows what the nodes publish (:class:`formation_trials.observer.TrialObserver`),
+prints a progress line, stops every process, and writes the outputs the centralized
+simulation writes (the command line: :mod:`formation_trials.programs.run`). A realtime
+trial of the single-rate law, or without ``neighbour_prediction``, starts with a
+warning (:func:`formation_trials.trial_plan.realization_warning`).
 
 A process that dies is reported at once, with its name and exit code. In lockstep the
 trial ends there (time cannot advance without it); in realtime it goes on to its end, so
 that what the others did about it is recorded; the outputs are written either way. A
 lockstep period that does not complete is caught by the clock owner's watchdog
 (``stall_timeout_s``), whose report (:func:`formation_trials.stalls.stall_report`) names
-the silent node; the runner ends the trial on it.
-
-With the collision monitor (default in realtime, :mod:`formation_safety.node`), the
-runner follows its state (``/collision_monitor/state``): it says each stop once (the
-e-stop's too) and lists them in ``provenance.json`` (``safety_stops``).
-
-With ``hosts``, each robot's nodes run on a host of their own, the shared ones and the
-runner on another (:mod:`formation_trials.hosts`; ``provenance.json``: ``hosts``).
+the silent node; the runner ends the trial on it. With the collision monitor (default in
+realtime, :mod:`formation_safety.node`) the runner follows its state and says each stop
+once (``provenance.json``: ``safety_stops``); with ``hosts``, each robot's nodes run on
+a host of their own (:mod:`formation_trials.hosts`; ``provenance.json``: ``hosts``).
 
 Exit status (:meth:`TrialRunner.run`): decided once, after the processes stopped and
 before any output is written (:mod:`formation_trials.exit_status`), so
@@ -58,8 +54,9 @@ from formation_trials.processes import ToolProcess, activation_groups, dump_stac
     enclave_path, stop_processes, tail, trial_nodes
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
-from formation_trials.trial_plan import expected_endpoints, realization_warning, \
-    wait_for_endpoints
+from formation_trials.trial_plan import (MatchingReports, expected_endpoints,
+                                         realization_warning, wait_for_endpoints,
+                                         wait_for_matching)
 from formation_trials.recorder import STOP_S, report_bag, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_FAILURE, EXIT_SCENARIO, TrialOutcome, \
@@ -73,16 +70,14 @@ from formation_common.executor import init_with_stop_flag, make_executor
 from formation_common.lifecycle import quiet_subscription
 from formation_common.qos import DIAGNOSTICS_QOS, STOP_QOS
 
-#: Measured on this project's Fast DDS: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a
-#: lockstep trial of 36 participants started, one of 37 stalled at t = 0 (some
-#: participants never matched), and the same 37 started with --network.
+#: Measured on this project's Fast DDS: on LOCALHOST discovery a lockstep trial of 36
+#: participants started, one of 37 stalled at t = 0, the same 37 with --network started.
 LOCALHOST_PARTICIPANTS = 36
 #: The most messages the runner takes in one pass of its loop (then it checks again).
 BATCH = 500
 #: How long the runner waits for every endpoint the trial needs [s]; longer for
-#: external plants, which somebody else starts.
-DISCOVERY_WAIT_S = 30.0
-PLANT_WAIT_S = 120.0
+#: external plants, which somebody else starts; then for the nodes' inputs to match.
+DISCOVERY_WAIT_S, PLANT_WAIT_S, MATCH_WAIT_S = 30.0, 120.0, 10.0
 
 
 class TrialFailure(Exception):
@@ -182,7 +177,7 @@ class TrialRunner:
         self._node = None
         self._stall = None
         self._activating = None
-        self.stops = {}
+        self.stops, self._matching = {}, MatchingReports()
 
     def _say(self, text):
         print(f'trial: {text}', file=sys.stderr, flush=True)
@@ -302,7 +297,7 @@ class TrialRunner:
                        hosted_nodes(self.remote_robots, robots=self.scenario.robot_names)]
             self._transition_all(node, Transition.TRANSITION_CONFIGURE, 'configure', hosted)
             self._wait_for_discovery(
-                node, PLANT_WAIT_S if self.plants == 'external' else DISCOVERY_WAIT_S)
+                node, PLANT_WAIT_S if self.plants == 'external' else DISCOVERY_WAIT_S, hosted)
             # Realtime: no node's trial time, which starts at its activation, runs ahead.
             self._activating = time.monotonic()
             for group in activation_groups(hosted):
@@ -391,12 +386,17 @@ class TrialRunner:
             raise TrialFailure(f'{err.fqn} could not {label}: {err.reason} '
                                f'(log: {proc.log_path}):\n' + tail(proc.log_path)) from None
 
-    def _wait_for_discovery(self, node, timeout):
+    def _wait_for_discovery(self, node, timeout, hosted):
         short = wait_for_endpoints(node, self._executor, expected_endpoints(
             self.scenario, self.mode, self.record, self.monitor is not None, self.plants),
             timeout, self._check_processes)
         if short:
             raise TrialFailure(f'discovery incomplete after {timeout:g} s: {short}')
+        short = wait_for_matching(self._matching, self._executor, [fqn for _, _, fqn in hosted]
+                                  + [f'/{names.RECORDER_NODE}'] * self.record, MATCH_WAIT_S,
+                                  self._check_processes)
+        if short:
+            self._say(f'starting with inputs not matched after {MATCH_WAIT_S:g} s: {short}')
 
     def _check_processes(self, running=False):
         """Report a process that died; raise unless the trial is ``running`` in realtime.
@@ -421,6 +421,7 @@ class TrialRunner:
             self._say(f'{text}the realtime trial goes on without it')
 
     def _on_diagnostics(self, msg):
+        self._matching.take(msg)
         report = stall_report(msg)
         if report is not None:
             self._stall = report

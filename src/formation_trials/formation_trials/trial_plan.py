@@ -91,3 +91,37 @@ def wait_for_endpoints(node, executor, needed, timeout, check):
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.1)
     return None
+
+
+class MatchingReports:
+    """What each node says on ``/diagnostics`` of its inputs not yet matched
+    (:data:`formation_common.names.UNMATCHED_INPUTS_KEY`): :meth:`take` each
+    ``DiagnosticArray``; :attr:`unmatched` maps a node's name to its latest value."""
+
+    def __init__(self):
+        self.unmatched = {}
+
+    def take(self, msg):
+        for status in msg.status:
+            for item in status.values:
+                if item.key == names.UNMATCHED_INPUTS_KEY:
+                    self.unmatched[status.name] = item.value
+
+
+def wait_for_matching(reports, executor, nodes, timeout, check):
+    """Spin ``executor`` until each of ``nodes`` (fully qualified names) said, on
+    ``/diagnostics`` (:class:`MatchingReports` ``reports``), that every one of its
+    inputs matched every publisher the graph shows, calling ``check()`` between
+    spins; the graph can show an endpoint before its subscriptions match it, and a
+    reliable message sent between the two may be lost. Returns None, or what is still
+    unmatched after ``timeout`` [s] (one line)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        short = {fqn: reports.unmatched.get(fqn, 'not heard') for fqn in nodes
+                 if reports.unmatched.get(fqn) != 'none'}
+        if not short:
+            return None
+        if time.monotonic() > deadline:
+            return '; '.join(f'{fqn}: {value}' for fqn, value in sorted(short.items()))
+        check()
+        executor.spin_once(timeout_sec=0.1)
