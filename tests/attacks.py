@@ -14,8 +14,15 @@ from formation_common.values import RobotState, SharedTerms
 
 def play(node, executor, msg_type, topic, messages, period_s, qos=EXCHANGE_QOS):
     """Publish each of ``messages`` on ``topic``, one every ``period_s`` of wall time,
-    spinning ``executor`` in between; the publisher stays until the test ends."""
+    spinning ``executor`` in between, once the publisher matched every subscription
+    the graph shows (up to 10 s): a message sent before may never reach a late-matched
+    one, latched or not (eProsima/Fast-DDS#3822). The publisher stays until the test
+    ends."""
     publisher = node.create_publisher(msg_type, topic, qos)
+    deadline = time.monotonic() + 10.0
+    while (publisher.get_subscription_count() < node.count_subscribers(topic)
+           and time.monotonic() < deadline):
+        executor.spin_once(timeout_sec=0.05)
     for msg in messages:
         publisher.publish(msg)
         end = time.monotonic() + period_s
