@@ -220,10 +220,9 @@ def test_a_publisher_of_incompatible_qos_is_named_once_in_the_log(ros_processes,
     assert 'Best effort publisher and reliable subscription' in log.read_text()
 
 
-def test_a_node_says_when_its_inputs_matched_every_publisher_a_qos_allows(
-        ros_processes, ros_node, tmp_path):
+def test_a_node_says_which_publishers_its_inputs_matched(ros_processes, ros_node, tmp_path):
     """The runner starts a trial only once every node says its inputs matched the
-    publishers the graph shows: the controller's /reference matched a publisher of the
+    publishers the runner sees: the controller's /reference matched a publisher of the
     test's, and one whose QoS cannot match (best effort) is not waited for."""
     node, executor = ros_node
     reports = MatchingReports()
@@ -235,11 +234,12 @@ def test_a_node_says_when_its_inputs_matched_every_publisher_a_qos_allows(
     node.create_publisher(ReferenceSample, '/reference', qos_profile_sensor_data)
     node.create_publisher(ReferenceSample, '/reference', EXCHANGE_QOS)
     assert spin_until(executor, lambda: node.count_publishers('/reference') == 2, 10.0)
-    assert wait_for_matching(reports, executor, [fqn], 10.0, lambda: None) is None, \
-        reports.unmatched
+    assert wait_for_matching(reports, node, executor, [fqn], 10.0, lambda: None) is None, \
+        reports.matched
+    assert reports.matched[fqn]['/reference'] == 2
     # A node that never says it stays unmatched, and the wait names it.
-    assert wait_for_matching(reports, executor, ['/robot_9/nobody'], 0.3, lambda: None) == \
-        '/robot_9/nobody: not heard'
+    assert wait_for_matching(reports, node, executor, ['/robot_9/nobody'], 0.3,
+                             lambda: None) == '/robot_9/nobody: not heard'
 
 
 def test_every_subscription_of_a_realtime_robot_is_volatile(ros_processes, ros_node, tmp_path):

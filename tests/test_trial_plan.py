@@ -2,13 +2,15 @@
 
 import dataclasses
 from pathlib import Path
+from types import SimpleNamespace
 
 from formation_common import names
 from formation_lab.scenario import load_scenario
 from formation_tools.bag import BagContents
 from formation_trials.analyze import bag_odometry_topic
 from formation_trials.recorder import trial_topics
-from formation_trials.trial_plan import expected_endpoints, realization_warning
+from formation_trials.trial_plan import (MatchingReports, expected_endpoints, realization_warning,
+                                         unmatched)
 from trial_checks import ROOT
 
 
@@ -69,3 +71,16 @@ def test_with_external_plants_the_bag_holds_the_formations_odometry_and_is_analy
     own = BagContents(Path('bag'), {'/robot_1/odom': (names.ODOM.type, 400)}, 0, 1, {})
     assert bag_odometry_topic(external, swap4, 1) == '/robot_1/formation/odom'
     assert bag_odometry_topic(own, swap4, 1) == '/robot_1/odom'
+
+
+def test_a_node_short_of_the_publishers_the_runner_sees_is_named_with_its_counts():
+    reports = MatchingReports()
+    reports.take(SimpleNamespace(status=[SimpleNamespace(name='/robot_1/robot_sim', values=[
+        SimpleNamespace(key=names.MATCHED_INPUTS_KEY, value='/e_stop=0 /robot_1/cmd_wheel_torque=1'),
+        SimpleNamespace(key=names.LIFECYCLE_STATE_KEY, value='inactive')])]))
+    runner = SimpleNamespace(count_publishers={'/e_stop': 0, '/robot_1/cmd_wheel_torque': 2}.get)
+    assert reports.matched == {'/robot_1/robot_sim': {'/e_stop': 0, '/robot_1/cmd_wheel_torque': 1}}
+    assert unmatched(reports, runner, ['/robot_1/robot_sim', '/relay']) == {
+        '/robot_1/robot_sim': '/robot_1/cmd_wheel_torque 1/2', '/relay': 'not heard'}
+    runner = SimpleNamespace(count_publishers={'/e_stop': 0, '/robot_1/cmd_wheel_torque': 1}.get)
+    assert unmatched(reports, runner, ['/robot_1/robot_sim']) == {}

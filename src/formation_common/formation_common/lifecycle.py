@@ -432,15 +432,16 @@ class ProjectNode(LifecycleNode):
                         f'this subscription cannot match ({reason.strip(" ;")}); no message '
                         'of it arrives (said once)')
 
-    def unmatched_inputs(self):
-        """The inputs with a publisher in the graph that their subscription has not
-        matched yet (one whose QoS cannot match left out): a reliable message it sends
-        now may never arrive, even latched (Fast DDS loses a late joiner's history now
-        and then, eProsima/Fast-DDS#3822), so a trial starts only once every node says
-        none (:func:`formation_trials.trial_plan.wait_for_matching`)."""
-        return sorted(topic for topic, subscription in self._inputs.items()
-                      if subscription.get_publisher_count() < self.count_publishers(topic)
-                      - self._incompatible_on[topic])
+    def matched_inputs(self):
+        """``{topic: publishers}`` of every input: those its subscription matched, and
+        those whose QoS cannot match (never waited for); on ``/diagnostics``
+        (:data:`~formation_common.names.MATCHED_INPUTS_KEY`). A reliable message sent
+        before a subscription matched may never arrive, even latched (Fast DDS loses a
+        late-matched reader's history now and then, eProsima/Fast-DDS#3822), so a trial
+        starts once every node matched the publishers the runner sees
+        (:func:`formation_trials.trial_plan.wait_for_matching`)."""
+        return {topic: subscription.get_publisher_count() + self._incompatible_on[topic]
+                for topic, subscription in sorted(self._inputs.items())}
 
     def _publish_diagnostics(self):
         found = self.second_publishers.values()
@@ -455,7 +456,8 @@ class ProjectNode(LifecycleNode):
         if found:
             message += '; second publisher on ' + ', '.join(sorted(f.topic for f in found))
         values = [(names.LIFECYCLE_STATE_KEY, self.lifecycle_state),
-                  (names.UNMATCHED_INPUTS_KEY, ', '.join(self.unmatched_inputs()) or 'none')]
+                  (names.MATCHED_INPUTS_KEY, ' '.join(
+                      f'{topic}={count}' for topic, count in self.matched_inputs().items()))]
         if self._owned is not None:
             values += self._rates + self.status_values()
             if self.trial_start is not None and self.mode == 'realtime':

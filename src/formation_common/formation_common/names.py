@@ -172,8 +172,9 @@ INTERNALS = Topic('internals', INTERFACES + 'ControllerInternals')
 
 #: The value of every node's status that names its lifecycle state.
 LIFECYCLE_STATE_KEY = 'lifecycle state'
-#: The /diagnostics key of a node's inputs not yet matched to every publisher ('none').
-UNMATCHED_INPUTS_KEY = 'inputs not matched'
+#: The /diagnostics key of the publishers each input of a node matched: ``topic=count``
+#: separated by spaces (:meth:`formation_common.lifecycle.ProjectNode.matched_inputs`).
+MATCHED_INPUTS_KEY = 'inputs matched'
 #: The value of a robot side's status (realtime) that says why its own proximity stop
 #: last engaged ('never engaged' if it did not), which the runner reads.
 PROXIMITY_STOP_KEY = 'proximity stop'

@@ -392,9 +392,9 @@ class TrialRunner:
             timeout, self._check_processes)
         if short:
             raise TrialFailure(f'discovery incomplete after {timeout:g} s: {short}')
-        short = wait_for_matching(self._matching, self._executor, [fqn for _, _, fqn in hosted]
-                                  + [f'/{names.RECORDER_NODE}'] * self.record, MATCH_WAIT_S,
-                                  self._check_processes)
+        short = wait_for_matching(self._matching, node, self._executor,
+                                  [fqn for _, _, fqn in hosted] + [f'/{names.RECORDER_NODE}']
+                                  * self.record, MATCH_WAIT_S, self._check_processes)
         if short:
             self._say(f'starting with inputs not matched after {MATCH_WAIT_S:g} s: {short}')
 

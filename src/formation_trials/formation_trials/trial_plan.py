@@ -94,31 +94,48 @@ def wait_for_endpoints(node, executor, needed, timeout, check):
 
 
 class MatchingReports:
-    """What each node says on ``/diagnostics`` of its inputs not yet matched
-    (:data:`formation_common.names.UNMATCHED_INPUTS_KEY`): :meth:`take` each
-    ``DiagnosticArray``; :attr:`unmatched` maps a node's name to its latest value."""
+    """What each node says on ``/diagnostics`` of the publishers its inputs matched
+    (:data:`formation_common.names.MATCHED_INPUTS_KEY`): :meth:`take` each
+    ``DiagnosticArray``; :attr:`matched` maps a node's name to ``{topic: count}``."""
 
     def __init__(self):
-        self.unmatched = {}
+        self.matched = {}
 
     def take(self, msg):
         for status in msg.status:
             for item in status.values:
-                if item.key == names.UNMATCHED_INPUTS_KEY:
-                    self.unmatched[status.name] = item.value
+                if item.key == names.MATCHED_INPUTS_KEY:
+                    self.matched[status.name] = dict(
+                        (topic, int(count)) for topic, _, count in
+                        (entry.rpartition('=') for entry in item.value.split()))
 
 
-def wait_for_matching(reports, executor, nodes, timeout, check):
+def unmatched(reports, node, nodes):
+    """``{node name: what it lacks}`` of the ``nodes`` whose inputs have not matched
+    every publisher ``node`` (the runner) sees on their topics, or that said nothing."""
+    short = {}
+    for fqn in nodes:
+        if fqn not in reports.matched:
+            short[fqn] = 'not heard'
+            continue
+        lacking = [f'{topic} {count}/{node.count_publishers(topic)}'
+                   for topic, count in reports.matched[fqn].items()
+                   if count < node.count_publishers(topic)]
+        if lacking:
+            short[fqn] = ', '.join(lacking)
+    return short
+
+
+def wait_for_matching(reports, node, executor, nodes, timeout, check):
     """Spin ``executor`` until each of ``nodes`` (fully qualified names) said, on
-    ``/diagnostics`` (:class:`MatchingReports` ``reports``), that every one of its
-    inputs matched every publisher the graph shows, calling ``check()`` between
-    spins; the graph can show an endpoint before its subscriptions match it, and a
-    reliable message sent between the two may be lost. Returns None, or what is still
+    ``/diagnostics`` (:class:`MatchingReports` ``reports``), that each of its inputs
+    matched every publisher ``node`` sees on its topic, calling ``check()`` between
+    spins: a node's own view of the graph can lag the runner's, and a reliable message
+    sent before its subscription matched may be lost. Returns None, or what is still
     unmatched after ``timeout`` [s] (one line)."""
     deadline = time.monotonic() + timeout
     while True:
-        short = {fqn: reports.unmatched.get(fqn, 'not heard') for fqn in nodes
-                 if reports.unmatched.get(fqn) != 'none'}
+        short = unmatched(reports, node, nodes)
         if not short:
             return None
         if time.monotonic() > deadline:
