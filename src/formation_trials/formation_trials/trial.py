@@ -77,7 +77,7 @@ LOCALHOST_PARTICIPANTS = 36
 BATCH = 500
 #: How long the runner waits for every endpoint the trial needs [s]; longer for
 #: external plants, which somebody else starts; then for the nodes' inputs to match.
-DISCOVERY_WAIT_S, PLANT_WAIT_S, MATCH_WAIT_S = 30.0, 120.0, 10.0
+DISCOVERY_WAIT_S, PLANT_WAIT_S, MATCH_WAIT_S = 30.0, 120.0, 3.0
 
 
 class TrialFailure(Exception):
