@@ -78,9 +78,20 @@ def test_a_node_short_of_the_publishers_the_runner_sees_is_named_with_its_counts
     reports.take(SimpleNamespace(status=[SimpleNamespace(name='/robot_1/robot_sim', values=[
         SimpleNamespace(key=names.MATCHED_INPUTS_KEY, value='/e_stop=0 /robot_1/cmd_wheel_torque=1'),
         SimpleNamespace(key=names.LIFECYCLE_STATE_KEY, value='inactive')])]))
-    runner = SimpleNamespace(count_publishers={'/e_stop': 0, '/robot_1/cmd_wheel_torque': 2}.get)
+    runner = SimpleNamespace(count_publishers={'/e_stop': 0, '/robot_1/cmd_wheel_torque': 2}.get,
+                             subscriptions=[])
     assert reports.matched == {'/robot_1/robot_sim': {'/e_stop': 0, '/robot_1/cmd_wheel_torque': 1}}
     assert unmatched(reports, runner, ['/robot_1/robot_sim', '/relay']) == {
         '/robot_1/robot_sim': '/robot_1/cmd_wheel_torque 1/2', '/relay': 'not heard'}
-    runner = SimpleNamespace(count_publishers={'/e_stop': 0, '/robot_1/cmd_wheel_torque': 1}.get)
+    runner = SimpleNamespace(count_publishers={'/e_stop': 0, '/robot_1/cmd_wheel_torque': 1}.get,
+                             subscriptions=[])
     assert unmatched(reports, runner, ['/robot_1/robot_sim']) == {}
+
+
+def test_the_runners_own_subscriptions_wait_for_their_publishers_too():
+    matched = SimpleNamespace(topic_name='/clock', get_publisher_count=lambda: 1)
+    late = SimpleNamespace(topic_name='/robot_1/odom', get_publisher_count=lambda: 0)
+    runner = SimpleNamespace(count_publishers={'/clock': 1, '/robot_1/odom': 1}.get,
+                             subscriptions=[matched, late],
+                             get_fully_qualified_name=lambda: '/formation_trial')
+    assert unmatched(MatchingReports(), runner, []) == {'/formation_trial': '/robot_1/odom 0/1'}

@@ -73,9 +73,9 @@ def realization_warning(scenario, mode):
 
 def wait_for_endpoints(node, executor, needed, timeout, check):
     """Spin ``executor`` until ``node`` sees every ``(topic, publishers, subscribers)``
-    of ``needed``, calling ``check()`` between spins, then a second more, so that the
-    other participants match the same endpoints before the first reliable message
-    goes out. Returns None, or what is still short after ``timeout`` [s] (one line)."""
+    of ``needed``, calling ``check()`` between spins (then :func:`wait_for_matching`:
+    seen is not yet matched). Returns None, or what is still short after ``timeout``
+    [s] (one line)."""
     deadline = time.monotonic() + timeout
     while True:
         short = [(topic, pubs, subs) for topic, pubs, subs in needed
@@ -86,9 +86,6 @@ def wait_for_endpoints(node, executor, needed, timeout, check):
         if time.monotonic() > deadline:
             return ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
                              f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short)
-        executor.spin_once(timeout_sec=0.1)
-    end = time.monotonic() + 1.0
-    while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.1)
     return None
 
@@ -111,9 +108,13 @@ class MatchingReports:
 
 
 def unmatched(reports, node, nodes):
-    """``{node name: what it lacks}`` of the ``nodes`` whose inputs have not matched
-    every publisher ``node`` (the runner) sees on their topics, or that said nothing."""
-    short = {}
+    """``{node name: what it lacks}`` of ``node`` (the runner) itself and of the
+    ``nodes`` whose inputs have not matched every publisher ``node`` sees on their
+    topics, or that said nothing."""
+    own = [f'{sub.topic_name} {sub.get_publisher_count()}/{node.count_publishers(sub.topic_name)}'
+           for sub in node.subscriptions
+           if sub.get_publisher_count() < node.count_publishers(sub.topic_name)]
+    short = {node.get_fully_qualified_name(): ', '.join(own)} if own else {}
     for fqn in nodes:
         if fqn not in reports.matched:
             short[fqn] = 'not heard'
