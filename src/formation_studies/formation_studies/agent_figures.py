@@ -17,6 +17,8 @@ trace. Everything else is judged on the recorded true states.
 
 import numpy as np
 
+from formation_lab.metrics import convergence_time, position_errors
+
 #: An agent is at rest below this forward speed [m/s] and yaw rate [rad/s].
 REST_SPEED_MPS = 0.05
 REST_YAW_RATE_RADPS = 0.05
@@ -45,9 +47,10 @@ def distances(trace):
     return np.hypot(dx, dy)
 
 
-def unsafe_agents(trace, bounds):
-    """Which agents came within ``a_ij`` (``bounds``) of anyone: bool array (N,)."""
-    inside = distances(trace) <= bounds[None, :, :]
+def unsafe_agents(trace, apart, bounds):
+    """Which agents came within ``a_ij`` (``bounds``) of anyone, their centre distances
+    being ``apart`` (:func:`distances`): bool array (N,)."""
+    inside = apart <= bounds[None, :, :]
     n = len(trace.robot_ids)
     inside[:, np.arange(n), np.arange(n)] = False
     unsafe = inside.any(axis=(0, 2))
@@ -79,7 +82,7 @@ def deadlocked_agents(trace, success_error_m, deadlock_s=DEADLOCK_S):
     or longer: bool array (N,)."""
     if len(trace.t) < 2:
         return np.zeros(len(trace.robot_ids), dtype=bool)
-    error = np.hypot(trace.x - trace.x_ref, trace.y - trace.y_ref)
+    error = position_errors(trace)
     stuck = ((np.abs(trace.v) < REST_SPEED_MPS) & (np.abs(trace.w) < REST_YAW_RATE_RADPS)
              & (error >= success_error_m))
     dt = float(trace.t[1] - trace.t[0])
@@ -92,25 +95,20 @@ def time_to_formation(trace, success_error_m):
     slot to the end, or None (never, or the run diverged)."""
     if trace.diverged is not None:
         return None
-    error = np.hypot(trace.x - trace.x_ref, trace.y - trace.y_ref)
-    inside = np.all(error < success_error_m, axis=1)
-    if not inside[-1]:
-        return None
-    outside = np.flatnonzero(~inside)
-    return float(trace.t[0 if len(outside) == 0 else outside[-1] + 1])
+    return convergence_time(trace.t, position_errors(trace), success_error_m)
 
 
 def agent_figures(trace, bounds, success_error_m, deadlock_s=DEADLOCK_S):
     """The per-run figures: ``agents``, ``agents_safe``, ``agents_finished``,
     ``agents_succeeded``, ``agents_deadlocked`` (counts), ``min_pair_distance_m``
     (None for one agent), ``time_to_formation_s`` (None where it never formed)."""
-    safe = ~unsafe_agents(trace, bounds)
+    apart = distances(trace)
+    safe = ~unsafe_agents(trace, apart, bounds)
     finished = finished_agents(trace, success_error_m)
     n = len(trace.robot_ids)
     if n > 1:
-        d = distances(trace)
-        d[:, np.arange(n), np.arange(n)] = np.inf
-        smallest = float(d.min())
+        apart[:, np.arange(n), np.arange(n)] = np.inf
+        smallest = float(apart.min())
     else:
         smallest = None
     return {'agents': n, 'agents_safe': int(safe.sum()), 'agents_finished': int(finished.sum()),

@@ -48,10 +48,10 @@ def cell_scenario(study, factors):
         base_type = block.get('type', DEFAULT_CONTROLLER) if isinstance(block, dict) else None
         if isinstance(value, dict):
             # A controller's own realization: where its torque law runs.
-            block = copy.deepcopy(value)
-            if 'torque_loop' in block:
-                data['torque_loop'] = block.pop('torque_loop')
-            data['controller'] = block
+            chosen = copy.deepcopy(value)
+            if 'torque_loop' in chosen:
+                data['torque_loop'] = chosen.pop('torque_loop')
+            data['controller'] = chosen
         elif value != base_type:
             data['controller'] = {'type': value}
     if 'robots' in factors:

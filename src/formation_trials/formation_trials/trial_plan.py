@@ -2,6 +2,7 @@
 (:func:`expected_endpoints`, waited for by :func:`wait_for_endpoints`), and what the
 runner warns of before it starts one (:func:`realization_warning`)."""
 
+import math
 import time
 
 from formation_common import names
@@ -111,20 +112,27 @@ def unmatched(reports, node, nodes):
     """``{node name: what it lacks}`` of ``node`` (the runner) itself and of the
     ``nodes`` whose inputs have not matched every publisher ``node`` sees on their
     topics, or that said nothing."""
-    own = [f'{sub.topic_name} {sub.get_publisher_count()}/{node.count_publishers(sub.topic_name)}'
-           for sub in node.subscriptions
-           if sub.get_publisher_count() < node.count_publishers(sub.topic_name)]
-    short = {node.get_fully_qualified_name(): ', '.join(own)} if own else {}
+    own = {}
+    for sub in node.subscriptions:
+        own[sub.topic_name] = min(own.get(sub.topic_name, math.inf), sub.get_publisher_count())
+    short = {}
+    if lacking := _lacking(own, node):
+        short[node.get_fully_qualified_name()] = lacking
     for fqn in nodes:
-        if fqn not in reports.matched:
+        matched = reports.matched.get(fqn)
+        if matched is None:
             short[fqn] = 'not heard'
-            continue
-        lacking = [f'{topic} {count}/{node.count_publishers(topic)}'
-                   for topic, count in reports.matched[fqn].items()
-                   if count < node.count_publishers(topic)]
-        if lacking:
-            short[fqn] = ', '.join(lacking)
+        elif lacking := _lacking(matched, node):
+            short[fqn] = lacking
     return short
+
+
+def _lacking(matched, node):
+    """What of ``{topic: matched publishers}`` is short of the publishers ``node``
+    sees: ``'topic matched/seen, ...'``, empty when nothing is."""
+    seen = {topic: node.count_publishers(topic) for topic in matched}
+    return ', '.join(f'{topic} {count}/{seen[topic]}' for topic, count in matched.items()
+                     if count < seen[topic])
 
 
 def wait_for_matching(reports, node, executor, nodes, timeout, check):
