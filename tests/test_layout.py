@@ -54,7 +54,7 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
                'pandas': 'python3-pandas', 'joblib': 'python3-joblib', 'tqdm': 'python3-tqdm'}
 
 #: Imports without a rosdep key: a package.xml comment must name them with a pip note.
-PIP_ONLY = ('rosbags', 'mcap', 'quadprog', 'ray', 'dask')
+PIP_ONLY = ('rosbags', 'mcap', 'quadprog', 'ray', 'dask', 'numba', 'llvmlite')
 
 MAX_LINES = 500
 #: What the docstring of a longer module says, in the sentence that gives the reason.

@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from formation_network.radio import RadioError, RadioLinks, hears, heard_sets
+from formation_network.radio import RadioError, RadioLinks, hears, heard_sets, link_lost
 
 
 def brute_force(positions, radius):
@@ -90,7 +90,7 @@ def test_lockstep_decisions_match_the_rule_and_the_seeded_draws():
             expected = sorted(
                 (j, k) for j in positions if j != i and (j, i) != (2, 1)
                 and hears(positions[i], positions[j], radius[i])
-                and not random.Random(f'11:{j}:{i}:{k}').random() < 0.3)
+                and not link_lost(11, j, i, k, 0.3))
             assert links.deliveries(i, k) == expected
     heard_by_1 = hears(positions[1], positions[2], radius[1])
     assert links.deliveries(1, 5) == ([(2, 0)] if heard_by_1 else [])

@@ -15,8 +15,10 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <!-- quadprog (the QP of the barrier_qp baseline) has no rosdep key:
-       pip install quadprog==0.1.14 (the version of requirements.txt). -->
+  <!-- No module of this package (the node included) imports quadprog any more: the
+       barrier_qp baseline's QP is formation_controller.qp2. quadprog (no rosdep key)
+       stays in requirements.txt as that solver's oracle in the tests:
+       pip install quadprog==0.1.14. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -15,6 +15,9 @@
   <exec_depend>robot_sim_node</exec_depend>
   <exec_depend>reference_generator</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- The fast study engine (formation_lab.fast_engine, formation_lab.jit) compiles the
+       kernels with numba, which brings llvmlite: pip install numba==0.68.1 (the version of
+       requirements.txt). No node imports either. -->
 
   <test_depend>python3-pytest</test_depend>
 

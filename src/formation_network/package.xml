@@ -7,6 +7,7 @@
   <maintainer email="formation@example.org">Formation control project</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>formation_loops</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>formation_common</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -3,10 +3,12 @@ planar state, the terms it shares with its neighbours, the common reference.
 
 The message codecs (:mod:`formation_common.codecs`) convert messages to and from
 these, the law (:mod:`formation_controller.law`) and the reference
-(:mod:`reference_generator.trajectories`) compute on them. Plain dataclasses: no ROS.
+(:mod:`reference_generator.trajectories`) compute on them. Plain dataclasses: no ROS; and the reference as the tuple the
+kernels (:mod:`formation_loops.kernel`) take.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from operator import attrgetter
 
 
 @dataclass(frozen=True)
@@ -86,3 +88,16 @@ class ReferenceSample:
     u: float
     u_dot: float
     u_ddot: float
+
+
+#: The fields of :class:`ReferenceSample` but ``t``, in order: the layout of the
+#: reference as a tuple, which the kernels take (:func:`reference_tuple`).
+REFERENCE_FIELDS = tuple(f.name for f in fields(ReferenceSample) if f.name != 't')
+
+_reference_fields = attrgetter(*REFERENCE_FIELDS)
+
+
+def reference_tuple(sample):
+    """The :class:`ReferenceSample` ``sample`` as a tuple of floats in the order of
+    :data:`REFERENCE_FIELDS` (``t`` left out)."""
+    return _reference_fields(sample)

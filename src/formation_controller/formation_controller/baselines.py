@@ -8,8 +8,8 @@ equations and the sources):
   control barrier functions on the neighbours the robot hears (Wang, Ames and
   Egerstedt 2017; the unicycle barrier certificates of the Robotarium, through a
   projection point): each robot solves ``min |u - u_nom|^2`` subject to its half
-  of every pairwise constraint, with quadprog (dense active set: the exact solution
-  of a two-variable QP, in the same bits in every process);
+  of every pairwise constraint, exactly (:mod:`formation_controller.qp2`: active-set
+  enumeration of a two-variable QP, in the same bits in every process);
 - ``potential_field``: the same nominal law plus a repulsion from every heard
   neighbour closer than ``repulsion_distance_m``, switched on at that distance, and
   no adaptation.
@@ -27,18 +27,23 @@ controller node run it as they run the law: the command is computed in phase 1
 robot the others need not account for, and phase 2 hands out ``alpha_w``. The
 robots are velocity-controlled (``output: velocity``).
 
+The arithmetic is in kernels (:mod:`formation_loops.kernel`), which the compiled
+engine calls too (:func:`baseline_phase1`, :func:`baseline_velocity`); the functions
+on the project's values and :class:`BaselineController` unpack them and call them.
+
 The module imports neither rclpy nor message types.
 """
 
 import math
 from dataclasses import dataclass, fields
 
-import numpy as np
-
+from formation_loops.kernel import kernel
+from formation_common.values import REFERENCE_FIELDS, reference_tuple
 from formation_controller.config_fields import (
     ScenarioError, check_keys, expect_mapping, expect_number)
 from formation_controller.heading import wrap_angle
 from formation_controller.law import ControlOutput, LawError, LocalTerms, SharedTerms
+from formation_controller.qp2 import QP_INFEASIBLE, QP_SOLVED, solve_qp2
 
 #: The paper's law; every other type is a baseline of this module.
 PAPER_LAW = 'do_backstepping'
@@ -98,6 +103,17 @@ CONTROLLER_TYPES = (PAPER_LAW, *BASELINE_GAINS)
 #: The ``L_i`` diagonal of the torques that stop a baseline robot (a baseline has no
 #: ``L_i`` of its own): the paper's law's, which the node's ``gains.L_diag`` defaults to.
 BASELINE_STOPPING_GAINS = (20.0, 20.0)
+
+#: The kernels' ``kind`` of each baseline type (:func:`baseline_velocity`).
+BARRIER_QP, POTENTIAL_FIELD = 0, 1
+BASELINE_KINDS = {'barrier_qp': BARRIER_QP, 'potential_field': POTENTIAL_FIELD}
+#: The order of the gains tuple the kernels take (:func:`gains_tuple`): those both
+#: types have, then ``barrier_qp``'s, then ``potential_field``'s.
+GAINS_FIELDS = ('k_p', 'projection_m', 'max_speed_mps', 'barrier_gain', 'safety_margin_m',
+                'repulsion_gain', 'repulsion_distance_m')
+# Where the kernels find the reference's fields in its tuple.
+_X, _Y, _VX, _VY, _PHI, _PHI_DOT = (REFERENCE_FIELDS.index(name)
+                                    for name in ('x', 'y', 'vx', 'vy', 'phi', 'phi_dot'))
 
 
 def is_baseline(gains):
@@ -176,42 +192,53 @@ def gains_from_parameters(type_name, values):
     return cls(**{f.name: float(values[f'baseline.{f.name}']) for f in fields(cls)})
 
 
+def gains_tuple(gains):
+    """The float tuple of :data:`GAINS_FIELDS` the kernels take, from baseline ``gains``
+    (:class:`BarrierQPGains` or :class:`PotentialFieldGains`): the gains the type
+    lacks are 0."""
+    return tuple(float(getattr(gains, name, 0.0)) for name in GAINS_FIELDS)
+
+
+def neighbour_rows(neighbours):
+    """The kernels' rows of :class:`~formation_controller.law.NeighbourState`
+    ``neighbours``: ``(x, y, phi, v, w, a, b)`` each, in the order given."""
+    return [(nb.x, nb.y, nb.phi, nb.v, nb.w, nb.a, nb.b) for nb in neighbours]
+
+
 def slot_target(ref, offset, ell):
     """Where the projection point should be, and how fast it moves: ``(p_d, p_d_dot)``
-    with ``p_d = q_od + l_i + ell h(phi_od)``."""
-    c, s = math.cos(ref.phi), math.sin(ref.phi)
-    p_d = (ref.x + offset[0] + ell * c, ref.y + offset[1] + ell * s)
-    p_d_dot = (ref.vx - ell * ref.phi_dot * s, ref.vy + ell * ref.phi_dot * c)
-    return p_d, p_d_dot
+    with ``p_d = q_od + l_i + ell h(phi_od)`` (:func:`slot_point`)."""
+    pdx, pdy, pdx_dot, pdy_dot = slot_point(reference_tuple(ref), offset[0], offset[1], ell)
+    return (pdx, pdy), (pdx_dot, pdy_dot)
 
 
 def projection_point(state, ell):
-    """``p_i = q_i + ell h(phi_i)``."""
-    return state.x + ell * math.cos(state.phi), state.y + ell * math.sin(state.phi)
+    """``p_i = q_i + ell h(phi_i)`` (:func:`projection_xy`)."""
+    return projection_xy(state.x, state.y, state.phi, ell)
 
 
 def nominal(state, ref, offset, k_p, ell):
-    """The nominal single-integrator input ``u = p_d_dot + k_p (p_d - p)``."""
-    p = projection_point(state, ell)
-    p_d, p_d_dot = slot_target(ref, offset, ell)
-    return p_d_dot[0] + k_p * (p_d[0] - p[0]), p_d_dot[1] + k_p * (p_d[1] - p[1])
+    """The nominal single-integrator input ``u = p_d_dot + k_p (p_d - p)``
+    (:func:`nominal_input`)."""
+    return nominal_input(state.x, state.y, state.phi, reference_tuple(ref), offset[0],
+                         offset[1], k_p, ell)
 
 
 def unicycle(state, u, ell):
-    """``(v, w)`` that move the projection point with velocity ``u``."""
-    c, s = math.cos(state.phi), math.sin(state.phi)
-    return c * u[0] + s * u[1], (-s * u[0] + c * u[1]) / ell
+    """``(v, w)`` that move the projection point with velocity ``u``
+    (:func:`unicycle_command`)."""
+    return unicycle_command(state.phi, u[0], u[1], ell)
 
 
 def limit_speed(u, largest):
-    """``u`` scaled down to at most ``largest`` in norm (direction kept)."""
-    norm = math.hypot(*u)
-    return u if norm <= largest else (u[0] * largest / norm, u[1] * largest / norm)
+    """``u`` scaled down to at most ``largest`` in norm, direction kept
+    (:func:`limit_norm`)."""
+    return limit_norm(u[0], u[1], largest)
 
 
 def barrier_filter(state, u_nom, neighbours, gains):
     """The ``barrier_qp`` input: ``u_nom`` filtered by robot ``i``'s half of the
-    barrier constraint of each neighbour heard.
+    barrier constraint of each neighbour heard (:func:`barrier_input`).
 
     With ``d = p_i - p_j`` and ``h_ij = |d|^2 - D_ij^2``, ``D_ij = a_ij + margin +
     2 ell``, the pair is safe when ``h_ij_dot >= -gamma h_ij^3``; robot ``i`` takes
@@ -236,50 +263,157 @@ def barrier_filter(state, u_nom, neighbours, gains):
         ``h >= 0``.
     """
     ell = gains.projection_m
-    p = projection_point(state, ell)
-    rows, bounds = [], []
-    for nb in neighbours:
-        q = projection_point(nb, ell)
-        d = (p[0] - q[0], p[1] - q[1])
-        reach = nb.a + gains.safety_margin_m + 2.0 * ell
-        h = d[0] * d[0] + d[1] * d[1] - reach * reach
-        rows.append((2.0 * d[0], 2.0 * d[1]))
-        bounds.append(-0.5 * gains.barrier_gain * h ** 3)
-    # Where u_nom meets every constraint it is the QP's solution: no solve needed.
-    if all(r[0] * u_nom[0] + r[1] * u_nom[1] >= bound for r, bound in zip(rows, bounds)):
-        return u_nom, False
-    # Imported here: a robot that runs the paper's law or potential_field needs neither
-    # quadprog nor its wheel. It solves min 1/2 x^T G x - a^T x subject to C^T x >= b.
-    import quadprog
-    try:
-        solution = quadprog.solve_qp(np.eye(2), np.array(u_nom, dtype=float),
-                                     np.array(rows, dtype=float).T,
-                                     np.array(bounds, dtype=float), 0)[0]
-    except ValueError:
-        return (0.0, 0.0), True
-    return (float(solution[0]), float(solution[1])), False
+    px, py = projection_xy(state.x, state.y, state.phi, ell)
+    ux, uy, status = barrier_input(px, py, u_nom[0], u_nom[1], neighbour_rows(neighbours),
+                                   ell, gains.barrier_gain, gains.safety_margin_m)
+    return (ux, uy), status == QP_INFEASIBLE
 
 
 def repulsion(state, neighbours, gains):
     """The ``potential_field`` repulsion on P0 from every neighbour closer than
-    ``d_0``: with the clearance ``s = d - a_ij`` and ``s_0 = d_0 - a_ij``,
-    ``k_r (1/s - 1/s_0) / s^2`` along ``(q_i - q_j) / d`` (Khatib's FIRAS on the
-    clearance, unbounded at contact), zero from ``d_0`` on (the switch)."""
-    rx = ry = 0.0
-    d0 = gains.repulsion_distance_m
-    for nb in neighbours:
-        dx, dy = state.x - nb.x, state.y - nb.y
-        d = math.hypot(dx, dy)
+    ``d_0`` (:func:`repulsion_input`)."""
+    return repulsion_input(state.x, state.y, neighbour_rows(neighbours),
+                           gains.repulsion_gain, gains.repulsion_distance_m)
+
+
+@kernel
+def slot_point(ref, off_x, off_y, ell):
+    """``(p_d_x, p_d_y, p_d_dot_x, p_d_dot_y)``: ``p_d = q_od + l_i + ell h(phi_od)``
+    and its time derivative, from the reference tuple ``ref``
+    (:data:`~formation_common.values.REFERENCE_FIELDS`) and ``l_i = (off_x, off_y)``."""
+    c = math.cos(ref[_PHI])
+    s = math.sin(ref[_PHI])
+    return (ref[_X] + off_x + ell * c, ref[_Y] + off_y + ell * s,
+            ref[_VX] - ell * ref[_PHI_DOT] * s, ref[_VY] + ell * ref[_PHI_DOT] * c)
+
+
+@kernel
+def projection_xy(x, y, phi, ell):
+    """``p = q + ell h(phi)`` of the P0 ``(x, y)`` and heading ``phi``: ``(p_x, p_y)``."""
+    return x + ell * math.cos(phi), y + ell * math.sin(phi)
+
+
+@kernel
+def nominal_input(x, y, phi, ref, off_x, off_y, k_p, ell):
+    """The nominal input ``u = p_d_dot + k_p (p_d - p)`` of the robot at ``(x, y, phi)``
+    (:func:`slot_point` for the other arguments): ``(u_x, u_y)``."""
+    px, py = projection_xy(x, y, phi, ell)
+    pdx, pdy, pdx_dot, pdy_dot = slot_point(ref, off_x, off_y, ell)
+    return pdx_dot + k_p * (pdx - px), pdy_dot + k_p * (pdy - py)
+
+
+@kernel
+def unicycle_command(phi, ux, uy, ell):
+    """``(v, w)`` that move the projection point of a robot heading ``phi`` with
+    velocity ``u``."""
+    c = math.cos(phi)
+    s = math.sin(phi)
+    return c * ux + s * uy, (-s * ux + c * uy) / ell
+
+
+@kernel
+def limit_norm(ux, uy, largest):
+    """``u`` scaled down to at most ``largest`` in norm (direction kept)."""
+    norm = math.sqrt(ux * ux + uy * uy)
+    if norm <= largest:
+        return ux, uy
+    return ux * largest / norm, uy * largest / norm
+
+
+@kernel
+def barrier_input(px, py, ux, uy, rows, ell, gamma, margin):
+    """The QP of :func:`barrier_filter` for the projection point ``p`` and the input
+    ``u_nom = (ux, uy)``, ``rows`` the neighbours (:func:`neighbour_rows`): returns
+    :func:`~formation_controller.qp2.solve_qp2`'s ``(u_x, u_y, status)``."""
+    constraints = [(0.0, 0.0, 0.0) for _ in range(0)]
+    for m in range(len(rows)):
+        nb = rows[m]
+        qx, qy = projection_xy(nb[0], nb[1], nb[2], ell)
+        dx = px - qx
+        dy = py - qy
+        reach = nb[5] + margin + 2.0 * ell
+        h = dx * dx + dy * dy - reach * reach
+        constraints.append((2.0 * dx, 2.0 * dy, -0.5 * gamma * (h * h * h)))
+    return solve_qp2(ux, uy, constraints)
+
+
+@kernel
+def repulsion_input(x, y, rows, k_r, d0):
+    """The ``potential_field`` repulsion on the P0 ``(x, y)`` from every neighbour of
+    ``rows`` (:func:`neighbour_rows`) closer than ``d_0``: with the clearance
+    ``s = d - a_ij`` and ``s_0 = d_0 - a_ij``, ``k_r (1/s - 1/s_0) / s^2`` along
+    ``(q_i - q_j) / d`` (Khatib's FIRAS on the clearance, unbounded at contact), zero
+    from ``d_0`` on (the switch). Returns ``(r_x, r_y)``."""
+    rx = 0.0
+    ry = 0.0
+    for m in range(len(rows)):
+        nb = rows[m]
+        dx = x - nb[0]
+        dy = y - nb[1]
+        d = math.sqrt(dx * dx + dy * dy)
         if d >= d0 or d == 0.0:
             continue
         # Inside a_ij the clearance is taken as a small positive number: the robot
         # is pushed out at the largest speed the limit leaves.
-        s = max(d - nb.a, 1e-3)
-        s0 = d0 - nb.a
-        scale = gains.repulsion_gain * (1.0 / s - 1.0 / s0) / (s * s * d)
+        s = max(d - nb[5], 1e-3)
+        s0 = d0 - nb[5]
+        scale = k_r * (1.0 / s - 1.0 / s0) / (s * s * d)
         rx += scale * dx
         ry += scale * dy
     return rx, ry
+
+
+@kernel
+def baseline_velocity(kind, state, ref, off_x, off_y, gains, rows):
+    """``(v, w, status)`` of :meth:`BaselineController.velocity`: the set point
+    [m/s, rad/s], and :data:`~formation_controller.qp2.QP_INFEASIBLE` where the
+    barrier QP had no solution (the robot stops), else 0.
+
+    ``kind`` is :data:`BARRIER_QP` or :data:`POTENTIAL_FIELD`; ``state`` the robot's
+    ``(x, y, phi, v, w)`` (``v``, ``w`` unused); ``ref`` the reference tuple
+    (:data:`~formation_common.values.REFERENCE_FIELDS`); ``(off_x, off_y)`` is
+    ``l_i``; ``gains`` the tuple of :data:`GAINS_FIELDS`; ``rows`` the neighbours
+    heard, ``(x, y, phi, v, w, a, b)`` each, in ascending id order.
+    """
+    x = state[0]
+    y = state[1]
+    phi = state[2]
+    k_p, ell, largest, gamma, margin, k_r, d0 = gains
+    ux, uy = nominal_input(x, y, phi, ref, off_x, off_y, k_p, ell)
+    status = QP_SOLVED
+    if kind == BARRIER_QP:
+        ux, uy = limit_norm(ux, uy, largest)
+        px, py = projection_xy(x, y, phi, ell)
+        ux, uy, status = barrier_input(px, py, ux, uy, rows, ell, gamma, margin)
+    else:
+        rx, ry = repulsion_input(x, y, rows, k_r, d0)
+        ux, uy = limit_norm(ux + rx, uy + ry, largest)
+    # Scaling the filtered input down keeps every half-constraint whose h >= 0.
+    ux, uy = limit_norm(ux, uy, largest)
+    v, w = unicycle_command(phi, ux, uy, ell)
+    return v, w, status
+
+
+@kernel
+def baseline_phase1(kind, state, ref, off_x, off_y, gains, rows, phi_e_prev, has_prev):
+    """The numbers of :meth:`BaselineController.phase1`: :func:`baseline_velocity`'s
+    (same arguments) and the errors to the reference; ``phi_e_prev`` is the previous
+    instant's ``phi_e``, read only if ``has_prev``.
+
+    Returns
+    -------
+    tuple
+        ``(v, w, status, omega_x, omega_y, phi_e, goal)``: the set point and status of
+        :func:`baseline_velocity`; the position error ``q_i - q_od - l_i``; the
+        heading error to ``phi_od``, continuous from ``phi_e_prev``; and
+        ``|omega|^2 / 2``.
+    """
+    v, w, status = baseline_velocity(kind, state, ref, off_x, off_y, gains, rows)
+    ex = state[0] - ref[_X] - off_x
+    ey = state[1] - ref[_Y] - off_y
+    raw = wrap_angle(state[2] - ref[_PHI])
+    phi_e = phi_e_prev + wrap_angle(raw - phi_e_prev) if has_prev else raw
+    return v, w, status, ex, ey, phi_e, 0.5 * (ex * ex + ey * ey)
 
 
 class BaselineController:
@@ -303,39 +437,41 @@ class BaselineController:
         self.infeasible = False
         self._w = 0.0
         self._kind = baseline_type(gains)
+        self._code = BASELINE_KINDS[self._kind]
+        self._gains = gains_tuple(gains)
+
+    def _arguments(self, state, ref, neighbours):
+        """The arguments of :func:`baseline_velocity`."""
+        return (self._code, (state.x, state.y, state.phi, state.v, state.w),
+                reference_tuple(ref), self.offset[0], self.offset[1], self._gains,
+                neighbour_rows(neighbours))
 
     def velocity(self, state, ref, neighbours):
         """The set point ``(v, w)`` [m/s, rad/s] from the robot's state, the reference
-        and the neighbours it hears (:class:`~formation_controller.law.NeighbourState`)."""
-        g = self.gains
-        ell = g.projection_m
-        u = nominal(state, ref, self.offset, g.k_p, ell)
-        if self._kind == 'barrier_qp':
-            u = limit_speed(u, g.max_speed_mps)
-            u, self.infeasible = barrier_filter(state, u, neighbours, g)
-        else:
-            r = repulsion(state, neighbours, g)
-            u = limit_speed((u[0] + r[0], u[1] + r[1]), g.max_speed_mps)
-        # Scaling the filtered input down keeps every half-constraint whose h >= 0.
-        return unicycle(state, limit_speed(u, g.max_speed_mps), ell)
+        and the neighbours it hears (:class:`~formation_controller.law.NeighbourState`;
+        :func:`baseline_velocity`)."""
+        v, w, status = baseline_velocity(*self._arguments(state, ref, neighbours))
+        self.infeasible = status == QP_INFEASIBLE
+        return v, w
 
     def phase1(self, state, ref, neighbours):
         """The set point, as phase-1 terms: ``alpha_v`` is ``v``; ``alpha_phi`` the
         reference heading, ``phi_e`` the heading error to it; ``Omega`` the position
-        error. Returns a :class:`~formation_controller.law.LocalTerms` whose
-        ``pairs`` are empty (the baseline needs no neighbour terms in phase 2)."""
-        v, w = self.velocity(state, ref, neighbours)
-        ex = state.x - ref.x - self.offset[0]
-        ey = state.y - ref.y - self.offset[1]
-        raw = wrap_angle(state.phi - ref.phi)
-        self.phi_e = raw if self.phi_e is None else self.phi_e + wrap_angle(raw - self.phi_e)
+        error (:func:`baseline_phase1`). Returns a
+        :class:`~formation_controller.law.LocalTerms` whose ``pairs`` are empty (the
+        baseline needs no neighbour terms in phase 2)."""
+        v, w, status, ex, ey, phi_e, goal = baseline_phase1(
+            *self._arguments(state, ref, neighbours),
+            0.0 if self.phi_e is None else self.phi_e, self.phi_e is not None)
+        self.infeasible = status == QP_INFEASIBLE
+        self.phi_e = phi_e
         shared = SharedTerms(id=self.robot_id, omega=(ex, ey), omega_dot=(0.0, 0.0),
                              alpha_phi=ref.phi, alpha_v=v, alpha_v_dot=0.0,
                              phi_e_a_omega=(0.0, 0.0))
         self._w = w
-        return LocalTerms(shared=shared, state=state, phi_e=self.phi_e, a_grad=(0.0,) * 4,
+        return LocalTerms(shared=shared, state=state, phi_e=phi_e, a_grad=(0.0,) * 4,
                           a_hess=((0.0,) * 4,) * 4, alpha_phi_dot=0.0, beta_sum=0.0,
-                          goal=0.5 * (ex * ex + ey * ey), pairs=(), ref=ref)
+                          goal=goal, pairs=(), ref=ref)
 
     def phase2(self, local, neighbour_terms, dt):
         """``alpha_w`` of the set point of ``local``; no torque (the robot's velocity

@@ -14,6 +14,8 @@ down to contact instead of cancelling or underflowing.
 
 import math
 
+from formation_loops.kernel import ipow, kernel
+
 
 class SafetyRadiusViolation(ArithmeticError):
     """Two robots reached ``x <= a``: ``beta`` is infinite there.
@@ -31,6 +33,14 @@ class Bump:
     p : int
         Differentiability order; ``beta`` needs three derivatives, so ``p >= 3``.
 
+    Attributes
+    ----------
+    coefficients : tuple of float
+        ``C(p+k, k)``, ``k = 0..p``: the coefficients of ``Q`` (small integers, exact).
+    scale : float
+        ``1 / B(p+1, p+1)``: the derivative of ``I_s(p+1, p+1)`` is this times
+        ``s^p t^p``.
+
     Raises
     ------
     ValueError
@@ -41,15 +51,8 @@ class Bump:
         if isinstance(p, bool) or not isinstance(p, int) or p < 3:
             raise ValueError(f'bump order p must be an integer >= 3, got {p!r}')
         self.p = p
-        self._q = tuple(math.comb(p + k, k) for k in range(p + 1))
-        # 1 / B(p+1, p+1): the derivative of I_s(p+1, p+1) is this times s^p t^p.
-        self._k = math.factorial(2 * p + 1) / math.factorial(p) ** 2
-
-    def _poly(self, z):
-        acc = 0.0
-        for coef in reversed(self._q):
-            acc = acc * z + coef
-        return acc
+        self.coefficients = tuple(float(math.comb(p + k, k)) for k in range(p + 1))
+        self.scale = math.factorial(2 * p + 1) / math.factorial(p) ** 2
 
     def h(self, x, a, b):
         """Return ``h(x, a, b)`` and ``dh/dx``.
@@ -71,10 +74,12 @@ class Bump:
         s = (x - a) / (b - a)
         t = 1.0 - s
         p = self.p
-        return t ** (p + 1) * self._poly(s), -self._k * (s * t) ** p / (b - a)
+        return (ipow(t, p + 1) * bump_poly(self.coefficients, s),
+                -self.scale * ipow(s * t, p) / (b - a))
 
     def beta(self, x, a, b):
-        """Return ``beta`` and its first three derivatives with respect to ``x``.
+        """Return ``beta`` and its first three derivatives with respect to ``x``
+        (:func:`beta_terms`).
 
         Parameters
         ----------
@@ -93,23 +98,49 @@ class Bump:
         SafetyRadiusViolation
             If ``x <= a``.
         """
-        if x >= b:
-            return 0.0, 0.0, 0.0, 0.0
-        if x <= a:
-            raise SafetyRadiusViolation(
-                f'beta is infinite: |q_ij|^2/2 = {x:.6g} <= a_ij^2/2 = {a:.6g}')
-        p = self.p
-        k = self._k
-        lam = 1.0 / (b - a)
-        s = (x - a) * lam
-        t = 1.0 - s
-        qt = self._poly(t)
-        ts = t - s
-        tp = t ** p
-        value = t ** (p + 1) * self._poly(s) / (s ** (p + 1) * qt)
-        d1 = -k * tp / (s ** (p + 2) * qt * qt)
-        d2 = -(k * p * t ** (p - 1) * ts * qt - 2.0 * k * k * tp * tp) / (s ** (p + 3) * qt ** 3)
-        d3 = -(k * p * t ** (p - 2) * ((p - 1) * ts * ts - 2.0 * s * t) * qt * qt
-               - 6.0 * k * k * p * t ** (2 * p - 1) * ts * qt
-               + 6.0 * k ** 3 * tp * tp * tp) / (s ** (p + 4) * qt ** 4)
-        return value, d1 * lam, d2 * lam * lam, d3 * lam * lam * lam
+        inside, value, d1, d2, d3 = beta_terms(x, a, b, self.p, self.coefficients, self.scale)
+        if inside:
+            raise SafetyRadiusViolation(beta_violation(x, a))
+        return value, d1, d2, d3
+
+
+def beta_violation(x, a):
+    """What :class:`SafetyRadiusViolation` says at ``x <= a``."""
+    return f'beta is infinite: |q_ij|^2/2 = {x:.6g} <= a_ij^2/2 = {a:.6g}'
+
+
+@kernel
+def bump_poly(q, z):
+    """``Q(z) = sum_k q[k] z^k`` by Horner's rule (``q``: :attr:`Bump.coefficients`)."""
+    acc = 0.0
+    for m in range(len(q) - 1, -1, -1):
+        acc = acc * z + q[m]
+    return acc
+
+
+@kernel
+def beta_terms(x, a, b, p, q, k):
+    """``beta`` of order ``p`` and its first three derivatives in ``x``
+    (:meth:`Bump.beta`; ``q``, ``k``: :attr:`Bump.coefficients`, :attr:`Bump.scale`).
+
+    Returns ``(inside, beta, beta', beta'', beta''')``: ``inside`` is True for
+    ``x <= a``, where beta is infinite (the values are then 0).
+    """
+    if x >= b:
+        return False, 0.0, 0.0, 0.0, 0.0
+    if x <= a:
+        return True, 0.0, 0.0, 0.0, 0.0
+    lam = 1.0 / (b - a)
+    s = (x - a) * lam
+    t = 1.0 - s
+    qt = bump_poly(q, t)
+    ts = t - s
+    tp = ipow(t, p)
+    qt2 = qt * qt
+    value = ipow(t, p + 1) * bump_poly(q, s) / (ipow(s, p + 1) * qt)
+    d1 = -k * tp / (ipow(s, p + 2) * qt2)
+    d2 = -(k * p * ipow(t, p - 1) * ts * qt - 2.0 * k * k * tp * tp) / (ipow(s, p + 3) * qt2 * qt)
+    d3 = -(k * p * ipow(t, p - 2) * ((p - 1) * ts * ts - 2.0 * s * t) * qt2
+           - 6.0 * k * k * p * ipow(t, 2 * p - 1) * ts * qt
+           + 6.0 * k * k * k * tp * tp * tp) / (ipow(s, p + 4) * qt2 * qt2)
+    return False, value, d1 * lam, d2 * lam * lam, d3 * lam * lam * lam

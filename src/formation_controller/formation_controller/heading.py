@@ -3,18 +3,22 @@ scalar geometry the law is built from, with the derivatives it needs."""
 
 import math
 
+from formation_loops.kernel import kernel
+
 # Below this |phi_e| the series of sin(x)/x, (cos(x)-1)/x and their derivatives are
 # used: the closed forms lose ~eps/x^2 relative accuracy, the series truncation
 # error at 0.05 is ~1e-21.
 _SERIES_BELOW = 0.05
 
 
+@kernel
 def wrap_angle(angle):
     """Wrap an angle to (-pi, pi]."""
     wrapped = math.remainder(angle, 2.0 * math.pi)
     return math.pi if wrapped == -math.pi else wrapped
 
 
+@kernel
 def heading_terms(omega_x, omega_y, phi_od, u_od, k0):
     """``A`` and ``V`` of (28), with the gradient and Hessian of ``A`` and gradient of ``V``.
 
@@ -53,35 +57,47 @@ def heading_terms(omega_x, omega_y, phi_od, u_od, k0):
     rho = math.sqrt(rho2)
     big_a = phi_od + math.atan2(nn, dn)
     big_v = u_od * rho
-
     gx = (-ku * dtx, 0.0, -s, -k0 * tx)   # dPx/dz
     gy = (0.0, -ku * dty, c, -k0 * ty)    # dPy/dz
     ax = -py / rho2                       # dA/dPx
     ay = px / rho2                        # dA/dPy
-    grad_a = tuple(ax * gx[n] + ay * gy[n] for n in range(4))
-    grad_v = tuple(u_od * (px * gx[n] + py * gy[n]) / rho for n in range(4))
-    grad_v = grad_v[:3] + (grad_v[3] + rho,)
-
+    grad_a = (ax * gx[0] + ay * gy[0], ax * gx[1] + ay * gy[1],
+              ax * gx[2] + ay * gy[2], ax * gx[3] + ay * gy[3])
+    grad_v = (u_od * (px * gx[0] + py * gy[0]) / rho, u_od * (px * gx[1] + py * gy[1]) / rho,
+              u_od * (px * gx[2] + py * gy[2]) / rho,
+              u_od * (px * gx[3] + py * gy[3]) / rho + rho)
     rho4 = rho2 * rho2
     axx = 2.0 * px * py / rho4
     ayy = -axx
     axy = (py * py - px * px) / rho4
-    # Second derivatives of Px, Py: only these entries are non-zero.
+    # Second derivatives of Px, Py: only (0, 0), (0, 3), (2, 2) of Px and (1, 1),
+    # (1, 3), (2, 2) of Py are non-zero; the Hessian is symmetric.
     ddtx = -2.0 * tx * dtx
     ddty = -2.0 * ty * dty
-    hx = {(0, 0): -ku * ddtx, (0, 3): -k0 * dtx, (2, 2): -c}
-    hy = {(1, 1): -ku * ddty, (1, 3): -k0 * dty, (2, 2): -s}
-    hess = [[0.0] * 4 for _ in range(4)]
-    for m in range(4):
-        for n in range(m, 4):
-            value = (axx * gx[m] * gx[n] + axy * (gx[m] * gy[n] + gy[m] * gx[n])
-                     + ayy * gy[m] * gy[n]
-                     + ax * hx.get((m, n), 0.0) + ay * hy.get((m, n), 0.0))
-            hess[m][n] = value
-            hess[n][m] = value
-    return big_a, grad_a, tuple(tuple(row) for row in hess), big_v, grad_v
+    h00 = _hessian_entry(gx[0], gy[0], gx[0], gy[0], axx, axy, ayy, ax, ay, -ku * ddtx, 0.0)
+    h01 = _hessian_entry(gx[0], gy[0], gx[1], gy[1], axx, axy, ayy, ax, ay, 0.0, 0.0)
+    h02 = _hessian_entry(gx[0], gy[0], gx[2], gy[2], axx, axy, ayy, ax, ay, 0.0, 0.0)
+    h03 = _hessian_entry(gx[0], gy[0], gx[3], gy[3], axx, axy, ayy, ax, ay, -k0 * dtx, 0.0)
+    h11 = _hessian_entry(gx[1], gy[1], gx[1], gy[1], axx, axy, ayy, ax, ay, 0.0, -ku * ddty)
+    h12 = _hessian_entry(gx[1], gy[1], gx[2], gy[2], axx, axy, ayy, ax, ay, 0.0, 0.0)
+    h13 = _hessian_entry(gx[1], gy[1], gx[3], gy[3], axx, axy, ayy, ax, ay, 0.0, -k0 * dty)
+    h22 = _hessian_entry(gx[2], gy[2], gx[2], gy[2], axx, axy, ayy, ax, ay, -c, -s)
+    h23 = _hessian_entry(gx[2], gy[2], gx[3], gy[3], axx, axy, ayy, ax, ay, 0.0, 0.0)
+    h33 = _hessian_entry(gx[3], gy[3], gx[3], gy[3], axx, axy, ayy, ax, ay, 0.0, 0.0)
+    rows = ((h00, h01, h02, h03), (h01, h11, h12, h13), (h02, h12, h22, h23),
+            (h03, h13, h23, h33))
+    return big_a, grad_a, rows, big_v, grad_v
 
 
+@kernel
+def _hessian_entry(gxm, gym, gxn, gyn, axx, axy, ayy, ax, ay, hxv, hyv):
+    """One entry ``(m, n)`` of the Hessian of ``A``: ``gx``, ``gy`` the gradients of
+    ``Px``, ``Py`` at ``m`` and ``n``, ``hxv``, ``hyv`` their second derivatives there."""
+    return (axx * gxm * gxn + axy * (gxm * gyn + gym * gxn) + ayy * gym * gyn
+            + ax * hxv + ay * hyv)
+
+
+@kernel
 def sinc_terms(x):
     """``sin(x)/x``, ``(cos(x)-1)/x`` and their derivatives, smooth through 0.
 

@@ -20,15 +20,17 @@ has two phases, in the centralized simulation and in the distributed nodes alike
 All arithmetic is scalar ``math`` on floats, with neighbours summed in the order
 given (ascending id by convention): the same inputs give the same bits in any
 process, which is what lets the distributed lockstep run reproduce the centralized
-simulation exactly.
+simulation exactly. The arithmetic itself is in kernels
+(:mod:`formation_controller.law_terms`), which the fast study engine runs compiled;
+this module gives them the project's values.
 """
 
 import math
 from dataclasses import dataclass
 
-from formation_common.values import RobotState, SharedTerms
-from formation_controller.bump import Bump
-from formation_controller.heading import heading_terms, sinc_terms, wrap_angle
+from formation_common.values import RobotState, SharedTerms, reference_tuple
+from formation_controller.bump import Bump, SafetyRadiusViolation, beta_violation
+from formation_controller.law_terms import kinematic_terms, lyapunov_share, phase1_terms
 from formation_loops.torque_law import KinematicCommand, torque_law
 
 
@@ -150,6 +152,26 @@ class ControlOutput:
     varpi_e: tuple
 
 
+def shared_tuple(terms):
+    """``terms`` (:class:`~formation_common.values.SharedTerms`) as a row of :data:`SHARED_FIELDS`."""
+    return (*terms.omega, *terms.omega_dot, terms.alpha_phi, terms.alpha_v, terms.alpha_v_dot,
+            *terms.phi_e_a_omega)
+
+
+def shared_terms(robot_id, row):
+    """The :class:`~formation_common.values.SharedTerms` of ``robot_id`` from a row of
+    :data:`SHARED_FIELDS`."""
+    return SharedTerms(id=robot_id, omega=(row[0], row[1]), omega_dot=(row[2], row[3]),
+                       alpha_phi=row[4], alpha_v=row[5], alpha_v_dot=row[6],
+                       phi_e_a_omega=(row[7], row[8]))
+
+
+def pair_tuple(pair):
+    """A ``_Pair`` as a row of :data:`PAIR_FIELDS`."""
+    return (pair.dx, pair.dy, pair.dvx, pair.dvy, pair.beta, pair.b1, pair.b2, pair.b3,
+            pair.cos_j, pair.sin_j, pair.w_j)
+
+
 def local_terms(robot_id, offset, gains, bump, state, ref, neighbours, phi_e_prev):
     """Phase 1 of one control instant of robot ``i``.
 
@@ -180,51 +202,21 @@ def local_terms(robot_id, offset, gains, bump, state, ref, neighbours, phi_e_pre
     SafetyRadiusViolation
         If a neighbour is within ``a_ij``.
     """
-    cphi = math.cos(state.phi)
-    sphi = math.sin(state.phi)
-    vix = state.v * cphi
-    viy = state.v * sphi
-    ex = state.x - ref.x - offset[0]
-    ey = state.y - ref.y - offset[1]
-    om_x, om_y = ex, ey
-    od_x = vix - ref.vx
-    od_y = viy - ref.vy
-    beta_sum = 0.0
-    pairs = []
-    for nb in neighbours:
-        dx = state.x - nb.x
-        dy = state.y - nb.y
-        cj = math.cos(nb.phi)
-        sj = math.sin(nb.phi)
-        dvx = vix - nb.v * cj
-        dvy = viy - nb.v * sj
-        try:
-            beta, b1, b2, b3 = bump.beta(0.5 * (dx * dx + dy * dy), 0.5 * nb.a * nb.a, 0.5 * nb.b * nb.b)
-        except ArithmeticError as err:
-            raise type(err)(f'robot {robot_id} and robot {nb.id}: {err}') from None
-        beta_sum += beta
-        om_x += b1 * dx
-        om_y += b1 * dy
-        # J_ij q_ij_dot with J_ij = beta' I + beta'' q_ij q_ij^T
-        proj = b2 * (dx * dvx + dy * dvy)
-        od_x += b1 * dvx + proj * dx
-        od_y += b1 * dvy + proj * dy
-        pairs.append(_Pair(nb.id, dx, dy, dvx, dvy, beta, b1, b2, b3, cj, sj, nb.w))
-
-    big_a, grad_a, hess_a, big_v, grad_v = heading_terms(om_x, om_y, ref.phi, ref.u, gains.k0)
-    raw = wrap_angle(state.phi - big_a)
-    phi_e = raw if phi_e_prev is None else phi_e_prev + wrap_angle(raw - phi_e_prev)
-    zdot = (od_x, od_y, ref.phi_dot, ref.u_dot)
-    alpha_v_dot = sum(grad_v[n] * zdot[n] for n in range(4))
-    alpha_phi_dot = sum(grad_a[n] * zdot[n] for n in range(4))
-    shared = SharedTerms(
-        id=robot_id, omega=(om_x, om_y), omega_dot=(od_x, od_y),
-        alpha_phi=big_a, alpha_v=big_v, alpha_v_dot=alpha_v_dot,
-        phi_e_a_omega=(phi_e * grad_a[0], phi_e * grad_a[1]))
+    rows = [(nb.x, nb.y, nb.phi, nb.v, nb.w, nb.a, nb.b) for nb in neighbours]
+    (inside, shared, phi_e, grad_a, hess_a, alpha_phi_dot, beta_sum, goal,
+     pairs) = phase1_terms((state.x, state.y, state.phi, state.v, state.w), reference_tuple(ref),
+                           offset[0], offset[1], gains.k0, bump.p, bump.coefficients, bump.scale,
+                           rows, 0.0 if phi_e_prev is None else phi_e_prev, phi_e_prev is not None)
+    if inside >= 0:
+        nb = neighbours[inside]
+        dx, dy = state.x - nb.x, state.y - nb.y
+        raise SafetyRadiusViolation(
+            f'robot {robot_id} and robot {nb.id}: '
+            f'{beta_violation(0.5 * (dx * dx + dy * dy), 0.5 * nb.a * nb.a)}')
     return LocalTerms(
-        shared=shared, state=state, phi_e=phi_e, a_grad=grad_a, a_hess=hess_a,
-        alpha_phi_dot=alpha_phi_dot, beta_sum=beta_sum, goal=0.5 * (ex * ex + ey * ey),
-        pairs=tuple(pairs), ref=ref)
+        shared=shared_terms(robot_id, shared), state=state, phi_e=phi_e, a_grad=grad_a,
+        a_hess=hess_a, alpha_phi_dot=alpha_phi_dot, beta_sum=beta_sum, goal=goal,
+        pairs=tuple(_Pair(nb.id, *pair) for nb, pair in zip(neighbours, pairs)), ref=ref)
 
 
 def kinematic_command(local, neighbour_terms, gains):
@@ -253,86 +245,15 @@ def kinematic_command(local, neighbour_terms, gains):
         raise LawError(
             f'robot {local.shared.id}: phase-2 terms from {[n.id for n in neighbour_terms]} '
             f'do not match the phase-1 neighbours {[p.id for p in local.pairs]}')
-    st = local.state
-    ref = local.ref
     sh = local.shared
-    cphi = math.cos(st.phi)
-    sphi = math.sin(st.phi)
-    av = sh.alpha_v
-    avd = sh.alpha_v_dot
-    phi_e = local.phi_e
-    a_ox, a_oy, a_ph, a_u = local.a_grad
-    om_x, om_y = sh.omega
-    od_x, od_y = sh.omega_dot
-
-    # nu_k = [cos phi_k, sin phi_k] alpha_v_k and its time derivative.
-    nu_x = cphi * av
-    nu_y = sphi * av
-    nud_x = -sphi * st.w * av + cphi * avd
-    nud_y = cphi * st.w * av + sphi * avd
-
-    # S = nu_i - q_od_dot + sum_j J_ij (nu_i - nu_j), and dS/dt.
-    s_x = nu_x - ref.vx
-    s_y = nu_y - ref.vy
-    sd_x = nud_x - ref.ax
-    sd_y = nud_y - ref.ay
-    # kappa = Omega - phi_e A_Omega - sum_j J_ij (phi_e A_Omega - phi_e_j A_Omega_j)
-    pe_ax = phi_e * a_ox
-    pe_ay = phi_e * a_oy
-    k_x = om_x - pe_ax
-    k_y = om_y - pe_ay
-    for pr, nb in zip(local.pairs, neighbour_terms):
-        avj = nb.alpha_v
-        dnu_x = nu_x - pr.cos_j * avj
-        dnu_y = nu_y - pr.sin_j * avj
-        dnud_x = nud_x - (-pr.sin_j * pr.w_j * avj + pr.cos_j * nb.alpha_v_dot)
-        dnud_y = nud_y - (pr.cos_j * pr.w_j * avj + pr.sin_j * nb.alpha_v_dot)
-        qdn = pr.dx * dnu_x + pr.dy * dnu_y
-        s_x += pr.b1 * dnu_x + pr.b2 * qdn * pr.dx
-        s_y += pr.b1 * dnu_y + pr.b2 * qdn * pr.dy
-        # d/dt J_ij = beta'' xdot I + beta''' xdot q q^T + beta'' (qdot q^T + q qdot^T),
-        # xdot = q . qdot
-        xdot = pr.dx * pr.dvx + pr.dy * pr.dvy
-        qdnd = pr.dx * dnud_x + pr.dy * dnud_y
-        qddn = pr.dvx * dnu_x + pr.dvy * dnu_y
-        sd_x += (pr.b2 * xdot * dnu_x + pr.b3 * xdot * qdn * pr.dx
-                 + pr.b2 * (pr.dvx * qdn + pr.dx * qddn)
-                 + pr.b1 * dnud_x + pr.b2 * qdnd * pr.dx)
-        sd_y += (pr.b2 * xdot * dnu_y + pr.b3 * xdot * qdn * pr.dy
-                 + pr.b2 * (pr.dvy * qdn + pr.dy * qddn)
-                 + pr.b1 * dnud_y + pr.b2 * qdnd * pr.dy)
-        gx = pe_ax - nb.phi_e_a_omega[0]
-        gy = pe_ay - nb.phi_e_a_omega[1]
-        qg = pr.dx * gx + pr.dy * gy
-        k_x -= pr.b1 * gx + pr.b2 * qg * pr.dx
-        k_y -= pr.b1 * gy + pr.b2 * qg * pr.dy
-
-    # Delta1 / phi_e = ((R(phi_e) - I) / phi_e) [cos alpha_phi, sin alpha_phi] alpha_v
-    sx, cx, dsx, dcx = sinc_terms(phi_e)
-    ca = math.cos(sh.alpha_phi)
-    sa = math.sin(sh.alpha_phi)
-    g_x = (cx * ca - sx * sa) * av
-    g_y = (sx * ca + cx * sa) * av
-    phi_e_dot = st.w - local.alpha_phi_dot
-    apd = local.alpha_phi_dot
-    gd_x = ((dcx * ca - dsx * sa) * phi_e_dot * av + (-cx * sa - sx * ca) * apd * av
-            + (cx * ca - sx * sa) * avd)
-    gd_y = ((dsx * ca + dcx * sa) * phi_e_dot * av + (-sx * sa + cx * ca) * apd * av
-            + (sx * ca + cx * sa) * avd)
-
-    k_phi = gains.k_phi
-    alpha_w = (-k_phi * phi_e - (om_x * g_x + om_y * g_y)
-               + a_ox * s_x + a_oy * s_y + a_ph * ref.phi_dot + a_u * ref.u_dot)
-    zdot = (od_x, od_y, ref.phi_dot, ref.u_dot)
-    hz = [sum(local.a_hess[m][n] * zdot[n] for n in range(4)) for m in range(4)]
-    alpha_w_dot = (-k_phi * phi_e_dot
-                   - (od_x * g_x + od_y * g_y) - (om_x * gd_x + om_y * gd_y)
-                   + hz[0] * s_x + hz[1] * s_y + a_ox * sd_x + a_oy * sd_y
-                   + hz[2] * ref.phi_dot + a_ph * ref.phi_ddot
-                   + hz[3] * ref.u_dot + a_u * ref.u_ddot)
-
-    return KinematicCommand(alpha_v=av, alpha_w=alpha_w, alpha_v_dot=avd,
-                            alpha_w_dot=alpha_w_dot, kappa=(k_x, k_y), phi_e=phi_e)
+    values = kinematic_terms(
+        (local.state.phi, local.state.w), reference_tuple(local.ref), shared_tuple(sh),
+        local.phi_e, local.a_grad, local.a_hess, local.alpha_phi_dot,
+        [pair_tuple(pr) for pr in local.pairs], [shared_tuple(nb) for nb in neighbour_terms],
+        gains.k_phi)
+    return KinematicCommand(alpha_v=values[0], alpha_w=values[1], alpha_v_dot=values[2],
+                            alpha_w_dot=values[3], kappa=(values[4], values[5]),
+                            phi_e=values[6])
 
 
 def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
@@ -371,9 +292,9 @@ def control(local, neighbour_terms, gains, wheel_radius, half_axle, theta_hat):
 
 
 def known_lyapunov_share(local):
-    """Robot ``i``'s share of phi_II (37) that needs no true parameter:
-    ``gamma_i + beta_i / 2 + phi_e_i^2 / 2``."""
-    return local.goal + 0.5 * local.beta_sum + 0.5 * local.phi_e ** 2
+    """Robot ``i``'s share of phi_II (37) that needs no true parameter
+    (:func:`lyapunov_share`)."""
+    return lyapunov_share(local.goal, local.beta_sum, local.phi_e)
 
 
 class RobotController:

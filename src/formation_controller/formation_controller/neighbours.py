@@ -59,11 +59,19 @@ is fresher than what the controller last broadcast, and it still moves when the
 controller stalls and the robot brakes); the terms stay the broadcast's, each
 advanced from its own stamp. Without prediction state and terms come from the same
 broadcast, so that they hold for the same instant.
+
+The rules are kernels on floats (:mod:`formation_loops.kernel`), which the fast study
+engine calls compiled on its arrays of the memory: the range test
+(:func:`range_kept`), the choice among rules 2-4 (:func:`recall_rule`), how far to
+predict (:func:`ahead_s`) and the ``b_ij`` test (:func:`beyond_b`). Their distances
+are :func:`formation_loops.kernel.hypot`: ``math.hypot`` bit for bit, which numba's ``math.hypot`` (the C
+library's) is not. :class:`NeighbourMemory` keeps the records and calls them.
 """
 
 import math
 from dataclasses import dataclass
 
+from formation_loops.kernel import hypot, kernel
 from formation_controller.law import LawError, NeighbourState, SharedTerms
 from formation_controller.prediction import HORIZON_S, advance_state, advance_terms
 
@@ -71,6 +79,67 @@ from formation_controller.prediction import HORIZON_S, advance_state, advance_te
 #: (``speed_bound``): above the shipped scenarios' peak of 0.93 m/s (their reference
 #: moves at 0.5 m/s). A robot measured faster is taken at its own speed.
 SPEED_BOUND_MPS = 1.0
+
+
+#: :func:`recall_rule`'s codes: rule 4, j is forgotten.
+RECALL_NONE = 0
+#: Rule 2 with the broadcast's own state (and its terms).
+RECALL_BROADCAST = 1
+#: Rule 2 with the relayed state (newer, and predicting) and the broadcast's terms.
+RECALL_BROADCAST_RELAYED = 2
+#: Rule 3: the relayed state with :func:`terms_at_rest`.
+RECALL_AT_REST = 3
+
+@kernel
+def range_kept(t, own_x, own_y, own_v, t_j, x_j, y_j, v_j, speed_bound, comm_radius):
+    """The range test of the module docstring: whether neighbour j, whose newest known
+    state (broadcast or relayed, never predicted) is stamped ``t_j`` [s] with position
+    ``(x_j, y_j)`` [m] and speed ``v_j`` [m/s], cannot have left robot i's range
+    ``comm_radius`` (``Rc_i`` [m]) by ``t`` [s], robot i being at ``(own_x, own_y)``
+    with speed ``own_v`` at ``t``; ``speed_bound`` is ``v_bound`` [m/s]."""
+    reach = (max(abs(v_j), speed_bound) + abs(own_v)) * max(t - t_j, 0.0)
+    return hypot(own_x - x_j, own_y - y_j) + reach <= comm_radius
+
+
+@kernel
+def recall_rule(t, has_broadcast, broadcast_t, has_state, state_t, hold_s, silent_s, predict):
+    """Which of rules 2-4 (module docstring) gives neighbour j at ``t`` [s], not heard
+    for ``t``: a ``RECALL_*`` code.
+
+    ``has_broadcast`` (bool): a broadcast of j is kept, stamped ``broadcast_t`` [s];
+    ``has_state`` (bool): a relayed state of j is kept, stamped ``state_t`` [s] (a
+    stamp is not read where its flag is False); ``hold_s``, ``silent_s`` [s] and
+    ``predict`` (bool) as :class:`NeighbourMemory` takes them. Rule 2 while the
+    broadcast is at most ``hold_s`` old and not more than ``silent_s`` older than a
+    relayed state within the hold: :data:`RECALL_BROADCAST_RELAYED` when predicting
+    and that relayed state is newer than the broadcast, else :data:`RECALL_BROADCAST`;
+    otherwise :data:`RECALL_AT_REST` while the relayed state is within the hold;
+    otherwise :data:`RECALL_NONE`.
+    """
+    broadcast_ok = has_broadcast and t - broadcast_t <= hold_s
+    state_ok = has_state and t - state_t <= hold_s
+    if broadcast_ok and (not state_ok or state_t - broadcast_t <= silent_s):
+        if predict and state_ok and state_t > broadcast_t:
+            return RECALL_BROADCAST_RELAYED
+        return RECALL_BROADCAST
+    if state_ok:
+        return RECALL_AT_REST
+    return RECALL_NONE
+
+
+@kernel
+def ahead_s(age, predict):
+    """How far [s] to advance what is ``age`` [s] old: up to :data:`~formation_controller.
+    prediction.HORIZON_S` if ``predict`` (bool), else 0."""
+    return min(age, HORIZON_S) if predict else 0.0
+
+
+@kernel
+def beyond_b(own_x, own_y, x_j, y_j, b):
+    """Whether neighbour j at ``(x_j, y_j)`` is at least ``b`` (``b_ij`` [m]) from
+    robot i at ``(own_x, own_y)``: its potential and every derivative the law uses
+    are zero there."""
+    return hypot(own_x - x_j, own_y - y_j) >= b
 
 
 def terms_at_rest(robot_id):
@@ -189,7 +258,6 @@ class NeighbourMemory:
             those forgotten by the range test are not: that is the paper's law).
         """
         heard_now = heard_now or {}
-        own_xy = (own.x, own.y)
         known = []
         forgotten = []
         for j in sorted(set(heard_now) | set(self._broadcast) | set(self._state)):
@@ -199,23 +267,23 @@ class NeighbourMemory:
             if j in heard_now:
                 sent, state = heard_now[j]
                 age = t - sent
-                ahead = self._ahead(age)
+                ahead = ahead_s(age, self.predict)
                 known.append(Known(_neighbour(j, advance_state(state, ahead), a, b), None, age,
                                    'heard', ahead))
                 continue
             entry = self._recall(t, j)
             newest = self._newest(j)
             if entry is None or not self.within_range(t, own, newest):
-                if entry is None and math.dist(own_xy, (newest[1].x, newest[1].y)) < b:
+                if entry is None and not beyond_b(own.x, own.y, newest[1].x, newest[1].y, b):
                     forgotten.append(j)
                 self._broadcast.pop(j, None)
                 self._state.pop(j, None)
                 continue
             sent, state, terms, source, state_sent = entry
             age = t - sent
-            state = advance_state(state, self._ahead(t - state_sent))
-            terms = advance_terms(terms, self._ahead(age))
-            if math.dist(own_xy, (state.x, state.y)) >= b:
+            state = advance_state(state, ahead_s(t - state_sent, self.predict))
+            terms = advance_terms(terms, ahead_s(age, self.predict))
+            if beyond_b(own.x, own.y, state.x, state.y, b):
                 continue
             known.append(Known(_neighbour(j, state, a, b), terms, age, source))
         return known, forgotten
@@ -223,25 +291,22 @@ class NeighbourMemory:
     def within_range(self, t, own, newest):
         """Whether a neighbour whose newest known state is ``newest = (t_j, state)``
         cannot have left the range ``Rc_i`` of robot i (state ``own`` at ``t``) by
-        ``t``: the range test of the module docstring."""
+        ``t``: the range test of the module docstring (:func:`range_kept`)."""
         t_j, state = newest
-        reach = (max(abs(state.v), self.speed_bound) + abs(own.v)) * max(t - t_j, 0.0)
-        return math.dist((own.x, own.y), (state.x, state.y)) + reach <= self.comm_radius
-
-    def _ahead(self, age):
-        """How far [s] to advance what is ``age`` old: up to the horizon, if predicting."""
-        return min(age, HORIZON_S) if self.predict else 0.0
+        return range_kept(t, own.x, own.y, own.v, t_j, state.x, state.y, state.v,
+                          self.speed_bound, self.comm_radius)
 
     def _recall(self, t, j):
-        """``(terms' stamp, state, terms, source, state's stamp)`` of rules 2-3, or None."""
+        """``(terms' stamp, state, terms, source, state's stamp)`` of rules 2-3, or None
+        (:func:`recall_rule`)."""
         bc, st = self._broadcast.get(j), self._state.get(j)
-        bc_ok = bc is not None and t - bc[0] <= self.hold_s
-        st_ok = st is not None and t - st[0] <= self.hold_s
-        if bc_ok and (not st_ok or st[0] - bc[0] <= self.silent_s):
-            if self.predict and st_ok and st[0] > bc[0]:
-                return bc[0], st[1], bc[2], 'broadcast', st[0]
+        rule = recall_rule(t, bc is not None, bc[0] if bc else 0.0, st is not None,
+                           st[0] if st else 0.0, self.hold_s, self.silent_s, self.predict)
+        if rule == RECALL_BROADCAST_RELAYED:
+            return bc[0], st[1], bc[2], 'broadcast', st[0]
+        if rule == RECALL_BROADCAST:
             return bc[0], bc[1], bc[2], 'broadcast', bc[0]
-        if st_ok:
+        if rule == RECALL_AT_REST:
             return st[0], st[1], terms_at_rest(j), 'state', st[0]
         return None
 

@@ -35,12 +35,19 @@ What it assumes
 Fresh information (``t == t_j``) is returned as it is, the very object: with
 prediction on, a lockstep trial without radio delay or loss is unchanged bit for
 bit.
+
+The arithmetic is in two kernels (:mod:`formation_loops.kernel`) on tuples, which the
+fast study engine calls compiled: :func:`advanced_state` on a state ``(x, y, phi, v,
+w)`` (the fields of :class:`~formation_common.values.RobotState`) and
+:func:`advanced_terms` on a row of :data:`~formation_controller.law_terms.SHARED_FIELDS`;
+:func:`advance_state` and :func:`advance_terms` wrap them for the value objects.
 """
 
 import math
 
+from formation_loops.kernel import kernel
 from formation_controller.heading import sinc_terms
-from formation_controller.law import RobotState, SharedTerms
+from formation_controller.law import RobotState, shared_terms, shared_tuple
 
 #: The longest gap [s] prediction bridges: well beyond the ages a realtime trial sees
 #: (20-100 ms from the relay, p99 about 160 ms under load here) and the delays where
@@ -48,29 +55,49 @@ from formation_controller.law import RobotState, SharedTerms
 HORIZON_S = 0.5
 
 
-def advance_state(state, dt):
-    """``state`` (a :class:`~formation_controller.law.RobotState`) moved ``dt`` [s]
-    along its own ``v, w``: the exact arc of a unicycle.
+@kernel
+def advanced_state(state, dt):
+    """``state = (x, y, phi, v, w)`` [m, m, rad, m/s, rad/s] moved ``dt`` [s] along its
+    own ``v, w``: the exact arc of a unicycle; the same 5-tuple layout back.
 
     ``dphi = w dt``, ``ds = v dt sinc(dphi / 2)``, the position moves by ``ds`` along
     the chord's direction ``phi + dphi / 2``. ``dt == 0`` returns ``state`` itself.
     """
     if dt == 0.0:
         return state
-    dphi = state.w * dt
-    ds = state.v * dt * sinc_terms(0.5 * dphi)[0]
-    mid = state.phi + 0.5 * dphi
-    return RobotState(state.x + ds * math.cos(mid), state.y + ds * math.sin(mid),
-                      state.phi + dphi, state.v, state.w)
+    x, y, phi, v, w = state
+    dphi = w * dt
+    ds = v * dt * sinc_terms(0.5 * dphi)[0]
+    mid = phi + 0.5 * dphi
+    return (x + ds * math.cos(mid), y + ds * math.sin(mid), phi + dphi, v, w)
+
+
+@kernel
+def advanced_terms(terms, dt):
+    """A row of :data:`~formation_controller.law_terms.SHARED_FIELDS`, ``(omega_x, omega_y,
+    omega_dot_x, omega_dot_y, alpha_phi, alpha_v, alpha_v_dot, phi_e_a_omega_x,
+    phi_e_a_omega_y)``, advanced ``dt`` [s] by the rates it carries: ``Omega`` by
+    ``Omega_dot``, ``alpha_v`` by ``alpha_v_dot``; the others held. The same layout
+    back; ``dt == 0`` returns ``terms`` itself."""
+    if dt == 0.0:
+        return terms
+    return (terms[0] + terms[2] * dt, terms[1] + terms[3] * dt, terms[2], terms[3], terms[4],
+            terms[5] + terms[6] * dt, terms[6], terms[7], terms[8])
+
+
+def advance_state(state, dt):
+    """``state`` (a :class:`~formation_controller.law.RobotState`) moved ``dt`` [s]
+    along its own ``v, w`` (:func:`advanced_state`). ``dt == 0`` returns ``state``
+    itself."""
+    if dt == 0.0:
+        return state
+    return RobotState(*advanced_state((state.x, state.y, state.phi, state.v, state.w), dt))
 
 
 def advance_terms(terms, dt):
     """``terms`` (:class:`~formation_controller.law.SharedTerms`) advanced ``dt`` [s]
-    by the rates they carry: ``Omega`` by ``Omega_dot``, ``alpha_v`` by
-    ``alpha_v_dot``; the others held. ``dt == 0`` returns ``terms`` itself."""
+    by the rates they carry (:func:`advanced_terms`). ``dt == 0`` returns ``terms``
+    itself."""
     if dt == 0.0:
         return terms
-    (ox, oy), (odx, ody) = terms.omega, terms.omega_dot
-    return SharedTerms(terms.id, (ox + odx * dt, oy + ody * dt), terms.omega_dot,
-                       terms.alpha_phi, terms.alpha_v + terms.alpha_v_dot * dt,
-                       terms.alpha_v_dot, terms.phi_e_a_omega)
+    return shared_terms(terms.id, advanced_terms(shared_tuple(terms), dt))

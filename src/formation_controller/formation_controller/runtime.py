@@ -40,6 +40,7 @@ loop at the robot: stand still), said once per episode of one kind. No own state
 import math
 from dataclasses import dataclass
 
+from formation_loops.kernel import kernel
 from formation_common.period_grid import PeriodGrid
 from formation_common.stamps import period_refusal, relayed_refusal
 from formation_controller.law import ControlOutput, LawError, known_lyapunov_share
@@ -140,6 +141,16 @@ class RuntimeConfig:
     stopping: tuple
     reference_timeout_s: float = 0.5
     state_timeout_s: float = 0.5
+
+
+@kernel
+def all_finite(values):
+    """Whether every number of ``values`` is finite: the rule a command and an
+    estimate must meet to leave the controller."""
+    for value in values:
+        if not math.isfinite(value):
+            return False
+    return True
 
 
 class ControllerRuntime:
@@ -388,7 +399,7 @@ class ControllerRuntime:
             return
         sent = command_values(command) if at_robot else (
             out.tau_right, out.tau_left, local.shared.alpha_v, out.alpha_w)
-        if not all(map(math.isfinite, (*sent, *self.law.theta_hat))):
+        if not all_finite((*sent, *self.law.theta_hat)):
             # Never to the robot (the law met an absurd state or terms, or diverged), and
             # the estimate stays the one it had: the step is not taken.
             if not at_robot:

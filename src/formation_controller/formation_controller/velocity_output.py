@@ -13,12 +13,20 @@ control period: in lockstep that is exactly the period (so the centralized
 simulation and the nodes give the same bits), and in realtime a set point sent
 again with the same stamp still moves by one period's worth.
 
+The limiter's step is a kernel (:func:`limit_set_point`, :mod:`formation_loops.kernel`),
+which the fast study engine calls too.
+
 The module imports neither rclpy nor message types.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 
+from formation_loops.kernel import kernel
+
+#: The state of :func:`limit_set_point` before the first set point: ``(has_last,
+#: t_last, v_last, w_last)``, ``has_last`` 1.0 or 0.0.
+LIMITER_REST = (0.0, 0.0, 0.0, 0.0)
 
 
 class VelocityLimitError(ValueError):
@@ -70,32 +78,49 @@ class VelocityLimiter:
     def __init__(self, limits, period):
         self.limits = limits
         self._period = period
-        self._last = None
+        self._state = LIMITER_REST
 
     def limit(self, t, v, w):
         """The set point ``(v, w)`` of time ``t`` [s] within the limits."""
-        if self._last is None:
-            t_last, v_last, w_last = t - self._period, 0.0, 0.0
-        else:
-            t_last, v_last, w_last = self._last
-        dt = max(t - t_last, self._period)
-        lim = self.limits
-        v = _clamp(_toward(v_last, v, lim.linear_acceleration * dt), lim.linear_velocity)
-        w = _clamp(_toward(w_last, w, lim.angular_acceleration * dt), lim.angular_velocity)
-        self._last = (t, v, w)
+        v, w, self._state = limit_set_point(tuple(map(float, astuple(self.limits))),
+                                            self._period, self._state, t, v, w)
         return v, w
 
     def reset(self, t):
         """Take the set point at ``t`` to be ``(0, 0)``: the next one starts from rest."""
-        self._last = (t, 0.0, 0.0)
+        self._state = (1.0, t, 0.0, 0.0)
 
 
+@kernel
+def limit_set_point(limits, period, state, t, v, w):
+    """Kernel: one :meth:`VelocityLimiter.limit`, ``(v, w, state)``.
+
+    ``limits`` are the four of :class:`VelocityLimits` in their order
+    (``linear_velocity, linear_acceleration, angular_velocity,
+    angular_acceleration``), ``period`` the control period [s], ``state`` the
+    previous call's (:data:`LIMITER_REST` before the first; after
+    :meth:`VelocityLimiter.reset` at ``t_r``, ``(1.0, t_r, 0.0, 0.0)``), and the state
+    returned is this call's.
+    """
+    if state[0] == 0.0:
+        t_last, v_last, w_last = t - period, 0.0, 0.0
+    else:
+        t_last, v_last, w_last = state[1], state[2], state[3]
+    dt = max(t - t_last, period)
+    v = _clamp(_toward(v_last, v, limits[1] * dt), limits[0])
+    w = _clamp(_toward(w_last, w, limits[3] * dt), limits[2])
+    return v, w, (1.0, t, v, w)
+
+
+@kernel
 def _toward(last, target, largest_change):
     """``target``, or as far towards it from ``last`` as ``largest_change`` allows."""
-    if largest_change == 0 or abs(target - last) <= largest_change:
+    if largest_change == 0.0 or abs(target - last) <= largest_change:
         return target
     return last + math.copysign(largest_change, target - last)
 
 
+@kernel
 def _clamp(value, limit):
-    return value if limit == 0 else max(-limit, min(limit, value))
+    """``value`` within ``+-limit``, or as it is for ``limit`` 0 (none)."""
+    return value if limit == 0.0 else max(-limit, min(limit, value))

@@ -47,6 +47,7 @@ import math
 
 import numpy as np
 
+from formation_loops.kernel import kernel
 from formation_controller.baselines import BASELINE_STOPPING_GAINS, BaselineController, is_baseline
 from formation_controller.law import RobotController, RobotState
 from formation_controller.neighbours import NeighbourMemory
@@ -328,12 +329,16 @@ def _fed(runtime, spec, t, what, value, *kinds):
     return out
 
 
+@kernel
 def robot_lyapunov(known_share, varpi_e, theta_hat, mbar, theta_true, inv_gamma):
     """Robot ``i``'s term of phi_II (37): its known share plus
     ``(varpi_e^T Mbar varpi_e + Theta_tilde^T Gamma^-1 Theta_tilde) / 2`` with the true values."""
     ve, we = varpi_e
-    return (known_share + 0.5 * (mbar[0] * ve * ve + mbar[1] * we * we)
-            + 0.5 * sum((th - hat) ** 2 * ig for th, hat, ig in zip(theta_true, theta_hat, inv_gamma)))
+    misfit = 0.0
+    for n in range(6):
+        gap = theta_true[n] - theta_hat[n]
+        misfit += gap * gap * inv_gamma[n]
+    return known_share + 0.5 * (mbar[0] * ve * ve + mbar[1] * we * we) + 0.5 * misfit
 
 
 def _advance(plants, outs, drives, specs, k, dt, substeps, limits):
@@ -372,12 +377,22 @@ def _advance(plants, outs, drives, specs, k, dt, substeps, limits):
 
 
 def absurd_speed(v, w, limits):
-    """Why ``v`` [m/s] and ``w`` [rad/s] count as diverged under ``limits``, or None."""
+    """Why ``v`` [m/s] and ``w`` [rad/s] count as diverged under ``limits``, or None
+    (:func:`speeds_believable`)."""
+    if speeds_believable(v, w, limits.max_speed_mps, limits.max_yaw_rate_radps):
+        return None
     if not abs(v) <= limits.max_speed_mps:
         return f'speed {v:.4g} m/s beyond {limits.max_speed_mps} m/s'
     if not abs(w) <= limits.max_yaw_rate_radps:
         return f'yaw rate {w:.4g} rad/s beyond {limits.max_yaw_rate_radps} rad/s'
     return None
+
+
+@kernel
+def speeds_believable(v, w, max_speed, max_yaw_rate):
+    """Whether ``v`` [m/s] and ``w`` [rad/s] are within the divergence limits (a NaN
+    is not)."""
+    return abs(v) <= max_speed and abs(w) <= max_yaw_rate
 
 
 def progress_figures(x, y, x_ref, y_ref, radius):

@@ -28,14 +28,19 @@ ended, so a rate that is only right near ``t_k`` is not carried on for the whole
 gap. In lockstep and in the centralized simulation the next command always comes
 within one control period, shorter than ``hold_s``.
 
+The bound check (:func:`command_status`), the hold (:func:`held_alphas`) and the
+loop's step (:func:`torque_loop_step`) are kernels (:mod:`formation_loops.kernel`):
+the fast study engine calls them too.
+
 Registered in the entry-point group ``formation_loops.robot_loops`` as
 ``formation_torque``; the dynamics node loads it by that name.
 """
 
 import math
 
+from formation_loops.kernel import kernel
 from formation_loops.robot_loop import RobotLoop, RobotLoopError
-from formation_loops.torque_law import KinematicCommand, stopping_torques, torque_law
+from formation_loops.torque_law import law_torques, stopping_torques
 
 _THETA_SIZE = 6
 
@@ -54,6 +59,8 @@ SET_POINT_BOUNDS = {
     'max_alpha_w_dot': (1000.0, 'alpha_w_dot', 'rad/s^2'),
     'max_kappa': (1000.0, 'kappa_x and kappa_y', ''),
 }
+#: What :func:`command_status` returns for a command with a non-finite value.
+COMMAND_NOT_FINITE = -1
 
 
 class FormationTorqueLoop(RobotLoop):
@@ -105,6 +112,7 @@ class FormationTorqueLoop(RobotLoop):
         self._gamma = _numbers(self.config['gamma_diag'], 'gamma_diag', _THETA_SIZE,
                                positive=True)
         self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
+        self._theta_hat0 = self.theta_hat
         (self._hold,) = _numbers((self.config['hold_s'],), 'hold_s', 1, positive=True)
         self._bounds = _numbers([self.config[name] for name in SET_POINT_BOUNDS],
                                 ', '.join(SET_POINT_BOUNDS), len(SET_POINT_BOUNDS),
@@ -126,17 +134,16 @@ class FormationTorqueLoop(RobotLoop):
         if len(values) != len(self.COMMAND_FIELDS):
             raise RobotLoopError(f'a command has {len(self.COMMAND_FIELDS)} values '
                                  f'({", ".join(self.COMMAND_FIELDS)}), got {len(values)}')
-        if not all(math.isfinite(value) for value in (t, *values)):
+        status, size = command_status(t, values, self._bounds)
+        if status == COMMAND_NOT_FINITE:
             raise RobotLoopError(f'non-finite command at t = {t}: {values}')
-        av, aw, avd, awd, k_x, k_y, phi_e = values
-        bounded = (av, aw, avd, awd, max(abs(k_x), abs(k_y)))
-        for value, bound, (name, (_, what, unit)) in zip(bounded, self._bounds,
-                                                         SET_POINT_BOUNDS.items()):
-            if abs(value) > bound:
-                raise RobotLoopError(f'command at t = {t:.3f} s: |{what}| = {abs(value):.6g}'
-                                     f'{" " + unit if unit else ""} is beyond {name} = {bound:g}')
+        if status:
+            name, (_, what, unit) = list(SET_POINT_BOUNDS.items())[status - 1]
+            raise RobotLoopError(f'command at t = {t:.3f} s: |{what}| = {size:.6g}'
+                                 f'{" " + unit if unit else ""} is beyond {name} = '
+                                 f'{self._bounds[status - 1]:g}')
         self._t_k = t
-        self._command = (av, aw, avd, awd, (k_x, k_y), phi_e)
+        self._command = values
 
     def velocities(self, t):
         """``(alpha_v, alpha_w)`` at ``t`` [m/s, rad/s], held to first order from the
@@ -148,35 +155,29 @@ class FormationTorqueLoop(RobotLoop):
         RobotLoopError
             Before the first command.
         """
-        if self._command is None:
-            raise RobotLoopError('no command yet: brake instead')
-        av, aw, avd, awd, _, _ = self._command
-        since = min(t - self._t_k, self._hold)
-        return av + avd * since, aw + awd * since
+        return held_alphas(self._held(), self._t_k, self._hold, t)
 
     def torques(self, t, state):
         """(38) at ``t`` on ``state`` with the alphas held to first order; then
-        Theta_hat advances by one step.
+        Theta_hat advances by one step (:func:`torque_loop_step`).
 
         Raises
         ------
         RobotLoopError
             Before the first command.
         """
-        alpha_v, alpha_w = self.velocities(t)
-        _, _, avd, awd, kappa, phi_e = self._command
-        command = KinematicCommand(alpha_v=alpha_v, alpha_w=alpha_w,
-                                   alpha_v_dot=avd, alpha_w_dot=awd, kappa=kappa, phi_e=phi_e)
-        out = torque_law(state.v, state.w, state.phi, command, self._l_diag, self._gamma,
-                         self.r, self.b, self.theta_hat)
-        h = self.period_s
-        theta_hat = tuple(th + h * d for th, d in zip(self.theta_hat, out.theta_hat_dot))
-        if not all(map(math.isfinite, (out.tau_right, out.tau_left, *theta_hat))):
-            self.estimate_restarts += 1
-            self.theta_hat = _numbers(self.config['theta_hat0'], 'theta_hat0', _THETA_SIZE)
-            return self.brake(t, state)
-        self.theta_hat = theta_hat
-        return out.tau_right, out.tau_left
+        restarted, tau_right, tau_left, self.theta_hat = torque_loop_step(
+            self._held(), self._t_k, self._hold, t, state.v, state.w, state.phi,
+            self._l_diag, self._gamma, self.r, self.b, self.theta_hat, self.period_s,
+            self._theta_hat0)
+        self.estimate_restarts += restarted
+        return tau_right, tau_left
+
+    def _held(self):
+        """The command held, in :attr:`COMMAND_FIELDS` order; RobotLoopError before any."""
+        if self._command is None:
+            raise RobotLoopError('no command yet: brake instead')
+        return self._command
 
     def brake(self, t, state):
         """``B (-L varpi)``: v and w to zero, Theta_hat frozen."""
@@ -187,6 +188,65 @@ class FormationTorqueLoop(RobotLoop):
         it was restarted (``estimate_restarts``)."""
         return {**{f'theta_hat_{n}': value for n, value in enumerate(self.theta_hat)},
                 'estimate_restarts': float(self.estimate_restarts)}
+
+
+@kernel
+def command_status(t, values, bounds):
+    """Kernel: ``(status, size)`` of the bound check of the command ``values`` (the 7
+    of :attr:`FormationTorqueLoop.COMMAND_FIELDS`) of instant ``t``. ``status`` is 0
+    if it is accepted, :data:`COMMAND_NOT_FINITE` if ``t`` or a value is not finite,
+    else ``n >= 1``: the ``n``-th of ``bounds`` (the 5 of :data:`SET_POINT_BOUNDS`, in
+    order) is the first exceeded, by ``size`` (``|alpha_v|``, ..., the larger
+    ``|kappa|``; 0.0 unless refused by a bound)."""
+    if not math.isfinite(t):
+        return COMMAND_NOT_FINITE, 0.0
+    for n in range(7):
+        if not math.isfinite(values[n]):
+            return COMMAND_NOT_FINITE, 0.0
+    bounded = (abs(values[0]), abs(values[1]), abs(values[2]), abs(values[3]),
+               max(abs(values[4]), abs(values[5])))
+    for n in range(5):
+        if bounded[n] > bounds[n]:
+            return n + 1, bounded[n]
+    return 0, 0.0
+
+
+@kernel
+def held_alphas(command, t_k, hold_s, t):
+    """Kernel: ``(alpha_v, alpha_w)`` at ``t`` of the ``command`` (COMMAND_FIELDS
+    order) of instant ``t_k``, held to first order no further than ``hold_s``."""
+    since = min(t - t_k, hold_s)
+    return command[0] + command[2] * since, command[1] + command[3] * since
+
+
+@kernel
+def torque_loop_step(command, t_k, hold_s, t, v, w, phi, l_diag, gamma_diag, r, b,
+                     theta_hat, h, theta_hat0):
+    """Kernel: one step of :meth:`FormationTorqueLoop.torques`, ``(restarted,
+    tau_right, tau_left, theta_hat)``.
+
+    (38) (:func:`~formation_loops.torque_law.law_torques`) at ``t`` on the robot's
+    ``v, w, phi`` with the alphas of ``command`` (of instant ``t_k``) held by
+    :func:`held_alphas`, and ``theta_hat`` (6) advanced by ``h`` along its update
+    law. If a torque or the new estimate is not finite: ``restarted`` is True, the
+    torques are :func:`~formation_loops.torque_law.stopping_torques` and the estimate
+    is ``theta_hat0`` (6).
+    """
+    alpha_v, alpha_w = held_alphas(command, t_k, hold_s, t)
+    held = (alpha_v, alpha_w, command[2], command[3], command[4], command[5], command[6])
+    tau_right, tau_left, rate, _ = law_torques(v, w, phi, held, l_diag, gamma_diag, r, b,
+                                               theta_hat)
+    advanced = (theta_hat[0] + h * rate[0], theta_hat[1] + h * rate[1],
+                theta_hat[2] + h * rate[2], theta_hat[3] + h * rate[3],
+                theta_hat[4] + h * rate[4], theta_hat[5] + h * rate[5])
+    finite = math.isfinite(tau_right) and math.isfinite(tau_left)
+    for n in range(_THETA_SIZE):
+        finite = finite and math.isfinite(advanced[n])
+    if finite:
+        return False, tau_right, tau_left, advanced
+    tau_right, tau_left = stopping_torques(v, w, l_diag, r, b)
+    return True, tau_right, tau_left, (theta_hat0[0], theta_hat0[1], theta_hat0[2],
+                                       theta_hat0[3], theta_hat0[4], theta_hat0[5])
 
 
 def command_values(command):

@@ -3,8 +3,16 @@
 A link j -> i is up for a period while the true distance is within the RECEIVER's
 communication radius and the period is not lost. Loss is drawn per (link, period)
 from the seed alone, so a lockstep trial drops the same messages every run, whatever
-the order in which messages arrive. A delay of d periods delivers in period k + d
-what was sent in period k (the link state of the sending period).
+the order in which messages arrive: a counter-based hash of (seed, sender, receiver,
+period) gives a uniform in [0, 1) (:func:`loss_uniform`), and the link is lost where
+it is below the link's loss probability (:func:`link_lost`). A delay of d periods
+delivers in period k + d what was sent in period k (the link state of the sending
+period). In realtime the draws come, in the order of the decisions, from one
+``random.Random(seed)``.
+
+The hearing rule (:func:`hears_xy`) and the loss draw are kernels
+(:mod:`formation_loops.kernel`): the fast study engine calls the same functions
+compiled.
 
 Who is within whose radius is found through a uniform grid (:func:`heard_sets`):
 comparing every robot with every other costs N^2 distance checks per period (7 ms
@@ -26,12 +34,73 @@ from itertools import chain, repeat
 
 import numpy as np
 
+from formation_loops.kernel import hypot, kernel
+
+# The 64-bit arithmetic of the loss draws, the same bits in Python and compiled on
+# uint64 or int64: Python's integers are unbounded, so every sum and product is
+# reduced with _MASK (a no-op on numba's wrapping integers), and every right shift is
+# masked to the bits it keeps (on int64 a shift copies the sign bit in).
+_MASK = 0xFFFFFFFFFFFFFFFF
+_GOLDEN = 0x9E3779B97F4A7C15
+_MIX1 = 0xBF58476D1CE4E5B9
+_MIX2 = 0x94D049BB133111EB
+_LOW33 = (1 << 33) - 1
+_LOW34 = (1 << 34) - 1
+_LOW37 = (1 << 37) - 1
+_LOW53 = (1 << 53) - 1
+_TWO_TO_MINUS_53 = 1.0 / 9007199254740992.0
+
+
+@kernel
+def hears_xy(rx, ry, sx, sy, radius):
+    """Whether a robot at ``(rx, ry)`` with communication radius ``radius`` hears one
+    at ``(sx, sy)`` [m]: their distance (``math.hypot``'s, bit for bit:
+    :func:`formation_loops.kernel.hypot`) is at most ``radius``."""
+    return hypot(rx - sx, ry - sy) <= radius
+
 
 def hears(receiver_xy, sender_xy, receiver_comm_radius):
     """Whether a robot at ``receiver_xy`` hears one at ``sender_xy`` [m]: the rule of
-    the range relay and of the centralized simulation alike."""
-    return math.hypot(receiver_xy[0] - sender_xy[0],
-                      receiver_xy[1] - sender_xy[1]) <= receiver_comm_radius
+    the range relay and of the centralized simulation alike (:func:`hears_xy`)."""
+    return hears_xy(receiver_xy[0], receiver_xy[1], sender_xy[0], sender_xy[1],
+                    receiver_comm_radius)
+
+
+@kernel
+def _mix64(z):
+    """The finalizer of splitmix64 (Stafford's mix 13): a bijection of 64-bit words
+    whose every output bit depends on every input bit."""
+    z = ((z ^ ((z >> 30) & _LOW34)) * _MIX1) & _MASK
+    z = ((z ^ ((z >> 27) & _LOW37)) * _MIX2) & _MASK
+    return z ^ ((z >> 31) & _LOW33)
+
+
+@kernel
+def loss_uniform(seed, sender, receiver, period):
+    """The uniform in [0, 1) of the loss draw of link ``sender -> receiver`` in
+    lockstep period ``period`` of a trial seeded ``seed``: a multiple of 2^-53.
+
+    Each argument is an integer taken modulo 2^64: in Python any int (a negative or
+    huge seed included); compiled, an int64 or uint64 (whose bits are the value
+    modulo 2^64), so a caller reduces a seed with ``seed % 2**64`` first. The four
+    are hashed in turn, each XORed into the hash so far, offset by the golden ratio
+    and mixed (:func:`_mix64`): a counter-based generator, every draw independent of
+    the order and number of the others; the uniform is the hash's 53 high bits.
+    """
+    h = _mix64((seed + _GOLDEN) & _MASK)
+    h = _mix64(((h ^ sender) + _GOLDEN) & _MASK)
+    h = _mix64(((h ^ receiver) + _GOLDEN) & _MASK)
+    h = _mix64(((h ^ period) + _GOLDEN) & _MASK)
+    return ((h >> 11) & _LOW53) * _TWO_TO_MINUS_53
+
+
+@kernel
+def link_lost(seed, sender, receiver, period, loss):
+    """Whether link ``sender -> receiver`` (robot ids) is lost in lockstep period
+    ``period`` of a trial seeded ``seed`` (integers as :func:`loss_uniform` takes
+    them), at loss probability ``loss`` in [0, 1]: its uniform is below ``loss``
+    (never at 0, always at 1)."""
+    return loss_uniform(seed, sender, receiver, period) < loss
 
 
 #: Relative half-width of the band around r^2 left to :func:`hears`. The squared
@@ -116,7 +185,8 @@ class RadioLinks:
     delay_s, loss_probability : float
         Defaults of every link.
     seed : int
-        Seed of the loss draws.
+        Seed of the loss draws, any int: the lockstep draws (:func:`link_lost`) take
+        it modulo 2^64, the realtime ones seed ``random.Random`` with it.
     overrides : dict, optional
         ``{(sender, receiver): (delay_s, loss_probability)}``.
     period : float or None
@@ -134,7 +204,7 @@ class RadioLinks:
                  period=None):
         self._radius = dict(comm_radius)
         self._ids = sorted(self._radius)
-        self._seed = seed
+        self._seed = seed % (1 << 64)
         self._period = period
         # Only the overrides are stored per link: N^2 default entries would cost
         # more to build and walk than the decisions themselves.
@@ -177,7 +247,7 @@ class RadioLinks:
             return False
         if k is None:
             return self._rng.random() < loss
-        return random.Random(f'{self._seed}:{j}:{i}:{k}').random() < loss
+        return link_lost(self._seed, j, i, k, loss)
 
     def _heard(self, positions):
         return heard_sets({rid: xy for rid, xy in positions.items() if rid in self._radius},

@@ -10,10 +10,15 @@ refused, never clipped and never integrated. The robot then applies the last com
 it accepted, for as long as that is at most ``timeout_periods`` periods old, and then
 its stale-command action (zero torque; with a loop beside the motors, the loop brakes).
 
+The sanity test itself is a kernel (:func:`torques_sane`, :mod:`formation_loops.kernel`),
+which the fast study engine calls too.
+
 The module imports neither rclpy nor message types.
 """
 
 import math
+
+from formation_loops.kernel import kernel
 
 #: The default sanity bound of a wheel torque [N m]. The paper's law, in every
 #: shipped scenario run by the centralized simulation, peaks at 504 N m
@@ -45,15 +50,27 @@ def timeout_periods(mode, periods=0):
     return REALTIME_TIMEOUT_PERIODS if mode == 'realtime' else COMMAND_TIMEOUT_PERIODS
 
 
+@kernel
+def torque_sane(bound, tau):
+    """Kernel: whether the wheel torque ``tau`` [N m] is within the sanity ``bound``
+    [N m] (a non-finite torque is beyond every bound)."""
+    return abs(tau) <= bound
+
+
+@kernel
+def torques_sane(bound, tau_right, tau_left):
+    """Kernel: whether neither wheel torque [N m] is beyond the sanity ``bound``."""
+    return torque_sane(bound, tau_right) and torque_sane(bound, tau_left)
+
+
 def torque_refusal(bound, tau_right, tau_left):
     """Why the wheel torques ``(tau_right, tau_left)`` [N m] are refused under the
-    sanity ``bound`` [N m], or None if neither is beyond it (a non-finite torque is
-    beyond every bound)."""
-    for wheel, tau in (('right', tau_right), ('left', tau_left)):
-        if not abs(tau) <= bound:
-            return (f'{wheel} wheel torque {tau:.6g} N m is beyond the sanity bound of '
-                    f'{bound:g} N m')
-    return None
+    sanity ``bound`` [N m] (:func:`torques_sane`), or None if neither is beyond it."""
+    if torques_sane(bound, tau_right, tau_left):
+        return None
+    wheel, tau = (('right', tau_right) if not torque_sane(bound, tau_right)
+                  else ('left', tau_left))
+    return f'{wheel} wheel torque {tau:.6g} N m is beyond the sanity bound of {bound:g} N m'
 
 
 def check_sanity_bound(bound, torque_limit=None):
@@ -101,7 +118,15 @@ class HeldCommand:
 
     def at(self, k):
         """The command to apply in period ``k``: the last accepted, or None before any
-        and once it is more than :attr:`timeout_periods` periods old (stale)."""
-        if self._k is None or k - self._k > self.timeout_periods:
+        and once it is more than :attr:`timeout_periods` periods old (stale,
+        :func:`command_fresh`)."""
+        if self._k is None or not command_fresh(True, self._k, k, self.timeout_periods):
             return None
         return self._value
+
+
+@kernel
+def command_fresh(accepted, k_accepted, k, timeout_periods):
+    """Kernel: whether a command accepted (``accepted``, bool) for period ``k_accepted``
+    still holds in period ``k``: at most ``timeout_periods`` periods old."""
+    return accepted and k - k_accepted <= timeout_periods

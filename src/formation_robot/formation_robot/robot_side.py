@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+from formation_loops.kernel import kernel
 from formation_loops.robot_loop import RobotLoopError
 from formation_common.stamps import ahead_refusal
 from formation_robot.command_guard import COMMAND_TIMEOUT_PERIODS, HeldCommand, torque_refusal
@@ -234,9 +235,7 @@ class RobotSide:
 
     def _brake(self, t, state):
         """The loop's brake, held to the sanity bound."""
-        bound = self.sanity_bound
-        return tuple(max(-bound, min(bound, tau)) if math.isfinite(tau) else 0.0
-                     for tau in self.loop.brake(t, state))
+        return bounded_brake(self.sanity_bound, *self.loop.brake(t, state))
 
     # The stop gate.
 
@@ -254,3 +253,12 @@ class RobotSide:
         rest = (f'still stopped by {", ".join(sorted(self.stopped_by))}' if self.stopped_by
                 else 'commands are applied again')
         return 'warning', f'{source} released; {rest}'
+
+
+@kernel
+def bounded_brake(bound, tau_right, tau_left):
+    """Kernel: a loop's brake torques [N m] held to the sanity ``bound``, a non-finite
+    one made 0."""
+    right = max(-bound, min(bound, tau_right)) if math.isfinite(tau_right) else 0.0
+    left = max(-bound, min(bound, tau_left)) if math.isfinite(tau_left) else 0.0
+    return right, left

@@ -70,10 +70,11 @@ def finished_agents(trace, success_error_m):
 def longest_run(flags, dt):
     """The longest stretch [s] of consecutive True in ``flags`` (K, N), per column."""
     longest = np.zeros(flags.shape[1])
-    current = np.zeros(flags.shape[1])
-    for row in flags:
-        current = np.where(row, current + 1, 0)
-        longest = np.maximum(longest, current)
+    for n in range(flags.shape[1]):
+        # The edges of the stretches: where the column, padded with False, changes.
+        edges = np.flatnonzero(np.diff(np.concatenate(([False], flags[:, n], [False]))))
+        if len(edges):
+            longest[n] = np.max(edges[1::2] - edges[::2])
     return longest * dt
 
 

@@ -1,9 +1,10 @@
 """Running a study's tasks: one run in a worker, many in parallel, each row kept as
 it finishes.
 
-A run parses its scenario, simulates it centrally
-(:func:`formation_lab.simulation.simulate`) with the cell's radio and the
-seed's loss draws, and turns :func:`formation_lab.metrics.compute_metrics` into
+A run parses its scenario, simulates it centrally with the cell's radio and the
+seed's loss draws, on the task's engine (:func:`formation_lab.fast_engine.simulate_on`:
+``fast`` by default, the compiled centralized simulation, or ``reference``, the one
+that drives the per-robot runtimes; both give the same bits), and turns :func:`formation_lab.metrics.compute_metrics` into
 one flat row. The rows go, in the order runs finish, one JSON line each, into the
 study's journal (``runs.jsonl``), flushed and synced before the next is taken, so
 an interrupted study loses no finished run and ``--resume`` skips them.
@@ -23,7 +24,7 @@ from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
 from formation_lab.scenario import parse_scenario
-from formation_lab.simulation import make_radio, simulate
+from formation_lab.fast_engine import compiled_run, simulate_on
 from formation_lab.metrics import compute_metrics
 from formation_studies.agent_figures import agent_figures, pair_bounds
 
@@ -59,11 +60,12 @@ def run_task(task):
     start = time.perf_counter()
     scenario = parse_scenario(task['scenario'], source=task['run_id'])
     radio = task['radio']
-    trace = simulate(scenario, radio=make_radio(scenario, radio['delay_s'], radio['loss'],
-                                                radio['seed']))
+    trace = simulate_on(task.get('engine', 'fast'), scenario, radio['delay_s'], radio['loss'],
+                        radio['seed'])
     metrics = compute_metrics(trace)
     row = {'run_id': task['run_id'], 'cell': task['cell'], 'label': task['label'],
-           **task['factors'], 'seed': task['seed'], 'draws': task['draws']}
+           **task['factors'], 'seed': task['seed'], 'draws': task['draws'],
+           'engine': task.get('engine', 'fast')}
     row.update(flat_metrics(metrics))
     row['control_effort'] = control_effort(trace)
     row.update(agent_figures(trace, pair_bounds(scenario), task['success_error_m']))
@@ -185,6 +187,9 @@ def run_tasks(tasks, journal_path, workers, backend='loky', progress=True):
     if not tasks:
         return rows
     drop_cut_line(journal_path)
+    if any(task.get('engine', 'fast') == 'fast' for task in tasks):
+        # Compiled here first, the workers load it from numba's cache.
+        compiled_run()
     client = dask_client() if backend == 'dask' else None
     try:
         results = (dask_results(client, tasks) if client is not None

@@ -118,15 +118,16 @@ def _at_slots(data):
     return out
 
 
-def build_tasks(study):
-    """One task per run of ``study``, cell by cell, seed by seed.
+def build_tasks(study, engine='fast'):
+    """One task per run of ``study``, cell by cell, seed by seed, to run on ``engine``
+    (:data:`formation_lab.fast_engine.ENGINES`).
 
     Returns
     -------
     list of dict
         Keys ``run_id``, ``cell``, ``label``, ``factors`` (controllers by type),
         ``seed``, ``draws``, ``scenario`` (data), ``radio`` (``loss``, ``delay_s``,
-        ``seed``) and ``success_error_m``.
+        ``seed``), ``success_error_m`` and ``engine``.
 
     Raises
     ------
@@ -162,7 +163,7 @@ def build_tasks(study):
                                           [robot_id for robot_id, _, _ in robots], start),
                 'radio': {'loss': factors.get('radio_loss', 0.0),
                           'delay_s': factors.get('radio_delay_s', 0.0), 'seed': seed},
-                'success_error_m': study.success_error_m,
+                'success_error_m': study.success_error_m, 'engine': engine,
             })
     return tasks
 

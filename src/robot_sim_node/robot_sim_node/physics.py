@@ -8,12 +8,18 @@ and the physics can be tested and reused on its own.
 
 The step uses scalar ``math`` only: it runs many times per control period per robot,
 and plain IEEE double arithmetic gives the same bits in every process that calls it.
+Its arithmetic and rules are kernels (:mod:`formation_loops.kernel`, from
+:func:`body_speeds` on) that :class:`RobotPhysics` calls, and so does the fast engine.
 """
 
 import math
 from dataclasses import dataclass
 
+from formation_loops.kernel import kernel
 from formation_loops.robot_loop import LoopState
+
+#: Status codes of :func:`state_status` and :func:`loop_substep`.
+STEP_OK, TAU_RIGHT_NOT_FINITE, TAU_LEFT_NOT_FINITE, STATE_NOT_FINITE = 0, 1, 2, 3
 
 _POSITIVE_FIELDS = ('r', 'b', 'mc', 'mw')
 _NON_NEGATIVE_FIELDS = ('a', 'Ic', 'Iw', 'Im', 'd11', 'd22')
@@ -47,31 +53,35 @@ def _finite(name, value):
     return number
 
 
+def _substep_length(dt, substeps):
+    """``(dt, dt / substeps)`` of a step, after checking both (PhysicsError)."""
+    dt = _finite('dt', dt)
+    if not dt > 0.0:
+        raise PhysicsError(f'dt must be > 0, got {dt!r}')
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
+    return dt, dt / substeps
+
+
 @dataclass(frozen=True)
 class PhysicalParams:
     """Physical parameters of one robot (design note, section 1).
 
     Parameters
     ----------
-    r : float
-        Wheel radius [m], > 0.
-    b : float
-        HALF the distance between the wheels [m], > 0.
+    r, b : float
+        Wheel radius and HALF the distance between the wheels [m], > 0.
     a : float
         Distance from the axle midpoint P0 to the centre of mass [m], >= 0.
-    mc : float
-        Mass of the body without wheels and motors [kg], > 0.
-    mw : float
-        Mass of one wheel with its motor [kg], > 0.
+    mc, mw : float
+        Mass of the body without wheels and motors, and of one wheel with its
+        motor [kg], > 0.
     Ic : float
         Moment of inertia of the body about the vertical axis through the centre
         of mass [kg m^2], >= 0.
-    Iw : float
-        Moment of inertia of one wheel with its motor about the wheel axis
-        [kg m^2], >= 0.
-    Im : float
-        Moment of inertia of one wheel with its motor about a wheel diameter
-        [kg m^2], >= 0.
+    Iw, Im : float
+        Moments of inertia of one wheel with its motor about the wheel axis and
+        about a wheel diameter [kg m^2], >= 0.
     d11, d22 : float
         Damping of the right and the left wheel [N m s], >= 0.
 
@@ -153,24 +163,14 @@ class PhysicalParams:
         return self.I / self.b / self.b
 
     def mbar(self) -> tuple[float, float]:
-        """Diagonal of ``Mbar = B^-1 M B``.
-
-        Returns
-        -------
-        tuple of float
-            ``(m11 + m12, m11 - m12)``, the entries for ``v`` and for ``w``.
-        """
+        """Diagonal of ``Mbar = B^-1 M B``: ``(m11 + m12, m11 - m12)``, the entries for
+        ``v`` and for ``w``."""
         return (self.m11 + self.m12, self.m11 - self.m12)
 
     def dbar(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        """Full ``Dbar = B^-1 D B`` with ``B = (1/r) [[1, b], [1, -b]]``.
-
-        Returns
-        -------
-        tuple of tuple of float
-            Rows of the 2x2 matrix. Its diagonal is ``(d11 + d22) / 2``; the
-            off-diagonals ``b (d11 - d22) / 2`` and ``(d11 - d22) / (2 b)`` vanish
-            only when ``d11 == d22``.
+        """Full ``Dbar = B^-1 D B`` with ``B = (1/r) [[1, b], [1, -b]]``, as the rows of
+        the 2x2 matrix. Its diagonal is ``(d11 + d22) / 2``; the off-diagonals
+        ``b (d11 - d22) / 2`` and ``(d11 - d22) / (2 b)`` vanish only when ``d11 == d22``.
         """
         # Halved before adding so that d11 + d22 cannot overflow (halving a normal float is exact).
         mean = 0.5 * self.d11 + 0.5 * self.d22
@@ -178,19 +178,21 @@ class PhysicalParams:
         return ((mean, self.b * half_gap), (half_gap / self.b, mean))
 
     def true_theta(self) -> tuple[float, ...]:
-        """Theta of eq. (36) as the controller's model sees it.
-
-        Returns
-        -------
-        tuple of float
-            ``(b c, Dbar_11, m11 + m12, c / b, Dbar_22, m11 - m12)`` with
-            ``Dbar = B^-1 D B``. The model (36) has no place for the off-diagonals
-            of ``Dbar``, so when ``d11 != d22`` this is the best the estimate can
-            reach, not an exact fit.
-        """
+        """Theta of eq. (36) as the controller's model sees it: ``(b c, Dbar_11,
+        m11 + m12, c / b, Dbar_22, m11 - m12)`` with ``Dbar = B^-1 D B``. The model (36)
+        has no place for the off-diagonals of ``Dbar``, so when ``d11 != d22`` this is
+        the best the estimate can reach, not an exact fit."""
         (dbar_11, _), (_, dbar_22) = self.dbar()
         mbar_v, mbar_w = self.mbar()
         return (self.b * self.c, dbar_11, mbar_v, self.c / self.b, dbar_22, mbar_w)
+
+    def plant_constants(self) -> tuple[float, ...]:
+        """What the step's kernels know of the robot: ``(half_r, yaw_gain, c, d11, d22,
+        mbar_v, mbar_w)``, i.e. ``r / 2``, ``r / (2 b)``, :attr:`c`, the dampings and
+        :meth:`mbar`."""
+        mbar_v, mbar_w = self.mbar()
+        return (0.5 * self.r, self.r / (2.0 * self.b), self.c, self.d11, self.d22,
+                mbar_v, mbar_w)
 
 
 @dataclass
@@ -204,11 +206,9 @@ class WheelState:
     phi : float
         Heading [rad], real-valued: integrated and never wrapped, because the
         controller's heading error must stay continuous.
-    omega_right : float
-        Speed of wheel 1 [rad/s], the one whose speed is ``(v + b w) / r``
-        (the right wheel under REP-103, where ``w > 0`` turns left).
-    omega_left : float
-        Speed of wheel 2 [rad/s], ``(v - b w) / r``.
+    omega_right, omega_left : float
+        Speeds [rad/s] of wheel 1, ``(v + b w) / r`` (the right wheel under REP-103,
+        where ``w > 0`` turns left), and of wheel 2, ``(v - b w) / r``.
     """
 
     x: float
@@ -274,12 +274,8 @@ class RobotPhysics:
         self.wheel_angles = (0.0, 0.0)
         # Cached because the derived values are properties and the step is hot;
         # params is frozen and read-only here, so the cache cannot go stale.
-        self._half_r = 0.5 * params.r
-        self._yaw_gain = params.r / (2.0 * params.b)
-        self._c = params.c
-        self._d11 = params.d11
-        self._d22 = params.d22
-        self._mbar_v, self._mbar_w = params.mbar()
+        self._constants = params.plant_constants()
+        self._limit = math.inf if torque_limit is None else torque_limit
 
     @property
     def params(self) -> PhysicalParams:
@@ -294,48 +290,35 @@ class RobotPhysics:
     @property
     def v(self) -> float:
         """Forward speed of P0, ``r (omega_right + omega_left) / 2`` [m/s]."""
-        return self._half_r * (self.state.omega_right + self.state.omega_left)
+        return body_speeds(self._constants, self.state.omega_right, self.state.omega_left)[0]
 
     @property
     def w(self) -> float:
         """Yaw rate, ``r (omega_right - omega_left) / (2 b)`` [rad/s], > 0 turning left."""
-        return self._yaw_gain * (self.state.omega_right - self.state.omega_left)
+        return body_speeds(self._constants, self.state.omega_right, self.state.omega_left)[1]
 
     def loop_state(self):
         """The current state as a loop beside the motors measures it
         (:class:`formation_loops.robot_loop.LoopState`)."""
         s = self.state
-        return LoopState(s.x, s.y, s.phi, self.v, self.w, s.omega_right, s.omega_left)
-
-    def _rates(self, phi, w1, w2, tau1, tau2):
-        """Time derivative of ``[x, y, phi, omega_right, omega_left]``."""
-        phi_dot = self._yaw_gain * (w1 - w2)
-        f1 = tau1 - self._c * phi_dot * w2 - self._d11 * w1
-        f2 = tau2 + self._c * phi_dot * w1 - self._d22 * w2
-        # M = [[m11, m12], [m12, m11]] decouples into the sum and the difference of
-        # the wheel accelerations, with pivots m11 + m12 and m11 - m12 (Mbar).
-        sum_dot = (f1 + f2) / self._mbar_v
-        diff_dot = (f1 - f2) / self._mbar_w
-        speed_sum = self._half_r * (w1 + w2)
-        return (speed_sum * math.cos(phi), speed_sum * math.sin(phi), phi_dot,
-                0.5 * (sum_dot + diff_dot), 0.5 * (sum_dot - diff_dot))
+        return LoopState(s.x, s.y, s.phi,
+                         *body_speeds(self._constants, s.omega_right, s.omega_left),
+                         s.omega_right, s.omega_left)
 
     def step(self, tau_right: float, tau_left: float, dt: float, substeps: int) -> None:
         """Advance by ``dt`` with the wheel torques held constant.
 
         This is the zero-order hold of one control period, integrated with
-        ``substeps`` classic RK4 steps of ``dt / substeps``.
+        ``substeps`` classic RK4 steps of ``dt / substeps`` (:func:`rk4_substep`).
 
         Parameters
         ----------
         tau_right, tau_left : float
             Commanded torques of wheel 1 (right) and wheel 2 (left) [N m]; clipped
-            to ``+-torque_limit`` first, each clipped wheel adding one to
-            :attr:`torque_limit_hits`.
-        dt : float
-            Duration [s], finite and > 0.
-        substeps : int
-            Number of RK4 steps, >= 1.
+            to ``+-torque_limit`` first (:func:`clip_torques`), each clipped wheel
+            adding one to :attr:`torque_limit_hits`.
+        dt, substeps : float, int
+            Duration [s], finite and > 0, and number of RK4 steps, >= 1.
 
         Raises
         ------
@@ -344,21 +327,14 @@ class RobotPhysics:
             integer >= 1, or the integration would make the state non-finite. The
             state and the hit count are then left as they were.
         """
-        tau1 = _finite('tau_right', tau_right)
-        tau2 = _finite('tau_left', tau_left)
-        dt = _finite('dt', dt)
-        if not dt > 0.0:
-            raise PhysicsError(f'dt must be > 0, got {dt!r}')
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
-        tau1, tau2, hits = self._clip(tau1, tau2)
-        h = dt / substeps
+        tau1, tau2 = _finite('tau_right', tau_right), _finite('tau_left', tau_left)
+        dt, h = _substep_length(dt, substeps)
+        tau1, tau2, hits = clip_torques(self._limit, tau1, tau2)
         s = self.state
-        x, y, phi, w1, w2 = s.x, s.y, s.phi, s.omega_right, s.omega_left
-        rk4 = self._rk4
+        state = (s.x, s.y, s.phi, s.omega_right, s.omega_left)
         for _ in range(substeps):
-            x, y, phi, w1, w2 = rk4(x, y, phi, w1, w2, tau1, tau2, h)
-        self._commit(x, y, phi, w1, w2, dt, tau1, tau2)
+            state = rk4_substep(self._constants, state, tau1, tau2, h)
+        self._commit(state, dt, tau1, tau2)
         self.torque_limit_hits += hits
 
     def step_with_loop(self, torques, t, dt, substeps):
@@ -367,7 +343,7 @@ class RobotPhysics:
         The torque loop of section 7 of the design note: before each of the
         ``substeps`` RK4 steps of ``h = dt / substeps`` (the substep that starts at
         ``t + s h``), ``torques`` is asked for the wheel torques from the robot's
-        current state, and they are held over that substep.
+        current state, and they are held over that substep (:func:`loop_substep`).
 
         Parameters
         ----------
@@ -377,10 +353,8 @@ class RobotPhysics:
             :meth:`formation_loops.robot_loop.RobotLoop.torques`. The torques are
             clipped to ``+-torque_limit`` as in :meth:`step`, each clipped wheel of
             each substep adding one to :attr:`torque_limit_hits`.
-        t : float
-            Trial time [s] at the start of the step.
-        dt : float
-            Duration [s], finite and > 0.
+        t, dt : float
+            Trial time [s] at the start of the step, and its duration [s], > 0.
         substeps : int
             Number of RK4 steps (and of loop steps), >= 1.
 
@@ -398,82 +372,126 @@ class RobotPhysics:
             the loop's).
         """
         t = _finite('t', t)
-        dt = _finite('dt', dt)
-        if not dt > 0.0:
-            raise PhysicsError(f'dt must be > 0, got {dt!r}')
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise PhysicsError(f'substeps must be an integer >= 1, got {substeps!r}')
-        h = dt / substeps
+        dt, h = _substep_length(dt, substeps)
         s = self.state
-        x, y, phi, w1, w2 = s.x, s.y, s.phi, s.omega_right, s.omega_left
-        half_r = self._half_r
-        yaw_gain = self._yaw_gain
+        state = (s.x, s.y, s.phi, s.omega_right, s.omega_left)
+        constants = self._constants
         hits = 0
         first = None
         for n in range(substeps):
-            state = LoopState(x, y, phi, half_r * (w1 + w2), yaw_gain * (w1 - w2), w1, w2)
-            tau_right, tau_left = torques(t + n * h, state)
-            tau1 = _finite('tau_right', tau_right)
-            tau2 = _finite('tau_left', tau_left)
+            x, y, phi, w1, w2 = state
+            tau_right, tau_left = torques(
+                t + n * h, LoopState(x, y, phi, *body_speeds(constants, w1, w2), w1, w2))
+            tau1, tau2 = _real('tau_right', tau_right), _real('tau_left', tau_left)
+            status, state, clipped = loop_substep(constants, self._limit, state, tau1, tau2, h)
+            if status in (TAU_RIGHT_NOT_FINITE, TAU_LEFT_NOT_FINITE):
+                name, value = ((('tau_right', tau_right), ('tau_left', tau_left))
+                               [status - TAU_RIGHT_NOT_FINITE])
+                raise PhysicsError(f'{name} must be finite, got {value!r}')
             if first is None:
                 first = (tau1, tau2)
-            tau1, tau2, clipped = self._clip(tau1, tau2)
             hits += clipped
-            x, y, phi, w1, w2 = self._rk4(x, y, phi, w1, w2, tau1, tau2, h)
-            if not all(map(math.isfinite, (x, y, phi, w1, w2))):
+            if status == STATE_NOT_FINITE:
                 # Said here, not as the loop's non-finite torque at the next substep.
                 raise PhysicsError(
                     f'integration diverged: state became non-finite in substep {n + 1} of '
                     f'{substeps} of the period from t = {t:.4f} s, which started at '
-                    f'v = {half_r * (s.omega_right + s.omega_left):.6g} m/s, '
-                    f'w = {yaw_gain * (s.omega_right - s.omega_left):.6g} rad/s '
+                    f'v = {self.v:.6g} m/s, w = {self.w:.6g} rad/s '
                     f'(first torques {first[0]:.6g}, {first[1]:.6g} N m; state left unchanged)')
-        self._commit(x, y, phi, w1, w2, dt, *first)
+        self._commit(state, dt, *first)
         self.torque_limit_hits += hits
         return first
 
-    def _clip(self, tau1, tau2):
-        """The torques within ``+-torque_limit`` and how many of them were clipped."""
-        limit = self._torque_limit
-        hits = 0
-        if limit is not None:
-            if abs(tau1) > limit:
-                tau1 = math.copysign(limit, tau1)
-                hits += 1
-            if abs(tau2) > limit:
-                tau2 = math.copysign(limit, tau2)
-                hits += 1
-        return tau1, tau2, hits
-
-    def _rk4(self, x, y, phi, w1, w2, tau1, tau2, h):
-        """One classic RK4 step of ``h`` under held torques."""
-        half_h = 0.5 * h
-        sixth_h = h / 6.0
-        rates = self._rates
-        # x and y do not feed back into the rates, so only phi and the wheel speeds
-        # need the intermediate RK4 stages.
-        ax, ay, ap, a1, a2 = rates(phi, w1, w2, tau1, tau2)
-        bx, by, bp, b1, b2 = rates(phi + half_h * ap, w1 + half_h * a1, w2 + half_h * a2,
-                                   tau1, tau2)
-        cx, cy, cp, c1, c2 = rates(phi + half_h * bp, w1 + half_h * b1, w2 + half_h * b2,
-                                   tau1, tau2)
-        ex, ey, ep, e1, e2 = rates(phi + h * cp, w1 + h * c1, w2 + h * c2, tau1, tau2)
-        return (x + sixth_h * (ax + 2.0 * (bx + cx) + ex),
-                y + sixth_h * (ay + 2.0 * (by + cy) + ey),
-                phi + sixth_h * (ap + 2.0 * (bp + cp) + ep),
-                w1 + sixth_h * (a1 + 2.0 * (b1 + c1) + e1),
-                w2 + sixth_h * (a2 + 2.0 * (b2 + c2) + e2))
-
-    def _commit(self, x, y, phi, w1, w2, dt, tau1, tau2):
-        if not all(map(math.isfinite, (x, y, phi, w1, w2))):
+    def _commit(self, state, dt, tau1, tau2):
+        if state_status(state) != STEP_OK:
             raise PhysicsError(
                 f'integration diverged: state became non-finite over dt = {dt!r} with '
                 f'tau_right = {tau1!r}, tau_left = {tau2!r} (state left unchanged)')
         s = self.state
         right, left = self.wheel_angles
-        self.wheel_angles = (right + 0.5 * dt * (s.omega_right + w1),
-                             left + 0.5 * dt * (s.omega_left + w2))
-        s.x, s.y, s.phi, s.omega_right, s.omega_left = x, y, phi, w1, w2
+        self.wheel_angles = (right + 0.5 * dt * (s.omega_right + state[3]),
+                             left + 0.5 * dt * (s.omega_left + state[4]))
+        s.x, s.y, s.phi, s.omega_right, s.omega_left = state
+
+
+@kernel
+def body_speeds(constants, w1, w2):
+    """Kernel: ``(v, w)`` of the wheel speeds ``w1`` (right), ``w2`` (left);
+    ``constants`` of :meth:`PhysicalParams.plant_constants` (so are all below)."""
+    return constants[0] * (w1 + w2), constants[1] * (w1 - w2)
+
+
+@kernel
+def plant_rates(constants, phi, w1, w2, tau1, tau2):
+    """Kernel: time derivative of ``(x, y, phi, omega_right, omega_left)``."""
+    phi_dot = constants[1] * (w1 - w2)
+    f1 = tau1 - constants[2] * phi_dot * w2 - constants[3] * w1
+    f2 = tau2 + constants[2] * phi_dot * w1 - constants[4] * w2
+    # M = [[m11, m12], [m12, m11]] decouples into the sum and the difference of
+    # the wheel accelerations, with pivots m11 + m12 and m11 - m12 (Mbar).
+    sum_dot = (f1 + f2) / constants[5]
+    diff_dot = (f1 - f2) / constants[6]
+    speed_sum = constants[0] * (w1 + w2)
+    return (speed_sum * math.cos(phi), speed_sum * math.sin(phi), phi_dot,
+            0.5 * (sum_dot + diff_dot), 0.5 * (sum_dot - diff_dot))
+
+
+@kernel
+def rk4_substep(constants, state, tau1, tau2, h):
+    """Kernel: ``state = (x, y, phi, omega_right, omega_left)`` after one classic RK4
+    step of ``h`` [s] under the held torques ``tau1`` (right), ``tau2`` [N m]."""
+    x, y, phi, w1, w2 = state[0], state[1], state[2], state[3], state[4]
+    half_h = 0.5 * h
+    sixth_h = h / 6.0
+    # x and y do not feed back into the rates, so only phi and the wheel speeds
+    # need the intermediate RK4 stages.
+    ax, ay, ap, a1, a2 = plant_rates(constants, phi, w1, w2, tau1, tau2)
+    bx, by, bp, b1, b2 = plant_rates(constants, phi + half_h * ap, w1 + half_h * a1,
+                                     w2 + half_h * a2, tau1, tau2)
+    cx, cy, cp, c1, c2 = plant_rates(constants, phi + half_h * bp, w1 + half_h * b1,
+                                     w2 + half_h * b2, tau1, tau2)
+    ex, ey, ep, e1, e2 = plant_rates(constants, phi + h * cp, w1 + h * c1, w2 + h * c2,
+                                     tau1, tau2)
+    return (x + sixth_h * (ax + 2.0 * (bx + cx) + ex),
+            y + sixth_h * (ay + 2.0 * (by + cy) + ey),
+            phi + sixth_h * (ap + 2.0 * (bp + cp) + ep),
+            w1 + sixth_h * (a1 + 2.0 * (b1 + c1) + e1),
+            w2 + sixth_h * (a2 + 2.0 * (b2 + c2) + e2))
+
+
+@kernel
+def clip_torques(limit, tau1, tau2):
+    """Kernel: ``(tau1, tau2, hits)``, the torques within ``+-limit`` (``math.inf``:
+    none) and how many of them were clipped."""
+    hits = 0
+    if abs(tau1) > limit:
+        tau1, hits = math.copysign(limit, tau1), hits + 1
+    if abs(tau2) > limit:
+        tau2, hits = math.copysign(limit, tau2), hits + 1
+    return tau1, tau2, hits
+
+
+@kernel
+def state_status(state):
+    """Kernel: :data:`STATE_NOT_FINITE` if an entry of ``state`` is not finite, else 0."""
+    for n in range(5):
+        if not math.isfinite(state[n]):
+            return STATE_NOT_FINITE
+    return STEP_OK
+
+
+@kernel
+def loop_substep(constants, limit, state, tau_right, tau_left, h):
+    """Kernel: ``(status, state, hits)`` of one substep of :meth:`RobotPhysics.step_with_loop`:
+    a non-finite torque's status (right first), ``state`` as given and no hits; else
+    :func:`clip_torques`, :func:`rk4_substep` and :func:`state_status` of the result."""
+    if not math.isfinite(tau_right):
+        return TAU_RIGHT_NOT_FINITE, state, 0
+    if not math.isfinite(tau_left):
+        return TAU_LEFT_NOT_FINITE, state, 0
+    tau1, tau2, hits = clip_torques(limit, tau_right, tau_left)
+    after = rk4_substep(constants, state, tau1, tau2, h)
+    return state_status(after), after, hits
 
 
 def substeps_for(period, max_step):

@@ -30,16 +30,27 @@ by default, the divergence limits of a scenario: ten times the 2 m/s and 6 rad/s
 controller's velocity output lets through by default). Beyond, the set point is
 refused and the loop keeps the one it had.
 
+The set point's check and conversion (:func:`set_point_status`,
+:func:`wheel_speed_set_points`) and the loop's step (:func:`pi_step`) are kernels
+(:mod:`formation_loops.kernel`): the fast study engine calls them too.
+
 The module imports neither rclpy nor message types.
 """
 
 import math
 
+from formation_loops.kernel import kernel
 from formation_loops.robot_loop import RobotLoop, RobotLoopError
 
 #: The name this loop is registered under (entry-point group
 #: :data:`formation_loops.robot_loop.ENTRY_POINT_GROUP`).
 NAME = 'wheel_speed_pi'
+#: The state of :func:`pi_step` before its first call: ``(has_last, t_last,
+#: error_right, error_left, integrating_right, integrating_left, integral_right,
+#: integral_left)``, flags as 1.0 / 0.0.
+PI_REST = (0.0,) * 8
+#: What :func:`set_point_status` returns for a non-finite and for a too large set point.
+SET_POINT_NOT_FINITE, SET_POINT_BEYOND = 1, 2
 
 
 class WheelSpeedPI(RobotLoop):
@@ -63,22 +74,22 @@ class WheelSpeedPI(RobotLoop):
         self._ki = float(self.config['ki'])
         self._limit = float(self.config['torque_limit_nm'])
         self._setpoints = (0.0, 0.0)
-        self._integral = [0.0, 0.0]
-        # (t, errors, integrating) of the previous call: what the next one integrates.
-        self._last = None
+        # What the next call integrates, and the integrals (PI_REST).
+        self._state = PI_REST
 
     def set_command(self, t, values):
         values = tuple(values)
         if len(values) != len(self.COMMAND_FIELDS):
             raise RobotLoopError(f'a set point is {self.COMMAND_FIELDS}, got {values!r}')
         v, w = values
-        if not (math.isfinite(v) and math.isfinite(w)):
+        status = set_point_status(v, w, self.config['max_v'], self.config['max_w'])
+        if status == SET_POINT_NOT_FINITE:
             raise RobotLoopError(f'non-finite set point (v, w) = ({v}, {w})')
-        if abs(v) > self.config['max_v'] or abs(w) > self.config['max_w']:
+        if status == SET_POINT_BEYOND:
             raise RobotLoopError(f'set point (v, w) = ({v:.6g} m/s, {w:.6g} rad/s) beyond '
                                  f"max_v = {self.config['max_v']:g} m/s or max_w = "
                                  f"{self.config['max_w']:g} rad/s")
-        self._setpoints = ((v + self.b * w) / self.r, (v - self.b * w) / self.r)
+        self._setpoints = wheel_speed_set_points(self.r, self.b, v, w)
 
     def torques(self, t, state):
         return self._pi(t, self._setpoints, state)
@@ -89,28 +100,70 @@ class WheelSpeedPI(RobotLoop):
 
     def internals(self):
         return {'omega_set_right': self._setpoints[0], 'omega_set_left': self._setpoints[1],
-                'integral_right': self._integral[0], 'integral_left': self._integral[1]}
+                'integral_right': self._state[6], 'integral_left': self._state[7]}
 
     def _pi(self, t, setpoints, state):
-        if self._last is not None:
-            t_last, errors, integrating = self._last
-            h = t - t_last
-            for n in (0, 1):
-                if integrating[n] and h > 0.0:
-                    self._integral[n] = _clip(self._integral[n] + self._ki * errors[n] * h,
-                                              self._limit)
-        errors = (setpoints[0] - state.omega_right, setpoints[1] - state.omega_left)
-        out = []
-        integrating = []
-        for e, integral in zip(errors, self._integral):
-            raw = self._kp * e + integral
-            tau = _clip(raw, self._limit)
-            # Saturated with an error that pushes further: integrating would wind up.
-            integrating.append(tau == raw or (raw > 0.0) != (e > 0.0))
-            out.append(tau)
-        self._last = (t, errors, integrating)
-        return out[0], out[1]
+        tau_right, tau_left, self._state = pi_step(
+            self._kp, self._ki, self._limit, setpoints, t, state.omega_right,
+            state.omega_left, self._state)
+        return tau_right, tau_left
 
 
+@kernel
+def set_point_status(v, w, max_v, max_w):
+    """Kernel: 0 if the set point ``(v, w)`` is taken, :data:`SET_POINT_NOT_FINITE`
+    or :data:`SET_POINT_BEYOND` (``|v| > max_v`` or ``|w| > max_w``) if refused."""
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return SET_POINT_NOT_FINITE
+    if abs(v) > max_v or abs(w) > max_w:
+        return SET_POINT_BEYOND
+    return 0
+
+
+@kernel
+def wheel_speed_set_points(r, b, v, w):
+    """Kernel: the wheel speed set points ``((v + b w) / r, (v - b w) / r)`` [rad/s]
+    (right, left) of the body velocity ``(v, w)``, with wheel radius ``r`` and half
+    axle ``b`` [m]."""
+    return (v + b * w) / r, (v - b * w) / r
+
+
+@kernel
+def pi_step(kp, ki, limit, setpoints, t, omega_right, omega_left, state):
+    """Kernel: one call of the loop at ``t`` [s], ``(tau_right, tau_left, state)``.
+
+    ``setpoints`` are the wheel speed set points (right, left) [rad/s],
+    ``omega_right, omega_left`` the measured wheel speeds, ``kp, ki, limit`` the
+    gains and ``torque_limit_nm``; ``state`` is the previous call's (:data:`PI_REST`
+    before the first), and the state returned is this call's.
+    """
+    integral_right, integral_left = state[6], state[7]
+    if state[0] != 0.0:
+        h = t - state[1]
+        if state[4] != 0.0 and h > 0.0:
+            integral_right = _clip(integral_right + ki * state[2] * h, limit)
+        if state[5] != 0.0 and h > 0.0:
+            integral_left = _clip(integral_left + ki * state[3] * h, limit)
+    error_right = setpoints[0] - omega_right
+    error_left = setpoints[1] - omega_left
+    tau_right, integrating_right = _pi_wheel(kp, limit, error_right, integral_right)
+    tau_left, integrating_left = _pi_wheel(kp, limit, error_left, integral_left)
+    return tau_right, tau_left, (1.0, t, error_right, error_left, integrating_right,
+                                 integrating_left, integral_right, integral_left)
+
+
+@kernel
+def _pi_wheel(kp, limit, error, integral):
+    """Kernel: one wheel's torque and whether its integral may integrate (1.0 / 0.0)."""
+    raw = kp * error + integral
+    tau = _clip(raw, limit)
+    # Saturated with an error that pushes further: integrating would wind up.
+    if tau == raw or (raw > 0.0) != (error > 0.0):
+        return tau, 1.0
+    return tau, 0.0
+
+
+@kernel
 def _clip(value, limit):
+    """Kernel: ``value`` within ``+-limit``."""
     return max(-limit, min(limit, value))

@@ -19,6 +19,7 @@ import sys
 
 from formation_studies.draws import DrawError
 from formation_studies.report import write_outputs
+from formation_lab.fast_engine import ENGINES
 from formation_studies.runner import JOURNAL, read_journal, run_tasks
 from formation_studies.study_dir import StudyDirError, prepare_study_dir
 from formation_studies.study_spec import StudyError, load_study
@@ -51,6 +52,10 @@ def main(argv=None):
     parser.add_argument('--backend', default='loky',
                         help='joblib backend: loky (default), multiprocessing, threading, '
                              'dask, ray')
+    parser.add_argument('--engine', choices=ENGINES, default='fast',
+                        help='fast (default): the compiled centralized simulation; reference: '
+                             'the one that drives the per-robot runtimes (same results, '
+                             'about 10x slower)')
     parser.add_argument('--resume', action='store_true',
                         help='go on with the study in --out (same study file and scenario)')
     parser.add_argument('--distributed', type=_count, default=0, metavar='K',
@@ -62,7 +67,7 @@ def main(argv=None):
 
     try:
         study = load_study(args.spec)
-        tasks = build_tasks(study)
+        tasks = build_tasks(study, args.engine)
         out = prepare_study_dir(args.out, study, args.resume)
     except (StudyError, StudyDirError, DrawError) as err:
         print(f'study: {err}', file=sys.stderr)
