@@ -100,10 +100,11 @@ def test_baseline_controller_refuses_the_torque_loop():
         ctrl.kinematic(None, [])
 
 
-def test_the_controller_node_imports_no_qp_solver_until_a_barrier_qp_runs():
-    """quadprog is a pip-only wheel: a robot of the paper's law does not need it."""
+def test_the_controller_node_imports_neither_a_qp_solver_nor_a_compiler():
+    """quadprog and numba are pip-only wheels: no robot needs them (the baseline's QP is
+    formation_controller.qp2; only the fast study engine compiles)."""
     code = ('import sys, formation_controller.node; '
-            'print("quadprog" in sys.modules)')
+            'print("quadprog" in sys.modules or "numba" in sys.modules)')
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=True)
     assert done.stdout.strip() == 'False'

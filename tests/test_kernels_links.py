@@ -11,7 +11,7 @@ from formation_controller.law import RobotState
 from formation_controller.neighbours import (
     RECALL_AT_REST, RECALL_BROADCAST, RECALL_BROADCAST_RELAYED, RECALL_NONE, ahead_s,
     beyond_b, range_kept, recall_rule)
-from formation_loops.kernel import hypot
+from formation_loops.kernel import cpython_hypot as hypot
 from formation_controller.prediction import HORIZON_S, advanced_state, advanced_terms
 from formation_lab.jit import compiled
 from formation_network.radio import RadioLinks, hears_xy, link_lost, loss_uniform

@@ -135,12 +135,18 @@ def beta_terms(x, a, b, p, q, k):
     t = 1.0 - s
     qt = bump_poly(q, t)
     ts = t - s
-    tp = ipow(t, p)
+    # The powers of t and s, each from the one below it.
+    tp2 = ipow(t, p - 2)
+    tp1 = tp2 * t
+    tp = tp1 * t
+    sp1 = ipow(s, p + 1)
+    sp2 = sp1 * s
+    sp3 = sp2 * s
     qt2 = qt * qt
-    value = ipow(t, p + 1) * bump_poly(q, s) / (ipow(s, p + 1) * qt)
-    d1 = -k * tp / (ipow(s, p + 2) * qt2)
-    d2 = -(k * p * ipow(t, p - 1) * ts * qt - 2.0 * k * k * tp * tp) / (ipow(s, p + 3) * qt2 * qt)
-    d3 = -(k * p * ipow(t, p - 2) * ((p - 1) * ts * ts - 2.0 * s * t) * qt2
-           - 6.0 * k * k * p * ipow(t, 2 * p - 1) * ts * qt
-           + 6.0 * k * k * k * tp * tp * tp) / (ipow(s, p + 4) * qt2 * qt2)
+    value = tp * t * bump_poly(q, s) / (sp1 * qt)
+    d1 = -k * tp / (sp2 * qt2)
+    d2 = -(k * p * tp1 * ts * qt - 2.0 * k * k * tp * tp) / (sp3 * qt2 * qt)
+    d3 = -(k * p * tp2 * ((p - 1) * ts * ts - 2.0 * s * t) * qt2
+           - 6.0 * k * k * p * (tp * tp1) * ts * qt
+           + 6.0 * k * k * k * tp * tp * tp) / (sp3 * s * qt2 * qt2)
     return False, value, d1 * lam, d2 * lam * lam, d3 * lam * lam * lam

@@ -6,7 +6,9 @@ kernels: every kernel defined so far is registered with numba first
 kernels it calls, while Python callers keep calling the plain functions.
 """
 
-from formation_loops.kernel import KERNELS
+import inspect
+
+from formation_loops.kernel import COMPILED_AS, KERNELS
 
 _registered = set()
 _math_installed = []
@@ -45,13 +47,26 @@ def _install_math():
 
 def register_kernels():
     """Register with numba every kernel not registered yet."""
-    from numba.extending import register_jitable
+    from numba.extending import overload, register_jitable
     if not _math_installed:
         _install_math()
     for fn in KERNELS:
         if id(fn) not in _registered:
             register_jitable(fn)
             _registered.add(id(fn))
+    for fn, impl in COMPILED_AS.items():
+        if id(fn) not in _registered:
+            overload(fn)(_returning(impl))
+            _registered.add(id(fn))
+
+
+def _returning(impl):
+    """An overload's typing function that always gives ``impl`` (numba asks the two to
+    have the same parameters)."""
+    def typer(*args):
+        return impl
+    typer.__signature__ = inspect.signature(impl)
+    return typer
 
 
 def compiled(fn, **options):

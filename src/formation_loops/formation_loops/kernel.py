@@ -51,15 +51,26 @@ def ipow(x, n):
 _SPLIT = 134217729.0
 
 
-@kernel
 def hypot(x, y):
+    """``math.hypot(x, y)``: in Python ``math.hypot`` itself; compiled,
+    :func:`cpython_hypot` (numba's own ``math.hypot``, the C library's, differs in the
+    last bit for about 0.2 % of pairs). Kernels measure distances with it."""
+    return math.hypot(x, y)
+
+
+#: Functions that are plain Python where Python calls them and another kernel where
+#: compiled code does (:mod:`formation_lab.jit` registers the pairs), the two equal
+#: bit for bit (tested): ``{function: its compiled form}``.
+COMPILED_AS = {}
+
+
+@kernel
+def cpython_hypot(x, y):
     """``math.hypot(x, y)``, bit for bit: the algorithm of the project's CPython 3.11
     (``vector_norm`` in ``Modules/mathmodule.c``; tests/test_kernels_links.py checks
-    the equality) in float operations that numba compiles to the same bits, where
-    numba's own ``math.hypot``, the C library's, differs in the last bit for about
-    0.2 % of pairs. The squares are summed exactly in pieces (Veltkamp's split) with
-    their rounding errors compensated, then the square root gets one correction
-    step."""
+    the equality) in float operations that numba compiles to the same bits. The
+    squares are summed exactly in pieces (Veltkamp's split) with their rounding errors
+    compensated, then the square root gets one correction step."""
     ax = abs(x)
     ay = abs(y)
     big = 0.0
@@ -120,3 +131,6 @@ def hypot(x, y):
     frac3 += (old - csum) + sq
     sq = csum - 1.0 + (frac1 + frac2 + frac3)
     return (h + sq / (2.0 * h)) / scale
+
+
+COMPILED_AS[hypot] = cpython_hypot
