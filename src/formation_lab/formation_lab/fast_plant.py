@@ -161,10 +161,11 @@ def step_loop(setup, work, rec, i, k, t, braking):
     h = setup.h
     state = row5(work.plant_state[i])
     loop = loop_of(setup, work, i)
+    gains = loop_gains(setup)
     hits = 0
     first = (0.0, 0.0)
     for n in range(setup.substeps):
-        tau_right, tau_left, loop = loop_torques(setup, loop, t + n * h, constants, state,
+        tau_right, tau_left, loop = loop_torques(gains, loop, t + n * h, constants, state,
                                                  braking)
         status, after, clipped = loop_substep(constants, limit, state, tau_right, tau_left, h)
         if n == 0:
@@ -230,25 +231,36 @@ def row6(a):
 
 
 @kernel
-def loop_torques(setup, loop, t, constants, state, braking):
+def loop_gains(setup):
+    """What every robot's loop knows of the scenario: ``(wheel-speed loop's kp, ki,
+    torque limit), L diagonal, Gamma diagonal, hold [s], substep [s]``. A tuple: passed
+    to a call every substep, the scenario's arrays would be reference-counted each
+    time."""
+    pi, l_diag, gamma = setup.pi, setup.l_diag, setup.gamma
+    return ((pi[0], pi[1], pi[2]), (l_diag[0], l_diag[1]),
+            (gamma[0], gamma[1], gamma[2], gamma[3], gamma[4], gamma[5]), setup.loop_hold,
+            setup.h)
+
+
+@kernel
+def loop_torques(gains, loop, t, constants, state, braking):
     """The torques a robot side gives at ``t`` on the plant ``state`` (x, y, phi,
     omega_right, omega_left) from its ``loop`` (:func:`loop_of`): the loop's, or with
     ``braking`` the loop's brake held to the sanity bound; torques beyond the bound
     make the robot brake for good (:class:`formation_robot.robot_side.RobotSide`).
     Returns ``(tau_right, tau_left, loop)``."""
     command, t_k, theta, theta0, set_points, pi_state, for_good, r, b, bound, velocity = loop
+    pi, l_diag, gamma, hold, h = gains
     v, w = body_speeds(constants, state[3], state[4])
-    pi = setup.pi
     if velocity:
         tau_right, tau_left, pi_state = pi_step(pi[0], pi[1], pi[2],
                                                 (0.0, 0.0) if braking else set_points, t,
                                                 state[3], state[4], pi_state)
     elif braking:
-        tau_right, tau_left = stopping_torques(v, w, setup.l_diag, r, b)
+        tau_right, tau_left = stopping_torques(v, w, l_diag, r, b)
     else:
         _, tau_right, tau_left, theta = torque_loop_step(
-            command, t_k, setup.loop_hold, t, v, w, state[2], setup.l_diag, setup.gamma, r, b,
-            theta, setup.h, theta0)
+            command, t_k, hold, t, v, w, state[2], l_diag, gamma, r, b, theta, h, theta0)
     if not braking and not torques_sane(bound, tau_right, tau_left):
         for_good = True
         braking = True
@@ -256,7 +268,7 @@ def loop_torques(setup, loop, t, constants, state, braking):
             tau_right, tau_left, pi_state = pi_step(pi[0], pi[1], pi[2], (0.0, 0.0), t,
                                                     state[3], state[4], pi_state)
         else:
-            tau_right, tau_left = stopping_torques(v, w, setup.l_diag, r, b)
+            tau_right, tau_left = stopping_torques(v, w, l_diag, r, b)
     if braking:
         tau_right, tau_left = bounded_brake(bound, tau_right, tau_left)
     return tau_right, tau_left, (command, t_k, theta, theta0, set_points, pi_state, for_good,
@@ -270,7 +282,7 @@ def last_loop_torques(setup, work, rec, k, t):
     for i in range(len(setup.ids)):
         fresh = command_fresh(work.has_held[i], work.held_k[i], k, setup.timeout)
         loop = loop_of(setup, work, i)
-        tau_right, tau_left, loop = loop_torques(setup, loop, t, row7(setup.plant[i]),
+        tau_right, tau_left, loop = loop_torques(loop_gains(setup), loop, t, row7(setup.plant[i]),
                                                  row5(work.plant_state[i]),
                                                  work.braking[i] or not fresh)
         rec.torque[k, i, 0] = tau_right
