@@ -12,6 +12,7 @@ from formation_lab.metrics import compute_metrics
 from formation_trials.params import write_params_file
 from formation_trials.processes import trial_nodes
 from formation_lab.scenario import load_scenario
+from formation_lab.fast_engine import simulate_fast
 from formation_lab.simulation import simulate
 from trial_checks import ROOT, largest_difference, scenario_file
 
@@ -94,7 +95,8 @@ def test_robots_started_elsewhere_join_the_trial(ros_processes, tmp_path):
 def test_grid32_centralized_run_has_no_collision():
     """The shipped 32-robot scenario over its 60 s: no collision, no divergence, and
     the formation much closer to its slots at the end than at the start."""
-    trace = simulate(load_scenario(ROOT / 'scenarios' / 'grid32_circle.yaml'))
+    # On the fast engine: the reference engine's trace bit for bit, in a tenth of the time.
+    trace = simulate_fast(load_scenario(ROOT / 'scenarios' / 'grid32_circle.yaml'))
     metrics = compute_metrics(trace)
     start = np.max(np.hypot(trace.x[0] - trace.x_ref[0], trace.y[0] - trace.y_ref[0]))
     print(f'\ngrid32: min clearance {metrics["min_clearance_m"]:.3f} m, largest tracking error '

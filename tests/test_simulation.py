@@ -10,6 +10,7 @@ import pytest
 from formation_lab.metrics import compute_metrics
 from formation_loops.torque_loop import SET_POINT_BOUNDS
 from formation_lab.scenario import load_scenario, parse_scenario
+from formation_lab.fast_engine import simulate_fast
 from formation_lab.simulation import make_radio, simulate
 from robot_sim_node.physics import RobotPhysics
 from trial_checks import ROOT, scenario_data
@@ -21,12 +22,18 @@ def run(data):
     return simulate(parse_scenario(data))
 
 
+def run_long(data, delay_s=0.0, loss=0.0, seed=0):
+    """A long run, on the fast engine: the reference engine's trace bit for bit
+    (tests/test_fast_engine.py), in a tenth of the time."""
+    return simulate_fast(parse_scenario(data), delay_s, loss, seed)
+
+
 @pytest.mark.slow
 def test_swap4_lyapunov_never_rises_at_1ms():
     """phi_II of (37) with the true Theta, over the close interaction and the dwell."""
     data = scenario_data('swap4')
     data.update(control_period_s=0.001, duration_s=30.0)
-    trace = run(data)
+    trace = run_long(data)
     assert trace.diverged is None and trace.lyapunov_applies
     rises = np.diff(trace.lyapunov)
     print(f'\n1 ms: phi_II(0) = {trace.lyapunov[0]:.6g}, largest rise {rises.max():.3g} '
@@ -39,7 +46,7 @@ def test_swap4_lyapunov_never_rises_at_1ms():
 
 @pytest.mark.slow
 def test_swap4_swaps_without_collision_and_converges():
-    trace = run(scenario_data('swap4'))
+    trace = run_long(scenario_data('swap4'))
     metrics = compute_metrics(trace)
     print(f'\n10 ms: largest rise of phi_II {metrics["lyapunov_max_increase"]:.4g} '
           f'({metrics["lyapunov_max_increase_relative"]:.3g} of phi_II(0)); '
@@ -63,7 +70,7 @@ def test_swap4_swaps_without_collision_and_converges():
 @pytest.mark.slow
 @pytest.mark.parametrize('name', ['line6_sine', 'wedge8_figure_eight'])
 def test_shipped_scenarios_converge_without_collision(name):
-    trace = run(scenario_data(name))
+    trace = run_long(scenario_data(name))
     metrics = compute_metrics(trace)
     print(f'\n{name}: min clearance {metrics["min_clearance_m"]:.3f} m, final error '
           f'{metrics["final_position_error_m"]:.3g} m, convergence {metrics["convergence_time_s"]} s')
@@ -76,9 +83,7 @@ def test_shipped_scenarios_converge_without_collision(name):
 def test_swap4_with_lossy_delayed_radio_never_collides_and_converges():
     """10 % loss per link and period, 5 periods (50 ms) of delay, seeded: the issue's
     case, deterministic, thanks to the neighbour memory."""
-    scenario = parse_scenario(scenario_data('swap4'))
-    trace = simulate(scenario, radio=make_radio(scenario, delay_s=0.05, loss_probability=0.1,
-                                                seed=1))
+    trace = run_long(scenario_data('swap4'), 0.05, 0.1, 1)
     metrics = compute_metrics(trace)
     print(f"\nlossy swap4: min clearance {metrics['min_clearance_m']:.3f} m, "
           f"converged at {metrics['convergence_time_s']} s")
@@ -220,12 +225,11 @@ def test_sparse5_80ms_old_neighbours_diverge_single_rate_and_converge_with_the_r
     neighbours 80 ms old. The single-rate law diverges; the torque loop beside the
     robot with prediction converges, with the figures of fresh information."""
     scenario = load_scenario(SCENARIOS / 'sparse5_circle.yaml')
-    fresh = compute_metrics(simulate(scenario))
-    single = simulate(scenario, radio=make_radio(scenario, delay_s=0.08))
+    fresh = compute_metrics(simulate_fast(scenario))
+    single = simulate_fast(scenario, delay_s=0.08)
     assert single.diverged is not None and single.diverged['t_s'] < 10.0
-    fixed_scenario = at_robot(scenario_data('sparse5_circle'), prediction=True)
-    fixed = compute_metrics(simulate(fixed_scenario, radio=make_radio(fixed_scenario,
-                                                                      delay_s=0.08)))
+    fixed = compute_metrics(simulate_fast(at_robot(scenario_data('sparse5_circle'),
+                                                   prediction=True), delay_s=0.08))
     print(f"\nsparse5, 80 ms: single-rate diverged at {single.diverged['t_s']} s "
           f"(robot {single.diverged['robot']}); at robot + prediction min clearance "
           f"{fixed['min_clearance_m']:.3f} m (fresh, single-rate {fresh['min_clearance_m']:.3f}), "
@@ -238,7 +242,7 @@ def test_sparse5_80ms_old_neighbours_diverge_single_rate_and_converge_with_the_r
 @pytest.mark.slow
 def test_swap4_at_20ms_with_80ms_old_neighbours_converges_with_the_robot_loop():
     scenario = at_robot(scenario_data('swap4'), prediction=True, control_period_s=0.02)
-    metrics = compute_metrics(simulate(scenario, radio=make_radio(scenario, delay_s=0.08)))
+    metrics = compute_metrics(simulate_fast(scenario, delay_s=0.08))
     print(f"\nswap4, 20 ms, 80 ms-old neighbours, at robot + prediction: min clearance "
           f"{metrics['min_clearance_m']:.3f} m, final error "
           f"{metrics['final_position_error_m']:.3f} m")
