@@ -152,3 +152,41 @@ def test_a_topic_of_unknown_source_expects_one_publisher_of_any_name():
     found = watch.judge('/robot_1/camera', [ROBOT_SIM, STRANGER])
     assert found.strangers == ('/robot_2/robot_sim', '/stranger')
     assert 'expected one publisher' in found.text() and not found.source.motor
+
+
+class _Graph:
+    """What a SourceGuard asks of its node: the publishers of each topic."""
+
+    def __init__(self):
+        self.publishers = {}
+
+    def resolve_topic_name(self, topic):
+        return topic
+
+    def create_timer(self, *args, **kwargs):
+        return None
+
+    def count_publishers(self, topic):
+        return len(self.publishers.get(topic, ()))
+
+    def get_publishers_info_by_topic(self, topic):
+        return self.publishers.get(topic, [])
+
+
+def test_a_message_of_a_publisher_still_alone_makes_it_the_trusted_one():
+    """A stranger that comes before the guard's first look on its timer leaves only it
+    suspect when a message of the driver, alone then, came first."""
+    from types import SimpleNamespace
+
+    from formation_common.source_guard import SourceGuard
+    graph, found = _Graph(), []
+    guard = SourceGuard(graph, found.append)
+    guard.add('/robot_2/odom')
+    driver = SimpleNamespace(node_name='diff_drive_controller', node_namespace='/robot_2',
+                             endpoint_gid=[13])
+    graph.publishers['/robot_2/odom'] = [driver]
+    guard.arrived('/robot_2/odom')
+    graph.publishers['/robot_2/odom'] = [driver, SimpleNamespace(
+        node_name='stranger', node_namespace='/', endpoint_gid=[12])]
+    guard.check()
+    assert [report.strangers for report in found] == [('/stranger',)]
