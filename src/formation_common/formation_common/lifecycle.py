@@ -38,8 +38,8 @@ def quiet_subscription(node, msg_type, topic, callback, qos, raw=False, **kwargs
     Those handlers are waitables that the executor walks on every wake-up; on the
     project's fixed, matching QoS they never fire, and leaving them out makes each
     wake-up cheaper (a project node looks for incompatible publishers itself,
-    :meth:`ProjectNode.subscribe`). ``raw``: the callback gets the serialized message;
-    ``kwargs`` go to ``create_subscription`` (``qos_overriding_options``).
+    :meth:`ProjectNode.subscribe`). ``raw``: the callback gets the serialized message
+    (bytes). ``kwargs`` go to ``create_subscription`` (``qos_overriding_options``).
     """
     return node.create_subscription(
         msg_type, topic, callback, qos, raw=raw,
@@ -147,10 +147,11 @@ class ProjectNode(LifecycleNode):
         """Start the node's work (default: nothing beyond the lifecycle publishers)."""
 
     def deactivate(self):
-        """Stop it (default: nothing beyond the lifecycle publishers)."""
+        """Stop the node's work (default: nothing beyond the lifecycle publishers)."""
 
     def cleanup(self):
-        """Let go of what is not a ROS entity (files) before configure's go (default: nothing)."""
+        """Let go of what is not a ROS entity (files, ...) before the entities that
+        configure created are destroyed (default: nothing)."""
 
     def status_values(self):
         """``[(key, value), ...]`` the node adds to its status (default: none)."""
@@ -160,24 +161,23 @@ class ProjectNode(LifecycleNode):
         """Apply ``{name: value}`` of tunable parameters just set (default: nothing)."""
 
     def before_stop(self, executor):
-        """Told to stop, before the node is destroyed (:func:`formation_common.executor.
-        run_node`; default: nothing); ``executor`` still spins the node."""
+        """Called by :func:`formation_common.executor.run_node` when told to stop, before the node is destroyed
+        (default: nothing); ``executor`` still spins the node."""
 
     # Interfaces.
 
     def subscribe(self, msg_type, topic, callback, qos, raw=False, sole=False, inactive=False):
-        """:func:`quiet_subscription`, QoS overridable by parameters, messages counted for
-        the status. ``sole``: ``topic`` must have one publisher, the one
-        :func:`formation_common.sources.expected_publisher` names (each message tells the
-        guard). ``inactive``: ``callback`` gets messages while inactive too."""
+        """:func:`quiet_subscription` on this node, QoS overridable by parameters;
+        its messages are counted for the status. ``sole``: ``topic`` must have one
+        publisher, the one :func:`formation_common.sources.expected_publisher` names.
+        ``inactive``: messages reach ``callback`` in the inactive state too (else
+        they are ignored until the node is active)."""
         name = self.resolve_topic_name(topic)
         health = self._health
         health.expect(name)
 
         def take(msg):
             health.heard(name, time.monotonic())
-            if sole:
-                self.sources.arrived(name)
             if inactive or self.active:
                 callback(msg)
         subscription = quiet_subscription(

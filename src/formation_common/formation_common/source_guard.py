@@ -48,14 +48,6 @@ class SourceGuard:
         for topic in list(self.state.sources):
             self._look(topic, final)
 
-    def arrived(self, topic):
-        """A message came on the watched absolute ``topic``. On a topic of a publisher of
-        any name with none trusted yet, look now: the one that sent it may be alone on
-        it for now, and a second publisher that came before the next look on the timer
-        would leave the two alike suspect (it did, under load, in the suite)."""
-        if self.state.needs_incumbent(topic):
-            self._look(topic)
-
     def look(self, topic):
         """Look at the watched ``topic`` now; whether it has more than one publisher
         (it then stays in ``state.crowded``)."""
