@@ -139,3 +139,17 @@ def simulated_bag(tmp_path_factory):
     scenario_path = short_scenario(tmp)
     trace = write_bag_of_simulation(tmp / 'bag', scenario_path)
     return tmp / 'bag', scenario_path, trace
+
+
+@pytest.fixture(scope='session')
+def jit():
+    """``jit(kernel)``: the kernel compiled by numba (formation_lab.jit.compiled), once
+    per session."""
+    from formation_lab.jit import compiled
+    done = {}
+
+    def get(fn):
+        if fn not in done:
+            done[fn] = compiled(fn)
+        return done[fn]
+    return get

@@ -16,7 +16,6 @@ from formation_controller.baselines import (
     gains_tuple)
 from formation_controller.law import NeighbourState, RobotState
 from formation_controller.qp2 import QP_INFEASIBLE, QP_SOLVED, solve_qp2
-from formation_lab.jit import compiled
 
 REACH = 2.0 + 0.2 + 2.0 * 0.3   # D_ij of the default barrier_qp gains, a_ij = 2 m
 
@@ -193,18 +192,6 @@ def test_the_kernels_tuples_follow_their_field_orders():
 
 
 # -- compiled == Python, bit for bit ----------------------------------------------
-
-@pytest.fixture(scope='module')
-def jit():
-    """``jit(kernel)``: the kernel compiled, once."""
-    done = {}
-
-    def get(fn):
-        if fn not in done:
-            done[fn] = compiled(fn)
-        return done[fn]
-    return get
-
 
 def same(a, b):
     """Equality of nested tuples of numbers, ``==`` on every one."""

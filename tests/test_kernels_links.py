@@ -13,22 +13,9 @@ from formation_controller.neighbours import (
     beyond_b, range_kept, recall_rule)
 from formation_loops.kernel import cpython_hypot as hypot
 from formation_controller.prediction import HORIZON_S, advanced_state, advanced_terms
-from formation_lab.jit import compiled
 from formation_network.radio import RadioLinks, hears_xy, link_lost, loss_uniform
 
 TWO64 = 1 << 64
-
-
-@pytest.fixture(scope='module')
-def jit():
-    """``compiled(kernel)``, once per kernel."""
-    cache = {}
-
-    def get(fn):
-        if fn not in cache:
-            cache[fn] = compiled(fn)
-        return cache[fn]
-    return get
 
 
 def same(a, b):
