@@ -43,7 +43,7 @@ from formation_network.radio import hears_xy, link_lost
 from robot_sim_node.physics import body_speeds
 from formation_lab.fast_plant import (
     DRIVE_TORQUE_LOOP, END_NOT_FINITE, END_VIOLATION, accept, advance_all, last_loop_torques,
-    row5, row9)
+    row5, row6, row9)
 from formation_lab.simulation import robot_lyapunov
 
 #: Law kinds (``Setup.law_kind``): the paper's law, or a baseline
@@ -330,12 +330,6 @@ def law_phase2(setup, work, rec, i, k, t, terms, result):
         rec.theta_hat[k, i, c] = used[c]
     return 0, robot_lyapunov(lyapunov_share(goal, beta_sum, phi_e), varpi, used,
                              setup.mbar[i], setup.theta_true[i], setup.inv_gamma)
-
-
-@kernel
-def row6(a):
-    """A 6-row as a tuple."""
-    return a[0], a[1], a[2], a[3], a[4], a[5]
 
 
 @kernel
