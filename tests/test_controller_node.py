@@ -10,6 +10,7 @@ import pytest
 
 from formation_common import codecs
 from formation_controller.node import FormationControllerNode
+from formation_controller.law import SharedTerms
 from formation_controller.runtime import Broadcast, Internals, WheelCommand
 from formation_lab.scenario import load_scenario
 from trial_checks import ROOT, harnessed_node, runtimes, start_state, state_after_configure
@@ -88,3 +89,31 @@ def test_with_an_external_plant_it_reads_its_robot_sides_odometry():
 @pytest.mark.parametrize('topic', ['/robot_1/odom', '~/odom', 'odom/', ''])
 def test_an_odometry_topic_not_relative_to_the_robot_is_refused(topic):
     assert state_after_configure(FormationControllerNode, odometry_topic=topic) == 'unconfigured'
+
+
+def test_after_a_pause_the_neighbours_broadcasts_on_the_new_time_are_taken():
+    """Realtime: a pause moves the trial's start 2 s later (``/trial/start_time``). A
+    neighbour's broadcasts on the new time replace the one from before the pause
+    (which, held at its old stamp, would be used for as long as the pause lasted),
+    and one still stamped on the old time is refused."""
+    scenario = load_scenario(ROOT / 'scenarios' / 'swap4_realtime.yaml')
+    own = start_state(scenario.robots[0])
+    pair = scenario.pair(1, 2)
+    near = dataclasses.replace(own, x=own.x + 0.5 * (pair.a + pair.b))
+    terms = SharedTerms(2, (1.0, 2.0), (0.1, 0.2), 0.3, 0.4, 0.05, (0.01, 0.02))
+
+    def broadcast(t):
+        return codecs.neighbour_broadcasts_msg(
+            [codecs.broadcast_msg(t, near, (0.0, 0.0), terms)])
+    with harnessed_node(FormationControllerNode, scenario, CONTROLLER,
+                        mode='realtime') as controller:
+        now = controller.get_clock().now().nanoseconds
+        controller._on_trial_start(codecs.time_of_ns(now - 4 * 10**9))
+        controller._on_broadcasts(broadcast(3.99))
+        controller._on_trial_start(codecs.time_of_ns(now - 2 * 10**9))
+        controller._on_broadcasts(broadcast(2.0))
+        assert not controller.rejected
+        controller._on_broadcasts(broadcast(4.01))
+        assert list(controller.rejected.values()) == [1]
+        known, _ = controller.runtime.memory.select(2.02, own)
+        assert [round(kn.age, 9) for kn in known] == [0.02]

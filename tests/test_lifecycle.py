@@ -34,7 +34,7 @@ from formation_trials.trial_plan import MatchingReports, wait_for_matching
 from test_distributed import start_robot_1
 from test_lifecycle_manager import TrialWatch, lockstep_trial, start_container
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, SUITE_RATE_BOUND, largest_difference,
-                          latest_status, scenario_file, short_scenario, spin_until,
+                          latest_status, refusals, scenario_file, short_scenario, spin_until,
                           wait_for_subscribers)
 
 T = Transition
@@ -323,7 +323,9 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     """Realtime trial; the reference generator is deactivated for 2 s: the reference's
     time goes on from where it paused, the controllers brake meanwhile and none refuses
     a reference; after it, the neighbours' states (on the trial's time, whose start
-    moved by the pause) are as fresh as before."""
+    moved by the pause) are as fresh as before, none is one from before the pause
+    (which, on the new time, would be stamped after the instant it is used at), and
+    the loops beside the motors take their set points on the new time."""
     node, executor = ros_node
     path = scenario_file(tmp_path, 'swap4_realtime', duration_s=8.0)
     out = tmp_path / 'trial'
@@ -346,7 +348,7 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     change_states(node, executor, generator, T.TRANSITION_ACTIVATE)
     assert spin_until(executor, lambda: runner.poll() is not None, 120.0)
     after = [rec['neighbour_age_s'] for rec in internals[before:] if rec['neighbours_heard']]
-    assert len(after) > 50 and max(after) < 0.5, max(after)
+    assert len(after) > 50 and max(after) < 0.5 and min(after) > -0.1, (min(after), max(after))
     assert len(references) > paused + 50
     steps = [b - a for a, b in zip(references, references[1:])]
     worst = steps.index(max(steps))
@@ -356,6 +358,11 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     for rid in ROBOTS:
         status = latest_status(arrays, names.robot_node(rid, names.CONTROLLER_NODE))
         assert not [kv for kv in status.values if kv.key == 'rejected /reference'], rid
+        # At most the set point or two a controller sent on the old time in the
+        # milliseconds before it heard the new start (ahead of the new time: refused).
+        refused = refusals(arrays, names.robot_node(rid, names.SIM_NODE))
+        assert set(refused) <= {'rejected robot_loop/command'}, (rid, refused)
+        assert sum(refused.values()) <= 2, (rid, refused)
 
 
 class _Probe(ProjectNode):

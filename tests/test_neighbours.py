@@ -257,3 +257,19 @@ def test_the_range_test_reads_speeds_and_the_newest_state():
 def test_bad_range_or_speed_bound_is_refused(radius, bound):
     with pytest.raises(LawError, match='must be finite and > 0'):
         NeighbourMemory(PAIRS, 1.0, 0.25, comm_radius=radius, speed_bound=bound)
+
+
+def test_after_a_pause_a_neighbour_is_taken_from_its_broadcasts_on_the_new_time():
+    """A pause moves the trial's start 2 s later. The broadcast of t = 4.0 on the old
+    time is one of t = 2.0 on the new: the next, of t = 2.02, replaces it (held at
+    4.0 it would be the newest for 2 s, and the neighbour used where it was before)."""
+    memory = NeighbourMemory(PAIRS, hold_s=1.0, silent_s=0.25, comm_radius=RC)
+    memory.hear_broadcast(4.0, state(3.0, 0.0), terms(2))
+    memory.hear_state(4.0, 2, state(3.0, 0.0))
+    memory.shift(2.0)
+    known, _ = memory.select(2.01, HOME)
+    assert [round(kn.age, 9) for kn in known] == [0.01]
+    memory.hear_broadcast(2.02, state(2.5, 0.0), terms(2))
+    memory.hear_state(2.02, 2, state(2.5, 0.0))
+    known, _ = memory.select(2.04, HOME)
+    assert [(kn.neighbour.x, round(kn.age, 9)) for kn in known] == [(2.5, 0.02)]

@@ -67,3 +67,14 @@ def test_strangers_stale_and_non_finite_states_are_not_taken():
 def test_settings_that_mean_nothing_are_refused(name):
     with pytest.raises(ValueError, match=f'proximity.{name}'):
         ProximitySettings(**{name: -1.0})
+
+
+def test_after_a_pause_the_neighbours_state_is_as_old_as_it_was_and_newer_ones_are_taken():
+    """A pause moves the trial's start 2 s later: a state heard at t = 4.0 on the old
+    time is one of t = 2.0 on the new one, replaced by the next, never forgotten early."""
+    s = stop()
+    s.hear(4.0, 2, 5.0, 0.0, 0.0)
+    s.shift(2.0)
+    s.hear(2.02, 2, 0.5, 0.0, 0.0)
+    engaged, line = s.check(2.04, 0.0, 0.0, 0.0)
+    assert engaged and 'robot 2' in line and 'its state 0.020 s old' in line

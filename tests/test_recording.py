@@ -214,8 +214,10 @@ def test_replay_publishes_the_bag_with_its_timing(recorded_trial, ros_node, ros_
     span = (recorded[-1] - recorded[0]) * 1e-9
     replayed = clocks[-1][0] - clocks[0][0]
     print(f'\nreplay at rate 2: recorded /clock span {span:.2f} s, replayed in {replayed:.2f} s')
-    # Paced, not flushed out at once: never faster than the recorded timing allows.
-    assert replayed >= 0.9 * span / 2
+    # Paced, not flushed out at once (that takes well under a second). Beside the
+    # suite's other worker the subscriber's first callbacks may run late: 0.82 of the
+    # span was seen once (when the replay's pacing still began before it opened the bag).
+    assert replayed >= 0.7 * span / 2
 
 
 def test_a_looping_replay_starts_the_bag_again_until_interrupted(recorded_trial, ros_node,

@@ -143,3 +143,16 @@ def test_realtime_order_and_freshness_with_one_line_each_way():
 def test_a_mode_it_does_not_know_is_refused():
     with pytest.raises(ValueError, match='mode'):
         RobotSide('sim', PERIOD, BOUND)
+
+
+def test_realtime_after_a_pause_the_commands_on_the_new_time_are_in_order():
+    """A pause moves the trial's start 2 s later: the last command, of t = 5.0 on the
+    old time, is one of t = 3.0 on the new; the next, of t = 3.02, is taken, and one
+    still stamped on the old time is refused (ahead)."""
+    side = RobotSide('realtime', PERIOD, BOUND, 10)
+    assert side.command(1.0, 5.0, (2.0, 2.0)) == (None, None)
+    side.trial_time_moved(2.0)
+    assert side.command(1.02, 3.02, (1.0, 1.0)) == (None, None)
+    assert side.drive(1.03) == (Drive(torques=(1.0, 1.0)), None)
+    refused, _ = side.command(1.04, 5.04, (9.0, 9.0))
+    assert 'after the last taken' in refused

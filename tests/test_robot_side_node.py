@@ -186,3 +186,18 @@ def test_its_own_proximity_stop_brakes_it_while_a_neighbour_is_too_close(node, s
     node._on_odom(odom(t=0.02, v=0.0, w=0.0))
     assert node.side.stopped_by == set()
     assert 'robot 2 at 2.050 m' in dict(node.status_values())['proximity stop']
+
+
+def test_after_a_pause_the_set_points_on_the_new_time_are_taken(node):
+    """A pause moves the trial's start 2 s later: set points on the new time are in
+    order with the last one from before it (held at its old stamp, they would be
+    refused for as long as the pause lasted, the loop braking), and one still stamped
+    on the old time is refused."""
+    now = node.get_clock().now().nanoseconds
+    node._on_trial_start(codecs.time_of_ns(now - 4 * 10**9))
+    send_set_point(node, t=3.99)
+    node._on_trial_start(codecs.time_of_ns(now - 2 * 10**9))
+    send_set_point(node, t=2.0)
+    assert not node.rejected
+    send_set_point(node, t=4.01)
+    assert node.rejected == {'robot_loop/command': 1}

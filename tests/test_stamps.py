@@ -40,3 +40,14 @@ def test_lockstep_relayed_records_may_be_old_but_not_stamped_after_the_period():
     assert relayed_refusal([0.2, 1.0, 1.004], 1.0, 0.01) is None
     assert 'a record stamped t = 1.020 s, after the period now (t = 1.000 s)' in \
         relayed_refusal([0.2, 1.02], 1.0, 0.01)
+
+
+def test_after_a_pause_the_next_stamps_on_the_new_time_are_in_order_and_old_ones_ahead():
+    """A pause moves the trial's start 2 s later: a source's last stamp, 4.0 s on the
+    old time, is 2.0 s on the new one."""
+    window = StampWindow()
+    assert window.admit({'robot 2': 4.0}, 100.0) is None
+    window.shift(2.0)
+    assert window.admit({'robot 2': 2.02}, 100.02) is None
+    # One still on the old time (a sender that has not heard the new start yet).
+    assert 'after the last taken' in window.admit({'robot 2': 4.04}, 100.04)

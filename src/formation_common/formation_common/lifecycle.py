@@ -33,14 +33,10 @@ STATUS_PERIOD_S = 1.0
 
 
 def quiet_subscription(node, msg_type, topic, callback, qos, raw=False, **kwargs):
-    """A subscription without rclpy's default QoS-event handlers.
-
-    Those handlers are waitables that the executor walks on every wake-up; on the
-    project's fixed, matching QoS they never fire, and leaving them out makes each
-    wake-up cheaper (a project node looks for incompatible publishers itself,
-    :meth:`ProjectNode.subscribe`). ``raw``: the callback gets the serialized message
-    (bytes). ``kwargs`` go to ``create_subscription`` (``qos_overriding_options``).
-    """
+    """A subscription without rclpy's default QoS-event handlers: waitables the
+    executor walks on every wake-up, which never fire on the project's matching QoS (a
+    project node looks for incompatible publishers itself, :meth:`ProjectNode.subscribe`).
+    ``raw``: the callback gets bytes; ``kwargs`` go to ``create_subscription``."""
     return node.create_subscription(
         msg_type, topic, callback, qos, raw=raw,
         event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False), **kwargs)
@@ -221,10 +217,17 @@ class ProjectNode(LifecycleNode):
         return codecs.time_of_ns(ros_ns)
 
     def _on_trial_start(self, msg):
+        before = self.trial_start.start_ns
         refused = self.trial_start.hear(nanoseconds(msg),
                                         self.get_clock().now().nanoseconds)
         if refused:
             self.reject(names.TRIAL_START.name, refused)
+        elif before is not None and self.trial_start.start_ns > before:
+            self.trial_time_moved((self.trial_start.start_ns - before) * 1e-9)
+
+    def trial_time_moved(self, shift_s):
+        """The trial's start moved ``shift_s`` [s] later (a pause): a node holding trial
+        times from before moves them that much earlier here (default: it holds none)."""
 
     def publisher(self, msg_type, topic, qos):
         """A lifecycle publisher without default QoS-event handlers (see
@@ -388,9 +391,8 @@ class ProjectNode(LifecycleNode):
         self._publish_diagnostics()
 
     def second_publisher(self, found):
-        """What the node does about the :class:`~formation_common.sources.
-        SecondPublisher` ``found``, said in the log line that reports it (default:
-        it filters by content, as every input is)."""
+        """What the node does about a second publisher ``found``, said in the log line
+        that reports it (default: it filters by content, as every input is)."""
         if self.mode == 'lockstep':
             return ('which message came from whom cannot be told: each period keeps the '
                     'first valid message, a later different one is refused and counted')
@@ -406,10 +408,8 @@ class ProjectNode(LifecycleNode):
         self._publish_diagnostics()
 
     def _look_for_incompatible_publishers(self):
-        """Say once per publisher when one of an input's publishers offers a QoS this
-        node's subscription cannot match: no message of it would ever arrive, and
-        rclpy's own warning is an event handler the project leaves out (it costs
-        every wake-up, and at shutdown handlers were seen to hang the process)."""
+        """Say once per publisher of an input whose QoS this node cannot match (rclpy's
+        warning is an event handler, left out: it costs every wake-up)."""
         for topic, subscription in self._inputs.items():
             # The endpoints' details only when the publishers have changed: a count is
             # a tenth of their cost (see SourceGuard), and most ticks see no change.

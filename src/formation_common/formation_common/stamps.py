@@ -63,6 +63,14 @@ class StampWindow:
             self._last[source] = (t, now_s)
         return None
 
+    def shift(self, shift_s):
+        """The trial's time went back by ``shift_s`` [s] (its start instant moved that
+        much later, a pause: :mod:`formation_common.trial_time`). Held stamps that are
+        trial times now stand ``shift_s`` earlier, so the sources' next stamps, on the
+        new time, are in order with them, and one still on the old time is ahead."""
+        self._last = {source: (t - shift_s, arrival)
+                      for source, (t, arrival) in self._last.items()}
+
 
 def period_refusal(t, k, period):
     """Lockstep: why a stamp ``t`` [s] is refused by a node whose current period is

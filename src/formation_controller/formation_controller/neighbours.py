@@ -235,6 +235,16 @@ class NeighbourMemory:
                                         or t >= self._state[robot_id][0]):
             self._state[robot_id] = (t, state)
 
+    def shift(self, shift_s):
+        """The trial's time went back by ``shift_s`` [s] (a pause moved its start,
+        :mod:`formation_common.trial_time`): every state held stands that much earlier
+        on it. Left as they were, they would be ahead of every broadcast on the new
+        time, which "newest only" would refuse for as long as the pause lasted, and
+        the law would use the neighbours where they were before it."""
+        self._broadcast = {j: (t - shift_s, state, terms)
+                           for j, (t, state, terms) in self._broadcast.items()}
+        self._state = {j: (t - shift_s, state) for j, (t, state) in self._state.items()}
+
     def select(self, t, own, heard_now=None):
         """The neighbours to use at time ``t``, by ascending id.
 

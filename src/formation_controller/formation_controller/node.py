@@ -226,7 +226,10 @@ class FormationControllerNode(ProjectNode):
         self.follow_trial_start()
         self._reference_clock = ClockOffset()
         self._own_clock = ClockOffset()
+        # The own odometry's (ROS time) and the reference's (its own time) last stamps,
+        # and the relayed records' (trial times, which a pause moves).
         self._stamps = StampWindow()
+        self._relayed_stamps = StampWindow()
         self._watchdog = None
         self._pub_broadcast = self.publisher(codecs.message_type(names.BROADCAST),
                                              names.BROADCAST.name, EXCHANGE_QOS)
@@ -332,11 +335,16 @@ class FormationControllerNode(ProjectNode):
             if not self._admitted(names.REFERENCE.name, ref.t):
                 return
             age = self.runtime.reference_age(time.monotonic())
+            before = self._start_ns()
             if age is not None and age > self.runtime.reference_timeout_s:
                 # The reference was stale (paused, or its generator restarted): the
                 # estimate of the start instant is learnt anew, the pause having shifted it.
                 self._reference_clock = ClockOffset()
             self._reference_clock.hear(self.get_clock().now().nanoseconds, ref.t)
+            if not self.trial_start.known and before is not None:
+                moved = self._start_ns() - before
+                if moved > 0:
+                    self.trial_time_moved(moved * 1e-9)
         self._feed('reference', (ref.t, ref))
 
     def _on_states(self, msg):
@@ -358,13 +366,17 @@ class FormationControllerNode(ProjectNode):
         # time (the relay reads each robot's stamps through where its clock stands, as
         # a broadcast's t is its sender's instant).
         if self.mode == 'realtime':
-            refused = self._stamps.admit({(topic, sender(rec)): rec[0] for rec in records},
-                                         self.get_clock().now().nanoseconds * 1e-9,
-                                         in_order=False)
+            refused = self._relayed_stamps.admit(
+                {(topic, sender(rec)): rec[0] for rec in records},
+                self.get_clock().now().nanoseconds * 1e-9, in_order=False)
             if refused:
                 self.reject(topic, refused)
                 return
         self._feed(what, records)
+
+    def trial_time_moved(self, shift_s):
+        self._relayed_stamps.shift(shift_s)
+        self.runtime.trial_time_moved(shift_s)
 
     def _admitted(self, topic, t):
         """Realtime: whether a stamp ``t`` of ``topic`` is in order and not ahead."""

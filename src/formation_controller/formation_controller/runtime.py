@@ -201,6 +201,15 @@ class ControllerRuntime:
             self._realtime(now, what, value)
         return self._out
 
+    def trial_time_moved(self, shift_s):
+        """Realtime: the trial's start moved ``shift_s`` [s] later (a pause). The
+        neighbours held, and the last set point sent to the loop at the robot (the
+        time a stand-still without a state is stamped with), stand that much earlier
+        on the trial's time; the reference's own time goes on from where it paused."""
+        self.memory.shift(shift_s)
+        if self.config.at_robot:
+            self._command_stamp -= shift_s
+
     def reference_age(self, now):
         """Realtime: how long [s] before ``now`` the last reference arrived (None before
         the first)."""

@@ -327,9 +327,17 @@ class RobotSideNode(ProjectNode):
             return
         if not self.side.braking:
             self.sources.look(self._command_topic)
-        refused, _ = self.side.command(self._now(), t, values)
+        # Realtime, the loop keeps the ROS clock's time, which a pause does not move
+        # back as it moves the trial's (lockstep: the two are one).
+        at = self.trial_start.ros_ns(t) * 1e-9 if self.mode == 'realtime' else None
+        refused, _ = self.side.command(self._now(), t, values, at)
         if refused:
             self.reject(self._command_topic, refused)
+
+    def trial_time_moved(self, shift_s):
+        self.side.trial_time_moved(shift_s)
+        if self._proximity is not None:
+            self._proximity.shift(shift_s)
 
     def _on_stop(self, topic, msg):
         said = self.side.stop(topic, msg.data)
@@ -360,15 +368,16 @@ class RobotSideNode(ProjectNode):
         if said is not None:
             self._say(*said)
         t = self.trial_start.trial_time(now_ns) if self.trial_start.known else 0.0
+        loop_t = now_ns * 1e-9 if self.mode == 'realtime' else t
         internals = self.side.loop.internals()
         state = self._state if self._predictor is None else self._predictor.at(
             now_ns * 1e-9, self._motor_period)
         try:
-            right, left = self._output.values(drive, t, state)
+            right, left = self._output.values(drive, loop_t, state)
         except RobotLoopError as err:
             self.get_logger().error(f'robot {self._id}: the loop failed at t = {t:.3f} s: '
                                     f'{err}; it brakes', throttle_duration_sec=1.0)
-            right, left = self._output.values(self.side.stop_drive(), t, state)
+            right, left = self._output.values(self.side.stop_drive(), loop_t, state)
         said = self.side.divergence_news()
         if said is not None:
             self._say(*said)

@@ -81,6 +81,11 @@ class ProximityStop:
         if held is None or t >= held[0]:
             self._heard[rid] = (t, x, y, v)
 
+    def shift(self, shift_s):
+        """The trial's time went back by ``shift_s`` [s] (a pause moved its start):
+        the states held stand that much earlier on it."""
+        self._heard = {rid: (t - shift_s, *rest) for rid, (t, *rest) in self._heard.items()}
+
     def hear_states(self, records):
         """Take relayed ``[(t, id, state)]`` (``state`` with ``x``, ``y``, ``v``)."""
         for t, rid, state in records:

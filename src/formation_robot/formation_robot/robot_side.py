@@ -153,6 +153,13 @@ class RobotSide:
         self._received = now
         return None, None
 
+    def trial_time_moved(self, shift_s):
+        """Realtime: the trial's start moved ``shift_s`` [s] later (a pause): the last
+        command's stamp stands that much earlier, so the commands on the new time are
+        in order with it (the loop keeps its own time, which a pause does not move)."""
+        if self._command_t is not None:
+            self._command_t -= shift_s
+
     def _out_of_order(self, now, t):
         if self._command_t is None:
             return None

@@ -60,7 +60,7 @@ class WheelOutput:
 
     def values(self, drive, t, state):
         """``(right, left)`` for :class:`formation_robot.robot_side.Drive` ``drive`` at
-        trial time ``t`` [s] on the robot's own ``state``
+        the loop's time ``t`` [s] on the robot's own ``state``
         (:class:`formation_loops.robot_loop.LoopState`)."""
         if self.output == 'effort':
             return drive.loop(t, state)

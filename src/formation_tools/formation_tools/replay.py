@@ -74,11 +74,11 @@ class Replay:
         return not loop and not stop()
 
     def _play_once(self, stop):
-        first = None
-        start = time.monotonic()
+        first = start = None
         for topic, _, stamp, data in read_messages(self.path, set(self.publishers)):
             if first is None:
-                first = stamp
+                # From the first message at hand: opening the bag may take a while.
+                first, start = stamp, time.monotonic()
             due = start + (stamp - first) * 1e-9 / self.rate
             while not stop():
                 wait = due - time.monotonic()

@@ -342,6 +342,11 @@ class RobotSimNode(ProjectNode):
             return
         self._take(t, values, at)
 
+    def trial_time_moved(self, shift_s):
+        self.side.trial_time_moved(shift_s)
+        if self._proximity is not None:
+            self._proximity.shift(shift_s)
+
     def _on_neighbours(self, msg):
         try:
             self._proximity.hear_states(
@@ -441,8 +446,7 @@ class RobotSimNode(ProjectNode):
         return True
 
     def _publish_loop_internals(self, tau_right, tau_left, internals):
-        """The loop's internals of the current period, on the trial's time (none before
-        its start instant is heard)."""
+        """The loop's internals of the period, on the trial's time (once it is known)."""
         t = self._trial_time(self.side.k)
         if t is not None:
             self._loop_internals.publish(
