@@ -117,8 +117,11 @@ def test_lockstep_baseline_equals_centralized_simulation(ros_processes, tmp_path
     path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=4.0,
                          controller={'type': kind})
     out = tmp_path / 'trial'
+    # Every node in one process: the same nodes and messages (the process boundary is
+    # test_distributed's), in half the time.
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out',
-                                      str(out), '--quiet', timeout=300)
+                                      str(out), '--quiet', '--no-bag', '--processes', 'one',
+                                      timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert largest_difference(out, simulate(load_scenario(path)), tmp_path) <= 1e-9
     assert yaml.safe_load((out / 'metrics.json').read_text())['collisions'] == 0

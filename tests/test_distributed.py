@@ -311,11 +311,14 @@ def test_states_are_asked_at_once_and_a_node_without_service_is_named(ros_node):
 
 @pytest.mark.slow
 def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
-    """Real processes, lockstep: every position at every sample within 1e-6 m of the
-    centralized simulation run with the same control period, through the crossing
-    (that the centralized run converges is tests/test_simulation.py's); no collision."""
-    # 20 ms halves the wall time of 10 ms; 15 s covers the crossing (6.5-7.5 s).
-    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=15.0)
+    """Every node its own process, lockstep: every position at every sample within
+    1e-6 m of the centralized simulation run with the same control period, through the
+    crossing (that the centralized run converges is tests/test_simulation.py's); no
+    collision. (The lossy, delayed and loop-at-the-robot variants below run every node
+    in one process: the nodes and their messages are the same, and the process
+    boundary is this test's.)"""
+    # 20 ms halves the wall time of 10 ms; 10 s covers the crossing (6.5-7.5 s).
+    path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=10.0)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
                                       '--quiet', timeout=1200)
@@ -332,14 +335,15 @@ def test_lockstep_swap4_equals_centralized_simulation(ros_processes, tmp_path):
     assert provenance['mode'] == 'lockstep'
 
 
-def lossy_lockstep_and_centralized(ros_processes, tmp_path, path, delay_s):
-    """The lockstep trial of ``path`` with 10 % loss (seed 1) and ``delay_s`` on every
-    link, the centralized simulation with the same link model, and the largest
-    position difference between them: ``(out, central, worst)``."""
+def lossy_lockstep_and_centralized(ros_processes, tmp_path, path, delay_s, *options):
+    """The lockstep trial of ``path``, every node in one process, with 10 % loss (seed
+    1) and ``delay_s`` on every link (and the runner's ``options``), the centralized
+    simulation with the same link model, and the largest position difference between
+    them: ``(out, central, worst)``."""
     out = tmp_path / 'trial'
     result = ros_processes.run_module(
         'formation_trials.programs.run', str(path), '--out', str(out), '--quiet', '--loss', '0.1',
-        '--delay-s', str(delay_s), '--seed', '1', timeout=900)
+        '--delay-s', str(delay_s), '--seed', '1', '--processes', 'one', *options, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     scenario = load_scenario(path)
     central = simulate(scenario, radio=make_radio(scenario, delay_s=delay_s,
@@ -356,7 +360,8 @@ def test_lockstep_lossy_delayed_radio_equals_centralized_and_never_collides(ros_
     # 20 ms halves the wall time of 10 ms; the single-rate law at 20 ms diverges with
     # 100 ms old neighbours (the centralized run: robot 3 at 2.06 s).
     path = scenario_file(tmp_path, 'swap4', control_period_s=0.02, duration_s=15.0)
-    out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.04)
+    out, central, worst = lossy_lockstep_and_centralized(ros_processes, tmp_path, path, 0.04,
+                                                         '--no-bag')
     print(f'\nlossy lockstep vs centralized: largest position difference {worst:.3g} m')
     assert worst <= 1e-6
     metrics = yaml.safe_load((out / 'metrics.json').read_text())

@@ -5,9 +5,13 @@ import argparse
 
 import numpy as np
 import pytest
+import rclpy
 import yaml
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
 
-from formation_trials.container import robot_id_list
+from formation_trials.container import TRIAL_NODES, make_nodes, robot_id_list
+from reference_generator.node import ReferenceGeneratorNode
 from formation_lab.metrics import compute_metrics
 from formation_trials.params import write_params_file
 from formation_trials.processes import trial_nodes
@@ -42,6 +46,34 @@ def test_robot_id_lists_and_ranges():
     for bad in ('1-', '-3', 'a', '1,1', '1-3,2'):
         with pytest.raises(argparse.ArgumentTypeError):
             robot_id_list(bad)
+
+
+def test_every_hosted_node_keeps_its_status_timer(ros_domain):
+    """Each node says its matched inputs once a second, which the runner waits on: the
+    reference generator once replaced rclpy's own timer list (``Node._timers``), so
+    its status timer never ran and, configured before the clock, it said /clock=0
+    until activated (a one-process trial waited the whole matching time)."""
+    def ticks(node):
+        return any(timer.callback == node._status_tick for timer in node.timers)
+    rclpy.init()
+    try:
+        nodes = make_nodes([1], list(TRIAL_NODES))
+        realtime = ReferenceGeneratorNode(parameter_overrides=[
+            Parameter('mode', value='realtime'), Parameter('trajectory.type', value='circle'),
+            Parameter('trajectory.center_m', value=[0.0, 0.0]),
+            Parameter('trajectory.radius_m', value=15.0),
+            Parameter('trajectory.speed_mps', value=0.5)])
+        nodes.append(realtime)
+        assert [node.get_fully_qualified_name() for node in nodes if not ticks(node)] == []
+        # Its realtime timers come and go with activation; the status timer stays.
+        for transition in (realtime.trigger_configure, realtime.trigger_activate,
+                           realtime.trigger_deactivate):
+            assert transition() == TransitionCallbackReturn.SUCCESS, transition.__name__
+            assert ticks(realtime), transition.__name__
+        for node in nodes:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown()
 
 
 def test_robots_grouped_three_per_process_equal_the_centralized_simulation(ros_processes, tmp_path):

@@ -55,15 +55,16 @@ def test_velocity_controlled_robots_cross_swap4_without_collision_and_converge(t
 @pytest.mark.slow
 def test_velocity_output_drives_velocity_controlled_robots_as_the_centralized_run(
         ros_processes, tmp_path):
-    """Lockstep, every node its own process, 15 s into the swap: the controllers'
-    TwistStamped set points drive the dynamics nodes' wheel-speed loops to the same bits
-    as the centralized simulation (whose odometry has no noise and no offset: the nodes'
-    defaults change nothing); both run the same controller runtime and robot side, so
-    what this shows is the velocity messages and their path."""
-    path = velocity_swap4(tmp_path, 15.0, 0.02)
+    """Lockstep, every node in one process, 10 s into the swap (past the crossing at
+    6.5-7.5 s): the controllers' TwistStamped set points drive the dynamics nodes'
+    wheel-speed loops to the same bits as the centralized simulation (whose odometry
+    has no noise and no offset: the nodes' defaults change nothing); both run the same
+    controller runtime and robot side, so what this shows is the velocity messages and
+    their path (the process boundary is test_distributed's)."""
+    path = velocity_swap4(tmp_path, 10.0, 0.02)
     out = tmp_path / 'trial'
     result = ros_processes.run_module('formation_trials.programs.run', str(path), '--out', str(out),
-                                      '--quiet', timeout=1200)
+                                      '--quiet', '--no-bag', '--processes', 'one', timeout=1200)
     assert result.returncode == 0, result.stderr[-3000:]
     worst = largest_difference(out, simulate(load_scenario(path)), tmp_path)
     print(f'\nvelocity swap4 lockstep vs centralized: {worst:.3g} m')

@@ -317,9 +317,9 @@ class TrialRecorderNode(ProjectNode):
             return
         deadline = time.monotonic() + self._linger_s
         while time.monotonic() < deadline and any(
-                self.count_publishers(topic) for topic in self._recorded):
+                self._others_publish(topic) for topic in self._recorded):
             executor.spin_once(timeout_sec=0.05)
-        self._live = {topic for topic in self._recorded if self.count_publishers(topic)}
+        self._live = {topic for topic in self._recorded if self._others_publish(topic)}
         start = time.monotonic()
         quiet_until = start + QUIET_S
         while time.monotonic() < min(quiet_until, start + DRAIN_LIMIT_S):
@@ -337,6 +337,14 @@ class TrialRecorderNode(ProjectNode):
             self.get_logger().warning(
                 f'closing the bag while {len(busy)} topic(s) still publish: {", ".join(busy)}')
             self._bag.set_custom_data(STILL_PUBLISHING_KEY, ','.join(busy))
+
+    def _others_publish(self, topic):
+        """Whether a node other than this one publishes ``topic``: the recorder's own
+        ``/diagnostics`` publisher lives until it ends (counted, it held every trial's
+        bag open for the whole ``linger_s``)."""
+        me = (self.get_name(), self.get_namespace())
+        return any((info.node_name, info.node_namespace) != me
+                   for info in self.get_publishers_info_by_topic(topic))
 
     def cleanup(self):
         self._close()

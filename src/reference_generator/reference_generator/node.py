@@ -45,7 +45,10 @@ class ReferenceGeneratorNode(ProjectNode):
 
     def __init__(self, **kwargs):
         super().__init__(names.REFERENCE_GENERATOR_NODE, **kwargs)
-        self._timers = []
+        # Not ``_timers``: that is rclpy Node's own list, which the executor spins;
+        # replacing it dropped ProjectNode's status timer, so the node's matched inputs
+        # were said only at transitions and the runner waited on a stale report.
+        self._realtime_timers = []
 
     def parameters(self):
         return [
@@ -95,17 +98,17 @@ class ReferenceGeneratorNode(ProjectNode):
                     f'resumed at t = {(now - self._start_ns) * 1e-9:.3f} s after a pause of '
                     f'{(now - self._paused_ns) * 1e-9:.3f} s')
             self.lateness = PeriodLateness(self._publish_period, 'reference')
-            self._timers = [self.create_timer(self._publish_period, self._on_timer),
-                            self.create_timer(START_REPEAT_S, self._publish_start)]
+            self._realtime_timers = [self.create_timer(self._publish_period, self._on_timer),
+                                     self.create_timer(START_REPEAT_S, self._publish_start)]
         else:
             self._start_ns = 0
         self._publish_start()
 
     def deactivate(self):
-        if self._timers:
-            for timer in self._timers:
+        if self._realtime_timers:
+            for timer in self._realtime_timers:
                 self.destroy_timer(timer)
-            self._timers = []
+            self._realtime_timers = []
             self._paused_ns = self.get_clock().now().nanoseconds
 
     def _publish_start(self):
