@@ -40,8 +40,8 @@ from formation_lab.simulation import make_radio, simulate
 from formation_loops.torque_loop import FormationTorqueLoop
 from formation_common.qos import EXCHANGE_QOS
 from trial_checks import (DIAGNOSTICS_LISTEN_QOS, ROOT, largest_difference, latest_status,
-                          SUITE_RATE_BOUND, publish_trial_start, refusals, scenario_file,
-                          spin_until, wait_for_line, wait_for_subscribers)
+                          SUITE_RATE_BOUND, UDP_ONLY, publish_trial_start, refusals,
+                          scenario_file, spin_until, wait_for_line, wait_for_subscribers)
 
 PERIOD = 0.01
 
@@ -482,6 +482,7 @@ def test_interrupted_runner_leaves_no_process_behind(ros_domain, tmp_path, how):
     out = tmp_path / 'trial'
     runner = subprocess.Popen([sys.executable, '-m', 'formation_trials.programs.run', str(path),
                                '--out', str(out), '--quiet'],
+                              env={**os.environ, **UDP_ONLY} if how == 'SIGKILL' else None,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     params = str(out / 'params.yaml')
     try:
@@ -874,7 +875,7 @@ def test_realtime_killed_controller_its_robot_stops_and_is_avoided(ros_domain, t
     with open(log, 'w') as stream:
         runner = subprocess.Popen(
             [sys.executable, '-m', 'formation_trials.programs.run', str(path), '--out', str(out),
-             '--realtime', *SUITE_RATE_BOUND],
+             '--realtime', *SUITE_RATE_BOUND], env={**os.environ, **UDP_ONLY},
             stdout=stream, stderr=subprocess.STDOUT, text=True)
     params = str(out / 'params.yaml')
     try:

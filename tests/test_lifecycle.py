@@ -348,7 +348,11 @@ def test_a_realtime_reference_paused_for_2_s_resumes_and_is_never_refused(
     change_states(node, executor, generator, T.TRANSITION_ACTIVATE)
     assert spin_until(executor, lambda: runner.poll() is not None, 120.0)
     after = [rec['neighbour_age_s'] for rec in internals[before:] if rec['neighbours_heard']]
-    assert len(after) > 50 and max(after) < 0.5 and min(after) > -0.1, (min(after), max(after))
+    # A state from before the pause would be stamped after the instant it is used at
+    # (ages from -2 s up, as before 2026-12-24). Beside the suite's other worker a
+    # neighbour's state was 0.64 and 0.675 s old once (two runs, one with the fix, one
+    # without): well under the 2 s of the pause.
+    assert len(after) > 50 and max(after) < 1.0 and min(after) > -0.1, (min(after), max(after))
     assert len(references) > paused + 50
     steps = [b - a for a, b in zip(references, references[1:])]
     worst = steps.index(max(steps))

@@ -26,7 +26,7 @@ from formation_lab.scenario import load_scenario
 from formation_trials.trial_figures import link_status, links
 from formation_common.codecs import reference_from_msg, seconds
 from formation_common.qos import EXCHANGE_QOS
-from trial_checks import scenario_file
+from trial_checks import UDP_ONLY, scenario_file
 
 PERIODS = 201   # 4 s at 20 ms, t = 0 included
 
@@ -63,7 +63,8 @@ def recorded_trial(tmp_path_factory):
     log = open(tmp / 'standalone.log', 'w')
     standalone = subprocess.Popen(
         [sys.executable, '-m', 'formation_trials.recorder', str(killed_bag), '--all',
-         '--flush-period-s', '0.5'], env=env, stdout=log, stderr=subprocess.STDOUT)
+         '--flush-period-s', '0.5'], env={**env, **UDP_ONLY}, stdout=log,
+        stderr=subprocess.STDOUT)
     killed_at_ns = None
     try:
         mcap = killed_bag / 'killed.mcap'

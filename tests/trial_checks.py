@@ -259,6 +259,14 @@ def write_bag_of_simulation(path, scenario_path, skip=(), mode='lockstep', lost=
 #: tests/test_fail_safe_live.py.
 SUITE_RATE_BOUND = ('--rate-bound', '0.3')
 
+#: The environment of a process a test kills outright (SIGKILL), and of its peers where
+#: the runner starts them: Fast DDS's UDP transport only. Killed, a process can leave a
+#: shared-memory port locked or corrupt (eProsima/Fast-DDS#5469): in one suite run
+#: (2026-12-24) the relay then hung in ``publish`` to the killed recorder of
+#: test_recording's fixture and stalled that trial, and the next processes printed
+#: ``RTPS_TRANSPORT_SHM Error: Failed init_port`` to their output.
+UDP_ONLY = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+
 
 # --- trials against the centralized simulation ----------------------------------------
 
