@@ -54,9 +54,9 @@ from formation_trials.processes import ToolProcess, activation_groups, dump_stac
     enclave_path, stop_processes, tail, trial_nodes
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
-from formation_trials.trial_plan import (MatchingReports, expected_endpoints,
-                                         realization_warning, wait_for_endpoints,
-                                         wait_for_matching)
+from formation_trials.trial_plan import (REALTIME_SETTLE_S, MatchingReports,
+                                         expected_endpoints, realization_warning, settle,
+                                         wait_for_endpoints, wait_for_matching)
 from formation_trials.recorder import STOP_S, report_bag, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_FAILURE, EXIT_SCENARIO, TrialOutcome, \
@@ -75,8 +75,8 @@ from formation_common.qos import DIAGNOSTICS_QOS, STOP_QOS
 LOCALHOST_PARTICIPANTS = 36
 #: The most messages the runner takes in one pass of its loop (then it checks again).
 BATCH = 500
-#: How long the runner waits for every endpoint the trial needs [s]; longer for
-#: external plants, which somebody else starts; then for the nodes' inputs to match.
+#: How long the runner waits for every endpoint the trial needs [s] (for external
+#: plants, which somebody else starts, longer), then for the nodes' inputs to match.
 DISCOVERY_WAIT_S, PLANT_WAIT_S, MATCH_WAIT_S = 30.0, 120.0, 3.0
 
 
@@ -397,15 +397,12 @@ class TrialRunner:
                                   * self.record, MATCH_WAIT_S, self._check_processes)
         if short:
             self._say(f'starting with inputs not matched after {MATCH_WAIT_S:g} s: {short}')
+        if self.mode == 'realtime':
+            settle(self._executor, REALTIME_SETTLE_S, self._check_processes)
 
     def _check_processes(self, running=False):
-        """Report a process that died; raise unless the trial is ``running`` in realtime.
-
-        Raises
-        ------
-        KeyboardInterrupt
-            Once the runner was told to stop (SIGINT, SIGTERM).
-        """
+        """Report a process that died; raise unless the trial is ``running`` in realtime
+        (KeyboardInterrupt once the runner was told to stop: SIGINT, SIGTERM)."""
         if self._signalled:
             raise KeyboardInterrupt
         for proc in self.nodes:

@@ -151,3 +151,23 @@ def wait_for_matching(reports, node, executor, nodes, timeout, check):
             return '; '.join(f'{fqn}: {value}' for fqn, value in sorted(short.items()))
         check()
         executor.spin_once(timeout_sec=0.1)
+
+
+#: Realtime: how long [s] the runner lets the machine settle between the inputs'
+#: matching and the activation. The processes' start-up work (the first messages'
+#: type supports, the discovery of the endpoints nobody waits for: /rosout, parameter
+#: and lifecycle services) goes on for a while after the inputs matched, and a trial
+#: activated at once ran its first seconds on a machine still busy with it. Through
+#: an external plant at the paper's gains, whose 200 Hz loop has little delay margin
+#: (docs/real_robot.md), swap4 diverged at t = 0.5-2.3 s in 7 of 7 runs started at
+#: once, 1 of 3 with 3 s of settling (2026-12-24, this 2-core VM). Lockstep trials
+#: need none: their time waits for every node.
+REALTIME_SETTLE_S = 3.0
+
+
+def settle(executor, seconds, check):
+    """Spin ``executor`` for ``seconds`` [s], calling ``check()`` between spins."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        check()
+        executor.spin_once(timeout_sec=0.1)
