@@ -25,8 +25,11 @@ from formation_tools.lifecycle_client import change_states
 from formation_trials.params import write_params_file
 from trial_checks import DIAGNOSTICS_LISTEN_QOS, ROOT, latest_status, spin_until
 
-#: How far [s] a stamp may lag its arrival, beside a busy core (a period is 0.02 s).
-LATENCY_S = 0.5
+#: How far [s] a stamp may lag its arrival, beside a busy core (a period is 0.02 s; a
+#: stamp on another clock, trial time for ROS time, would be off by years). The test
+#: process's own callbacks once ran an odometry 0.654 s after its stamp beside the
+#: suite's other worker (2026-12-24).
+LATENCY_S = 1.0
 CONTROLLER = names.robot_node(1, names.CONTROLLER_NODE)
 
 
