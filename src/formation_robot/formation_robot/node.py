@@ -80,7 +80,7 @@ from formation_loops.robot_loop import LoopState, RobotLoopError
 from formation_robot.command_guard import REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM
 from formation_robot.loop_parameters import declare_robot_loop, proximity_parameters, \
     proximity_stop
-from formation_robot.proximity import hold as hold_proximity
+from formation_robot.proximity import hold as hold_proximity, move_trial_time
 from formation_robot.robot_side import RobotSide
 from formation_robot.state_prediction import StatePredictor
 from formation_robot.wheel_output import OUTPUTS, WheelOutput, at_rest
@@ -335,9 +335,7 @@ class RobotSideNode(ProjectNode):
             self.reject(self._command_topic, refused)
 
     def trial_time_moved(self, shift_s):
-        self.side.trial_time_moved(shift_s)
-        if self._proximity is not None:
-            self._proximity.shift(shift_s)
+        move_trial_time(self.side, self._proximity, shift_s)
 
     def _on_stop(self, topic, msg):
         said = self.side.stop(topic, msg.data)

@@ -132,3 +132,12 @@ def hold(proximity, side, now, x, y, v):
     if gate is not None:
         said.append(gate)
     return said
+
+
+def move_trial_time(side, proximity, shift_s):
+    """The trial's start moved ``shift_s`` [s] later (a pause): what the robot side
+    ``side`` and its ``proximity`` stop (None: none) hold on the trial's time moves
+    that much earlier."""
+    side.trial_time_moved(shift_s)
+    if proximity is not None:
+        proximity.shift(shift_s)

@@ -342,6 +342,8 @@ class TrialRecorderNode(ProjectNode):
         """Whether a node other than this one publishes ``topic``: the recorder's own
         ``/diagnostics`` publisher lives until it ends (counted, it held every trial's
         bag open for the whole ``linger_s``)."""
+        if not self.count_publishers(topic):
+            return False   # the count is a tenth of the endpoints' details
         me = (self.get_name(), self.get_namespace())
         return any((info.node_name, info.node_namespace) != me
                    for info in self.get_publishers_info_by_topic(topic))

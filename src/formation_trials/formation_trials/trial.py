@@ -55,8 +55,8 @@ from formation_trials.processes import ToolProcess, activation_groups, dump_stac
 from formation_trials.markers import write_markers_params
 from formation_trials.observer import TrialObserver
 from formation_trials.trial_plan import (REALTIME_SETTLE_S, MatchingReports,
-                                         expected_endpoints, realization_warning, settle,
-                                         wait_for_endpoints, wait_for_matching)
+                                         expected_endpoints, realization_warning,
+                                         spin_until, wait_for_endpoints, wait_for_matching)
 from formation_trials.recorder import STOP_S, report_bag, write_recorder_params
 from formation_lab.scenario import ScenarioError, load_scenario
 from formation_trials.exit_status import EXIT_FAILURE, EXIT_SCENARIO, TrialOutcome, \
@@ -398,7 +398,8 @@ class TrialRunner:
         if short:
             self._say(f'starting with inputs not matched after {MATCH_WAIT_S:g} s: {short}')
         if self.mode == 'realtime':
-            settle(self._executor, REALTIME_SETTLE_S, self._check_processes)
+            spin_until(self._executor, REALTIME_SETTLE_S, self._check_processes,
+                       lambda: False)
 
     def _check_processes(self, running=False):
         """Report a process that died; raise unless the trial is ``running`` in realtime

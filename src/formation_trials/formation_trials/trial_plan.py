@@ -77,18 +77,13 @@ def wait_for_endpoints(node, executor, needed, timeout, check):
     of ``needed``, calling ``check()`` between spins (then :func:`wait_for_matching`:
     seen is not yet matched). Returns None, or what is still short after ``timeout``
     [s] (one line)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        short = [(topic, pubs, subs) for topic, pubs, subs in needed
-                 if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
-        if not short:
-            break
-        check()
-        if time.monotonic() > deadline:
-            return ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
-                             f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short)
-        executor.spin_once(timeout_sec=0.1)
-    return None
+    def short():
+        return [(topic, pubs, subs) for topic, pubs, subs in needed
+                if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs]
+    if spin_until(executor, timeout, check, lambda: not short()):
+        return None
+    return ', '.join(f'{t} ({node.count_publishers(t)}/{p} pub, '
+                     f'{node.count_subscribers(t)}/{s} sub)' for t, p, s in short()) or None
 
 
 class MatchingReports:
@@ -142,15 +137,10 @@ def wait_for_matching(reports, node, executor, nodes, timeout, check):
     spins: a node's own view of the graph can lag the runner's, and a reliable message
     sent before its subscription matched may be lost. Returns None, or what is still
     unmatched after ``timeout`` [s] (one line)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        short = unmatched(reports, node, nodes)
-        if not short:
-            return None
-        if time.monotonic() > deadline:
-            return '; '.join(f'{fqn}: {value}' for fqn, value in sorted(short.items()))
-        check()
-        executor.spin_once(timeout_sec=0.1)
+    if spin_until(executor, timeout, check, lambda: not unmatched(reports, node, nodes)):
+        return None
+    short = unmatched(reports, node, nodes)
+    return '; '.join(f'{fqn}: {value}' for fqn, value in sorted(short.items())) or None
 
 
 #: Realtime: how long [s] the runner lets the machine settle between the inputs'
@@ -160,14 +150,18 @@ def wait_for_matching(reports, node, executor, nodes, timeout, check):
 #: activated at once ran its first seconds on a machine still busy with it. Through
 #: an external plant at the paper's gains, whose 200 Hz loop has little delay margin
 #: (docs/real_robot.md), swap4 diverged at t = 0.5-2.3 s in 7 of 7 runs started at
-#: once, 1 of 3 with 3 s of settling (2026-12-24, this 2-core VM). Lockstep trials
+#: once, 3 of 7 with 3 s of settling (2026-12-24, this 2-core VM). Lockstep trials
 #: need none: their time waits for every node.
 REALTIME_SETTLE_S = 3.0
 
 
-def settle(executor, seconds, check):
-    """Spin ``executor`` for ``seconds`` [s], calling ``check()`` between spins."""
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
+def spin_until(executor, timeout, check, done):
+    """Spin ``executor`` until ``done()`` or for ``timeout`` [s], calling ``check()``
+    between spins; whether ``done()`` came true."""
+    deadline = time.monotonic() + timeout
+    while not done():
+        if time.monotonic() > deadline:
+            return False
         check()
         executor.spin_once(timeout_sec=0.1)
+    return True

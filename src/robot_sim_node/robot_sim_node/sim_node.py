@@ -102,7 +102,7 @@ from formation_common.qos import E_STOP_LISTEN_QOS, EXCHANGE_QOS, LATCHED_QOS, i
 from formation_loops.robot_loop import RobotLoopError
 from formation_common.sources import Source
 from robot_sim_node import wheel_speed_loop
-from formation_robot.proximity import hold as hold_proximity
+from formation_robot.proximity import hold as hold_proximity, move_trial_time
 from formation_robot.command_guard import (
     COMMAND_TIMEOUT_PERIODS, REALTIME_TIMEOUT_PERIODS, TORQUE_SANITY_BOUND_NM, check_sanity_bound,
     timeout_periods)
@@ -343,9 +343,7 @@ class RobotSimNode(ProjectNode):
         self._take(t, values, at)
 
     def trial_time_moved(self, shift_s):
-        self.side.trial_time_moved(shift_s)
-        if self._proximity is not None:
-            self._proximity.shift(shift_s)
+        move_trial_time(self.side, self._proximity, shift_s)
 
     def _on_neighbours(self, msg):
         try:
